@@ -1,0 +1,43 @@
+"""Namespaces and IRI builders. One base namespace for the vocabulary, one per deployment for individuals."""
+
+from __future__ import annotations
+
+import os
+import re
+from urllib.parse import quote
+
+from rdflib import Namespace
+
+TKB = Namespace("https://taskkb.org/ont/taskkb#")  # the TBox (ontology/taskkb.ttl)
+DUL = Namespace("http://www.ontologydesignpatterns.org/ont/dul/DUL.owl#")
+SOMA = Namespace("http://www.ease-crc.org/ont/SOMA.owl#")
+
+#: Individuals of this deployment; override with TASKKB_BASE.
+BASE = os.environ.get("TASKKB_BASE", "https://taskkb.org/data/")
+DATA = Namespace(BASE)
+
+PREFIXES = {"tkb": str(TKB), "dul": str(DUL), "soma": str(SOMA), "data": BASE,
+            "rdf": "http://www.w3.org/1999/02/22-rdf-syntax-ns#",
+            "rdfs": "http://www.w3.org/2000/01/rdf-schema#",
+            "owl": "http://www.w3.org/2002/07/owl#", "xsd": "http://www.w3.org/2001/XMLSchema#"}
+
+
+def _slug(s: str) -> str:
+    return quote(re.sub(r"\s+", "_", s), safe="-_.~")
+
+
+def demo_graph(demo_id: str) -> str:
+    """The named graph of one demonstration."""
+    return f"{BASE}demo/{_slug(demo_id)}"
+
+
+def task_graph(task: str) -> str:
+    """The named graph of one task's skill library, task graph and task model."""
+    return f"{BASE}task/{_slug(task)}"
+
+
+def individual(*parts: str) -> str:
+    return BASE + "/".join(_slug(p) for p in parts)
+
+
+TBOX_GRAPH = f"{BASE}tbox"  # the TBox + alignment + inferred hierarchy, loaded once
