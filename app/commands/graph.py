@@ -1,0 +1,74 @@
+"""``taskkb graph FILE...``: learn the task graph and hierarchical task model of demonstrations of one task."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from app.cli import CliError
+from ingest.formats import FormatError, Segments, Tracks, parse_file
+
+HELP = "learn the task graph and hierarchical task model from demonstrations (segments/1 or tracks/1)"
+FORMATS = ("json", "graphml", "dot", "svg", "png", "hddl")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("files", nargs="+", metavar="FILE", help="demonstrations of one task: segments/1 or tracks/1 (JSON or .npz)")
+    p.add_argument("--min-support", type=float, default=1.0, metavar="S",
+                   help="a before b when a starts first in at least this fraction of the demonstrations with both (0.5 < S <= 1; default 1: all)")
+    p.add_argument("--method", choices=("hasse", "paper"), default="hasse",
+                   help="hasse: transitive reduction of the precedence order (default); paper: the paper's Algorithm 1")
+    p.add_argument("--format", choices=FORMATS, default="json", help="output format (default json)")
+    p.add_argument("--picture", choices=("both", "graph", "tree"), default="both",
+                   help="for svg/png: the task graph, the tree, or both side by side (default)")
+    p.add_argument("-o", "--output", metavar="PATH", help="output file (default stdout); for hddl a directory")
+
+
+def _load(path: str) -> Segments:
+    try:
+        doc = parse_file(path)
+    except FormatError as exc:
+        raise CliError(f"{path}: {exc}") from None
+    except OSError as exc:
+        raise CliError(f"{path}: {exc.strerror or exc}") from None
+    if isinstance(doc, Tracks):
+        from ingest.segmentation import segment
+
+        return segment(doc)
+    return doc
+
+
+def run(args: argparse.Namespace) -> int:
+    from ingest import export
+    from ingest.taskgraph import learn
+
+    if not (0.5 < args.min_support <= 1.0):
+        raise CliError(f"--min-support must be in (0.5, 1], got {args.min_support}")
+    if args.format == "hddl" and not args.output:
+        raise CliError("--format hddl needs -o DIR (it writes DIR/domain.hddl and DIR/problem.hddl)")
+    demos = [_load(p) for p in args.files]
+    try:
+        model = learn(demos, min_support=args.min_support, method=args.method)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    if args.format == "hddl":
+        domain, problem = export.hddl(model)
+        if os.path.exists(args.output) and not os.path.isdir(args.output):
+            raise CliError(f"-o {args.output}: exists and is not a directory")
+        os.makedirs(args.output, exist_ok=True)
+        for name, text in (("domain.hddl", domain), ("problem.hddl", problem)):
+            with open(os.path.join(args.output, name), "w") as f:
+                f.write(text)
+        return 0
+    if args.format in ("svg", "png"):
+        data = export.svg(model, args.picture).encode() if args.format == "svg" else export.png(model, args.picture)
+    else:
+        data, _ = export.render(model, args.format)
+    if args.output:
+        with open(args.output, "wb") as f:
+            f.write(data)
+    else:
+        sys.stdout.buffer.write(data)
+        sys.stdout.flush()
+    return 0
