@@ -1,0 +1,199 @@
+"""The state variables of Table I (paper section III.A), for every frame at once.
+
+- ``handmoving(h)``: the wrist speed is above ``moving_speed`` (0.15 m/s). The speed is the slope of a
+  local linear regression of the wrist position on the real time stamps over ``+-speed_half_window``
+  seconds: this is the paper's ``v = dis(w_ti, w_tj) / (t_i - t_j)`` with the noise averaged out
+  (a few mm of keypoint noise at 30 fps gives raw frame-difference speeds far above 0.15 m/s) and with
+  jittered and dropped frames handled by using the time stamps rather than ``1/fps``.
+- ``inhand(h)``: the nearest non-support object whose geometry is within ``inhand_distance`` (5 cm) of
+  any of the hand's keypoints; support surfaces (the platform) are never held.
+- ``hand2hand(h1, h2)``: hands of different agents within ``hand2hand_distance`` (15 cm) of each other
+  while one of them holds an object; beyond the paper, also two agents' hands holding the same object at
+  once (long objects are handed over with the hands 0.3-0.4 m apart).
+- ``intouch(o1, o2)``: the exact minimum distance between the two objects' geometries is below
+  ``intouch_distance`` (3 cm).
+
+Tracker dropouts (NaN keypoints) shorter than ``max_gap`` seconds (between the last and the next
+tracked frame) are interpolated linearly; in longer gaps the hand is *unknown*.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from ingest import geometry
+
+
+@dataclass
+class ParserConfig:
+    """Every threshold of the parser; defaults are the paper's values (Table I) where it gives one."""
+
+    moving_speed: float = 0.15  # m/s, Table I handmoving
+    inhand_distance: float = 0.05  # m, Table I inhand
+    hand2hand_distance: float = 0.15  # m, Table I hand2hand
+    intouch_distance: float = 0.03  # m, Table I intouch
+    shared_object_handover: bool = True  # beyond the paper: two agents holding one object is hand2hand
+    speed_half_window: float = 0.1  # s, half width of the local regression that gives the speed
+    max_gap: float = 0.5  # s, longest tracker dropout that is interpolated
+    min_duration: float = 0.2  # s, shorter action runs are flicker, absorbed by the action before them
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, float) and not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"ParserConfig.{f.name} must be a finite number >= 0, got {value!r}")
+
+    @classmethod
+    def from_dict(cls, data: dict) -> ParserConfig:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown parser settings {unknown}; known: {sorted(known)}")
+        return cls(**{k: (bool(v) if isinstance(getattr(cls, k), bool) else float(v)) for k, v in data.items()})
+
+
+@dataclass
+class Scene:
+    """Plain arrays the state variables are computed from (one recording or a window of one)."""
+
+    time: np.ndarray  # (N,)
+    hand_ids: list[str]
+    hand_agents: list[str]
+    hand_points: list[np.ndarray]  # each (N, K, 3), NaN where lost
+    object_ids: list[str]
+    object_roles: list[str]  # part | base | support
+    object_shapes: list[str]  # segment | rectangle
+    object_geoms: list[np.ndarray]  # each (N, P, 3)
+
+
+@dataclass
+class StateVariables:
+    """Table I for every frame. H hands, O objects; object indices refer to ``Scene.object_ids``."""
+
+    known: np.ndarray  # (N, H) bool: the hand is tracked (or its gap was interpolated)
+    speed: np.ndarray  # (N, H) m/s, NaN when unknown
+    handmoving: np.ndarray  # (N, H) bool
+    hand_object: np.ndarray  # (N, H, O) m, min keypoint-geometry distance (inf for supports)
+    inhand: np.ndarray  # (N, H) int, object index or -1
+    hand2hand: np.ndarray  # (N, H) bool, with some hand of another agent
+    intouch: np.ndarray  # (N, O, O) bool, symmetric, False on the diagonal
+    extra: dict = field(default_factory=dict)
+
+
+def interpolate_gaps(t: np.ndarray, x: np.ndarray, max_gap: float) -> np.ndarray:
+    """Fill NaN runs along axis 0 of ``x`` (N, ...) linearly when the gap between the tracked frames
+    around them is at most ``max_gap`` seconds; longer gaps and gaps at either end stay NaN. O(N * width)."""
+    n = t.size
+    flat = x.reshape(n, -1)
+    valid = ~np.isnan(flat)
+    idx = np.arange(n)[:, None]
+    prev = np.maximum.accumulate(np.where(valid, idx, -1), axis=0)
+    nxt = np.minimum.accumulate(np.where(valid, idx, n)[::-1], axis=0)[::-1]
+    has = (prev >= 0) & (nxt < n) & ~valid
+    p, q = np.clip(prev, 0, n - 1), np.clip(nxt, 0, n - 1)
+    tp, tq = t[p], t[q]
+    ok = has & ((tq - tp) <= max_gap + 1e-9)
+    cols = np.arange(flat.shape[1])[None, :]
+    xp, xq = flat[p, cols], flat[q, cols]
+    w = np.where(ok, (t[:, None] - tp) / np.where(ok, tq - tp, 1.0), 0.0)
+    out = np.where(ok, xp + w * (xq - xp), flat)
+    return out.reshape(x.shape)
+
+
+def regression_speed(t: np.ndarray, p: np.ndarray, half_window: float) -> np.ndarray:
+    """Speed (N,) from positions (N, 3): norm of the least-squares slope of p against t over the frames
+    within ``half_window`` seconds of each frame (NaN frames left out). O(N * k), k frames per window."""
+    n = t.size
+    dts = np.diff(t)
+    min_dt = float(dts.min()) if dts.size else 1.0
+    k = max(1, int(math.ceil(half_window / max(min_dt, 1e-6))))
+    k = min(k, n - 1) if n > 1 else 0
+    ok_p = ~np.isnan(p).any(axis=1)
+    pz = np.where(ok_p[:, None], p, 0.0)
+    sw = np.zeros(n)
+    st = np.zeros(n)
+    stt = np.zeros(n)
+    sp = np.zeros((n, 3))
+    stp = np.zeros((n, 3))
+    for j in range(-k, k + 1):
+        lo, hi = max(0, -j), min(n, n - j)
+        if hi <= lo:
+            continue
+        i = slice(lo, hi)
+        s = slice(lo + j, hi + j)
+        dt = t[s] - t[i]
+        w = ((np.abs(dt) <= half_window + 1e-9) & ok_p[s]).astype(float)
+        sw[i] += w
+        st[i] += w * dt
+        stt[i] += w * dt * dt
+        sp[i] += w[:, None] * pz[s]
+        stp[i] += (w * dt)[:, None] * pz[s]
+    var = stt * sw - st * st
+    good = ok_p & (sw >= 3) & (var > 1e-12)
+    slope = (sw[:, None] * stp - st[:, None] * sp) / np.where(good, var, 1.0)[:, None]
+    return np.where(good, np.linalg.norm(slope, axis=1), np.nan)
+
+
+def compute(scene: Scene, config: ParserConfig) -> StateVariables:
+    """Table I over all frames of a scene. O(N * (H * O * K + O^2 + H^2 * K^2))."""
+    t = scene.time
+    n, nh, no = t.size, len(scene.hand_ids), len(scene.object_ids)
+    points = [interpolate_gaps(t, hp, config.max_gap) for hp in scene.hand_points]
+    known = np.stack([~np.isnan(hp[:, 0, :]).any(axis=1) for hp in points], axis=1) if nh else np.zeros((n, 0), bool)
+    speed = np.stack([regression_speed(t, hp[:, 0, :], config.speed_half_window) for hp in points], axis=1)
+    handmoving = np.nan_to_num(speed, nan=0.0) > config.moving_speed
+
+    hand_object = np.full((n, nh, no), np.inf)
+    for o in range(no):
+        if scene.object_roles[o] == "support":
+            continue
+        for h in range(nh):
+            d = geometry.points_shape(points[h], scene.object_shapes[o], scene.object_geoms[o])
+            hand_object[:, h, o] = np.where(np.isnan(d), np.inf, d)
+    if no:
+        nearest = hand_object.argmin(axis=2)
+        near_d = np.take_along_axis(hand_object, nearest[..., None], axis=2)[..., 0]
+        inhand = np.where(known & (near_d < config.inhand_distance), nearest, -1)
+    else:
+        inhand = np.full((n, nh), -1)
+
+    intouch = np.zeros((n, no, no), bool)
+    for a in range(no):
+        for b in range(a + 1, no):
+            d = geometry.shape_shape(scene.object_shapes[a], scene.object_geoms[a], scene.object_shapes[b], scene.object_geoms[b])
+            intouch[:, a, b] = intouch[:, b, a] = d < config.intouch_distance
+
+    hand2hand = np.zeros((n, nh), bool)
+    for h1 in range(nh):
+        for h2 in range(h1 + 1, nh):
+            if scene.hand_agents[h1] == scene.hand_agents[h2]:
+                continue
+            close = geometry.points_points(points[h1], points[h2]) < config.hand2hand_distance
+            holding = (inhand[:, h1] >= 0) | (inhand[:, h2] >= 0)
+            pair = close & holding
+            if config.shared_object_handover:
+                pair |= (inhand[:, h1] >= 0) & (inhand[:, h1] == inhand[:, h2])
+            pair &= known[:, h1] & known[:, h2]
+            hand2hand[:, h1] |= pair
+            hand2hand[:, h2] |= pair
+    return StateVariables(known, speed, handmoving, hand_object, inhand, hand2hand, intouch)
+
+
+def scene_from_tracks(tracks) -> Scene:  # noqa: ANN001 - ingest.formats.Tracks (kept import-light)
+    """The arrays of a validated ``tracks/1`` document, in document order."""
+    a = tracks.arrays
+    hand_ids = list(tracks.hands)
+    object_ids = list(tracks.objects)
+    return Scene(
+        time=a.time,
+        hand_ids=hand_ids,
+        hand_agents=[tracks.hands[h].agent for h in hand_ids],
+        hand_points=[a.hands[h] for h in hand_ids],
+        object_ids=object_ids,
+        object_roles=[tracks.objects[o].role for o in object_ids],
+        object_shapes=[tracks.objects[o].shape for o in object_ids],
+        object_geoms=[np.asarray(a.objects[o], dtype=float) for o in object_ids],
+    )
