@@ -1,0 +1,151 @@
+"""The app factory: ``create_app(settings) -> FastAPI``.
+
+Routes are thin (``app/routes``) over the services (``app/services``); the store, the array store,
+the job queue and the worker pool are opened here and live on ``app.state``.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import tempfile
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import FastAPI, HTTPException, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.middleware.cors import CORSMiddleware
+
+from app.cache import ResponseCache
+from app.errors import error_response
+from app.observability import Metrics, ObservabilityMiddleware, configure_logging
+from app.settings import Settings
+from app.sparql.guards import QueryGuard
+from ontology.store import Store, StoreError, open_store
+
+log = logging.getLogger("taskkb.app")
+
+DESCRIPTION = """Task knowledge learned from human-human demonstrations of assembling an IKEA LACK table
+(You, Ji, Yang, Liu): action primitives, cooperative pairs, task graphs and task models, for robot
+planners (the canned endpoints) and researchers (SPARQL 1.1 Protocol, Graph Store Protocol).
+
+Writes (uploads, deletes, SPARQL Update, Graph Store writes) need `Authorization: Bearer <token>`
+when the server has a token. `/sparql` without `default-graph-uri` queries the union of all graphs."""
+
+TAGS = [
+    {"name": "planner", "description": "what a robot planner asks (paper section IV.C-D)"},
+    {"name": "tasks", "description": "learned task graphs and task models"},
+    {"name": "demonstrations", "description": "upload, inspect and delete demonstrations"},
+    {"name": "sparql", "description": "SPARQL 1.1 Protocol for researchers"},
+    {"name": "graph store", "description": "SPARQL 1.1 Graph Store HTTP Protocol"},
+    {"name": "operations", "description": "health and metrics"},
+]
+
+
+def _open_ingest(app: FastAPI, settings: Settings, store: Store) -> None:
+    """Array store, job queue, ingestor and worker pool; absent pieces leave their state None."""
+    state = app.state
+    state.arrays = state.jobs = state.workers = state.ingestor = None
+    data = settings.data_dir or tempfile.mkdtemp(prefix="taskkb-")  # a throwaway server still queues jobs
+    try:
+        from ontology.arrays import ArrayStore
+
+        state.arrays = ArrayStore(os.path.join(data, "arrays"))
+    except (ImportError, TypeError) as exc:
+        log.warning("no array store", extra={"fields": {"why": str(exc)}})
+    try:
+        from ingest.jobs import JobQueue
+        from ingest.pipeline import Ingestor
+        from ingest.worker import WorkerPool
+    except ImportError as exc:
+        log.warning("ingest is not available", extra={"fields": {"why": str(exc)}})
+        return
+    state.ingestor = Ingestor(store, state.arrays)
+    state.jobs = JobQueue(os.path.join(data, "jobs.sqlite"))
+    if settings.worker_processes > 0:
+        state.workers = WorkerPool(state.jobs, state.ingestor, processes=settings.worker_processes)
+
+
+def _jobs_version(app: FastAPI) -> Any:
+    jobs = app.state.jobs
+    if jobs is None:
+        return 0
+    counts = dict(jobs.counts())
+    return tuple(sorted((str(k), int(v)) for k, v in counts.items() if str(k) not in ("queued", "running")))
+
+
+def create_app(settings: Settings | None = None, store: Store | None = None) -> FastAPI:
+    """The taskkb web app over ``store`` (opened from ``settings`` when not given)."""
+    settings = settings or Settings.from_env()
+    configure_logging()
+    owns_store = store is None
+    if store is None:
+        store = open_store(settings.store, settings.data_dir)
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        if app.state.workers is not None:
+            app.state.workers.start()
+        if settings.load_bundled:
+            from app.commands.serve import load_bundled
+
+            load_bundled(app)
+        yield
+        if app.state.workers is not None:
+            app.state.workers.stop()
+        app.state.guard.shutdown()
+        if owns_store:
+            store.close()
+
+    app = FastAPI(title="taskkb", version="0.1.0", description=DESCRIPTION, openapi_tags=TAGS, lifespan=lifespan)
+    app.state.settings = settings
+    app.state.store = store
+    app.state.metrics = Metrics()
+    app.state.guard = QueryGuard(settings.sparql_workers, settings.sparql_timeout, settings.sparql_max_rows)
+    _open_ingest(app, settings, store)
+    app.state.cache = ResponseCache(lambda: _jobs_version(app))
+
+    @app.exception_handler(HTTPException)
+    async def http_error(request: Request, exc: HTTPException):
+        detail = exc.detail if isinstance(exc.detail, str) else str(exc.detail)
+        return error_response(request, exc.status_code, detail, headers=getattr(exc, "headers", None))
+
+    @app.exception_handler(RequestValidationError)
+    async def validation_error(request: Request, exc: RequestValidationError):
+        first = exc.errors()[0] if exc.errors() else {}
+        where = ".".join(str(p) for p in first.get("loc", ()))
+        reason = first.get("msg", "invalid")
+        return error_response(request, 422, f"{where}: {reason}", where=where, reason=reason)
+
+    @app.exception_handler(StoreError)
+    async def store_error(request: Request, exc: StoreError):
+        return error_response(request, 503, f"the store did not answer: {exc}")
+
+    @app.exception_handler(Exception)
+    async def unexpected(request: Request, exc: Exception):
+        log.exception("unhandled error", extra={"fields": {"path": request.url.path}})
+        return error_response(request, 500, f"internal error ({type(exc).__name__}); see the server log")
+
+    from app.routes import graph_store, health, sparql
+
+    for module in _planner_routes():
+        app.include_router(module.router)
+    app.include_router(sparql.router)
+    app.include_router(graph_store.router)
+    app.include_router(health.router)
+    if settings.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"],
+                           allow_headers=["*"], expose_headers=["X-Request-ID", "Location"])
+    app.add_middleware(ObservabilityMiddleware, metrics=app.state.metrics, max_body=settings.max_body_bytes,
+                       log_requests=settings.log_requests)
+    return app
+
+
+def _planner_routes() -> list[Any]:
+    try:
+        from app.routes import demonstrations, planner, tasks
+    except ImportError as exc:  # the services are being written in parallel
+        log.warning("planner routes unavailable", extra={"fields": {"why": str(exc)}})
+        return []
+    return [planner, tasks, demonstrations]

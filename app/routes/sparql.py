@@ -1,0 +1,156 @@
+"""``/sparql`` (SPARQL 1.1 Protocol queries, and updates by POST) and ``/sparql/update``.
+
+Thin: the protocol parser, the guard and the serialisers live in ``app/sparql``.
+"""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request, Response
+from fastapi.concurrency import run_in_threadpool
+
+from app.auth import require_token
+from app.errors import error_response, responses
+from app.sparql.evaluate import evaluate
+from app.sparql.guards import Busy, QueryTimeout, QueryTooLarge
+from app.sparql.protocol import Operation, ProtocolError, parse_request
+from app.sparql.using import apply_using
+from ontology.backends.oxigraph import OxigraphStore
+from ontology.store import QuerySyntaxError, StoreError
+
+router = APIRouter(tags=["sparql"])
+
+_DATASET_PARAMS = [
+    {"name": "default-graph-uri", "in": "query", "required": False, "style": "form", "explode": True,
+     "schema": {"type": "array", "items": {"type": "string", "format": "uri"}},
+     "description": "a graph of the default graph (repeatable); with none, the default graph is the union of all graphs"},
+    {"name": "named-graph-uri", "in": "query", "required": False, "style": "form", "explode": True,
+     "schema": {"type": "array", "items": {"type": "string", "format": "uri"}},
+     "description": "a graph GRAPH may range over (repeatable)"},
+    {"name": "format", "in": "query", "required": False, "schema": {"type": "string", "example": "json"},
+     "description": "result format overriding Accept: json, xml, csv, tsv, turtle, ntriples, rdfxml, jsonld"},
+]
+_EXAMPLE = "PREFIX tkb: <https://taskkb.org/ont/taskkb#>\nSELECT ?name WHERE { ?p a tkb:AssistiveAction ; tkb:name ?name } LIMIT 10"
+_RESULTS = {
+    200: {"description": "the result, in the negotiated format",
+          "content": {"application/sparql-results+json": {"example": {
+              "head": {"vars": ["name"]}, "results": {"bindings": [{"name": {"type": "literal", "value": "hold_table_top"}}]}}},
+              "application/sparql-results+xml": {}, "text/csv": {}, "text/tab-separated-values": {},
+              "text/turtle": {}, "application/n-triples": {}, "application/rdf+xml": {}, "application/ld+json": {}}},
+    **responses(400, 401, 413, 415, 503),
+}
+_GET_DOC = {"parameters": [{"name": "query", "in": "query", "required": True, "schema": {"type": "string", "example": _EXAMPLE},
+                            "description": "the SPARQL 1.1 query"}, *_DATASET_PARAMS]}
+_POST_DOC = {
+    "parameters": _DATASET_PARAMS,
+    "requestBody": {"required": True, "content": {
+        "application/x-www-form-urlencoded": {"schema": {"type": "object", "properties": {
+            "query": {"type": "string", "example": _EXAMPLE}, "update": {"type": "string"}}}},
+        "application/sparql-query": {"schema": {"type": "string", "example": _EXAMPLE}},
+    }},
+}
+_UPDATE_DOC = {
+    "parameters": [
+        {"name": "using-graph-uri", "in": "query", "required": False, "style": "form", "explode": True,
+         "schema": {"type": "array", "items": {"type": "string", "format": "uri"}}},
+        {"name": "using-named-graph-uri", "in": "query", "required": False, "style": "form", "explode": True,
+         "schema": {"type": "array", "items": {"type": "string", "format": "uri"}}}],
+    "requestBody": {"required": True, "content": {
+        "application/sparql-update": {"schema": {"type": "string",
+                                                 "example": "INSERT DATA { GRAPH <https://example.org/g> { <https://example.org/s> <https://example.org/p> 1 } }"}},
+        "application/x-www-form-urlencoded": {"schema": {"type": "object", "required": ["update"],
+                                                         "properties": {"update": {"type": "string"}}}}}},
+}
+
+
+def _base_iri(request: Request) -> str:
+    return str(request.url.replace(query=""))
+
+
+async def _dispatch(request: Request, allow_update: bool, only_update: bool = False) -> Response:
+    body = await request.body() if request.method == "POST" else b""
+    try:
+        op = parse_request(request.method, request.query_params.multi_items(), request.headers.get("content-type"),
+                           body, allow_update=allow_update)
+        if only_update and op.kind != "update":
+            raise ProtocolError(415, "this endpoint takes SPARQL Update: application/sparql-update or a form `update=`")
+    except ProtocolError as exc:
+        return error_response(request, exc.status, str(exc))
+    if op.kind == "update":
+        return await _update(request, op)
+    return await _query(request, op)
+
+
+async def _query(request: Request, op: Operation) -> Response:
+    state = request.app.state
+    accept = request.headers.get("accept")
+    fmt = op.params.get("format", op.params.get("output", [None]))[0]
+    base = _base_iri(request)
+    try:
+        body, mime = await state.guard.run(lambda d: evaluate(state.store, op, d, accept, fmt, base))
+    except QuerySyntaxError as exc:
+        return error_response(request, 400, f"malformed query: {exc}")
+    except (QueryTimeout, Busy) as exc:
+        return error_response(request, 503, str(exc), headers={"Retry-After": "5"})
+    except QueryTooLarge as exc:
+        return error_response(request, 413, str(exc))
+    except StoreError as exc:
+        return error_response(request, 503, f"the store did not answer: {exc}")
+    return Response(body, media_type=mime, headers={"Vary": "Accept"})
+
+
+async def _update(request: Request, op: Operation) -> Response:
+    try:
+        require_token(request)
+    except Exception as exc:  # the HTTPException from require_token, as our error shape
+        return error_response(request, 401, getattr(exc, "detail", "unauthorised"),
+                              headers={"WWW-Authenticate": 'Bearer realm="taskkb"'})
+    state = request.app.state
+    try:
+        text = apply_using(op.text, op.default_graphs, op.named_graphs)
+    except ProtocolError as exc:
+        return error_response(request, exc.status, str(exc))
+    store = state.store
+    base = _base_iri(request)
+
+    def run() -> None:
+        if isinstance(store, OxigraphStore):
+            try:
+                store.native.update(text, base_iri=base)
+            except SyntaxError as exc:
+                raise QuerySyntaxError(str(exc)) from exc
+            except OSError as exc:
+                raise StoreError(str(exc)) from exc
+        else:
+            store.update(text)
+
+    try:
+        await run_in_threadpool(run)
+    except QuerySyntaxError as exc:
+        return error_response(request, 400, f"malformed update: {exc}")
+    except StoreError as exc:
+        return error_response(request, 503, f"the store did not apply the update: {exc}")
+    finally:
+        state.cache.invalidate()
+    return Response(status_code=204)
+
+
+@router.get("/sparql", summary="SPARQL 1.1 query (GET)", openapi_extra=_GET_DOC, responses=_RESULTS)
+async def sparql_get(request: Request) -> Response:
+    """A SPARQL query in `query=`. Without `default-graph-uri`, the default graph is the union of all graphs."""
+    return await _dispatch(request, allow_update=False)
+
+
+@router.post("/sparql", summary="SPARQL 1.1 query (POST form or direct), or an update", openapi_extra=_POST_DOC,
+             responses=_RESULTS)
+async def sparql_post(request: Request) -> Response:
+    """Form-encoded `query=` (or `update=`, token required), or a direct `application/sparql-query` body
+    (or `application/sparql-update`, token required)."""
+    return await _dispatch(request, allow_update=True)
+
+
+@router.post("/sparql/update", summary="SPARQL 1.1 Update (token required)", status_code=204,
+             openapi_extra=_UPDATE_DOC, responses={204: {"description": "applied"}, **responses(400, 401, 415, 503)})
+async def sparql_update(request: Request) -> Response:
+    """SPARQL Update, applied in one transaction; needs `Authorization: Bearer <token>` when the server has one.
+    Edits here bypass the ingest pipeline: task models are not recomputed."""
+    return await _dispatch(request, allow_update=True, only_update=True)

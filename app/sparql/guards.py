@@ -1,0 +1,85 @@
+"""Guards for researcher SPARQL: a bounded worker pool, a per-query deadline and a result-size cap.
+
+pyoxigraph cannot cancel a running query, but it releases the GIL while evaluating and yields
+solutions lazily. So a query runs in one of ``workers`` threads (the event loop and the planner
+endpoints stay free); the HTTP answer is 503 once the deadline passes, and the thread itself stops
+at the next solution after the deadline. A query that computes for long before its first solution
+(ORDER BY, aggregates) keeps its thread until it finishes; while every thread is taken, new queries
+answer 503 at once instead of queueing without bound.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import TypeVar
+
+T = TypeVar("T")
+
+
+class QueryTimeout(RuntimeError):
+    """The query passed its deadline (503)."""
+
+
+class QueryTooLarge(RuntimeError):
+    """The result passed the row/triple cap (413)."""
+
+
+class Busy(RuntimeError):
+    """Every researcher-query worker is taken (503)."""
+
+
+@dataclass
+class Deadline:
+    at: float
+    max_rows: int
+
+    def check(self, rows: int) -> None:
+        if rows > self.max_rows:
+            raise QueryTooLarge(f"the result has more than {self.max_rows} rows/triples: add a LIMIT or narrow the query")
+        if time.monotonic() > self.at:
+            raise QueryTimeout("the query ran past its deadline")
+
+
+class QueryGuard:
+    """Runs blocking query functions off the event loop under a deadline."""
+
+    def __init__(self, workers: int, timeout: float, max_rows: int):
+        self.workers = workers
+        self.timeout = timeout
+        self.max_rows = max_rows
+        self._pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="sparql")
+        # queries admitted = running + waiting; beyond 2x workers the server says busy
+        self._slots = threading.BoundedSemaphore(2 * workers)
+        self.timeouts = 0
+        self.rejected = 0
+
+    def deadline(self) -> Deadline:
+        return Deadline(time.monotonic() + self.timeout, self.max_rows)
+
+    async def run(self, fn: Callable[[Deadline], T]) -> T:
+        """``fn(deadline)`` in a worker; raises QueryTimeout / QueryTooLarge / Busy or fn's own errors."""
+        if not self._slots.acquire(blocking=False):
+            self.rejected += 1
+            raise Busy(f"all {self.workers} SPARQL workers are busy with long queries: retry later")
+        deadline = self.deadline()
+
+        def job() -> T:
+            try:
+                return fn(deadline)
+            finally:
+                self._slots.release()
+
+        fut = asyncio.get_running_loop().run_in_executor(self._pool, job)
+        try:
+            return await asyncio.wait_for(asyncio.shield(fut), self.timeout)
+        except TimeoutError:
+            self.timeouts += 1
+            raise QueryTimeout(f"the query took longer than {self.timeout:g} s: add a LIMIT or narrow the query") from None
+
+    def shutdown(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
