@@ -95,7 +95,7 @@ def decompose(order: np.ndarray, nodes: list[str]) -> Tree:
         parts = _components(inc)
         if len(parts) > 1:
             # Series blocks: every element of an earlier block precedes every element of a later one.
-            parts.sort(key=lambda p: int(sub[:, p].sum()))
+            parts.sort(key=lambda p: int(sub[:, p].sum(axis=0).min()))
             return {"type": "sequential", "children": [rec(idx[p]) for p in parts]}
         mods = maximal_modules(sub)
         reps = np.array([int(m[0]) for m in mods])
