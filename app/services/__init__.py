@@ -1,0 +1,1 @@
+"""Read-side services the HTTP routes call."""

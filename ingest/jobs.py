@@ -1,0 +1,248 @@
+"""Durable ingest jobs: an upload is validated, then recorded in SQLite before it is acknowledged.
+
+The queue is one SQLite file (WAL, ``synchronous=FULL``: every commit is fsync'd before
+:meth:`JobQueue.submit` returns), so an accepted job survives a crash of the service. Tables:
+
+- ``jobs``: one row per accepted upload, states ``queued`` -> ``running`` -> ``done`` | ``failed``,
+  taken in submission order (``seq``); ``completions`` counts transitions to done (the kill test
+  checks it is 1) and ``attempts`` how often a worker took the job;
+- ``payloads``: the upload bytes of jobs not yet done (dropped on completion);
+- ``demos``: demo id -> content hash of every demonstration a job has put into the store, so a
+  second upload of the same content is answered with the done job, and different content under the
+  same id is a :class:`Conflict` unless ``replace`` is asked for.
+"""
+
+from __future__ import annotations
+
+import os
+import sqlite3
+import threading
+import time
+import uuid
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from ingest.formats import DEFAULT_MAX_BYTES, content_hash, parse_bytes
+
+JobState = Literal["queued", "running", "done", "failed"]
+STATES: tuple[str, ...] = ("queued", "running", "done", "failed")
+
+
+class Conflict(Exception):
+    """The demo id exists with different content and replace was not asked for (HTTP 409)."""
+
+    def __init__(self, demo_id: str, existing_hash: str, new_hash: str):
+        self.demo_id = demo_id
+        self.existing_hash = existing_hash
+        self.new_hash = new_hash
+        super().__init__(f"demonstration {demo_id!r} exists with different content; ask for replace to overwrite it")
+
+
+class Job(BaseModel):
+    """One ingest job, as the API reports it."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{
+        "job": "9f1c2e0a4b7d4e21a3c5d6e7f8091a2b", "demo_id": "lack-example-101-00", "task": "ikea_lack",
+        "state": "done", "error": None, "created": 1718000000.0, "updated": 1718000001.5,
+        "content_hash": "3b4f...", "replace": False,
+    }]})
+
+    job: str = Field(description="job id")
+    demo_id: str
+    task: str
+    state: JobState
+    error: str | None = Field(None, description="why the job failed")
+    created: float = Field(description="unix time the job was accepted")
+    updated: float = Field(description="unix time of the last state change")
+    content_hash: str = Field(description="sha256 of the canonical JSON of the upload")
+    replace: bool = False
+    attempts: int = Field(0, description="how often a worker took the job")
+    completions: int = Field(0, description="transitions to done (1 for a done job)")
+
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS jobs (
+  seq INTEGER PRIMARY KEY AUTOINCREMENT,
+  job TEXT UNIQUE NOT NULL,
+  demo_id TEXT NOT NULL,
+  task TEXT NOT NULL,
+  content_hash TEXT NOT NULL,
+  filename TEXT NOT NULL DEFAULT '',
+  replace INTEGER NOT NULL DEFAULT 0,
+  state TEXT NOT NULL,
+  error TEXT,
+  created REAL NOT NULL,
+  updated REAL NOT NULL,
+  attempts INTEGER NOT NULL DEFAULT 0,
+  completions INTEGER NOT NULL DEFAULT 0
+);
+CREATE INDEX IF NOT EXISTS jobs_state ON jobs(state, seq);
+CREATE INDEX IF NOT EXISTS jobs_demo ON jobs(demo_id, seq);
+CREATE TABLE IF NOT EXISTS payloads (job TEXT PRIMARY KEY, data BLOB NOT NULL);
+CREATE TABLE IF NOT EXISTS demos (demo_id TEXT PRIMARY KEY, content_hash TEXT NOT NULL, job TEXT NOT NULL);
+"""
+
+_COLS = "job, demo_id, task, state, error, created, updated, content_hash, replace, attempts, completions"
+
+
+class JobQueue:
+    """The durable job table. Thread-safe; several processes may open the same file."""
+
+    def __init__(self, db_path: str):
+        self.path = db_path
+        os.makedirs(os.path.dirname(os.path.abspath(db_path)), exist_ok=True)
+        self._lock = threading.RLock()
+        self._db = sqlite3.connect(db_path, timeout=30.0, isolation_level=None, check_same_thread=False)
+        self._db.execute("PRAGMA journal_mode=WAL")
+        self._db.execute("PRAGMA synchronous=FULL")
+        self._db.execute("PRAGMA busy_timeout=30000")
+        with self._lock:
+            self._db.executescript(_SCHEMA)
+
+    # -- helpers ----------------------------------------------------------------------------
+
+    def _tx(self, fn):  # one IMMEDIATE transaction: a writer at a time, committed (fsync'd) on return
+        with self._lock:
+            self._db.execute("BEGIN IMMEDIATE")
+            try:
+                out = fn(self._db)
+            except BaseException:
+                self._db.execute("ROLLBACK")
+                raise
+            self._db.execute("COMMIT")
+            return out
+
+    @staticmethod
+    def _job(row: tuple | None) -> Job | None:
+        if row is None:
+            return None
+        return Job(**dict(zip([c.strip() for c in _COLS.split(",")], row, strict=True)))
+
+    # -- the API ----------------------------------------------------------------------------
+
+    def submit(self, payload: bytes, filename: str = "", replace: bool = False,
+               max_bytes: int = DEFAULT_MAX_BYTES) -> Job:
+        """Validate an upload and record it as a queued job (durable when this returns).
+
+        Raises ``ingest.formats.FormatError`` for bad input (nothing recorded) and :class:`Conflict`
+        when the demo id is taken by different content and ``replace`` is false. Identical content
+        returns the job that already holds it (done, or still queued/running).
+        """
+        doc = parse_bytes(payload, filename=filename, max_bytes=max_bytes)
+        digest = content_hash(doc)
+        now = time.time()
+
+        def tx(db: sqlite3.Connection) -> Job:
+            current = self._current(db, doc.demo_id)
+            if current is not None:
+                job_id, existing = current
+                if existing == digest:
+                    found = self._job(db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", (job_id,)).fetchone())
+                    assert found is not None
+                    return found
+                if not replace:
+                    raise Conflict(doc.demo_id, existing, digest)
+            job_id = uuid.uuid4().hex
+            db.execute(
+                "INSERT INTO jobs (job, demo_id, task, content_hash, filename, replace, state, created, updated)"
+                " VALUES (?, ?, ?, ?, ?, ?, 'queued', ?, ?)",
+                (job_id, doc.demo_id, doc.task, digest, filename, int(replace), now, now),
+            )
+            db.execute("INSERT INTO payloads (job, data) VALUES (?, ?)", (job_id, sqlite3.Binary(payload)))
+            found = self._job(db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", (job_id,)).fetchone())
+            assert found is not None
+            return found
+
+        return self._tx(tx)
+
+    @staticmethod
+    def _current(db: sqlite3.Connection, demo_id: str) -> tuple[str, str] | None:
+        """(job, hash) of what the demo id will hold once the queue drains: the latest pending job, else the store's."""
+        row = db.execute(
+            "SELECT job, content_hash FROM jobs WHERE demo_id=? AND state IN ('queued','running')"
+            " ORDER BY seq DESC LIMIT 1", (demo_id,),
+        ).fetchone()
+        if row is None:
+            row = db.execute("SELECT job, content_hash FROM demos WHERE demo_id=?", (demo_id,)).fetchone()
+        return (row[0], row[1]) if row else None
+
+    def get(self, job_id: str) -> Job | None:
+        with self._lock:
+            return self._job(self._db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", (job_id,)).fetchone())
+
+    def list(self, state: str | None = None, limit: int = 100) -> list[Job]:
+        with self._lock:
+            if state is None:
+                rows = self._db.execute(f"SELECT {_COLS} FROM jobs ORDER BY seq LIMIT ?", (limit,)).fetchall()
+            else:
+                rows = self._db.execute(f"SELECT {_COLS} FROM jobs WHERE state=? ORDER BY seq LIMIT ?",
+                                        (state, limit)).fetchall()
+        return [j for j in map(self._job, rows) if j is not None]
+
+    def depth(self) -> int:
+        """Jobs not finished yet (queued or running)."""
+        with self._lock:
+            return int(self._db.execute("SELECT COUNT(*) FROM jobs WHERE state IN ('queued','running')").fetchone()[0])
+
+    def counts(self) -> dict[str, int]:
+        with self._lock:
+            rows = dict(self._db.execute("SELECT state, COUNT(*) FROM jobs GROUP BY state").fetchall())
+        return {s: int(rows.get(s, 0)) for s in STATES}
+
+    # -- the worker's side ------------------------------------------------------------------
+
+    def claim(self) -> tuple[Job, bytes, str] | None:
+        """Take the oldest queued job: mark it running and return it with its payload and file name."""
+
+        def tx(db: sqlite3.Connection) -> tuple[Job, bytes, str] | None:
+            row = db.execute("SELECT job FROM jobs WHERE state='queued' ORDER BY seq LIMIT 1").fetchone()
+            if row is None:
+                return None
+            db.execute("UPDATE jobs SET state='running', attempts=attempts+1, updated=? WHERE job=?",
+                       (time.time(), row[0]))
+            job = self._job(db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", row).fetchone())
+            data = db.execute("SELECT data FROM payloads WHERE job=?", row).fetchone()
+            name = db.execute("SELECT filename FROM jobs WHERE job=?", row).fetchone()[0]
+            assert job is not None and data is not None
+            return job, bytes(data[0]), name
+
+        return self._tx(tx)
+
+    def complete(self, job_id: str) -> bool:
+        """Mark a running job done and record its demonstration; False if it was not running."""
+
+        def tx(db: sqlite3.Connection) -> bool:
+            cur = db.execute(
+                "UPDATE jobs SET state='done', error=NULL, completions=completions+1, updated=?"
+                " WHERE job=? AND state='running'", (time.time(), job_id))
+            if cur.rowcount != 1:
+                return False
+            demo_id, digest = db.execute("SELECT demo_id, content_hash FROM jobs WHERE job=?", (job_id,)).fetchone()
+            db.execute("INSERT OR REPLACE INTO demos (demo_id, content_hash, job) VALUES (?, ?, ?)",
+                       (demo_id, digest, job_id))
+            db.execute("DELETE FROM payloads WHERE job=?", (job_id,))
+            return True
+
+        return self._tx(tx)
+
+    def fail(self, job_id: str, error: str) -> None:
+        def tx(db: sqlite3.Connection) -> None:
+            db.execute("UPDATE jobs SET state='failed', error=?, updated=? WHERE job=? AND state='running'",
+                       (error, time.time(), job_id))
+            db.execute("DELETE FROM payloads WHERE job=?", (job_id,))
+
+        self._tx(tx)
+
+    def requeue_running(self) -> int:
+        """Put jobs a crashed worker left ``running`` back in the queue (their order is kept)."""
+        return int(self._tx(lambda db: db.execute(
+            "UPDATE jobs SET state='queued', updated=? WHERE state='running'", (time.time(),)).rowcount))
+
+    def forget(self, demo_id: str) -> None:
+        """The demonstration was deleted: an upload of it is new again."""
+        self._tx(lambda db: db.execute("DELETE FROM demos WHERE demo_id=?", (demo_id,)))
+
+    def close(self) -> None:
+        with self._lock:
+            self._db.close()

@@ -1,0 +1,244 @@
+"""Ingest or delete one demonstration end to end (paper sections III.B and III.C).
+
+``prepare`` (CPU-heavy, runs in a worker process): validate, segment tracks (``ingest.segmentation``),
+extract the per-occurrence wrist paths in object frames. ``Ingestor.ingest_prepared`` (the single
+writer): put the raw paths in the array store, recompute the task's skill library and task model
+from every demonstration of the task, and write the demonstration graph and the task graph in ONE
+``store.put_graphs`` call, so the store holds the old state or the new one, never half.
+
+Idempotent: a demonstration whose content hash is already in the store is not written again, which
+is what makes re-running a job after a crash harmless. Everything needed to recompute a task lives
+in the store: each demonstration graph keeps its segments (``tkb:segmentsJson``) and the array store
+its occurrences' raw wrist paths (``demo/<id>/<occurrence>``).
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, field
+
+import numpy as np
+from ontology.arrays import ArrayStore
+
+from ingest.formats import DEFAULT_MAX_BYTES, Segments, Tracks, content_hash, parse_bytes
+from ingest.jobs import Conflict
+from ingest.knowledge import demo_array_key, demo_triples, primitive_array_key, task_triples
+from ingest.occurrences import extract_occurrences
+from ingest.pairs import DEFAULT_TOL, find_pairs
+from ingest.semantic import DemoFacts, SkillLibrary, skill_library
+from ingest.taskgraph import learn
+from ingest.trajectories import N_SAMPLES, RawTrajectory, occurrence_trajectories, resample
+from ontology.store import Store
+from ontology.vocab import demo_graph, task_graph
+from queries import loader
+
+
+@dataclass
+class IngestResult:
+    demo_id: str
+    task: str
+    created: bool  # False when the identical demonstration was already in the store
+
+
+@dataclass
+class Prepared:
+    """A validated demonstration ready to be written (picklable: crosses the process pool)."""
+
+    segments: Segments
+    source_format: str
+    content_hash: str
+    trajectories: dict[str, RawTrajectory] = field(default_factory=dict)
+    rate: float | None = None
+
+    @property
+    def demo_id(self) -> str:
+        return self.segments.demo_id
+
+    @property
+    def task(self) -> str:
+        return self.segments.task
+
+
+def prepare(doc: Tracks | Segments) -> Prepared:
+    """Segments (segmented from tracks if need be) and raw occurrence trajectories. O(frames)."""
+    digest = content_hash(doc)
+    if isinstance(doc, Segments):
+        return Prepared(doc, "segments/1", digest)
+    from ingest.segmentation import segment  # the parser's step: only tracks need it
+
+    segs = segment(doc)
+    return Prepared(segs, "tracks/1", digest, occurrence_trajectories(doc, extract_occurrences(segs)), doc.fps)
+
+
+def prepare_bytes(payload: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BYTES) -> Prepared:
+    """``prepare`` of raw upload bytes (the process-pool entry point)."""
+    return prepare(parse_bytes(payload, filename=filename, max_bytes=max_bytes))
+
+
+def demo_facts(segments: Segments, raw: dict[str, tuple[np.ndarray, np.ndarray]], tol: float = DEFAULT_TOL) -> DemoFacts:
+    """One demonstration's occurrences, pairs and resampled paths (``raw``: occurrence id -> (t, xyz))."""
+    occs = extract_occurrences(segments)
+    paths = {}
+    for oid, (t, xyz) in raw.items():
+        r = resample(t, xyz, N_SAMPLES)
+        if r is not None:
+            paths[oid] = r
+    return DemoFacts(segments.demo_id, segments.task, occs, find_pairs(occs, tol=tol),
+                     segments.object_catalogue(), paths)
+
+
+@dataclass
+class _Cached:
+    hash: str
+    segments: Segments
+    facts: DemoFacts
+
+
+class Ingestor:
+    """The single writer of demonstrations into the store and array store."""
+
+    def __init__(self, store: Store, arrays: ArrayStore, *, tol: float = DEFAULT_TOL, min_support: float = 1.0):
+        self.store = store
+        self.arrays = arrays
+        self.tol = tol
+        self.min_support = min_support
+        self._cache: dict[str, _Cached] = {}
+        self._lock = threading.RLock()
+
+    # -- reads of the store ----------------------------------------------------------------
+
+    def record(self, demo_id: str) -> dict[str, str] | None:
+        """``{"hash", "task", "format"}`` of a stored demonstration, or None."""
+        rows = loader.run(self.store, "demo_record", demo_id=demo_id).rows
+        if not rows:
+            return None
+        r = rows[0]
+        return {"hash": str(r["hash"]), "task": str(r["task"]), "format": str(r["format"])}
+
+    def _task_facts(self, task: str, exclude: str | None = None) -> list[_Cached]:
+        out = []
+        for r in loader.run(self.store, "task_demos", task=task).rows:
+            did, digest = str(r["demo_id"]), str(r["hash"])
+            if did == exclude:
+                continue
+            c = self._cache.get(did)
+            if c is None or c.hash != digest:
+                segs = Segments.model_validate_json(str(r["segments"]))
+                raw = {}
+                for key in self.arrays.keys(f"demo/{did}/"):
+                    arr, _meta = self.arrays.get(key)
+                    raw[key.rsplit("/", 1)[1]] = (arr[:, 0], arr[:, 1:4])
+                c = self._cache[did] = _Cached(digest, segs, demo_facts(segs, raw, self.tol))
+            out.append(c)
+        return out
+
+    # -- building ---------------------------------------------------------------------------
+
+    def _library(self, task: str, demos: list[_Cached]) -> tuple[SkillLibrary, dict]:
+        demos = sorted(demos, key=lambda c: c.segments.demo_id)
+        lib = skill_library(task, [c.facts for c in demos])
+        model = learn([c.segments for c in demos], min_support=self.min_support).to_json()
+        return lib, model
+
+    def _task_arrays(self, lib: SkillLibrary) -> set[str]:
+        keys = set()
+        for p in lib.primitives.values():
+            if p.mean_path is not None and p.std_path is not None:
+                key = primitive_array_key(lib.task, p.name)
+                self.arrays.put(key, np.stack([p.mean_path, p.std_path]),
+                                {"primitive": p.name, "task": lib.task, "samples": N_SAMPLES, "occurrences": p.paths,
+                                 "layout": "[mean, std] x samples x (x, y, z)", "frame": p.object})
+                keys.add(key)
+        return keys
+
+    def _drop_stale(self, task: str, keep: set[str]) -> None:
+        # Keys end in "/trajectory": deleting "task/t/<name>/" cannot touch another primitive's.
+        for key in self.arrays.keys(f"task/{task}/"):
+            if key not in keep:
+                self.arrays.delete_prefix(key.rsplit("/", 1)[0] + "/")
+
+    # -- writes -----------------------------------------------------------------------------
+
+    def ingest(self, doc: Tracks | Segments, replace: bool = False) -> IngestResult:
+        """Validate-and-write one demonstration (see :meth:`ingest_prepared`)."""
+        return self.ingest_prepared(prepare(doc), replace=replace)
+
+    def ingest_prepared(self, p: Prepared, replace: bool = False) -> IngestResult:
+        """Write a prepared demonstration and recompute its task.
+
+        Same content already stored -> nothing written, ``created`` False. Same id with different
+        content -> :class:`ingest.jobs.Conflict` unless ``replace``.
+        """
+        with self._lock:
+            did, task = p.demo_id, p.task
+            old = self.record(did)
+            if old is not None and old["hash"] == p.content_hash:
+                return IngestResult(did, task, created=False)
+            if old is not None and not replace:
+                raise Conflict(did, old["hash"], p.content_hash)
+            self.arrays.delete_prefix(f"demo/{did}/")
+            for oid, tr in p.trajectories.items():
+                self.arrays.put(demo_array_key(did, oid), tr.as_array(),
+                                {"demo_id": did, "occurrence": oid, "hand": tr.hand, "frame": tr.object,
+                                 "keypoint": "wrist", "layout": "frames x (t, x, y, z)", "rate": p.rate})
+            raw = {oid: (tr.t, tr.xyz) for oid, tr in p.trajectories.items()}
+            mine = _Cached(p.content_hash, p.segments, demo_facts(p.segments, raw, self.tol))
+            demos = self._task_facts(task, exclude=did) + [mine]
+            lib, model = self._library(task, demos)
+            keep = self._task_arrays(lib)
+            occs = mine.facts.occurrences
+            graphs = {
+                demo_graph(did): demo_triples(p.segments, p.source_format, p.content_hash, occs, mine.facts.pairs,
+                                              p.trajectories, p.rate),
+                task_graph(task): task_triples(lib, model),
+            }
+            delete: list[str] = []
+            old_task = old["task"] if old is not None and old["task"] != task else None
+            if old_task is not None:  # a replace that moved the demonstration to another task
+                rest = self._task_facts(old_task, exclude=did)
+                if rest:
+                    old_lib, old_model = self._library(old_task, rest)
+                    old_keep = self._task_arrays(old_lib)
+                    graphs[task_graph(old_task)] = task_triples(old_lib, old_model)
+                else:
+                    old_keep = set()
+                    delete.append(task_graph(old_task))
+            self.store.put_graphs(graphs, delete=delete)
+            self._cache[did] = mine
+            self._drop_stale(task, keep)
+            if old_task is not None:
+                self._drop_stale(old_task, old_keep)
+            return IngestResult(did, task, created=True)
+
+    def delete(self, demo_id: str) -> bool:
+        """Remove a demonstration's graph and arrays and recompute its task; False if unknown."""
+        with self._lock:
+            old = self.record(demo_id)
+            if old is None:
+                return False
+            task = old["task"]
+            rest = self._task_facts(task, exclude=demo_id)
+            keep: set[str] = set()
+            if rest:
+                lib, model = self._library(task, rest)
+                keep = self._task_arrays(lib)
+                self.store.put_graphs({task_graph(task): task_triples(lib, model)}, delete=[demo_graph(demo_id)])
+            else:
+                self.store.put_graphs({}, delete=[demo_graph(demo_id), task_graph(task)])
+            self._cache.pop(demo_id, None)
+            self.arrays.delete_prefix(f"demo/{demo_id}/")
+            self._drop_stale(task, keep)
+            return True
+
+    def recompute_task(self, task: str) -> None:
+        """Rebuild a task's graph from its demonstrations in the store (drop it when there are none)."""
+        with self._lock:
+            demos = self._task_facts(task)
+            if not demos:
+                self.store.put_graphs({}, delete=[task_graph(task)])
+                self._drop_stale(task, set())
+                return
+            lib, model = self._library(task, demos)
+            keep = self._task_arrays(lib)
+            self.store.put_graphs({task_graph(task): task_triples(lib, model)})
+            self._drop_stale(task, keep)

@@ -1,0 +1,64 @@
+"""Load the canned SPARQL queries (``queries/<name>.rq``) and run them with bound parameters.
+
+Parameters are bound as rdflib terms (``store.query(text, bindings=...)``), never pasted into the
+query text. A bound variable must appear in the query's SELECT projection (pyoxigraph substitutes
+into the solutions), and a parameter the query does not mention is an error, so a typo cannot
+silently widen a query. Queries run over the union of the named graphs.
+"""
+
+from __future__ import annotations
+
+import functools
+import re
+from pathlib import Path
+
+from rdflib import Literal
+from rdflib.namespace import XSD
+from rdflib.term import Identifier
+
+from ontology.store import QueryResult, Store
+
+QUERY_DIR = Path(__file__).resolve().parent
+
+
+@functools.cache
+def load(name: str) -> str:
+    """The text of ``queries/<name>.rq``."""
+    if not re.fullmatch(r"[a-z0-9_]+", name):
+        raise KeyError(f"bad query name {name!r}")
+    path = QUERY_DIR / f"{name}.rq"
+    if not path.is_file():
+        raise KeyError(f"no query {name!r} in {QUERY_DIR}")
+    return path.read_text()
+
+
+def names() -> list[str]:
+    """Every canned query."""
+    return sorted(p.stem for p in QUERY_DIR.glob("*.rq"))
+
+
+def term(value: Identifier | str | int | float | bool) -> Identifier:
+    """A Python value as an rdflib term (str -> xsd:string, int -> xsd:integer, float -> xsd:double)."""
+    if isinstance(value, Identifier):
+        return value
+    if isinstance(value, bool):
+        return Literal(value, datatype=XSD.boolean)
+    if isinstance(value, int):
+        return Literal(value, datatype=XSD.integer)
+    if isinstance(value, float):
+        return Literal(value, datatype=XSD.double)
+    if isinstance(value, str):
+        return Literal(value, datatype=XSD.string)
+    raise TypeError(f"cannot bind {value!r}")
+
+
+def run(store: Store, name: str, **params: Identifier | str | int | float | None) -> QueryResult:
+    """Run ``queries/<name>.rq`` with ``params`` bound (None leaves a variable free)."""
+    text = load(name)
+    bindings = {}
+    for key, value in params.items():
+        if not re.search(rf"\?{re.escape(key)}\b", text):
+            raise KeyError(f"query {name!r} has no variable ?{key}")
+        if value is not None:
+            bindings[key] = term(value)
+    return store.query(text, bindings=bindings or None, union_default_graph=True)
