@@ -1,0 +1,183 @@
+"""HermiT reasoning over the taskkb TBox (+ alignment, + an ABox, + optionally full SOMA/DUL).
+
+Policy: the service never reasons per request. The TBox is classified once when it changes
+(``python -m ontology.reasoning --write``), the inferred class hierarchy is committed under
+``ontology/inferred/``, and :func:`tbox_graph` (TBox + alignment + inferred hierarchy) is what the
+service loads into ``data:tbox`` at start-up. SPARQL then finds e.g. every dul:Action with
+``?x a/rdfs:subClassOf* dul:Action`` without a reasoner.
+
+HermiT runs through owlready2 on the *whole world* (``sync_reasoner(world)``): passing a list of
+ontologies would leave imported ones out. Cost: TBox + alignment + a demonstration ABox, a few
+seconds (JVM start included); with full DUL + SOMA, minutes (docs/ontology.md has the timings).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rdflib import Graph, Literal, URIRef
+from rdflib.namespace import OWL, RDF, RDFS
+
+HERE = Path(__file__).resolve().parent
+TBOX_FILE = HERE / "taskkb.ttl"
+ALIGNMENT_FILE = HERE / "alignment.ttl"
+INFERRED_FILE = HERE / "inferred" / "hierarchy.ttl"
+INFERRED_IRI = URIRef("https://taskkb.org/ont/taskkb/inferred")
+_HASH_PREFIX = "tbox-sha256:"
+
+
+@dataclass
+class ReasoningResult:
+    """``inferred``: for every named class its named super-classes (transitive closure), and for every
+    named individual all its named types (asserted + inferred, transitively). Empty when inconsistent."""
+
+    consistent: bool
+    inferred: Graph = field(default_factory=Graph)
+    seconds: float = 0.0
+    message: str = ""
+
+
+def tbox_hash() -> str:
+    """sha256 over the TBox and alignment files, as stored in the committed inferred hierarchy."""
+    h = hashlib.sha256()
+    for f in (TBOX_FILE, ALIGNMENT_FILE):
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def tbox_sources() -> Graph:
+    """TBox + alignment (no inferences)."""
+    g = Graph()
+    g.parse(TBOX_FILE, format="turtle")
+    g.parse(ALIGNMENT_FILE, format="turtle")
+    return g
+
+
+def _named(entity: object) -> str | None:
+    iri = getattr(entity, "iri", None)
+    if not iri or iri == str(OWL.Thing):
+        return None
+    return iri
+
+
+def classify(abox: Graph | None = None, with_soma: Path | None = None, home: bool = False) -> ReasoningResult:
+    """Run HermiT on TBox + alignment (+ ``abox``) (+ DUL and SOMA from the directory ``with_soma``).
+
+    Returns consistency, the inferred hierarchy and inferred types, and the wall time in seconds.
+    """
+    import owlready2
+
+    t0 = time.perf_counter()
+    world = owlready2.World()
+    sources = tbox_sources()
+    if abox is not None:
+        sources += abox
+    with tempfile.TemporaryDirectory(prefix="taskkb-reason-") as tmp:
+        nt = Path(tmp) / "taskkb.nt"
+        nt.write_bytes(sources.serialize(format="nt", encoding="utf-8"))
+        world.get_ontology(nt.as_uri()).load()
+        if with_soma is not None:
+            for name in ["DUL.owl", "SOMA.owl"] + (["SOMA-HOME.owl"] if home else []):
+                world.get_ontology((Path(with_soma) / name).as_uri()).load()
+        try:
+            owlready2.sync_reasoner_hermit(world, infer_property_values=False, debug=0)
+        except owlready2.OwlReadyInconsistentOntologyError as exc:
+            return ReasoningResult(False, Graph(), time.perf_counter() - t0, str(exc).strip()[:500])
+    out = Graph()
+    for cls in world.classes():
+        c = _named(cls)
+        if c is None:
+            continue
+        for anc in cls.ancestors(include_self=False):
+            a = _named(anc)
+            if a is not None:
+                out.add((URIRef(c), RDFS.subClassOf, URIRef(a)))
+    # world.individuals() lists only owl:NamedIndividual declarations; ABox writers do not declare them.
+    for iri in sorted({str(s) for s in sources.subjects() if isinstance(s, URIRef)}):
+        ind = world[iri]
+        if not isinstance(ind, owlready2.Thing):
+            continue
+        i = iri
+        for t in ind.is_a:
+            if not isinstance(t, owlready2.ThingClass):
+                continue
+            for anc in t.ancestors(include_self=True):
+                a = _named(anc)
+                if a is not None:
+                    out.add((URIRef(i), RDF.type, URIRef(a)))
+    return ReasoningResult(True, out, time.perf_counter() - t0)
+
+
+def _property_closure(g: Graph) -> Graph:
+    """rdfs:subPropertyOf closure (told, transitive): HermiT adds nothing here, SPARQL gains one hop."""
+    out = Graph()
+    for p in set(g.subjects(RDFS.subPropertyOf, None)):
+        for sup in g.transitive_objects(p, RDFS.subPropertyOf):
+            if sup != p:
+                out.add((p, RDFS.subPropertyOf, sup))
+    return out
+
+
+def inferred_hierarchy() -> Graph:
+    """Classify the TBox + alignment now (HermiT, seconds) and return the graph to commit."""
+    res = classify()
+    if not res.consistent:
+        raise RuntimeError(f"the TBox is inconsistent: {res.message}")
+    g = res.inferred + _property_closure(tbox_sources())
+    g.add((INFERRED_IRI, RDF.type, OWL.Ontology))
+    g.add((INFERRED_IRI, RDFS.label, Literal("taskkb inferred hierarchy")))
+    g.add((INFERRED_IRI, RDFS.comment, Literal(
+        "Class hierarchy and individual types inferred by HermiT from ontology/taskkb.ttl + ontology/alignment.ttl, "
+        "plus the sub-property closure. Regenerate with `python -m ontology.reasoning --write`.")))
+    g.add((INFERRED_IRI, OWL.versionInfo, Literal(_HASH_PREFIX + tbox_hash())))
+    return g
+
+
+def committed_hash(path: Path = INFERRED_FILE) -> str | None:
+    """The TBox hash the committed inferred hierarchy was computed from."""
+    if not path.exists():
+        return None
+    g = Graph().parse(path, format="turtle")
+    for v in g.objects(INFERRED_IRI, OWL.versionInfo):
+        if str(v).startswith(_HASH_PREFIX):
+            return str(v)[len(_HASH_PREFIX):]
+    return None
+
+
+def tbox_graph() -> Graph:
+    """TBox + alignment + the committed inferred hierarchy: the content of graph ``data:tbox``."""
+    g = tbox_sources()
+    if INFERRED_FILE.exists():
+        g.parse(INFERRED_FILE, format="turtle")
+    return g
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m ontology.reasoning", description=__doc__.splitlines()[0])
+    ap.add_argument("--write", action="store_true", help=f"classify and write {INFERRED_FILE.relative_to(HERE.parent)}")
+    ap.add_argument("--check", action="store_true", help="exit 1 if the committed hierarchy is stale")
+    ap.add_argument("--soma", type=Path, help="also load DUL + SOMA from this directory and report consistency")
+    args = ap.parse_args(argv)
+    if args.check:
+        ok = committed_hash() == tbox_hash()
+        print("up to date" if ok else "stale: run python -m ontology.reasoning --write")
+        return 0 if ok else 1
+    if args.write:
+        g = inferred_hierarchy()
+        INFERRED_FILE.parent.mkdir(parents=True, exist_ok=True)
+        INFERRED_FILE.write_text(g.serialize(format="turtle"))
+        print(f"wrote {INFERRED_FILE} ({len(g)} triples)")
+        return 0
+    res = classify(with_soma=args.soma)
+    print(f"consistent={res.consistent} inferred={len(res.inferred)} seconds={res.seconds:.1f} {res.message}")
+    return 0 if res.consistent else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,93 @@
+"""The TBox: it parses, owlready2 loads it, it covers docs/vocabulary.md, everything is labelled and
+aligned, and the alignment is a true subset of SOMA/DUL."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from conftest import ROOT, require_shared
+from rdflib import BNode, Graph, URIRef
+from rdflib.namespace import OWL, RDF, RDFS
+
+from ontology import alignment
+from ontology.reasoning import ALIGNMENT_FILE, TBOX_FILE, tbox_sources
+from ontology.vocab import DUL, SOMA, TKB
+
+TERM_TYPES = (OWL.Class, OWL.ObjectProperty, OWL.DatatypeProperty, OWL.NamedIndividual)
+
+
+def _tbox() -> Graph:
+    return Graph().parse(TBOX_FILE, format="turtle")
+
+
+def _terms(g: Graph) -> set[URIRef]:
+    return {s for t in TERM_TYPES for s in g.subjects(RDF.type, t) if isinstance(s, URIRef) and s.startswith(str(TKB))}
+
+
+def test_owlready2_loads_the_tbox(tmp_path: Path) -> None:
+    import owlready2
+
+    nt = tmp_path / "tbox.nt"
+    nt.write_bytes(tbox_sources().serialize(format="nt", encoding="utf-8"))
+    world = owlready2.World()
+    world.get_ontology(nt.as_uri()).load()
+    screwing = world[str(TKB.Screwing)]
+    assert screwing is not None and isinstance(screwing, owlready2.ThingClass)
+    assert world[str(TKB.motion)] is not None
+    assert world[str(TKB.screw)] is not None
+
+
+def test_every_vocabulary_term_is_defined() -> None:
+    text = (ROOT / "docs" / "vocabulary.md").read_text()
+    used = {TKB[m] for m in re.findall(r"`tkb:([A-Za-z][A-Za-z0-9]*)`", text)}
+    # `tkb:<m>` style placeholders and list-item names such as tkb:idle are caught by the same regex.
+    used |= {TKB[m] for m in re.findall(r"tkb:([A-Za-z][A-Za-z0-9]*)", text)}
+    missing = used - _terms(_tbox())
+    assert not missing, sorted(missing)
+
+
+def test_every_term_has_label_and_comment() -> None:
+    g = _tbox()
+    for term in _terms(g):
+        assert g.value(term, RDFS.label) is not None, term
+        assert g.value(term, RDFS.comment) is not None, term
+
+
+def test_every_class_and_property_is_aligned_to_soma_or_dul() -> None:
+    """Each class/property reaches a SOMA/DUL IRI through its told super-class/property chain."""
+    g = _tbox()
+
+    def reaches(term: URIRef, rel: URIRef) -> bool:
+        return any(str(o).startswith((str(DUL), str(SOMA))) for o in g.transitive_objects(term, rel) if o != term)
+
+    for cls in g.subjects(RDF.type, OWL.Class):
+        if isinstance(cls, BNode):
+            continue
+        assert reaches(cls, RDFS.subClassOf), cls
+    for t in (OWL.ObjectProperty, OWL.DatatypeProperty):
+        for p in g.subjects(RDF.type, t):
+            assert reaches(p, RDFS.subPropertyOf), p
+
+
+def test_alignment_declares_every_external_iri_the_tbox_builds_on() -> None:
+    tbox, al = _tbox(), Graph().parse(ALIGNMENT_FILE, format="turtle")
+    for rel in (RDFS.subClassOf, RDFS.subPropertyOf):
+        for ext in tbox.objects(None, rel):
+            if isinstance(ext, URIRef) and not ext.startswith(str(TKB)):
+                assert (ext, RDF.type, None) in al, ext
+    # The disjointness we rely on for the negative control.
+    assert (DUL.Event, OWL.disjointWith, DUL.Object) in al or (DUL.Object, OWL.disjointWith, DUL.Event) in al
+
+
+def test_alignment_is_a_subset_of_soma_and_dul_and_up_to_date() -> None:
+    soma_dir = require_shared("ontologies/soma")
+    upper = alignment.load_upper(soma_dir)
+    al = Graph().parse(ALIGNMENT_FILE, format="turtle")
+    for s, p, o in al:
+        if isinstance(s, BNode) or s == alignment.ALIGNMENT_IRI:
+            continue
+        assert (s, p, o) in upper, (s, p, o)
+    regenerated = alignment.build_alignment(_tbox(), upper)
+    assert set(al.subject_objects(RDFS.subClassOf)) == set(regenerated.subject_objects(RDFS.subClassOf))
+    assert set(al.subject_objects(RDFS.subPropertyOf)) == set(regenerated.subject_objects(RDFS.subPropertyOf))
