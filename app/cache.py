@@ -38,3 +38,26 @@ class ResponseCache:
         with self._lock:
             self._generation += 1
             self._entries.clear()
+
+
+async def cached_json(request: Any, compute: Callable[[], Any], status_code: int = 200) -> Any:
+    """The JSON answer of ``compute()`` (a pydantic model, list of models or plain data) for this URL,
+    from the cache when nothing was written since; computed in a worker thread otherwise (so a slow
+    store never blocks the event loop). ``compute`` returning None means 404, signalled to the caller."""
+    import json
+
+    from fastapi.concurrency import run_in_threadpool
+    from fastapi.encoders import jsonable_encoder
+    from fastapi.responses import Response
+
+    cache: ResponseCache = request.app.state.cache
+    key = (request.url.path, request.url.query)
+    stamp = cache.stamp()
+    body = cache.get(key, stamp)
+    if body is None:
+        value = await run_in_threadpool(compute)
+        if value is None:
+            return None
+        body = json.dumps(jsonable_encoder(value), ensure_ascii=False, separators=(",", ":")).encode()
+        cache.put(key, stamp, body)
+    return Response(body, status_code=status_code, media_type="application/json")

@@ -1,0 +1,166 @@
+"""Upload, list, inspect, draw and delete demonstrations; poll ingest jobs.
+
+An upload is validated and recorded durably (``ingest.jobs``) before the 202; the worker pool then
+segments it, writes its named graph and recomputes its task. ``?wait=true`` answers 201 once done.
+"""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Depends, Path, Query, Request, Response
+from fastapi.concurrency import run_in_threadpool
+from fastapi.encoders import jsonable_encoder
+from fastapi.responses import JSONResponse
+
+from app.auth import require_token
+from app.cache import cached_json
+from app.errors import error_response, responses
+from app.models.api import Deleted, JobAccepted
+from app.models.knowledge import DemoDetail, DemoPage
+from app.services import knowledge
+from ingest.formats import FormatError, Segments
+from ingest.jobs import Conflict, Job
+
+router = APIRouter(tags=["demonstrations"])
+
+_DEMO = Path(..., description="the demonstration id", examples=["lack-example-101-00"])
+_UPLOAD_DOC = {"requestBody": {"required": True, "content": {
+    "application/json": {"schema": {"type": "object", "description": "a tracks/1 or segments/1 document "
+                                    "(JSON Schemas: `taskkb schemas DIR`)"},
+                         "example": {"format": "segments/1", "demo_id": "demo-1", "task": "ikea_lack",
+                                     "agents": {"h1": {"role": "main"}, "h2": {"role": "assistant"}},
+                                     "segments": [{"agent": "h1", "hand": "h1.right", "motion": "screw",
+                                                   "object": "table_leg1", "target": "table_top", "start": 1.0, "end": 4.0},
+                                                  {"agent": "h2", "hand": "h2.left", "motion": "hold",
+                                                   "object": "table_top", "start": 0.5, "end": 4.5}]}},
+    "multipart/form-data": {"schema": {"type": "object", "required": ["file"], "properties": {
+        "file": {"type": "string", "format": "binary", "description": ".json or .npz"}}}},
+    "application/octet-stream": {"schema": {"type": "string", "format": "binary", "description": "an .npz upload"}},
+}}}
+
+
+def _jobs(request: Request):
+    jobs = request.app.state.jobs
+    if jobs is None:
+        raise RuntimeError("ingest is not configured on this server")
+    return jobs
+
+
+async def _payload(request: Request) -> tuple[bytes, str] | Response:
+    ctype = (request.headers.get("content-type") or "").split(";")[0].strip().lower()
+    if ctype == "multipart/form-data":
+        form = await request.form()
+        upload = form.get("file")
+        if upload is None or isinstance(upload, str):
+            return error_response(request, 422, "the multipart upload needs a `file` part", where="file", reason="missing")
+        return await upload.read(), upload.filename or ""
+    body = await request.body()
+    if ctype in ("application/json", "text/json", ""):
+        return body, request.query_params.get("filename", "upload.json")
+    if ctype in ("application/octet-stream", "application/x-npz", "application/zip"):
+        return body, request.query_params.get("filename", "upload.npz")
+    return error_response(request, 415, f"unsupported Content-Type {ctype!r}: send application/json, "
+                          "multipart/form-data (field `file`) or application/octet-stream (.npz)")
+
+
+@router.post("/demonstrations", status_code=202, response_model=JobAccepted, openapi_extra=_UPLOAD_DOC,
+             dependencies=[Depends(require_token)], summary="upload a demonstration (token)",
+             responses={201: {"model": Job, "description": "processed (with `?wait=true`)"},
+                        **responses(401, 409, 413, 415, 422, 503)})
+async def upload(
+    request: Request,
+    wait: bool = Query(False, description="answer 201 once processed instead of 202 at once"),
+    replace: bool = Query(False, description="replace a stored demonstration with the same id"),
+    timeout: float = Query(120.0, gt=0, le=600, description="with wait: seconds to wait before answering 202"),
+) -> Response:
+    """A tracks/1 or segments/1 document (JSON body, multipart `file`, or `.npz`). Validated before the
+    answer: 422 names the field and reason; 409 when the id is taken by other content."""
+    state = request.app.state
+    got = await _payload(request)
+    if isinstance(got, Response):
+        return got
+    payload, filename = got
+    if state.jobs is None:
+        return error_response(request, 503, "ingest is not configured on this server")
+    try:
+        job = await run_in_threadpool(state.jobs.submit, payload, filename, replace,
+                                      state.settings.max_body_bytes)
+    except FormatError as exc:
+        return error_response(request, 422, f"invalid demonstration: {exc}", where=exc.where, reason=exc.reason)
+    except Conflict as exc:
+        return error_response(request, 409, str(exc), where="demo_id", reason="exists with different content")
+    location = {"Location": f"/jobs/{job.job}"}
+    if state.workers is not None:
+        state.workers.notify()
+        if wait:
+            job = await run_in_threadpool(state.workers.wait, job.job, timeout)
+            if job.state == "done":
+                state.cache.invalidate()
+                return JSONResponse(jsonable_encoder(job), status_code=201, headers=location)
+            if job.state == "failed":
+                return error_response(request, 422, f"the demonstration could not be ingested: {job.error}",
+                                      where="", reason=job.error or "failed")
+    return JSONResponse(JobAccepted(job=job.job, demo_id=job.demo_id, state=job.state).model_dump(),
+                        status_code=202, headers=location)
+
+
+@router.get("/jobs/{job_id}", response_model=Job, summary="an ingest job's state", responses=responses(404))
+async def job(request: Request, job_id: str = Path(..., description="the id POST /demonstrations answered")) -> Response:
+    state = request.app.state
+    found = None if state.jobs is None else await run_in_threadpool(state.jobs.get, job_id)
+    if found is None:
+        return error_response(request, 404, f"unknown job {job_id!r}")
+    return JSONResponse(jsonable_encoder(found))
+
+
+@router.get("/demonstrations", response_model=DemoPage, summary="the stored demonstrations, paginated",
+            responses=responses(422))
+async def demonstrations(
+    request: Request,
+    offset: int = Query(0, ge=0, le=10**9), limit: int = Query(50, ge=1, le=1000),
+    task: str | None = Query(None, description="only this task", examples=["ikea_lack"]),
+) -> Response:
+    return await cached_json(request, lambda: knowledge.list_demonstrations(request.app.state.store, offset, limit, task))
+
+
+@router.get("/demonstrations/{demo_id}", response_model=DemoDetail, summary="a demonstration: segments and occurrences",
+            responses=responses(404))
+async def demonstration(request: Request, demo_id: str = _DEMO) -> Response:
+    out = await cached_json(request, lambda: knowledge.get_demonstration(request.app.state.store, demo_id))
+    return error_response(request, 404, f"unknown demonstration {demo_id!r}") if out is None else out
+
+
+@router.get("/demonstrations/{demo_id}/timeline.svg", summary="a demonstration's timeline (SVG)",
+            responses={200: {"content": {"image/svg+xml": {}}}, **responses(404)})
+async def timeline(request: Request, demo_id: str = _DEMO) -> Response:
+    from ingest.export.timeline import timeline_svg
+
+    d = await run_in_threadpool(knowledge.get_demonstration, request.app.state.store, demo_id)
+    if d is None:
+        return error_response(request, 404, f"unknown demonstration {demo_id!r}")
+    seg = Segments.model_validate({"format": "segments/1", "demo_id": d.demo_id, "task": d.task,
+                                   "agents": d.agents, "segments": d.segments})
+    svg = await run_in_threadpool(timeline_svg, seg)
+    return Response(svg, media_type="image/svg+xml")
+
+
+@router.delete("/demonstrations/{demo_id}", response_model=Deleted, dependencies=[Depends(require_token)],
+               summary="delete a demonstration and recompute its task (token)", responses=responses(401, 404))
+async def delete(request: Request, demo_id: str = _DEMO) -> Response:
+    state = request.app.state
+
+    def remove() -> bool:
+        if state.workers is not None:
+            return state.workers.delete(demo_id)
+        if state.ingestor is None:
+            return False
+        found = state.ingestor.delete(demo_id)
+        state.jobs.forget(demo_id)
+        return found
+
+    try:
+        found = await run_in_threadpool(remove)
+    finally:
+        state.cache.invalidate()
+    if not found:
+        return error_response(request, 404, f"unknown demonstration {demo_id!r}")
+    return JSONResponse(Deleted(deleted=demo_id).model_dump())

@@ -1,0 +1,111 @@
+"""Learned tasks: the list, each task's graph in several formats, its task model (HTN), its primitive
+relationship matrix, and the online planner's question: what can be done next."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from fastapi import APIRouter, Path, Query, Request, Response
+from fastapi.concurrency import run_in_threadpool
+
+from app.cache import cached_json
+from app.errors import error_response, responses
+from app.models.knowledge import NextNode, TaskSummary
+from app.services import knowledge
+
+router = APIRouter(tags=["tasks"])
+
+_TASK = Path(..., description="the task name", examples=["ikea_lack"])
+GraphFormat = Literal["json", "graphml", "dot", "svg", "png", "hddl"]
+
+
+def _unknown(request: Request, task: str) -> Response:
+    return error_response(request, 404, f"unknown task {task!r}: GET /tasks lists them")
+
+
+@router.get("/tasks", response_model=list[TaskSummary], summary="the learned tasks")
+async def tasks(request: Request) -> Response:
+    return await cached_json(request, lambda: knowledge.list_tasks(request.app.state.store))
+
+
+def _relearn(store, task: str, min_support: float) -> dict | None:
+    """The task model recomputed from the stored demonstrations' segments with another min_support."""
+    from ingest.formats import Segments
+    from ingest.taskgraph import learn
+
+    page = knowledge.list_demonstrations(store, 0, 10**9, task=task)
+    demos = []
+    for item in page.items:
+        d = knowledge.get_demonstration(store, item.demo_id)
+        if d is not None:
+            demos.append(Segments.model_validate({"format": "segments/1", "demo_id": d.demo_id, "task": d.task,
+                                                  "agents": d.agents, "segments": d.segments}))
+    return learn(demos, min_support=min_support).to_json() if demos else None
+
+
+@router.get("/tasks/{task}/graph", summary="the task graph and model (json, graphml, dot, svg, png, hddl)",
+            responses={200: {"content": {"application/json": {}, "application/graphml+xml": {}, "text/vnd.graphviz": {},
+                                         "image/svg+xml": {}, "image/png": {}, "text/plain": {}}},
+                       **responses(404, 422)})
+async def task_graph(
+    request: Request, task: str = _TASK,
+    format: GraphFormat = Query("json", description="output format"),  # noqa: A002, B008
+    min_support: float | None = Query(None, gt=0.5, le=1.0,
+                                      description="recompute with this precedence support threshold (0.5, 1]"),
+) -> Response:
+    """The learned task graph (nodes, Hasse edges with support), its HTN and PRM. With `min_support`
+    the graph is relearned from the stored demonstrations (not stored)."""
+    state = request.app.state
+    cache = state.cache
+    key, stamp = ("graph", task, format, min_support), cache.stamp()
+    hit = cache.get(key, stamp)
+    if hit is None:
+        def build() -> tuple[bytes, str] | None:
+            from ingest.export import render
+
+            model = (knowledge.task_model(state.store, task) if min_support is None
+                     else _relearn(state.store, task, min_support))
+            return None if model is None else render(model, format)
+
+        hit = await run_in_threadpool(build)
+        if hit is None:
+            return _unknown(request, task)
+        cache.put(key, stamp, hit)
+    body, media = hit
+    return Response(body, media_type=media)
+
+
+@router.get("/tasks/{task}/htn", summary="the task model (HTN: sequential / parallel / partial nodes)",
+            responses=responses(404))
+async def task_htn(request: Request, task: str = _TASK) -> Response:
+    out = await cached_json(request, lambda: (m := knowledge.task_model(request.app.state.store, task)) and m.get("htn"))
+    return _unknown(request, task) if out is None else out
+
+
+@router.get("/tasks/{task}/prm", summary="the primitive relationship matrix (section III.B)", responses=responses(404))
+async def task_prm(request: Request, task: str = _TASK) -> Response:
+    out = await cached_json(request, lambda: (m := knowledge.task_model(request.app.state.store, task)) and m.get("prm"))
+    return _unknown(request, task) if out is None else out
+
+
+@router.get("/tasks/{task}/next", response_model=list[NextNode], summary="what can be done next, and the assistive actions",
+            responses=responses(404, 422))
+async def task_next(
+    request: Request, task: str = _TASK,
+    done: str = Query("", description="comma-separated node ids already done", examples=["grasp_table_leg1,move_table_leg1"]),
+) -> Response:
+    """The nodes not done whose predecessors are all done, each with its assistive actions: an online
+    planner asks this after every step ("what now, and what should the robot do meanwhile")."""
+    ids = [d.strip() for d in done.split(",") if d.strip()]
+
+    def compute():
+        try:
+            return knowledge.next_nodes(request.app.state.store, task, ids)
+        except KeyError:
+            return None
+
+    try:
+        out = await cached_json(request, compute)
+    except ValueError as exc:  # node ids the task graph does not have
+        return error_response(request, 422, str(exc), where="done", reason=str(exc))
+    return _unknown(request, task) if out is None else out
