@@ -63,8 +63,8 @@ def _open_ingest(app: FastAPI, settings: Settings, store: Store) -> None:
         return
     state.ingestor = Ingestor(store, state.arrays)
     state.jobs = JobQueue(os.path.join(data, "jobs.sqlite"))
-    if settings.worker_processes > 0:
-        state.workers = WorkerPool(state.jobs, state.ingestor, processes=settings.worker_processes)
+    state.workers = WorkerPool(state.jobs, state.ingestor, processes=settings.worker_processes,
+                               max_bytes=settings.max_body_bytes)
 
 
 def _jobs_version(app: FastAPI) -> Any:

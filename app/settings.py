@@ -29,7 +29,7 @@ class Settings(BaseModel):
     sparql_workers: int = Field(2, ge=1, description="researcher queries evaluated at once; more wait, then 503")
     max_body_bytes: int = Field(200 * 1024 * 1024, gt=0, description="request bodies above this answer 413")
     cors_origins: list[str] = Field(default_factory=list, description="allowed CORS origins; empty = no CORS")
-    worker_processes: int = Field(1, ge=0, description="ingest worker processes; 0 = none (jobs stay queued)")
+    worker_processes: int = Field(1, ge=0, description="ingest parser processes; 0 = parse in the writer thread")
     log_requests: bool = Field(True, description="one JSON log line per request")
 
     @classmethod

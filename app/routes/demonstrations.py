@@ -130,10 +130,12 @@ async def demonstration(request: Request, demo_id: str = _DEMO) -> Response:
 
 
 @router.get("/demonstrations/{demo_id}/timeline.svg", summary="a demonstration's timeline (SVG)",
-            responses={200: {"content": {"image/svg+xml": {}}}, **responses(404)})
+            responses={200: {"content": {"image/svg+xml": {}}}, **responses(404, 503)})
 async def timeline(request: Request, demo_id: str = _DEMO) -> Response:
-    from ingest.export.timeline import timeline_svg
-
+    try:
+        from ingest.export.timeline import timeline_svg
+    except ImportError:
+        return error_response(request, 503, "the timeline export is not installed on this server")
     d = await run_in_threadpool(knowledge.get_demonstration, request.app.state.store, demo_id)
     if d is None:
         return error_response(request, 404, f"unknown demonstration {demo_id!r}")

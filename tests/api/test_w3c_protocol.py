@@ -4,7 +4,6 @@ tests the issue requires, and the update tests too, sent to /sparql with a token
 from __future__ import annotations
 
 import pytest
-
 from conftest import SHARED
 
 from .conftest import TOKEN, Live

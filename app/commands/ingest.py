@@ -1,0 +1,78 @@
+"""``taskkb ingest FILE... [--data DIR] [--replace]``: ingest demonstrations offline, with a progress bar.
+
+The same path as an upload: every file is validated and recorded as a durable job in
+``DIR/jobs.sqlite``, then a worker pool (parsing in processes, one writer) puts them into the store
+under ``DIR``. A bad file is reported as ``file: where: reason`` and nothing of it is written; the
+others still go in; the exit code is 2 if any file was bad or failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+from tqdm import tqdm
+
+from ingest.formats import DEFAULT_MAX_BYTES, FormatError
+from ingest.jobs import Conflict
+
+HELP = "ingest tracks/1 or segments/1 demonstrations (.json, .npz) into the store"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("files", nargs="+", metavar="FILE", help="demonstration files")
+    p.add_argument("--data", default=os.environ.get("TASKKB_DATA", "./data"),
+                   help="data directory (store, arrays, jobs); default $TASKKB_DATA or ./data")
+    p.add_argument("--replace", action="store_true", help="overwrite a demonstration id that has different content")
+    p.add_argument("--processes", type=int, default=max(1, min(4, (os.cpu_count() or 2) - 1)),
+                   help="parser processes")
+    p.add_argument("--max-bytes", type=int, default=DEFAULT_MAX_BYTES, help="size limit of one demonstration")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ingest.worker import open_pool
+
+    pool = open_pool(args.data, processes=args.processes if len(args.files) > 1 else 0)
+    bad: list[str] = []
+    jobs: dict[str, str] = {}
+    for path in args.files:
+        try:
+            with open(path, "rb") as f:
+                data = f.read(args.max_bytes + 1)
+            job = pool.queue.submit(data, filename=os.path.basename(path), replace=args.replace,
+                                    max_bytes=args.max_bytes)
+        except OSError as exc:
+            bad.append(f"{path}: {exc.strerror or exc}")
+            continue
+        except FormatError as exc:
+            bad.append(f"{path}: {exc.where or '(document)'}: {exc.reason}")
+            continue
+        except Conflict as exc:
+            bad.append(f"{path}: demo_id: {exc} (use --replace)")
+            continue
+        jobs[job.job] = path
+    for line in bad:
+        print(line, file=sys.stderr)
+    pool.start()
+    try:
+        pending = set(jobs)
+        with tqdm(total=len(jobs), unit="demo", desc="ingest", disable=not jobs) as bar:
+            while pending:
+                for jid in list(pending):
+                    job = pool.queue.get(jid)
+                    if job is not None and job.state in ("done", "failed"):
+                        pending.discard(jid)
+                        bar.update(1)
+                        if job.state == "failed":
+                            bad.append(f"{jobs[jid]}: {job.error}")
+                            tqdm.write(f"{jobs[jid]}: {job.error}", file=sys.stderr)
+                if pending:
+                    time.sleep(0.05)
+    finally:
+        pool.stop()
+        pool.ingestor.store.close()
+    done = len(jobs) - sum(1 for j in jobs if pool.queue.get(j).state != "done")  # type: ignore[union-attr]
+    print(f"{done} of {len(args.files)} demonstration(s) in {args.data}", file=sys.stderr)
+    return 2 if bad else 0
