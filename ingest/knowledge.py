@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json
 from typing import Any
-from urllib.parse import quote
+from urllib.parse import quote, unquote
 
 import numpy as np
 from rdflib import RDF, Graph, Literal, URIRef
@@ -49,6 +49,14 @@ def task_iri(task: str, local: str = "task") -> URIRef:
     return URIRef(f"{task_graph(task)}#{local}")
 
 
+def task_name(iri: str) -> str:
+    """The task name of a task IRI (inverse of :func:`task_iri`)."""
+    prefix = task_graph("")
+    if not iri.startswith(prefix):
+        raise ValueError(f"not a task IRI: {iri}")
+    return unquote(iri[len(prefix):].split("#", 1)[0])
+
+
 def primitive_iri(task: str, name: str) -> URIRef:
     return task_iri(task, f"primitive-{quote(name, safe='-_.~')}")
 
@@ -57,14 +65,28 @@ def object_iri(task: str, object_id: str) -> URIRef:
     return task_iri(task, f"object-{quote(object_id, safe='-_.~')}")
 
 
+def _key(part: str) -> str:
+    return quote(part, safe="-_.~@+=,")  # array keys allow no ':'; ids may have one
+
+
+def demo_arrays(demo_id: str) -> str:
+    """Array-store prefix of one demonstration's arrays."""
+    return f"demo/{_key(demo_id)}"
+
+
+def task_arrays(task: str) -> str:
+    """Array-store prefix of one task's arrays."""
+    return f"task/{_key(task)}"
+
+
 def demo_array_key(demo_id: str, occurrence_id: str) -> str:
     """Array-store key of one occurrence's raw trajectory."""
-    return f"demo/{demo_id}/{occurrence_id}"
+    return f"{demo_arrays(demo_id)}/{_key(occurrence_id)}"
 
 
 def primitive_array_key(task: str, name: str) -> str:
     """Array-store key of a primitive's representative trajectory (mean, std)."""
-    return f"task/{task}/{name}/trajectory"
+    return f"{task_arrays(task)}/{_key(name)}/trajectory"
 
 
 def _s(v: str) -> Literal:

@@ -18,16 +18,25 @@ import threading
 from dataclasses import dataclass, field
 
 import numpy as np
-from ontology.arrays import ArrayStore
 
 from ingest.formats import DEFAULT_MAX_BYTES, Segments, Tracks, content_hash, parse_bytes
 from ingest.jobs import Conflict
-from ingest.knowledge import demo_array_key, demo_triples, primitive_array_key, task_triples
+from ingest.knowledge import (
+    demo_array_key,
+    demo_arrays,
+    demo_triples,
+    primitive_array_key,
+    task_arrays,
+    task_iri,
+    task_name,
+    task_triples,
+)
 from ingest.occurrences import extract_occurrences
 from ingest.pairs import DEFAULT_TOL, find_pairs
 from ingest.semantic import DemoFacts, SkillLibrary, skill_library
 from ingest.taskgraph import learn
 from ingest.trajectories import N_SAMPLES, RawTrajectory, occurrence_trajectories, resample
+from ontology.arrays import ArrayStore
 from ontology.store import Store
 from ontology.vocab import demo_graph, task_graph
 from queries import loader
@@ -113,11 +122,11 @@ class Ingestor:
         if not rows:
             return None
         r = rows[0]
-        return {"hash": str(r["hash"]), "task": str(r["task"]), "format": str(r["format"])}
+        return {"hash": str(r["hash"]), "task": task_name(str(r["t"])), "format": str(r["format"])}
 
     def _task_facts(self, task: str, exclude: str | None = None) -> list[_Cached]:
         out = []
-        for r in loader.run(self.store, "task_demos", task=task).rows:
+        for r in loader.run(self.store, "task_demos", t=task_iri(task)).rows:
             did, digest = str(r["demo_id"]), str(r["hash"])
             if did == exclude:
                 continue
@@ -125,9 +134,9 @@ class Ingestor:
             if c is None or c.hash != digest:
                 segs = Segments.model_validate_json(str(r["segments"]))
                 raw = {}
-                for key in self.arrays.keys(f"demo/{did}/"):
-                    arr, _meta = self.arrays.get(key)
-                    raw[key.rsplit("/", 1)[1]] = (arr[:, 0], arr[:, 1:4])
+                for key in self.arrays.keys(demo_arrays(did)):
+                    arr, meta = self.arrays.get(key)
+                    raw[str(meta.get("occurrence", key.rsplit("/", 1)[1]))] = (arr[:, 0], arr[:, 1:4])
                 c = self._cache[did] = _Cached(digest, segs, demo_facts(segs, raw, self.tol))
             out.append(c)
         return out
@@ -152,10 +161,9 @@ class Ingestor:
         return keys
 
     def _drop_stale(self, task: str, keep: set[str]) -> None:
-        # Keys end in "/trajectory": deleting "task/t/<name>/" cannot touch another primitive's.
-        for key in self.arrays.keys(f"task/{task}/"):
+        for key in self.arrays.keys(task_arrays(task)):
             if key not in keep:
-                self.arrays.delete_prefix(key.rsplit("/", 1)[0] + "/")
+                self.arrays.delete_prefix(key)  # component-wise: this key only
 
     # -- writes -----------------------------------------------------------------------------
 
@@ -176,7 +184,7 @@ class Ingestor:
                 return IngestResult(did, task, created=False)
             if old is not None and not replace:
                 raise Conflict(did, old["hash"], p.content_hash)
-            self.arrays.delete_prefix(f"demo/{did}/")
+            self.arrays.delete_prefix(demo_arrays(did))
             for oid, tr in p.trajectories.items():
                 self.arrays.put(demo_array_key(did, oid), tr.as_array(),
                                 {"demo_id": did, "occurrence": oid, "hand": tr.hand, "frame": tr.object,
@@ -226,7 +234,7 @@ class Ingestor:
             else:
                 self.store.put_graphs({}, delete=[demo_graph(demo_id), task_graph(task)])
             self._cache.pop(demo_id, None)
-            self.arrays.delete_prefix(f"demo/{demo_id}/")
+            self.arrays.delete_prefix(demo_arrays(demo_id))
             self._drop_stale(task, keep)
             return True
 
