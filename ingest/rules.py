@@ -96,16 +96,18 @@ def load_rules(path: str | Path | None = None) -> RuleTable:
         raise FormatError(where, err.get("msg", "invalid rule table")) from None
 
 
-def classify(scene: Scene, sv: StateVariables, table: RuleTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def classify(scene: Scene, sv: StateVariables, inhand: np.ndarray, hand2hand: np.ndarray,
+             table: RuleTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Apply the rule table to every hand and frame.
 
-    Returns ``(motion, obj, target)``, each (N, H) int: motion is an index into ``table.motions``,
+    ``inhand`` and ``hand2hand`` (N, H) are the Table I variables that depend on the grip model
+    (:func:`ingest.state_variables.grip`). Returns ``(motion, obj, target)``, each (N, H) int: motion is an index into ``table.motions``,
     :data:`NO_MATCH` or :data:`UNKNOWN` (hand not tracked); obj/target are object indices or -1.
     O(N * H * (R + O)) for R rules.
     """
-    n, nh = sv.inhand.shape
+    n, nh = inhand.shape
     roles = np.array(scene.object_roles + ["none"])  # index -1 -> "none"
-    held = sv.inhand
+    held = inhand
     held_role = roles[held]
     has = held >= 0
     touch_role: dict[str, np.ndarray] = {}  # letter -> (N, H) bool, and the touched object index
@@ -130,7 +132,7 @@ def classify(scene: Scene, sv: StateVariables, table: RuleTable) -> tuple[np.nda
         if rule.handmoving != "-":
             ok &= sv.handmoving == rule.handmoving
         if rule.hand2hand != "-":
-            ok &= sv.hand2hand == rule.hand2hand
+            ok &= hand2hand == rule.hand2hand
         if rule.inhand == "none":
             ok &= ~has
         elif rule.inhand == "any":

@@ -19,8 +19,8 @@ Pipeline, per hand:
 Online mode (:class:`OnlineParser`) feeds the same steps frame by frame. A frame's label is final
 once every hand's track is known ``speed_half_window`` seconds past it (the speed window), and a
 segment is emitted once the label after it has lasted ``min_duration``: with continuous tracking the
-latency of a finished segment is at most ``speed_half_window + min_duration`` (0.3 s by default)
-after its end; while a hand is lost, the decision waits until the dropout ends or exceeds ``max_gap``.
+latency of a finished segment is at most ``speed_half_window + onset_window + min_duration`` plus the
+online batch (0.1 + 0 + 0.2 + 0.1 = 0.4 s by default) after its end; while a hand is lost, the decision waits until the dropout ends or exceeds ``max_gap``.
 Because the same functions run on the same frames, online and offline give the same segments.
 """
 
@@ -32,7 +32,7 @@ import numpy as np
 
 from ingest.formats import AgentInfo, Segment, Segments, Tracks
 from ingest.rules import NO_MATCH, UNKNOWN, RuleTable, classify, load_rules
-from ingest.state_variables import ParserConfig, Scene, compute, scene_from_tracks
+from ingest.state_variables import ParserConfig, Scene, compute, grip, hand2hand, scene_from_tracks
 
 __all__ = ["ParserConfig", "RuleTable", "segment", "OnlineParser", "frame_codes", "LabelCodec"]
 
@@ -62,11 +62,17 @@ class LabelCodec:
         return code // (b * b), (code // b) % b - 1, code % b - 1
 
 
-def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable) -> np.ndarray:
-    """Steps 1-2 for every frame: (N, H) label codes, NO_MATCH or UNKNOWN. O(N * H * O)."""
+def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable, frames: slice | None = None,
+                carry: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Steps 1-2 for the frames ``frames`` of a scene (all by default): (n, H) label codes (or
+    NO_MATCH / UNKNOWN), and the grip carry for the next chunk. O(N * H * O)."""
     sv = compute(scene, config)
-    motion, obj, target = classify(scene, sv, table)
-    return LabelCodec(len(scene.object_ids)).encode(motion, obj, target)
+    if frames is not None:
+        sv = sv.slice(frames.start, frames.stop)
+    inhand, carry = grip(sv.near, sv.handmoving, sv.known, carry)
+    h2h = hand2hand(sv, inhand, scene.hand_agents, config)
+    motion, obj, target = classify(scene, sv, inhand, h2h, table)
+    return LabelCodec(len(scene.object_ids)).encode(motion, obj, target), carry
 
 
 class _HandStream:
@@ -209,7 +215,7 @@ def segment(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable
     config = config or ParserConfig()
     table = rules or default_rules()
     scene = scene_from_tracks(tracks)
-    codes = frame_codes(scene, config, table)
+    codes, _ = frame_codes(scene, config, table)
     codec = LabelCodec(len(scene.object_ids))
     t = scene.time
     segs: list[Segment] = []
@@ -223,14 +229,16 @@ def segment(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable
 class OnlineParser:
     """Incremental parser: :meth:`push` one frame at a time, get back the segments that finished.
 
-    Latency (continuous tracking): a segment is returned at most ``speed_half_window + min_duration``
-    seconds (0.3 s by default) of recording time after its end. Equal to :func:`segment` on the same
+    Latency (continuous tracking): a segment is returned at most ``speed_half_window + onset_window +
+    min_duration + batch`` seconds (0.4 s by default) of recording time after its end. Equal to :func:`segment` on the same
     frames. Memory grows with the recording (frames are kept as arrays); work per frame is a window of
     about ``2 * speed_half_window + max_gap`` seconds.
     """
 
-    def __init__(self, tracks_header: Tracks, config: ParserConfig | None = None, rules: RuleTable | None = None):
+    def __init__(self, tracks_header: Tracks, config: ParserConfig | None = None, rules: RuleTable | None = None,
+                 batch: float = 0.1):
         self.config = config or ParserConfig()
+        self.batch = batch  # s: label ready frames once they span this long (fewer window passes)
         self.table = rules or default_rules()
         self.header = _header(tracks_header)
         base = scene_from_tracks(tracks_header)
@@ -248,6 +256,7 @@ class OnlineParser:
         self._objs = [np.zeros((self._cap, p, 3)) for p in self.n_pts]
         self._ready = 0  # frames [0, _ready) have final labels
         self._last_valid = [-1] * len(self.hand_ids)
+        self._carry: np.ndarray | None = None  # grip state after the last labelled frame
 
     def _grow(self) -> None:
         self._cap *= 2
@@ -292,12 +301,12 @@ class OnlineParser:
         if final:
             r1 = n
         else:
-            horizon = self._resolved_until() - self.config.speed_half_window
+            horizon = self._resolved_until() - self.config.speed_half_window - self.config.onset_window
             r1 = int(np.searchsorted(t, horizon + 1e-9, side="right"))
         r0 = self._ready
-        if r1 <= r0:
+        if r1 <= r0 or (not final and t[r1 - 1] - t[r0] < self.batch - 1e-9):
             return []
-        margin = 2 * self.config.speed_half_window + self.config.max_gap + 1e-6
+        margin = 2 * self.config.speed_half_window + self.config.onset_window + self.config.max_gap + 1e-6
         w0 = int(np.searchsorted(t, t[r0] - margin, side="left"))
         w0 = max(0, w0 - 1)
         scene = Scene(
@@ -305,7 +314,7 @@ class OnlineParser:
             hand_points=[h[w0:n] for h in self._hands], object_ids=self.object_ids,
             object_roles=self.roles, object_shapes=self.shapes, object_geoms=[o[w0:n] for o in self._objs],
         )
-        codes = frame_codes(scene, self.config, self.table)[r0 - w0 : r1 - w0]
+        codes, self._carry = frame_codes(scene, self.config, self.table, slice(r0 - w0, r1 - w0), self._carry)
         self._ready = r1
         out: list[Segment] = []
         for h, hid in enumerate(self.hand_ids):

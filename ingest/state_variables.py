@@ -36,9 +36,14 @@ class ParserConfig:
     hand2hand_distance: float = 0.15  # m, Table I hand2hand
     intouch_distance: float = 0.03  # m, Table I intouch
     shared_object_handover: bool = True  # beyond the paper: two agents holding one object is hand2hand
+    hand2hand_still: bool = True  # beyond the paper: the exchange is while both hands are still
     speed_half_window: float = 0.1  # s, half width of the local regression that gives the speed
+    moving_speed_low: float = 0.07  # m/s, hysteresis: a motion's onset/end is where the speed passes this
+    onset_window: float = 0.0  # s, how far from a frame above moving_speed the low threshold extends (0: off)
     max_gap: float = 0.5  # s, longest tracker dropout that is interpolated
     min_duration: float = 0.2  # s, shorter action runs are flicker, absorbed by the action before them
+    release_speed: float = 0.1  # m/s, a moving hand whose distance to the object grows faster lets go
+    release_fraction: float = 0.6  # ... once that distance is past this fraction of inhand_distance
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -77,10 +82,15 @@ class StateVariables:
     speed: np.ndarray  # (N, H) m/s, NaN when unknown
     handmoving: np.ndarray  # (N, H) bool
     hand_object: np.ndarray  # (N, H, O) m, min keypoint-geometry distance (inf for supports)
-    inhand: np.ndarray  # (N, H) int, object index or -1
-    hand2hand: np.ndarray  # (N, H) bool, with some hand of another agent
+    near: np.ndarray  # (N, H) int, nearest non-support object within inhand_distance, -1 none, -2 letting go
+    hand_hand: np.ndarray  # (N, H, H) m, min keypoint distance between hands of different agents
     intouch: np.ndarray  # (N, O, O) bool, symmetric, False on the diagonal
     extra: dict = field(default_factory=dict)
+
+    def slice(self, a: int, b: int) -> StateVariables:
+        """Frames [a, b)."""
+        return StateVariables(self.known[a:b], self.speed[a:b], self.handmoving[a:b], self.hand_object[a:b],
+                              self.near[a:b], self.hand_hand[a:b], self.intouch[a:b])
 
 
 def interpolate_gaps(t: np.ndarray, x: np.ndarray, max_gap: float) -> np.ndarray:
@@ -106,18 +116,25 @@ def interpolate_gaps(t: np.ndarray, x: np.ndarray, max_gap: float) -> np.ndarray
 def regression_speed(t: np.ndarray, p: np.ndarray, half_window: float) -> np.ndarray:
     """Speed (N,) from positions (N, 3): norm of the least-squares slope of p against t over the frames
     within ``half_window`` seconds of each frame (NaN frames left out). O(N * k), k frames per window."""
+    return np.linalg.norm(regression_slope(t, p, half_window), axis=1)
+
+
+def regression_slope(t: np.ndarray, p: np.ndarray, half_window: float) -> np.ndarray:
+    """Least-squares slope (N, C) of each column of ``p`` (N, C) against t over the frames within
+    ``half_window`` seconds (rows with any NaN/inf left out; NaN where fewer than 3). O(N * k * C)."""
     n = t.size
+    c = p.shape[1]
     dts = np.diff(t)
     min_dt = float(dts.min()) if dts.size else 1.0
     k = max(1, int(math.ceil(half_window / max(min_dt, 1e-6))))
     k = min(k, n - 1) if n > 1 else 0
-    ok_p = ~np.isnan(p).any(axis=1)
+    ok_p = np.isfinite(p).all(axis=1)
     pz = np.where(ok_p[:, None], p, 0.0)
     sw = np.zeros(n)
     st = np.zeros(n)
     stt = np.zeros(n)
-    sp = np.zeros((n, 3))
-    stp = np.zeros((n, 3))
+    sp = np.zeros((n, c))
+    stp = np.zeros((n, c))
     for j in range(-k, k + 1):
         lo, hi = max(0, -j), min(n, n - j)
         if hi <= lo:
@@ -134,7 +151,27 @@ def regression_speed(t: np.ndarray, p: np.ndarray, half_window: float) -> np.nda
     var = stt * sw - st * st
     good = ok_p & (sw >= 3) & (var > 1e-12)
     slope = (sw[:, None] * stp - st[:, None] * sp) / np.where(good, var, 1.0)[:, None]
-    return np.where(good, np.linalg.norm(slope, axis=1), np.nan)
+    return np.where(good[:, None], slope, np.nan)
+
+
+def hysteresis(t: np.ndarray, x: np.ndarray, high: float, low: float, window: float) -> np.ndarray:
+    """Double-threshold test (as in Canny's edge linking): a frame is on when ``x > high``, or when
+    ``x > low`` and a frame with ``x > high`` is reachable through frames above ``low`` within
+    ``window`` seconds. This places a motion's onset and end where the speed leaves the noise floor,
+    not where it crosses the decision threshold. NaN counts as below. O(N)."""
+    n = t.size
+    xv = np.nan_to_num(x, nan=-np.inf)
+    hi = xv > high
+    lo = xv > min(low, high)
+    idx = np.arange(n)
+    run = np.cumsum(np.r_[True, lo[1:] != lo[:-1]]) if n else idx  # ids of runs of lo / not lo
+    nxt = np.minimum.accumulate(np.where(hi, idx, n)[::-1])[::-1]
+    prv = np.maximum.accumulate(np.where(hi, idx, -1))
+    tn = t[np.clip(nxt, 0, n - 1)]
+    tp = t[np.clip(prv, 0, n - 1)]
+    ok_n = (nxt < n) & (run[np.clip(nxt, 0, n - 1)] == run) & (tn - t <= window + 1e-9)
+    ok_p = (prv >= 0) & (run[np.clip(prv, 0, n - 1)] == run) & (t - tp <= window + 1e-9)
+    return hi | (lo & (ok_n | ok_p))
 
 
 def compute(scene: Scene, config: ParserConfig) -> StateVariables:
@@ -144,7 +181,8 @@ def compute(scene: Scene, config: ParserConfig) -> StateVariables:
     points = [interpolate_gaps(t, hp, config.max_gap) for hp in scene.hand_points]
     known = np.stack([~np.isnan(hp[:, 0, :]).any(axis=1) for hp in points], axis=1) if nh else np.zeros((n, 0), bool)
     speed = np.stack([regression_speed(t, hp[:, 0, :], config.speed_half_window) for hp in points], axis=1)
-    handmoving = np.nan_to_num(speed, nan=0.0) > config.moving_speed
+    handmoving = np.stack([hysteresis(t, s, config.moving_speed, config.moving_speed_low, config.onset_window)
+                           for s in speed.T], axis=1) if nh else np.zeros((n, 0), bool)
 
     hand_object = np.full((n, nh, no), np.inf)
     for o in range(no):
@@ -156,9 +194,18 @@ def compute(scene: Scene, config: ParserConfig) -> StateVariables:
     if no:
         nearest = hand_object.argmin(axis=2)
         near_d = np.take_along_axis(hand_object, nearest[..., None], axis=2)[..., 0]
-        inhand = np.where(known & (near_d < config.inhand_distance), nearest, -1)
+        near = np.where(known & (near_d < config.inhand_distance), nearest, -1)
     else:
-        inhand = np.full((n, nh), -1)
+        near = np.full((n, nh), -1)
+
+    # Receding: the hand moves away from the object (the distance grows faster than release_speed).
+    capped = np.minimum(hand_object, 10 * config.inhand_distance).reshape(n, nh * no)
+    slope = regression_slope(t, capped, config.speed_half_window).reshape(n, nh, no)
+    receding = ((np.nan_to_num(slope, nan=0.0) > config.release_speed) & handmoving[:, :, None]
+                & (hand_object > config.release_fraction * config.inhand_distance))
+    if no:
+        rec_near = np.take_along_axis(receding, np.clip(near, 0, None)[..., None], axis=2)[..., 0] & (near >= 0)
+        near = np.where(rec_near, -2, near)
 
     intouch = np.zeros((n, no, no), bool)
     for a in range(no):
@@ -166,20 +213,66 @@ def compute(scene: Scene, config: ParserConfig) -> StateVariables:
             d = geometry.shape_shape(scene.object_shapes[a], scene.object_geoms[a], scene.object_shapes[b], scene.object_geoms[b])
             intouch[:, a, b] = intouch[:, b, a] = d < config.intouch_distance
 
-    hand2hand = np.zeros((n, nh), bool)
+    hand_hand = np.full((n, nh, nh), np.inf)
     for h1 in range(nh):
         for h2 in range(h1 + 1, nh):
-            if scene.hand_agents[h1] == scene.hand_agents[h2]:
+            if scene.hand_agents[h1] != scene.hand_agents[h2]:
+                d = geometry.points_points(points[h1], points[h2])
+                hand_hand[:, h1, h2] = hand_hand[:, h2, h1] = np.where(np.isnan(d), np.inf, d)
+    return StateVariables(known, speed, handmoving, hand_object, near, hand_hand, intouch)
+
+
+def grip(near: np.ndarray, handmoving: np.ndarray, known: np.ndarray,
+         carry: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``inhand`` (N, H) from the object near each hand: a hand takes hold of an object when it is near
+    it *and stops* (a hand passing by an object does not hold it), and keeps it while it stays near.
+
+    While the hand is unknown (a long dropout) the grip is kept: a hand found near the same object after
+    the dropout still holds it. ``carry`` (H,) is the object held at the frame before the first (-1 for
+    none), so that the online parser can run this on consecutive chunks; returns (inhand, carry for the
+    next chunk). O(N * H).
+    """
+    n, nh = near.shape
+    if carry is None:
+        carry = np.full(nh, -1)
+    idx = np.arange(n)[:, None]
+    # Unknown frames continue whatever was near before them (the carry at the start).
+    src_idx = np.maximum.accumulate(np.where(known, idx, -1), axis=0)
+    near = np.where(known, near, np.where(src_idx >= 0, near[np.clip(src_idx, 0, None), np.arange(nh)], carry[None, :]))
+    # Runs of the same near object; a run that continues the carried object starts "before frame 0".
+    change = np.ones((n, nh), bool)
+    change[1:] = near[1:] != near[:-1]
+    change[0] = near[0] != carry
+    run_start = np.maximum.accumulate(np.where(change, idx, -1), axis=0)
+    # near == -2 (moving away from the object): not holding, and the run is broken.
+    stop = (near >= 0) & ~handmoving
+    last_stop = np.maximum.accumulate(np.where(stop, idx, -1), axis=0)
+    # run_start == -1 only for a first run that continues the carried (held) object.
+    held = (near >= 0) & (last_stop >= run_start)
+    grip_state = np.where(held, near, -1)
+    inhand = np.where(known, grip_state, -1)
+    return inhand, (grip_state[-1].copy() if n else carry)
+
+
+def hand2hand(sv: StateVariables, inhand: np.ndarray, agents: list[str], config: ParserConfig) -> np.ndarray:
+    """``hand2hand`` (N, H): with some hand of another agent, within ``hand2hand_distance`` while one of
+    the two holds an object, or (beyond the paper) both holding the same object. O(N * H^2)."""
+    n, nh = inhand.shape
+    out = np.zeros((n, nh), bool)
+    for h1 in range(nh):
+        for h2 in range(h1 + 1, nh):
+            if agents[h1] == agents[h2]:
                 continue
-            close = geometry.points_points(points[h1], points[h2]) < config.hand2hand_distance
             holding = (inhand[:, h1] >= 0) | (inhand[:, h2] >= 0)
-            pair = close & holding
+            pair = (sv.hand_hand[:, h1, h2] < config.hand2hand_distance) & holding
             if config.shared_object_handover:
                 pair |= (inhand[:, h1] >= 0) & (inhand[:, h1] == inhand[:, h2])
-            pair &= known[:, h1] & known[:, h2]
-            hand2hand[:, h1] |= pair
-            hand2hand[:, h2] |= pair
-    return StateVariables(known, speed, handmoving, hand_object, inhand, hand2hand, intouch)
+            if config.hand2hand_still:
+                pair &= ~sv.handmoving[:, h1] & ~sv.handmoving[:, h2]
+            pair &= sv.known[:, h1] & sv.known[:, h2]
+            out[:, h1] |= pair
+            out[:, h2] |= pair
+    return out
 
 
 def scene_from_tracks(tracks) -> Scene:  # noqa: ANN001 - ingest.formats.Tracks (kept import-light)
