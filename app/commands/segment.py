@@ -1,0 +1,39 @@
+"""``taskkb segment FILE [--online] [--rules RULES.json]``: segments/1 JSON of a tracks/1 file on stdout."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from app.cli import CliError
+from ingest.formats import FormatError, Tracks, parse_file
+from ingest.rules import load_rules
+from ingest.segmentation import segment, segment_online
+
+HELP = "segment a tracks/1 recording into per-hand actions (segments/1 JSON on stdout)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", help="tracks/1 file (.json or .npz)")
+    p.add_argument("--online", action="store_true", help="run the frame-by-frame parser (same result)")
+    p.add_argument("--rules", help="rule table (rules/1 JSON); default: the LACK table")
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        doc = parse_file(args.file)
+        rules = load_rules(args.rules) if args.rules else None
+    except FormatError as exc:
+        raise CliError(f"{args.file if not args.rules else args.rules}: {exc}") from None
+    except OSError as exc:
+        raise CliError(str(exc)) from None
+    if not isinstance(doc, Tracks):
+        raise CliError(f"{args.file}: expected a tracks/1 recording, got {doc.format}")
+    try:
+        result = segment_online(doc, rules=rules)[0] if args.online else segment(doc, rules=rules)
+    except ValueError as exc:
+        raise CliError(f"{args.file}: {exc}") from None
+    json.dump(result.model_dump(mode="json", exclude_none=True), sys.stdout, indent=1)
+    sys.stdout.write("\n")
+    return 0
