@@ -25,9 +25,20 @@ Tree = dict[str, Any]
 
 
 def _components(adj: np.ndarray) -> list[np.ndarray]:
-    """Connected components of a symmetric bool matrix, as sorted index arrays. O(n^2)."""
-    g = nx.from_numpy_array(adj.astype(np.int8))
-    return sorted((np.array(sorted(c)) for c in nx.connected_components(g)), key=lambda c: int(c[0]))
+    """Connected components of a symmetric bool matrix, as sorted index arrays, by breadth-first
+    frontier expansion with numpy row ORs. O(n^2 * diameter / word)."""
+    left = np.ones(adj.shape[0], dtype=bool)
+    out: list[np.ndarray] = []
+    while left.any():
+        comp = np.zeros_like(left)
+        comp[int(np.argmax(left))] = True
+        frontier = comp.copy()
+        while frontier.any():
+            frontier = adj[frontier].any(axis=0) & ~comp
+            comp |= frontier
+        out.append(np.flatnonzero(comp))
+        left &= ~comp
+    return out
 
 
 def _relation_codes(order: np.ndarray) -> np.ndarray:
@@ -35,9 +46,10 @@ def _relation_codes(order: np.ndarray) -> np.ndarray:
     return order.astype(np.int8) + 2 * order.T.astype(np.int8)
 
 
-def _smallest_module(codes: np.ndarray, seed: list[int]) -> np.ndarray:
-    """The smallest module containing ``seed``: add every splitter (an outside element related
-    differently to two members) until none is left. O(n * |M|) per round, at most n rounds."""
+def _module_within(codes: np.ndarray, seed: list[int], outside: np.ndarray) -> np.ndarray | None:
+    """The smallest module containing ``seed`` (grown by its splitters: outside elements related
+    differently to two members), or None as soon as it reaches an element of ``outside``.
+    O(n * |M|) per round, at most n rounds."""
     n = codes.shape[0]
     member = np.zeros(n, dtype=bool)
     member[seed] = True
@@ -46,12 +58,16 @@ def _smallest_module(codes: np.ndarray, seed: list[int]) -> np.ndarray:
         split = (sub.min(axis=1) != sub.max(axis=1)) & ~member
         if not split.any():
             return member
+        if (split & outside).any():
+            return None
         member |= split
 
 
 def maximal_modules(order: np.ndarray) -> list[np.ndarray]:
-    """The maximal proper modules of a prime order (they partition it). For each unassigned x, the union
-    of the smallest modules of {x, y} that are not everything. O(n^4) worst case, for the prime part only."""
+    """The maximal proper modules of a prime order (they partition it). y is in x's block iff the
+    smallest module of {x, y} is proper; a growing module that reaches another block, or a y known
+    to be outside x's block, cannot be proper, so it is abandoned there. O(n^4) worst case, for the
+    prime part only (about a second for a random prime order of 200 nodes)."""
     n = order.shape[0]
     codes = _relation_codes(order)
     assigned = np.zeros(n, dtype=bool)
@@ -61,11 +77,14 @@ def maximal_modules(order: np.ndarray) -> list[np.ndarray]:
             continue
         block = np.zeros(n, dtype=bool)
         block[x] = True
+        outside = assigned.copy()
         for y in range(n):
-            if y == x or block[y] or assigned[y]:
+            if y == x or block[y] or outside[y]:
                 continue
-            m = _smallest_module(codes, [x, y])
-            if not m.all():
+            m = _module_within(codes, [x, y], outside)
+            if m is None or m.all():
+                outside[y] = True
+            else:
                 block |= m
         assigned |= block
         out.append(np.flatnonzero(block))

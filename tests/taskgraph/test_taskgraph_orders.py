@@ -166,3 +166,28 @@ def test_realizer_intersection_is_the_order() -> None:
     inter = np.array([[l1.index(a) < l1.index(b) and l2.index(a) < l2.index(b) for b in nodes] for a in nodes])
     assert (inter == tree_order(tree, nodes)).all()
     assert decompose(tree_order(tree, nodes), nodes)["type"] == "sequential"
+
+
+@settings(max_examples=80, deadline=None)
+@given(n=st.integers(1, 24), density=st.floats(0.02, 0.5), seed=st.integers(0, 2**32 - 1))
+def test_decomposition_of_any_order_is_exact(n: int, density: float, seed: int) -> None:
+    from ingest.taskgraph import transitive_closure
+
+    rng = np.random.default_rng(seed)
+    order = transitive_closure(np.triu(rng.random((n, n)) < density, 1))
+    nodes = [f"v{i}" for i in range(n)]
+    tree = decompose(order, nodes)
+    assert (tree_order(tree, nodes) == order).all()
+    assert sorted(leaves(tree)) == sorted(nodes)
+
+    def check(t: dict) -> None:
+        if t["type"] == "partial":
+            # Prime: at least 4 children (the smallest prime order is the N), none a series/parallel split.
+            assert len(t["children"]) >= 4
+        if t["type"] in ("sequential", "parallel"):
+            assert len(t["children"]) >= 2
+            assert all(c["type"] != t["type"] for c in t["children"])
+        for c in t["children"]:
+            check(c)
+
+    check(tree)
