@@ -1,0 +1,126 @@
+"""Durable jobs and the worker pool: order, idempotency, conflicts, failures, re-queue after a crash."""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+
+import pytest
+
+from app.services import knowledge as k
+from ingest.formats import Segments
+from ingest.jobs import Conflict, JobQueue
+from ingest.worker import WorkerPool
+
+
+def _bytes(doc: dict) -> bytes:
+    return json.dumps(doc).encode()
+
+
+def _variant(doc: dict, demo_id: str) -> dict:
+    d = copy.deepcopy(doc)
+    d["demo_id"] = demo_id
+    return d
+
+
+def test_submit_is_durable_and_idempotent(tmp_path: Path, segments_doc):
+    db = str(tmp_path / "jobs.sqlite")
+    q = JobQueue(db)
+    job = q.submit(_bytes(segments_doc), filename="a.json")
+    assert job.state == "queued" and job.demo_id == segments_doc["demo_id"] and job.task == "ikea_lack"
+    assert q.submit(_bytes(segments_doc)).job == job.job  # same content: the same (pending) job
+    q.close()
+    again = JobQueue(db)  # what a restarted service sees
+    assert again.get(job.job) == job
+    assert again.depth() == 1 and again.counts() == {"queued": 1, "running": 0, "done": 0, "failed": 0}
+    claimed = again.claim()
+    assert claimed is not None and claimed[0].job == job.job and json.loads(claimed[1]) == segments_doc
+    assert claimed[2] == "a.json" and again.claim() is None
+
+
+def test_conflict_and_replace(tmp_path: Path, segments_doc):
+    q = JobQueue(str(tmp_path / "jobs.sqlite"))
+    first = q.submit(_bytes(segments_doc))
+    changed = copy.deepcopy(segments_doc)
+    changed["segments"][2]["end"] += 0.01
+    with pytest.raises(Conflict):
+        q.submit(_bytes(changed))
+    assert q.depth() == 1
+    second = q.submit(_bytes(changed), replace=True)
+    assert second.job != first.job and second.replace and q.depth() == 2
+
+
+def test_pool_ingests_in_order_and_answers_identical_uploads_with_the_done_job(tmp_path, ingestor, store, segments_doc):
+    q = JobQueue(str(tmp_path / "jobs.sqlite"))
+    jobs = [q.submit(_bytes(_variant(segments_doc, f"demo-{i}"))) for i in range(3)]
+    pool = WorkerPool(q, ingestor, processes=0).start()
+    try:
+        done = [pool.wait(j.job, timeout=60) for j in jobs]
+    finally:
+        pool.stop()
+    assert [j.state for j in done] == ["done"] * 3
+    assert [j.updated for j in done] == sorted(j.updated for j in done)  # taken in submission order
+    assert all(j.completions == 1 and j.attempts == 1 for j in done)
+    assert k.list_tasks(store)[0].demonstrations == 3
+    again = q.submit(_bytes(_variant(segments_doc, "demo-1")))
+    assert again.job == jobs[1].job and again.state == "done"
+    assert q.counts()["done"] == 3
+
+
+def test_pool_with_a_process(tmp_path, ingestor, store, example_pairs):
+    q = JobQueue(str(tmp_path / "jobs.sqlite"))
+    jobs = [q.submit(p.read_bytes(), filename=p.name) for p, _ in example_pairs]
+    pool = WorkerPool(q, ingestor, processes=1).start()
+    try:
+        states = [pool.wait(j.job, timeout=300).state for j in jobs]
+    finally:
+        pool.stop()
+    assert states == ["done"] * len(jobs)
+    (hold,) = k.find_primitives(store, "hold", "table_top")
+    assert len(hold.trajectory) == 50
+
+
+def test_write_time_conflict_fails_the_job_with_its_error(tmp_path, ingestor, store, segments_doc):
+    # the store got this id offline (not through the queue): the queue accepts, the writer refuses
+    ingestor.ingest(Segments.model_validate(segments_doc))
+    changed = copy.deepcopy(segments_doc)
+    changed["segments"][2]["end"] += 0.01
+    q = JobQueue(str(tmp_path / "jobs.sqlite"))
+    job = q.submit(_bytes(changed))
+    pool = WorkerPool(q, ingestor, processes=0).start()
+    try:
+        got = pool.wait(job.job, timeout=60)
+    finally:
+        pool.stop()
+    assert got.state == "failed" and "Conflict" in got.error and segments_doc["demo_id"] in got.error
+    assert ingestor.record(segments_doc["demo_id"])["hash"] != job.content_hash
+
+
+def test_delete_through_the_pool_forgets_the_demo(tmp_path, ingestor, store, segments_doc):
+    q = JobQueue(str(tmp_path / "jobs.sqlite"))
+    first = q.submit(_bytes(segments_doc))
+    pool = WorkerPool(q, ingestor, processes=0).start()
+    try:
+        assert pool.wait(first.job, 60).state == "done"
+        assert pool.delete(segments_doc["demo_id"])
+        assert store.graphs() == []
+        second = q.submit(_bytes(segments_doc))  # uploading it again is a new job, and it comes back
+        assert second.job != first.job
+        assert pool.wait(second.job, 60).state == "done"
+    finally:
+        pool.stop()
+    assert k.get_demonstration(store, segments_doc["demo_id"]) is not None
+
+
+def test_start_requeues_jobs_a_crash_left_running(tmp_path, ingestor, store, segments_doc):
+    q = JobQueue(str(tmp_path / "jobs.sqlite"))
+    job = q.submit(_bytes(segments_doc))
+    assert q.claim()[0].job == job.job  # a worker took it ... and died
+    assert q.get(job.job).state == "running"
+    pool = WorkerPool(q, ingestor, processes=0).start()
+    try:
+        got = pool.wait(job.job, 60)
+    finally:
+        pool.stop()
+    assert got.state == "done" and got.attempts == 2 and got.completions == 1
