@@ -43,7 +43,7 @@ def _svg_graph(model: dict[str, Any], lay: DagLayout, ox: float, oy: float) -> l
         dash = "" if e.get("confirmed", True) else ' stroke-dasharray="5,3"'
         out.append(f'<path class="edge" data-source={quoteattr(a)} data-target={quoteattr(b)} d="{d}" '
                    f'fill="none" stroke="#555" stroke-width="1.3"{dash} marker-end="url(#arrow)">'
-                   f'<title>{escape(a)} \u2192 {escape(b)} (support {e["support"]})</title></path>')
+                   f'<title>{escape(a)} \u2192 {escape(b)} (support {e.get("support")})</title></path>')
     for n in model["nodes"]:
         v = n["id"]
         x, y = lay.pos[v]
@@ -51,7 +51,7 @@ def _svg_graph(model: dict[str, Any], lay: DagLayout, ox: float, oy: float) -> l
         fill = ROLE_FILL.get(role[v] or "", "#eeeeee")
         out.append(
             f'<g class="node" id={quoteattr("node-" + v)}><title>{escape(v)} (role {escape(str(role[v]))}, '
-            f'support {n["support"]})</title>'
+            f'support {n.get("support")})</title>'
             f'<rect x="{x - w / 2 + ox:.1f}" y="{y - BOX_H / 2 + oy:.1f}" width="{w:.1f}" height="{BOX_H}" rx="6" '
             f'fill="{fill}" stroke="#333"/>'
             f'<text x="{x + ox:.1f}" y="{y + 4 + oy:.1f}" text-anchor="middle">{escape(v)}</text></g>')

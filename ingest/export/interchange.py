@@ -39,9 +39,9 @@ def dot(model: dict[str, Any]) -> str:
              '  node [shape=box, style="rounded,filled", fontname="Helvetica"];']
     for n in model["nodes"]:
         lines.append(f"  {_q(n['id'])} [fillcolor={_q(fill.get(n.get('role') or '', '#eeeeee'))}, "
-                     f"tooltip={_q('support ' + str(n['support']))}];")
+                     f"tooltip={_q('support ' + str(n.get('support')))}];")
     for e in model["edges"]:
         style = "" if e.get("confirmed", True) else ", style=dashed"
-        lines.append(f"  {_q(e['source'])} -> {_q(e['target'])} [label={_q(e['support'])}{style}];")
+        lines.append(f"  {_q(e['source'])} -> {_q(e['target'])} [label={_q(e.get('support', ''))}{style}];")
     lines.append("}")
     return "\n".join(lines) + "\n"
