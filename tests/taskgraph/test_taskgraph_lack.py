@@ -181,3 +181,15 @@ def test_example_truth_files(examples_dir: Path) -> None:
     assert m.htn["type"] == "sequential"
     assert nx.is_directed_acyclic_graph(m.graph) and nx.is_weakly_connected(m.graph)
     assert m.to_json()["suggestion"]["order"][-1] == "screw_table_leg1"
+
+
+def test_cli_reads_tracks_through_the_parser(examples_dir: Path, tmp_path: Path) -> None:
+    tracks = sorted(str(p) for p in examples_dir.glob("*.tracks.json"))
+    truth = sorted(str(p) for p in examples_dir.glob("*.truth.json"))
+    outs = []
+    for name, files in (("tracks", tracks), ("truth", truth)):
+        out = tmp_path / f"{name}.json"
+        assert cli(["graph", *files, "-o", str(out)]) == 0
+        outs.append(json.loads(out.read_text()))
+    assert {n["id"] for n in outs[0]["nodes"]} == {n["id"] for n in outs[1]["nodes"]}
+    assert shape(outs[0]["htn"]) == shape(outs[1]["htn"])
