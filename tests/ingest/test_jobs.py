@@ -124,3 +124,13 @@ def test_start_requeues_jobs_a_crash_left_running(tmp_path, ingestor, store, seg
     finally:
         pool.stop()
     assert got.state == "done" and got.attempts == 2 and got.completions == 1
+
+
+def test_same_tracks_as_json_and_as_npz_are_one_demonstration(tmp_path, example_pairs):
+    from ingest.formats import parse_file, to_npz
+
+    q = JobQueue(str(tmp_path / "jobs.sqlite"))
+    path = example_pairs[0][0]
+    first = q.submit(path.read_bytes(), filename=path.name)
+    second = q.submit(to_npz(parse_file(str(path))), filename="same.npz")
+    assert second.job == first.job and q.depth() == 1

@@ -163,6 +163,10 @@ def test_tracks_give_trajectories(ingestor, store, arrays, tracks_files):
     assert raw.shape[1] == 4 and meta["frames"] == raw.shape[0] and meta["rate"] > 0
     assert np.all(raw[:, 0] >= occ.start) and np.all(raw[:, 0] < occ.end)
     assert k.trajectory(store, arrays, "task/ikea_lack/nothing/trajectory") is None
+    # the paper's second answer holds on the parser's segments too
+    ans = k.assistive_for(store, "screw_table_leg1")
+    assert ans.assistiveType.type == "meantime" and ans.assistiveAction.action == "hold_table_top"
+    assert len(ans.trajectory) == 50
     # deleting removes the demonstration's arrays
     ingestor.delete(detail.demo_id)
     assert arrays.keys(f"demo/{detail.demo_id}") == []
