@@ -7,6 +7,7 @@ paper's two example answers (section IV.C) field for field.
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Iterable
 from typing import Any
 
@@ -76,6 +77,8 @@ def _primitive(row: dict[str, Node], name: str, obj: str) -> dict[str, Any]:
 
 def find_primitives(store: Store, motion: str, object: str, task: str | None = None) -> list[PrimitiveOut]:  # noqa: A002
     """Primitives with this motion acting on this object (in one task, or in all)."""
+    if not re.fullmatch(r"[A-Za-z0-9_.\-]+", motion):
+        return []  # not a motion name: no tkb: IRI can match it
     res = loader.run(store, "find_primitives", motion=TKB[motion], object=object, task=task)
     out = []
     for r in res.rows:

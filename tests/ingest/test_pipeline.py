@@ -176,3 +176,11 @@ def test_services_return_json_serialisable_models(ingestor, store, truth_files):
     ingestor.ingest(load(truth_files[0]))
     json.dumps(k.assistive_for(store, "screw_table_leg1").model_dump(mode="json"))
     json.dumps([n.model_dump(mode="json") for n in k.next_nodes(store, "ikea_lack", [])])
+
+
+def test_odd_names_find_nothing(store):
+    for motion in ("ho ld", "<x>", 'a"b', ""):
+        assert k.find_primitives(store, motion, "table_top") == []
+    assert k.assistive_for(store, 'a"b <x>') is None
+    assert k.get_demonstration(store, "x y") is None
+    assert k.trajectory(store, None, "../../etc/passwd") is None
