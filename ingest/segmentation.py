@@ -32,7 +32,7 @@ import numpy as np
 
 from ingest.formats import AgentInfo, Segment, Segments, Tracks
 from ingest.rules import NO_MATCH, UNKNOWN, RuleTable, classify, load_rules
-from ingest.state_variables import ParserConfig, Scene, compute, grip, hand2hand, scene_from_tracks
+from ingest.state_variables import ParserConfig, Scene, adapted, compute, grip, hand2hand, scene_from_tracks
 
 __all__ = ["ParserConfig", "RuleTable", "segment", "OnlineParser", "frame_codes", "LabelCodec"]
 
@@ -212,9 +212,9 @@ def _build(header: dict, segments: list[Segment]) -> Segments:
 
 def segment(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable | None = None) -> Segments:
     """Offline segmentation of a whole recording (steps 1-6). O(N * H * O) numpy work."""
-    config = config or ParserConfig()
     table = rules or default_rules()
     scene = scene_from_tracks(tracks)
+    config = adapted(config or ParserConfig(), scene)
     codes, _ = frame_codes(scene, config, table)
     codec = LabelCodec(len(scene.object_ids))
     t = scene.time
@@ -237,11 +237,12 @@ class OnlineParser:
 
     def __init__(self, tracks_header: Tracks, config: ParserConfig | None = None, rules: RuleTable | None = None,
                  batch: float = 0.1):
-        self.config = config or ParserConfig()
+        base = scene_from_tracks(tracks_header)
+        # The noise estimate comes from the recording given here (in a live setting, a calibration clip).
+        self.config = adapted(config or ParserConfig(), base)
         self.batch = batch  # s: label ready frames once they span this long (fewer window passes)
         self.table = rules or default_rules()
         self.header = _header(tracks_header)
-        base = scene_from_tracks(tracks_header)
         self.hand_ids, self.hand_agents = base.hand_ids, base.hand_agents
         self.object_ids, self.roles, self.shapes = base.object_ids, base.object_roles, base.object_shapes
         self.n_kp = [p.shape[1] for p in base.hand_points]

@@ -20,7 +20,7 @@ tracked frame) are interpolated linearly; in longer gaps the hand is *unknown*.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -38,6 +38,7 @@ class ParserConfig:
     shared_object_handover: bool = True  # beyond the paper: two agents holding one object is hand2hand
     hand2hand_still: bool = True  # beyond the paper: the exchange is while both hands are still
     speed_half_window: float = 0.1  # s, half width of the local regression that gives the speed
+    adapt_to_noise: bool = True  # widen speed_half_window when the keypoint noise needs it (noise_window)
     moving_speed_low: float = 0.07  # m/s, hysteresis: a motion's onset/end is where the speed passes this
     onset_window: float = 0.0  # s, how far from a frame above moving_speed the low threshold extends (0: off)
     max_gap: float = 0.5  # s, longest tracker dropout that is interpolated
@@ -172,6 +173,43 @@ def hysteresis(t: np.ndarray, x: np.ndarray, high: float, low: float, window: fl
     ok_n = (nxt < n) & (run[np.clip(nxt, 0, n - 1)] == run) & (tn - t <= window + 1e-9)
     ok_p = (prv >= 0) & (run[np.clip(prv, 0, n - 1)] == run) & (t - tp <= window + 1e-9)
     return hi | (lo & (ok_n | ok_p))
+
+
+def keypoint_noise(t: np.ndarray, points: list[np.ndarray]) -> float:
+    """Robust estimate of the per-coordinate keypoint noise (m): the median absolute second difference
+    of the wrists, scaled for Gaussian noise (a second difference of white noise has std sigma*sqrt(6));
+    hands are still or slow most of the time, so the median sees mostly noise. O(N * H)."""
+    vals = []
+    for p in points:
+        w = p[:, 0, :]
+        d2 = w[2:] - 2 * w[1:-1] + w[:-2]
+        vals.append(np.abs(d2[np.isfinite(d2).all(axis=1)]).ravel())
+    allv = np.concatenate(vals) if vals else np.zeros(0)
+    if allv.size < 10:
+        return 0.0
+    return float(1.4826 * np.median(allv) / math.sqrt(6.0))
+
+
+def noise_window(sigma: float, fps: float, config: ParserConfig) -> float:
+    """Half window (s) for which the regression speed of a still hand with keypoint noise ``sigma`` stays
+    below 0.8 * moving_speed at 4 standard deviations: the slope's std is sigma / sqrt(sum dt^2) with
+    sum dt^2 ~ (2/3) h^3 fps for a window of +-h, so h = (37.5 sigma^2 / (v^2 fps))^(1/3); never below
+    ``speed_half_window``. O(1)."""
+    if sigma <= 0 or fps <= 0 or config.moving_speed <= 0:
+        return config.speed_half_window
+    h = (37.5 * sigma * sigma / (config.moving_speed ** 2 * fps)) ** (1.0 / 3.0)
+    return max(config.speed_half_window, min(h, 0.5))
+
+
+def adapted(config: ParserConfig, scene: Scene) -> ParserConfig:
+    """The config with ``speed_half_window`` widened for the scene's measured keypoint noise (when
+    ``adapt_to_noise``); the result has ``adapt_to_noise`` off so that it is applied once."""
+    if not config.adapt_to_noise:
+        return config
+    t = scene.time
+    fps = 1.0 / float(np.median(np.diff(t))) if t.size > 1 else 30.0
+    h = noise_window(keypoint_noise(t, scene.hand_points), fps, config)
+    return replace(config, speed_half_window=h, adapt_to_noise=False)
 
 
 def compute(scene: Scene, config: ParserConfig) -> StateVariables:

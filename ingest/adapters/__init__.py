@@ -1,0 +1,1 @@
+"""Adapters from other recording formats to ``tracks/1``."""
