@@ -184,3 +184,16 @@ def test_odd_names_find_nothing(store):
     assert k.assistive_for(store, 'a"b <x>') is None
     assert k.get_demonstration(store, "x y") is None
     assert k.trajectory(store, None, "../../etc/passwd") is None
+
+
+def test_replace_into_another_task_recomputes_both(ingestor, store, truth_files):
+    a, b = (load(p) for p in truth_files[:2])
+    ingestor.ingest(a)
+    ingestor.ingest(b)
+    moved = b.model_copy(update={"task": "other_task"})
+    assert ingestor.ingest(moved, replace=True).created
+    tasks = {t.task: t.demonstrations for t in k.list_tasks(store)}
+    assert tasks == {"ikea_lack": 1, "other_task": 1}
+    assert ingestor.delete(a.demo_id)
+    assert [t.task for t in k.list_tasks(store)] == ["other_task"]
+    assert task_graph("ikea_lack") not in store.graphs()
