@@ -30,7 +30,9 @@ def _dataset_kwargs(op: Operation) -> dict[str, object]:
 
 
 def _drain(items: Iterable, deadline: Deadline) -> list:
-    out = []
+    """The items, stopping at the deadline or the cap (raising). pyoxigraph results must be dropped on
+    the thread that made them: see :func:`evaluate`."""
+    out: list = []
     for i, item in enumerate(items):
         out.append(item)
         if i % _CHECK_EVERY == 0 or len(out) > deadline.max_rows:
@@ -61,18 +63,35 @@ def evaluate(store: Store, op: Operation, deadline: Deadline, accept: str | None
     QueryTimeout, QueryTooLarge. Cost: the query's, plus linear serialisation of at most max_rows rows."""
     if isinstance(store, OxigraphStore):
         res = _native(store, op, base_iri)
-        if isinstance(res, ox.QueryBoolean):
-            fmt, mime = negotiate("ask", accept, fmt_param)
-            return boolean_bytes(fmt, bool(res)), mime
-        if isinstance(res, ox.QuerySolutions):
-            variables = [v.value for v in res.variables]
-            rows = _drain((tuple(sol[v] for v in variables) for sol in res), deadline)
-            fmt, mime = negotiate("select", accept, fmt_param)
-            return select_bytes(fmt, variables, rows), mime
-        triples = _drain(res, deadline)
-        fmt, mime = negotiate("graph", accept, fmt_param)
-        return graph_bytes(fmt, triples), mime
-    # another backend (remote SPARQL): through the Store interface, converted to pyoxigraph terms
+        error: Exception | None = None
+        try:
+            return _serialise_native(res, deadline, accept, fmt_param)
+        except Exception as exc:  # noqa: BLE001 - re-raised below
+            error = exc
+            error.__traceback__ = None  # the traceback's frames would keep ``res`` alive
+        del res  # pyoxigraph results must be dropped on the thread that made them
+        raise error
+    return _evaluate_generic(store, op, deadline, accept, fmt_param)
+
+
+def _serialise_native(res, deadline: Deadline, accept: str | None, fmt_param: str | None) -> tuple[bytes, str]:
+    if isinstance(res, ox.QueryBoolean):
+        fmt, mime = negotiate("ask", accept, fmt_param)
+        return boolean_bytes(fmt, bool(res)), mime
+    if isinstance(res, ox.QuerySolutions):
+        variables = [v.value for v in res.variables]
+        rows = _drain(res, deadline)
+        rows = [tuple(sol[v] for v in variables) for sol in rows]
+        fmt, mime = negotiate("select", accept, fmt_param)
+        return select_bytes(fmt, variables, rows), mime
+    triples = _drain(res, deadline)
+    fmt, mime = negotiate("graph", accept, fmt_param)
+    return graph_bytes(fmt, triples), mime
+
+
+def _evaluate_generic(store: Store, op: Operation, deadline: Deadline, accept: str | None,
+                      fmt_param: str | None) -> tuple[bytes, str]:
+    """Another backend (remote SPARQL): through the Store interface, converted to pyoxigraph terms."""
     kw: dict[str, object] = {}
     if op.default_graphs is not None or op.named_graphs is not None:
         kw = {"default_graph": op.default_graphs or [], "named_graphs": op.named_graphs or []}
