@@ -5,8 +5,9 @@ top, the platform) as rectangles; the hand is a set of keypoints. Table I needs 
 between those primitives. Every function here takes arrays whose leading dimensions broadcast against
 each other (typically ``(N,)`` frames, or ``(N, K)`` frames x keypoints) and ends in a coordinate axis of
 size 3; rectangles are given by their 4 corners in order, ``(..., 4, 3)``. No sampling: the results
-are exact up to floating point, for rectangles that are planar parallelograms (a rectangle with noisy
-corners is treated as the parallelogram spanned at corner 0).
+are exact up to floating point. A rectangle given by 4 (noisy) corners is the rectangle at corner 0
+spanned by the edge to corner 1 and the part of the edge to corner 3 orthogonal to it (Gram-Schmidt),
+so that it is a true rectangle whatever the noise.
 
 Complexity: O(size of the broadcast batch) each, a constant number of vector operations.
 """
@@ -19,7 +20,11 @@ _EPS = 1e-12
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.einsum("...i,...i->...", a, b)
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def _norm(a: np.ndarray) -> np.ndarray:
+    return np.sqrt(_dot(a, a))
 
 
 def point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -27,35 +32,49 @@ def point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     ab = b - a
     denom = np.maximum(_dot(ab, ab), _EPS)
     u = np.clip(_dot(p - a, ab) / denom, 0.0, 1.0)
-    return np.linalg.norm(p - (a + u[..., None] * ab), axis=-1)
+    return _norm(p - (a + u[..., None] * ab))
+
+
+def _frame(rect: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(origin, unit e1, unit e2, length 1, length 2) of the Gram-Schmidt rectangle of 4 corners."""
+    o = rect[..., 0, :]
+    a = rect[..., 1, :] - o
+    b = rect[..., 3, :] - o
+    la = np.maximum(_norm(a), _EPS)
+    ua = a / la[..., None]
+    b = b - _dot(b, ua)[..., None] * ua
+    lb = np.maximum(_norm(b), _EPS)
+    return o, ua, b / lb[..., None], la, lb
+
+
+def _corners(rect: np.ndarray) -> np.ndarray:
+    o, ua, ub, la, lb = _frame(rect)
+    ea, eb = ua * la[..., None], ub * lb[..., None]
+    return np.stack([o, o + ea, o + ea + eb, o + eb], axis=-2)
 
 
 def _plane_coords(p: np.ndarray, rect: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(u, v, foot): coordinates of p's projection in the frame (c0; c1 - c0, c3 - c0), and the foot."""
-    o = rect[..., 0, :]
-    e1 = rect[..., 1, :] - o
-    e2 = rect[..., 3, :] - o
+    """(u, v, foot): coordinates in [0, 1]^2 of p's projection on the rectangle's plane, and the foot."""
+    o, ua, ub, la, lb = _frame(rect)
     d = p - o
-    g11, g12, g22 = _dot(e1, e1), _dot(e1, e2), _dot(e2, e2)
-    r1, r2 = _dot(d, e1), _dot(d, e2)
-    det = np.maximum(g11 * g22 - g12 * g12, _EPS)
-    u = (g22 * r1 - g12 * r2) / det
-    v = (g11 * r2 - g12 * r1) / det
-    foot = o + u[..., None] * e1 + v[..., None] * e2
-    return u, v, foot
+    su, sv = _dot(d, ua), _dot(d, ub)
+    foot = o + su[..., None] * ua + sv[..., None] * ub
+    return su / la, sv / lb, foot
 
 
 def _edges(rect: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-    return [(rect[..., i, :], rect[..., (i + 1) % 4, :]) for i in range(4)]
+    c = _corners(rect)
+    return [(c[..., i, :], c[..., (i + 1) % 4, :]) for i in range(4)]
 
 
 def point_rectangle(p: np.ndarray, rect: np.ndarray) -> np.ndarray:
-    """Distance from points to filled rectangles: to the plane when the foot is inside, else to the edges."""
-    u, v, foot = _plane_coords(p, rect)
-    inside = (u >= 0) & (u <= 1) & (v >= 0) & (v <= 1)
-    to_plane = np.linalg.norm(p - foot, axis=-1)
-    to_edges = np.minimum.reduce([point_segment(p, a, b) for a, b in _edges(rect)])
-    return np.where(inside, to_plane, to_edges)
+    """Distance from points to filled rectangles: clamp the in-plane coordinates to the rectangle."""
+    o, ua, ub, la, lb = _frame(rect)
+    d = p - o
+    su = np.clip(_dot(d, ua), 0, la)
+    sv = np.clip(_dot(d, ub), 0, lb)
+    q = o + su[..., None] * ua + sv[..., None] * ub
+    return _norm(p - q)
 
 
 def segment_segment(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
@@ -78,7 +97,7 @@ def segment_segment(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarr
     t = np.where(e_pt, 0.0, np.where(a_pt, np.clip(f / e_s, 0, 1), t))
     pa = a0 + s[..., None] * d1
     pb = b0 + t[..., None] * d2
-    return np.linalg.norm(pa - pb, axis=-1)
+    return _norm(pa - pb)
 
 
 def segment_rectangle(a0: np.ndarray, a1: np.ndarray, rect: np.ndarray) -> np.ndarray:
@@ -87,9 +106,8 @@ def segment_rectangle(a0: np.ndarray, a1: np.ndarray, rect: np.ndarray) -> np.nd
     Zero when the segment pierces the rectangle; otherwise the minimum of the endpoint-rectangle and the
     segment-edge distances (the closest pair of a segment and a convex planar region lies on one of those).
     """
-    o = rect[..., 0, :]
-    n = np.cross(rect[..., 1, :] - o, rect[..., 3, :] - o)
-    n = n / np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), _EPS)
+    o, ua, ub, _, _ = _frame(rect)
+    n = np.cross(ua, ub)
     s0, s1 = _dot(a0 - o, n), _dot(a1 - o, n)
     crosses = (s0 * s1 < 0)
     frac = np.where(crosses, s0 / np.where(crosses, s0 - s1, 1.0), 0.0)
@@ -140,7 +158,7 @@ def shape_shape(shape1: str, g1: np.ndarray, shape2: str, g2: np.ndarray) -> np.
 
 def points_points(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Minimum distance between two point sets per frame, ``(N, K, 3)`` x ``(N, L, 3)`` -> ``(N,)``, NaN-aware."""
-    d = np.linalg.norm(p[:, :, None, :] - q[:, None, :, :], axis=-1)
+    d = _norm(p[:, :, None, :] - q[:, None, :, :])
     d = np.where(np.isnan(d), np.inf, d).reshape(d.shape[0], -1)
     out = d.min(axis=-1)
     return np.where(np.isinf(out), np.nan, out)

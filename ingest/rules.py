@@ -81,6 +81,27 @@ class RuleTable(BaseModel):
         return list(dict.fromkeys(r.motion for r in self.rules))
 
 
+def touch_pairs(table: RuleTable, roles: list[str]) -> set[tuple[int, int]]:
+    """Object index pairs (a, b), a < b, whose ``intouch`` some rule can read: a rule that tests
+    ``intouch(l,X)`` reads it for a held object allowed by the rule's ``inhand`` and any object of
+    role X (targets included). O(R * O^2)."""
+    out: set[tuple[int, int]] = set()
+    for rule in table.rules:
+        letters = {m.group(1) for k, v in (rule.model_extra or {}).items() if (m := _INTOUCH.match(k)) and v != "-"}
+        if rule.target is not None:
+            letters.add(rule.target)
+        if not letters or rule.inhand == "none":
+            continue
+        held_ok = (lambda r: True) if rule.inhand in ("-", "any") else (lambda r, want=table.roles[rule.inhand]: r == want)
+        for a, ra in enumerate(roles):
+            if ra == "support" or not held_ok(ra):
+                continue
+            for b, rb in enumerate(roles):
+                if b != a and any(table.roles[x] == rb for x in letters):
+                    out.add((min(a, b), max(a, b)))
+    return out
+
+
 def load_rules(path: str | Path | None = None) -> RuleTable:
     """Read and validate a rule table (the LACK table by default)."""
     p = Path(path) if path is not None else DEFAULT_RULES

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ingest.formats import AgentInfo, Segment, Segments, Tracks
-from ingest.rules import NO_MATCH, UNKNOWN, RuleTable, classify, load_rules
+from ingest.rules import NO_MATCH, UNKNOWN, RuleTable, classify, load_rules, touch_pairs
 from ingest.state_variables import ParserConfig, Scene, adapted, compute, grip, hand2hand, scene_from_tracks
 
 __all__ = ["ParserConfig", "RuleTable", "segment", "OnlineParser", "frame_codes", "LabelCodec"]
@@ -66,7 +66,7 @@ def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable, frames: sl
                 carry: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Steps 1-2 for the frames ``frames`` of a scene (all by default): (n, H) label codes (or
     NO_MATCH / UNKNOWN), and the grip carry for the next chunk. O(N * H * O)."""
-    sv = compute(scene, config)
+    sv = compute(scene, config, touch_pairs(table, scene.object_roles))
     if frames is not None:
         sv = sv.slice(frames.start, frames.stop)
     inhand, carry = grip(sv.near, sv.handmoving, sv.known, carry)

@@ -85,7 +85,7 @@ class StateVariables:
     hand_object: np.ndarray  # (N, H, O) m, min keypoint-geometry distance (inf for supports)
     near: np.ndarray  # (N, H) int, nearest non-support object within inhand_distance, -1 none, -2 letting go
     hand_hand: np.ndarray  # (N, H, H) m, min keypoint distance between hands of different agents
-    intouch: np.ndarray  # (N, O, O) bool, symmetric, False on the diagonal
+    intouch: np.ndarray  # (N, O, O) bool, symmetric, False on the diagonal; only where o1 or o2 is near a hand
     extra: dict = field(default_factory=dict)
 
     def slice(self, a: int, b: int) -> StateVariables:
@@ -212,8 +212,10 @@ def adapted(config: ParserConfig, scene: Scene) -> ParserConfig:
     return replace(config, speed_half_window=h, adapt_to_noise=False)
 
 
-def compute(scene: Scene, config: ParserConfig) -> StateVariables:
-    """Table I over all frames of a scene. O(N * (H * O * K + O^2 + H^2 * K^2))."""
+def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | None = None) -> StateVariables:
+    """Table I over all frames of a scene. O(N * (H * O * K + O^2 + H^2 * K^2)).
+
+    ``pairs`` limits ``intouch`` to the object pairs (a < b) the rules read (all pairs by default)."""
     t = scene.time
     n, nh, no = t.size, len(scene.hand_ids), len(scene.object_ids)
     points = [interpolate_gaps(t, hp, config.max_gap) for hp in scene.hand_points]
@@ -245,11 +247,22 @@ def compute(scene: Scene, config: ParserConfig) -> StateVariables:
         rec_near = np.take_along_axis(receding, np.clip(near, 0, None)[..., None], axis=2)[..., 0] & (near >= 0)
         near = np.where(rec_near, -2, near)
 
+    # intouch matters only where one of the two objects is in a hand, so it is computed on the frames
+    # where one of them is near a hand (False elsewhere): most object pairs are far from every hand.
     intouch = np.zeros((n, no, no), bool)
+    near_any = np.zeros((n, no), bool)
+    for o in range(no):
+        near_any[:, o] = (near == o).any(axis=1)
     for a in range(no):
         for b in range(a + 1, no):
-            d = geometry.shape_shape(scene.object_shapes[a], scene.object_geoms[a], scene.object_shapes[b], scene.object_geoms[b])
-            intouch[:, a, b] = intouch[:, b, a] = d < config.intouch_distance
+            if pairs is not None and (a, b) not in pairs:
+                continue
+            rows = np.flatnonzero(near_any[:, a] | near_any[:, b])
+            if rows.size == 0:
+                continue
+            d = geometry.shape_shape(scene.object_shapes[a], scene.object_geoms[a][rows],
+                                     scene.object_shapes[b], scene.object_geoms[b][rows])
+            intouch[rows, a, b] = intouch[rows, b, a] = d < config.intouch_distance
 
     hand_hand = np.full((n, nh, nh), np.inf)
     for h1 in range(nh):
