@@ -82,9 +82,11 @@ class StateVariables:
     known: np.ndarray  # (N, H) bool: the hand is tracked (or its gap was interpolated)
     speed: np.ndarray  # (N, H) m/s, NaN when unknown
     handmoving: np.ndarray  # (N, H) bool
-    hand_object: np.ndarray  # (N, H, O) m, min keypoint-geometry distance (inf for supports)
+    hand_object: np.ndarray  # (N, H, O) m, min keypoint-geometry distance (inf for supports; inf where
+    #                         it is certainly above 10 * inhand_distance)
     near: np.ndarray  # (N, H) int, nearest non-support object within inhand_distance, -1 none, -2 letting go
-    hand_hand: np.ndarray  # (N, H, H) m, min keypoint distance between hands of different agents
+    hand_hand: np.ndarray  # (N, H, H) m, min keypoint distance between hands of different agents (inf
+    #                       where certainly above hand2hand_distance)
     intouch: np.ndarray  # (N, O, O) bool, symmetric, False on the diagonal; only where o1 or o2 is near a hand
     extra: dict = field(default_factory=dict)
 
@@ -98,6 +100,8 @@ def interpolate_gaps(t: np.ndarray, x: np.ndarray, max_gap: float) -> np.ndarray
     """Fill NaN runs along axis 0 of ``x`` (N, ...) linearly when the gap between the tracked frames
     around them is at most ``max_gap`` seconds; longer gaps and gaps at either end stay NaN. O(N * width)."""
     n = t.size
+    if not np.isnan(x).any():
+        return x
     flat = x.reshape(n, -1)
     valid = ~np.isnan(flat)
     idx = np.arange(n)[:, None]
@@ -224,13 +228,24 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
     handmoving = np.stack([hysteresis(t, s, config.moving_speed, config.moving_speed_low, config.onset_window)
                            for s in speed.T], axis=1) if nh else np.zeros((n, 0), bool)
 
+    # Exact distances are only needed up to `cap` (in-hand test, and the release slope which is capped
+    # there): frames where a cheap lower bound (wrist-to-centre minus both radii) exceeds it are skipped.
+    cap = 10 * config.inhand_distance
     hand_object = np.full((n, nh, no), np.inf)
+    reach = [np.sqrt(np.nan_to_num(((hp - hp[:, :1]) ** 2).sum(-1), nan=0.0).max(axis=1)) for hp in points]
     for o in range(no):
         if scene.object_roles[o] == "support":
             continue
+        geom = scene.object_geoms[o]
+        centre = geom.mean(axis=1)
+        radius = np.sqrt(((geom - centre[:, None]) ** 2).sum(-1)).max(axis=1)
         for h in range(nh):
-            d = geometry.points_shape(points[h], scene.object_shapes[o], scene.object_geoms[o])
-            hand_object[:, h, o] = np.where(np.isnan(d), np.inf, d)
+            lower = np.sqrt(((points[h][:, 0] - centre) ** 2).sum(-1)) - radius - reach[h]
+            rows = np.flatnonzero(~(lower > cap))  # NaN wrists included: they give NaN -> inf below
+            if rows.size == 0:
+                continue
+            d = geometry.points_shape(points[h][rows], scene.object_shapes[o], geom[rows])
+            hand_object[rows, h, o] = np.where(np.isnan(d), np.inf, d)
     if no:
         nearest = hand_object.argmin(axis=2)
         near_d = np.take_along_axis(hand_object, nearest[..., None], axis=2)[..., 0]
@@ -268,8 +283,12 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
     for h1 in range(nh):
         for h2 in range(h1 + 1, nh):
             if scene.hand_agents[h1] != scene.hand_agents[h2]:
-                d = geometry.points_points(points[h1], points[h2])
-                hand_hand[:, h1, h2] = hand_hand[:, h2, h1] = np.where(np.isnan(d), np.inf, d)
+                wrists = np.sqrt(((points[h1][:, 0] - points[h2][:, 0]) ** 2).sum(-1))
+                rows = np.flatnonzero(~(wrists - reach[h1] - reach[h2] > config.hand2hand_distance))
+                if rows.size == 0:
+                    continue
+                d = geometry.points_points(points[h1][rows], points[h2][rows])
+                hand_hand[rows, h1, h2] = hand_hand[rows, h2, h1] = np.where(np.isnan(d), np.inf, d)
     return StateVariables(known, speed, handmoving, hand_object, near, hand_hand, intouch)
 
 
