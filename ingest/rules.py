@@ -6,7 +6,8 @@ f = support in the LACK table):
 
 - ``handmoving``, ``hand2hand``: ``true`` / ``false`` / ``"-"`` (does not matter);
 - ``inhand``: ``"none"``, ``"any"``, or a role letter (the held object has that role);
-- ``intouch(l,X)``: the held object touches some object of role X (``true`` / ``false`` / ``"-"``).
+- ``intouch(l,X)``: the held object touches some object of role X (``true`` / ``false`` / ``"-"``);
+- ``moving(l)`` (beyond the paper): the held object's centre moves faster than ``moving_speed``.
 
 The object of the motion is the held object; ``target`` (a role letter) names the touched object of
 that role that a segment also reports (a screw's base). Rows are tried in order and the first match
@@ -60,8 +61,9 @@ class RuleTable(BaseModel):
     def _check(self) -> RuleTable:
         for v in self.variables:
             m = _INTOUCH.match(v)
-            if v not in ("handmoving", "inhand", "hand2hand") and not (m and m.group(1) in self.roles):
-                raise ValueError(f"unknown state variable {v!r}; use handmoving, inhand, hand2hand, intouch(l,X) with X in roles")
+            if v not in ("handmoving", "inhand", "hand2hand", "moving(l)") and not (m and m.group(1) in self.roles):
+                raise ValueError(f"unknown state variable {v!r}; use handmoving, inhand, hand2hand, moving(l), "
+                                 "intouch(l,X) with X in roles")
         for i, r in enumerate(self.rules):
             extra = r.model_extra or {}
             for key, val in extra.items():
@@ -144,6 +146,7 @@ def classify(scene: Scene, sv: StateVariables, inhand: np.ndarray, hand2hand: np
         touch_role[letter] = rows.any(axis=2)
         touch_obj[letter] = np.where(touch_role[letter], np.array(cols)[rows.argmax(axis=2)], -1)
 
+    held_moving = np.take_along_axis(sv.object_moving, np.clip(held, 0, None), axis=1) & has
     motion_names = table.motions
     motion = np.full((n, nh), NO_MATCH)
     target = np.full((n, nh), -1)
@@ -164,6 +167,8 @@ def classify(scene: Scene, sv: StateVariables, inhand: np.ndarray, hand2hand: np
             m = _INTOUCH.match(key)
             if m and val != "-":
                 ok &= touch_role[m.group(1)] == val
+            elif key == "moving(l)" and val != "-":
+                ok &= has & (held_moving == val)
         motion[ok] = motion_names.index(rule.motion)
         if rule.target is not None:
             target[ok] = touch_obj[rule.target][ok]

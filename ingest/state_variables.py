@@ -87,13 +87,14 @@ class StateVariables:
     near: np.ndarray  # (N, H) int, nearest non-support object within inhand_distance, -1 none, -2 letting go
     hand_hand: np.ndarray  # (N, H, H) m, min keypoint distance between hands of different agents (inf
     #                       where certainly above hand2hand_distance)
+    object_moving: np.ndarray  # (N, O) bool: the object's centre moves faster than moving_speed
     intouch: np.ndarray  # (N, O, O) bool, symmetric, False on the diagonal; only where o1 or o2 is near a hand
     extra: dict = field(default_factory=dict)
 
     def slice(self, a: int, b: int) -> StateVariables:
         """Frames [a, b)."""
         return StateVariables(self.known[a:b], self.speed[a:b], self.handmoving[a:b], self.hand_object[a:b],
-                              self.near[a:b], self.hand_hand[a:b], self.intouch[a:b])
+                              self.near[a:b], self.hand_hand[a:b], self.object_moving[a:b], self.intouch[a:b])
 
 
 def interpolate_gaps(t: np.ndarray, x: np.ndarray, max_gap: float) -> np.ndarray:
@@ -289,7 +290,11 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
                     continue
                 d = geometry.points_points(points[h1][rows], points[h2][rows])
                 hand_hand[rows, h1, h2] = hand_hand[rows, h2, h1] = np.where(np.isnan(d), np.inf, d)
-    return StateVariables(known, speed, handmoving, hand_object, near, hand_hand, intouch)
+    object_moving = np.zeros((n, no), bool)
+    for o in range(no):
+        centre = scene.object_geoms[o].mean(axis=1)
+        object_moving[:, o] = np.nan_to_num(regression_speed(t, centre, config.speed_half_window), nan=0.0) > config.moving_speed
+    return StateVariables(known, speed, handmoving, hand_object, near, hand_hand, object_moving, intouch)
 
 
 def grip(near: np.ndarray, handmoving: np.ndarray, known: np.ndarray,
