@@ -94,15 +94,38 @@ class Store(ABC):
         pass
 
 
-def open_store(spec: str | None, data_dir: str | None = None) -> Store:
+def replace_graphs_update(graphs: Mapping[str, Graph], delete: Iterable[str] = ()) -> str:
+    """One SPARQL Update that drops ``delete`` and replaces each graph of ``graphs`` ("" if nothing to do).
+
+    One request, so one transaction on Oxigraph (embedded and server), Fuseki, GraphDB and Neptune.
+    Graph IRIs are checked (they are pasted as ``<iri>``); the data goes in as N-Triples.
+    """
+    from ontology.bindings import iri
+
+    parts = [f"DROP SILENT GRAPH {iri(g)}" for g in dict.fromkeys([*delete, *graphs])]
+    for g, data in graphs.items():
+        if len(data):
+            try:
+                nt = data.serialize(format="nt", encoding="utf-8").decode("utf-8")
+            except Exception as exc:  # noqa: BLE001 - rdflib raises a bare Exception for bad IRIs
+                raise ValueError(f"graph {g}: {exc}") from exc
+            parts.append(f"INSERT DATA {{ GRAPH {iri(g)} {{\n{nt}\n}} }}")
+    return " ;\n".join(parts)
+
+
+def open_store(spec: str | None, data_dir: str | None = None, *, read_only: bool = False) -> Store:
     """``memory``, a directory (oxigraph on disk), or an ``http(s)://`` SPARQL endpoint URL.
 
-    With ``spec`` None: oxigraph under ``<data_dir>/store`` (or memory without a data dir).
+    With ``spec`` None: oxigraph under ``<data_dir>/store`` (or memory without a data dir). A URL may
+    be a server's base URL or its query endpoint; update and Graph Store URLs are derived from it and
+    can be overridden with ``TASKKB_STORE_UPDATE`` / ``TASKKB_STORE_GSP``
+    (``ontology.backends.remote.endpoints``). ``read_only`` opens an on-disk store without taking
+    the write lock (a CLI reading while the server runs).
     """
     if spec and spec.startswith(("http://", "https://")):
         from ontology.backends.remote import RemoteStore
 
-        return RemoteStore(spec)
+        return RemoteStore.from_url(spec)
     from ontology.backends.oxigraph import OxigraphStore
 
     if spec == "memory" or (spec is None and data_dir is None):
@@ -110,4 +133,4 @@ def open_store(spec: str | None, data_dir: str | None = None) -> Store:
     import os
 
     path = spec or os.path.join(data_dir or ".", "store")
-    return OxigraphStore(path)
+    return OxigraphStore(path, read_only=read_only)

@@ -8,7 +8,8 @@ import pyoxigraph as ox
 from rdflib import BNode, Graph, Literal, URIRef
 from rdflib.term import Identifier, Node
 
-from ontology.store import QueryResult, QuerySyntaxError, Store, StoreError
+from ontology.bindings import bind_values
+from ontology.store import QueryResult, QuerySyntaxError, Store, StoreError, replace_graphs_update
 
 
 def to_ox(term: Identifier) -> ox.NamedNode | ox.BlankNode | ox.Literal:
@@ -48,10 +49,14 @@ def _graph_of(triples: Iterable[ox.Triple]) -> Graph:
 
 
 class OxigraphStore(Store):
-    def __init__(self, path: str | None):
+    def __init__(self, path: str | None, read_only: bool = False):
         self.path = path
+        self.read_only = read_only
         try:
-            self._s = ox.Store(path) if path else ox.Store()
+            if path and read_only:
+                self._s = ox.Store.read_only(path)
+            else:
+                self._s = ox.Store(path) if path else ox.Store()
         except OSError as exc:
             raise StoreError(f"cannot open the store at {path}: {exc}") from exc
 
@@ -63,8 +68,16 @@ class OxigraphStore(Store):
     def native_query(self, sparql: str, bindings: Mapping[str, Identifier] | None = None, **kw: object):
         subs = {ox.Variable(k): to_ox(v) for k, v in (bindings or {}).items()}
         try:
-            return self._s.query(sparql, substitutions=subs or None, **kw)
+            try:
+                return self._s.query(sparql, substitutions=subs or None, **kw)
+            except RuntimeError as exc:
+                # pyoxigraph substitutes only projected variables; bind the others by VALUES injection.
+                if not subs or "projection" not in str(exc):
+                    raise StoreError(str(exc)) from exc
+                return self._s.query(bind_values(sparql, bindings), **kw)
         except SyntaxError as exc:
+            raise QuerySyntaxError(str(exc)) from exc
+        except ValueError as exc:
             raise QuerySyntaxError(str(exc)) from exc
         except OSError as exc:
             raise StoreError(str(exc)) from exc
@@ -94,22 +107,20 @@ class OxigraphStore(Store):
         return QueryResult("graph", graph=_graph_of(res))
 
     def update(self, sparql: str) -> None:
+        if self.read_only:
+            raise StoreError(f"the store at {self.path} is open read-only")
         try:
             self._s.update(sparql)
         except SyntaxError as exc:
             raise QuerySyntaxError(str(exc)) from exc
-        except OSError as exc:
+        except (OSError, RuntimeError) as exc:
             raise StoreError(str(exc)) from exc
 
     def put_graphs(self, graphs: Mapping[str, Graph], delete: Iterable[str] = ()) -> None:
         # One SPARQL update is one transaction in Oxigraph: all graphs change or none.
-        parts = [f"DROP SILENT GRAPH <{g}>" for g in list(delete) + list(graphs)]
-        for g, data in graphs.items():
-            if len(data):
-                nt = data.serialize(format="nt")
-                parts.append(f"INSERT DATA {{ GRAPH <{g}> {{\n{nt}\n}} }}")
-        if parts:
-            self.update(" ;\n".join(parts))
+        text = replace_graphs_update(graphs, delete)
+        if text:
+            self.update(text)
 
     def get_graph(self, graph: str) -> Graph:
         return _graph_of(q.triple for q in self._s.quads_for_pattern(None, None, None, ox.NamedNode(graph)))
@@ -118,9 +129,14 @@ class OxigraphStore(Store):
         return sorted(g.value for g in self._s.named_graphs() if isinstance(g, ox.NamedNode))
 
     def dump(self, fmt: str = "trig") -> bytes:
+        if fmt not in ("trig", "nquads"):
+            raise ValueError(f"unknown dump format {fmt!r}: trig or nquads")
         rdf_format = {"trig": ox.RdfFormat.TRIG, "nquads": ox.RdfFormat.N_QUADS}[fmt]
         return self._s.dump(format=rdf_format)
 
     def close(self) -> None:
-        self._s.flush() if self.path else None
+        if not hasattr(self, "_s"):
+            return
+        if self.path and not self.read_only:
+            self._s.flush()
         del self._s

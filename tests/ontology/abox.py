@@ -33,12 +33,14 @@ def demo_abox(demo_id: str = "demo01", task: str = "ikea_lack") -> dict[str, Gra
     for agent, hand, role, side in ((main, mh, TKB.MainRole, "right"), (asst, ah, TKB.AssistantRole, "left")):
         g.add((demo, TKB.hasAgent, agent))
         g.add((agent, RDF.type, TKB.Human))
+        g.add((agent, TKB.name, Literal(str(agent).rsplit("agent-", 1)[-1])))
         g.add((agent, TKB.collaborationRole, role))
         g.add((agent, TKB.hasHand, hand))
         g.add((hand, RDF.type, TKB.Hand))
         g.add((hand, TKB.side, Literal(side)))
     for obj, cls, typ, role in ((leg, TKB.TableLeg, "table_leg", TKB.PartRole), (top, TKB.TableTop, "table_top", TKB.BaseRole)):
         g.add((demo, TKB.hasObject, obj))
+        g.add((obj, TKB.name, Literal(str(obj).rsplit("object-", 1)[-1])))
         g.add((obj, RDF.type, cls))
         g.add((obj, TKB.objectType, Literal(typ)))
         g.add((obj, TKB.objectRole, role))
