@@ -255,8 +255,14 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
         near = np.full((n, nh), -1)
 
     # Receding: the hand moves away from the object (the distance grows faster than release_speed).
-    capped = np.minimum(hand_object, 10 * config.inhand_distance).reshape(n, nh * no)
-    slope = regression_slope(t, capped, config.speed_half_window).reshape(n, nh, no)
+    # (only for the hand-object pairs that are ever near: the others can never be let go of)
+    cols = [(h, o) for h in range(nh) for o in range(no) if (near[:, h] == o).any()]
+    slope = np.zeros((n, nh, no))
+    if cols:
+        capped = np.stack([np.minimum(hand_object[:, h, o], cap) for h, o in cols], axis=1)
+        s = regression_slope(t, capped, config.speed_half_window)
+        for c, (h, o) in enumerate(cols):
+            slope[:, h, o] = s[:, c]
     receding = ((np.nan_to_num(slope, nan=0.0) > config.release_speed) & handmoving[:, :, None]
                 & (hand_object > config.release_fraction * config.inhand_distance))
     if no:
