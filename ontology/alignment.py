@@ -6,10 +6,14 @@ the real SOMA + DUL files exactly the axioms about those IRIs that matter for ou
 
 - every named super-class chain up to ``dul:Entity``, and every named super-property chain;
 - the domains and ranges of those properties (and the chains above those classes);
+- the inverses of those properties, and the universal restrictions (``owl:allValuesFrom`` a named
+  class) on classes of the closure along properties of the closure, e.g. dul:Role: only classifies
+  dul:Object, dul:Object: only isClassifiedBy dul:Role; these are what make a misaligned property
+  clash (existential restrictions cannot, and are left out);
 - the disjointness axioms between classes of that closure (``owl:disjointWith`` pairs, and
   ``owl:AllDisjointClasses`` restricted to the closure, which the full axiom entails).
 
-Every triple written is a triple of SOMA/DUL (an AllDisjointClasses restricted to fewer members is
+Every axiom written is an axiom of SOMA/DUL (an AllDisjointClasses restricted to fewer members is
 entailed by the original), so the alignment is consistent with the full ontologies by construction;
 ``tests/ontology`` checks that. Property characteristics (dul:associatedWith is symmetric and
 transitive) are left out: we do not rely on them, and they only slow HermiT down.
@@ -60,6 +64,7 @@ def build_alignment(tbox: Graph, upper: Graph) -> Graph:
     out.bind("dul", DUL)
     out.bind("soma", SOMA)
     out.bind("owl", OWL)
+    restrictions: list[tuple[URIRef, URIRef, URIRef]] = []
     while todo_c or todo_p:
         while todo_p:
             p = todo_p.pop()
@@ -79,6 +84,11 @@ def build_alignment(tbox: Graph, upper: Graph) -> Graph:
                         out.add((p, rel, c))
                         if _external(c):
                             todo_c.append(c)
+            # Inverses, so that a universal restriction on the inverse (Role: only classifies Object) binds.
+            for a, b in [*((p, o) for o in upper.objects(p, OWL.inverseOf)), *((x, p) for x in upper.subjects(OWL.inverseOf, p))]:
+                if _external(a) and _external(b):
+                    out.add((a, OWL.inverseOf, b))
+                    todo_p.extend((a, b))
         while todo_c:
             c = todo_c.pop()
             if c in classes:
@@ -89,6 +99,21 @@ def build_alignment(tbox: Graph, upper: Graph) -> Graph:
                 if _external(sup):
                     out.add((c, RDFS.subClassOf, sup))
                     todo_c.append(sup)
+                elif isinstance(sup, BNode) and (sup, RDF.type, OWL.Restriction) in upper:
+                    on, filler = upper.value(sup, OWL.onProperty), upper.value(sup, OWL.allValuesFrom)
+                    if _external(on) and _external(filler):
+                        restrictions.append((c, on, filler))
+        # Universal restrictions along properties of the closure: they are what makes a misuse clash.
+        for _, on, filler in restrictions:
+            if on in props and filler not in classes:
+                todo_c.append(filler)
+    for c, on, filler in sorted(set(restrictions)):
+        if on in props:
+            r = BNode()
+            out.add((r, RDF.type, OWL.Restriction))
+            out.add((r, OWL.onProperty, on))
+            out.add((r, OWL.allValuesFrom, filler))
+            out.add((c, RDFS.subClassOf, r))
     for c in classes:
         for d in upper.objects(c, OWL.disjointWith):
             if d in classes:

@@ -87,6 +87,11 @@ def test_alignment_is_a_subset_of_soma_and_dul_and_up_to_date() -> None:
     for s, p, o in al:
         if isinstance(s, BNode) or s == alignment.ALIGNMENT_IRI:
             continue
+        if isinstance(o, BNode):  # a universal restriction: the same one must be on the class in SOMA/DUL
+            on, filler = al.value(o, OWL.onProperty), al.value(o, OWL.allValuesFrom)
+            assert any(upper.value(r, OWL.onProperty) == on and upper.value(r, OWL.allValuesFrom) == filler
+                       for r in upper.objects(s, RDFS.subClassOf)), (s, on, filler)
+            continue
         assert (s, p, o) in upper, (s, p, o)
     regenerated = alignment.build_alignment(_tbox(), upper)
     assert set(al.subject_objects(RDFS.subClassOf)) == set(regenerated.subject_objects(RDFS.subClassOf))
