@@ -94,5 +94,7 @@ def test_alignment_is_a_subset_of_soma_and_dul_and_up_to_date() -> None:
             continue
         assert (s, p, o) in upper, (s, p, o)
     regenerated = alignment.build_alignment(_tbox(), upper)
-    assert set(al.subject_objects(RDFS.subClassOf)) == set(regenerated.subject_objects(RDFS.subClassOf))
+    named = {(s, o) for s, o in al.subject_objects(RDFS.subClassOf) if isinstance(o, URIRef)}
+    assert named == {(s, o) for s, o in regenerated.subject_objects(RDFS.subClassOf) if isinstance(o, URIRef)}
+    assert len(al) == len(regenerated), "alignment.ttl is stale: run python -m ontology.alignment"
     assert set(al.subject_objects(RDFS.subPropertyOf)) == set(regenerated.subject_objects(RDFS.subPropertyOf))
