@@ -107,9 +107,8 @@ def test_conflict_then_replace(tracks_server: Live, example_pairs):
         r = c.post("/demonstrations", params={"wait": "true", "replace": "true"}, json=doc, headers=tracks_server.auth)
         assert r.status_code == 201
         svg = c.get("/demonstrations/conflicting/timeline.svg")
-        assert svg.status_code in (200, 503)  # 503 only while ingest.export.timeline is not installed
-        if svg.status_code == 200:
-            assert svg.headers["content-type"].startswith("image/svg+xml") and "<svg" in svg.text
+        assert svg.status_code == 200
+        assert svg.headers["content-type"].startswith("image/svg+xml") and "<svg" in svg.text
 
 
 def test_delete_needs_the_token_and_recomputes(tracks_server: Live, example_pairs):
