@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, model_validator
 
 #: The motions of the default (LACK) rule table; another rule table may add its own.
 MOTIONS: tuple[str, ...] = ("idle", "grasp", "move", "handover", "screw", "hold")
@@ -206,8 +206,10 @@ class Segments(_Model):
     objects: dict[Id, ObjectInfo] | None = Field(None, description="optional; types and roles of objects")
 
     @model_validator(mode="after")
-    def _check(self) -> Segments:
-        motions = set(MOTIONS)
+    def _check(self, info: ValidationInfo) -> Segments:
+        # A task with its own rule table validates against its motions (context={"motions": [...]}).
+        known = tuple((info.context or {}).get("motions") or MOTIONS)
+        motions = set(known)
         for i, s in enumerate(self.segments):
             where = f"segments[{i}]"
             if s.agent not in self.agents:
@@ -218,7 +220,7 @@ class Segments(_Model):
                 if self.hands[s.hand].agent != s.agent:
                     raise FormatError(f"{where}.hand", f"hand {s.hand!r} belongs to {self.hands[s.hand].agent!r}")
             if s.motion not in motions:
-                raise FormatError(f"{where}.motion", f"unknown motion {s.motion!r}; known: {', '.join(MOTIONS)}")
+                raise FormatError(f"{where}.motion", f"unknown motion {s.motion!r}; known: {', '.join(known)}")
             if not s.end > s.start:
                 raise FormatError(f"{where}.end", f"end {s.end} must be after start {s.start}")
             if (s.object is None) != (s.motion == "idle"):
@@ -267,8 +269,11 @@ def _first_error(exc: ValidationError) -> FormatError:
     return FormatError(where, err.get("msg", "invalid"))
 
 
-def parse_document(doc: Any) -> Demonstration:
-    """Validate a decoded JSON document as tracks/1 or segments/1 (by its ``format`` tag)."""
+def parse_document(doc: Any, motions: tuple[str, ...] | None = None) -> Demonstration:
+    """Validate a decoded JSON document as tracks/1 or segments/1 (by its ``format`` tag).
+
+    ``motions``: the motion names of the task's rule table (default: the LACK table's).
+    """
     if not isinstance(doc, dict):
         raise FormatError("", "a demonstration is a JSON object")
     fmt = doc.get("format")
@@ -280,7 +285,7 @@ def parse_document(doc: Any) -> Demonstration:
     else:
         raise FormatError("format", f"unknown format tag {fmt!r}; expected 'tracks/1' or 'segments/1'")
     try:
-        return model.model_validate(doc)
+        return model.model_validate(doc, context={"motions": motions} if motions else None)
     except FormatError:
         raise
     except ValidationError as exc:

@@ -203,11 +203,12 @@ def _header(tracks: Tracks) -> dict:
     }
 
 
-def _build(header: dict, segments: list[Segment]) -> Segments:
+def _build(header: dict, segments: list[Segment], motions: list[str] | None = None) -> Segments:
     segs = sorted(segments, key=lambda s: (s.agent, s.hand, s.start))
     if not segs:
         raise ValueError("no segment: every hand was lost for the whole recording")
-    return Segments(format="segments/1", segments=segs, **header)
+    return Segments.model_validate({"format": "segments/1", "segments": segs, **header},
+                                   context={"motions": motions} if motions else None)
 
 
 def segment(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable | None = None) -> Segments:
@@ -223,7 +224,7 @@ def segment(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable
         stream = _HandStream(_idle_code(table, codec), config.min_duration)
         runs = stream.feed(t, codes[:, h]) + stream.finish(float(t[-1]))
         segs += _to_segments(runs, hid, scene.hand_agents[h], scene.object_ids, table, codec)
-    return _build(_header(tracks), segs)
+    return _build(_header(tracks), segs, table.motions)
 
 
 class OnlineParser:
@@ -339,7 +340,7 @@ class OnlineParser:
 
     def result(self, segments: list[Segment]) -> Segments:
         """Wrap collected segments as a ``segments/1`` document."""
-        return _build(self.header, segments)
+        return _build(self.header, segments, self.table.motions)
 
 
 def segment_online(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable | None = None) -> tuple[Segments, list[float]]:

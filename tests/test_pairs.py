@@ -83,3 +83,17 @@ def test_sequences_tell_repeated_primitives_apart_by_their_pair(example_pairs) -
         assert "hold_table_top@screw_table_leg1" in nodes and "hold_table_top@screw_table_leg2" in nodes
         by_node = {s.node: s for s in seq}
         assert by_node["screw_table_leg1"].paired_with == "hold_table_top@screw_table_leg1"
+
+
+def test_segments_validate_against_the_rule_table_motions(example_pairs) -> None:
+    import json
+
+    from ingest.formats import FormatError, parse_document
+
+    doc = json.loads(example_pairs[0][1].read_text())
+    moving = next(i for i, s in enumerate(doc["segments"]) if s["motion"] != "idle")
+    doc["segments"][moving]["motion"] = "glue"
+    with pytest.raises(FormatError, match=rf"segments\[{moving}\]\.motion: unknown motion 'glue'"):
+        parse_document(doc)
+    custom = parse_document(doc, motions=("idle", "glue", "grasp", "move", "handover", "screw", "hold"))
+    assert custom.segments[moving].motion == "glue"
