@@ -194,45 +194,70 @@ class JobQueue:
 
     def claim(self) -> tuple[Job, bytes, str] | None:
         """Take the oldest queued job: mark it running and return it with its payload and file name."""
+        got = self.claim_many(1)
+        return got[0] if got else None
 
-        def tx(db: sqlite3.Connection) -> tuple[Job, bytes, str] | None:
-            row = db.execute("SELECT job FROM jobs WHERE state='queued' ORDER BY seq LIMIT 1").fetchone()
-            if row is None:
-                return None
-            db.execute("UPDATE jobs SET state='running', attempts=attempts+1, updated=? WHERE job=?",
-                       (time.time(), row[0]))
-            job = self._job(db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", row).fetchone())
-            data = db.execute("SELECT data FROM payloads WHERE job=?", row).fetchone()
-            name = db.execute("SELECT filename FROM jobs WHERE job=?", row).fetchone()[0]
-            assert job is not None and data is not None
-            return job, bytes(data[0]), name
+    def claim_many(self, limit: int, max_bytes: int | None = None) -> list[tuple[Job, bytes, str]]:
+        """Take up to ``limit`` queued jobs, oldest first, in ONE transaction (one fsync): mark them
+        running and return each with its payload and file name. ``max_bytes`` stops taking more once
+        the payloads reach it (the first job is always taken)."""
+
+        def tx(db: sqlite3.Connection) -> list[tuple[Job, bytes, str]]:
+            out: list[tuple[Job, bytes, str]] = []
+            total = 0
+            now = time.time()
+            rows = db.execute("SELECT job FROM jobs WHERE state='queued' ORDER BY seq LIMIT ?", (max(0, limit),)).fetchall()
+            for row in rows:
+                data = db.execute("SELECT data FROM payloads WHERE job=?", row).fetchone()
+                assert data is not None
+                if out and max_bytes is not None and total + len(data[0]) > max_bytes:
+                    break
+                db.execute("UPDATE jobs SET state='running', attempts=attempts+1, updated=? WHERE job=?", (now, row[0]))
+                job = self._job(db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", row).fetchone())
+                name = db.execute("SELECT filename FROM jobs WHERE job=?", row).fetchone()[0]
+                assert job is not None
+                out.append((job, bytes(data[0]), name))
+                total += len(data[0])
+            return out
 
         return self._tx(tx)
 
     def complete(self, job_id: str) -> bool:
         """Mark a running job done and record its demonstration; False if it was not running."""
-
-        def tx(db: sqlite3.Connection) -> bool:
-            cur = db.execute(
-                "UPDATE jobs SET state='done', error=NULL, completions=completions+1, updated=?"
-                " WHERE job=? AND state='running'", (time.time(), job_id))
-            if cur.rowcount != 1:
-                return False
-            demo_id, digest = db.execute("SELECT demo_id, content_hash FROM jobs WHERE job=?", (job_id,)).fetchone()
-            db.execute("INSERT OR REPLACE INTO demos (demo_id, content_hash, job) VALUES (?, ?, ?)",
-                       (demo_id, digest, job_id))
-            db.execute("DELETE FROM payloads WHERE job=?", (job_id,))
-            return True
-
-        return self._tx(tx)
+        return self.finish([(job_id, None)])[0]
 
     def fail(self, job_id: str, error: str) -> None:
-        def tx(db: sqlite3.Connection) -> None:
-            db.execute("UPDATE jobs SET state='failed', error=?, updated=? WHERE job=? AND state='running'",
-                       (error, time.time(), job_id))
-            db.execute("DELETE FROM payloads WHERE job=?", (job_id,))
+        self.finish([(job_id, error)])
 
-        self._tx(tx)
+    def finish(self, outcomes: list[tuple[str, str | None]]) -> list[bool]:
+        """Mark running jobs done (error None) or failed (with the error), in the order given, in ONE
+        transaction (one fsync). A done job records its demonstration; each job's payload is dropped.
+        Per job: False if it was not running (the guard that makes completion happen once)."""
+
+        def tx(db: sqlite3.Connection) -> list[bool]:
+            now = time.time()
+            out = []
+            for job_id, error in outcomes:
+                if error is None:
+                    cur = db.execute(
+                        "UPDATE jobs SET state='done', error=NULL, completions=completions+1, updated=?"
+                        " WHERE job=? AND state='running'", (now, job_id))
+                    ok = cur.rowcount == 1
+                    if ok:
+                        demo_id, digest = db.execute("SELECT demo_id, content_hash FROM jobs WHERE job=?",
+                                                     (job_id,)).fetchone()
+                        db.execute("INSERT OR REPLACE INTO demos (demo_id, content_hash, job) VALUES (?, ?, ?)",
+                                   (demo_id, digest, job_id))
+                else:
+                    cur = db.execute("UPDATE jobs SET state='failed', error=?, updated=? WHERE job=? AND state='running'",
+                                     (error, now, job_id))
+                    ok = cur.rowcount == 1
+                if ok:
+                    db.execute("DELETE FROM payloads WHERE job=?", (job_id,))
+                out.append(ok)
+            return out
+
+        return self._tx(tx)
 
     def requeue_running(self) -> int:
         """Put jobs a crashed worker left ``running`` back in the queue (their order is kept)."""

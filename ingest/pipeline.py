@@ -1,20 +1,24 @@
-"""Ingest or delete one demonstration end to end (paper sections III.B and III.C).
+"""Ingest or delete demonstrations end to end (paper sections III.B and III.C).
 
 ``prepare`` (CPU-heavy, runs in a worker process): validate, segment tracks (``ingest.segmentation``),
-extract the per-occurrence wrist paths in object frames. ``Ingestor.ingest_prepared`` (the single
-writer): put the raw paths in the array store, recompute the task's skill library and task model
-from every demonstration of the task, and write the demonstration graph and the task graph in ONE
-``store.put_graphs`` call, so the store holds the old state or the new one, never half.
+extract the per-occurrence wrist paths in object frames. ``Ingestor.ingest_batch`` (the single
+writer): put the raw paths in the array store, recompute the skill library and task model of each
+affected task from every demonstration of the task, and write the batch's demonstration graphs and
+the task graphs in ONE ``store.put_graphs`` call, so the store holds the old state or the new one,
+never half. ``ingest_prepared`` / ``ingest`` are batches of one; the worker coalesces the jobs that
+are ready into one batch, so n demonstrations cost O(n^2 / batch size) task recomputes, not O(n^2).
 
 Idempotent: a demonstration whose content hash is already in the store is not written again, which
 is what makes re-running a job after a crash harmless. Everything needed to recompute a task lives
 in the store: each demonstration graph keeps its segments (``tkb:segmentsJson``) and the array store
-its occurrences' raw wrist paths (``demo/<id>/<occurrence>``).
+its occurrences' raw wrist paths (``demo/<id>/<occurrence>``); the in-process cache of each
+demonstration's facts (keyed by content hash) only saves reading and re-deriving them.
 """
 
 from __future__ import annotations
 
 import threading
+from collections.abc import Collection
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -96,6 +100,9 @@ def demo_facts(segments: Segments, raw: dict[str, tuple[np.ndarray, np.ndarray]]
                      segments.object_catalogue(), paths)
 
 
+_FEW = 16  # cache misses read one by one up to this many, else with one task query
+
+
 @dataclass
 class _Cached:
     hash: str
@@ -124,29 +131,44 @@ class Ingestor:
         r = rows[0]
         return {"hash": str(r["hash"]), "task": task_name(str(r["t"])), "format": str(r["format"])}
 
-    def _task_facts(self, task: str, exclude: str | None = None) -> list[_Cached]:
-        out = []
-        for r in loader.run(self.store, "task_demos", t=task_iri(task)).rows:
-            did, digest = str(r["demo_id"]), str(r["hash"])
-            if did == exclude:
-                continue
-            c = self._cache.get(did)
-            if c is None or c.hash != digest:
-                segs = Segments.model_validate_json(str(r["segments"]))
+    def _task_facts(self, task: str, exclude: Collection[str] = ()) -> list[_Cached]:
+        """The cached facts of every stored demonstration of ``task`` but ``exclude``, in id order.
+
+        One cheap query for (demo id, hash); segments JSON and arrays are read only for demonstrations
+        missing from the in-process cache (or cached under another hash). O(n) rows plus O(m) reads
+        for m misses: one per-demo query each for a few, one task query for many (a new process)."""
+        rows = [(str(r["demo_id"]), str(r["hash"])) for r in loader.run(self.store, "task_demos", t=task_iri(task)).rows]
+        rows = [(did, digest) for did, digest in rows if did not in exclude]
+        missing = [did for did, digest in rows if (c := self._cache.get(did)) is None or c.hash != digest]
+        if missing:
+            segments: dict[str, tuple[str, str]] = {}
+            if len(missing) > _FEW:
+                for r in loader.run(self.store, "task_segments", t=task_iri(task)).rows:
+                    segments[str(r["demo_id"])] = (str(r["hash"]), str(r["segments"]))
+            else:
+                for did in missing:
+                    for r in loader.run(self.store, "demo_segments", demo_id=did).rows:
+                        segments[did] = (str(r["hash"]), str(r["segments"]))
+            for did in missing:
+                if did not in segments:
+                    continue  # deleted between the two reads (only the writer deletes: not in practice)
+                digest, text = segments[did]
+                segs = Segments.model_validate_json(text)
                 raw = {}
                 for key in self.arrays.keys(demo_arrays(did)):
                     arr, meta = self.arrays.get(key)
                     raw[str(meta.get("occurrence", key.rsplit("/", 1)[1]))] = (arr[:, 0], arr[:, 1:4])
-                c = self._cache[did] = _Cached(digest, segs, demo_facts(segs, raw, self.tol))
-            out.append(c)
-        return out
+                self._cache[did] = _Cached(digest, segs, demo_facts(segs, raw, self.tol))
+        return [c for did, digest in rows if (c := self._cache.get(did)) is not None and c.hash == digest]
 
     # -- building ---------------------------------------------------------------------------
 
     def _library(self, task: str, demos: list[_Cached]) -> tuple[SkillLibrary, dict]:
         demos = sorted(demos, key=lambda c: c.segments.demo_id)
         lib = skill_library(task, [c.facts for c in demos])
-        model = learn([c.segments for c in demos], min_support=self.min_support).to_json()
+        # learn pairs occurrences with the default tolerance: reuse ours only when it is the same
+        facts = [(c.facts.occurrences, c.facts.pairs) for c in demos] if self.tol == DEFAULT_TOL else None
+        model = learn([c.segments for c in demos], min_support=self.min_support, facts=facts).to_json()
         return lib, model
 
     def _task_arrays(self, lib: SkillLibrary) -> set[str]:
@@ -168,55 +190,94 @@ class Ingestor:
     # -- writes -----------------------------------------------------------------------------
 
     def ingest(self, doc: Tracks | Segments, replace: bool = False) -> IngestResult:
-        """Validate-and-write one demonstration (see :meth:`ingest_prepared`)."""
+        """Validate-and-write one demonstration (see :meth:`ingest_batch`)."""
         return self.ingest_prepared(prepare(doc), replace=replace)
 
     def ingest_prepared(self, p: Prepared, replace: bool = False) -> IngestResult:
-        """Write a prepared demonstration and recompute its task.
+        """Write one prepared demonstration and recompute its task: a batch of one.
 
         Same content already stored -> nothing written, ``created`` False. Same id with different
         content -> :class:`ingest.jobs.Conflict` unless ``replace``.
         """
+        (out,) = self.ingest_batch([(p, replace)])
+        if isinstance(out, Exception):
+            raise out
+        return out
+
+    def ingest_batch(self, items: list[tuple[Prepared, bool]]) -> list[IngestResult | Exception]:
+        """Write several prepared demonstrations (each with its ``replace`` flag) in ONE store transaction.
+
+        Each item means what it would mean alone, applied in order: content identical to what the
+        demo id holds (in the store, or after an earlier item of the batch) -> ``created`` False;
+        other content under a taken id -> a :class:`ingest.jobs.Conflict` in that item's slot unless
+        replace (the other items are written). Then the arrays of the demonstrations written, and ONE
+        ``store.put_graphs`` with every demo graph and one recomputed task graph per affected task
+        (the tasks of the items, and the old task of a demonstration a replace moved), so the store
+        holds all of the batch or none of it. A store failure raises (nothing of the batch in the
+        store, the cache unchanged). O(b + sum over affected tasks of their demonstrations) for b
+        items, instead of O(b * n) one by one.
+        """
         with self._lock:
-            did, task = p.demo_id, p.task
-            old = self.record(did)
-            if old is not None and old["hash"] == p.content_hash:
-                return IngestResult(did, task, created=False)
-            if old is not None and not replace:
-                raise Conflict(did, old["hash"], p.content_hash)
-            self.arrays.delete_prefix(demo_arrays(did))
-            for oid, tr in p.trajectories.items():
-                self.arrays.put(demo_array_key(did, oid), tr.as_array(),
-                                {"demo_id": did, "occurrence": oid, "hand": tr.hand, "frame": tr.object,
-                                 "keypoint": "wrist", "layout": "frames x (t, x, y, z)", "rate": p.rate})
-            raw = {oid: (tr.t, tr.xyz) for oid, tr in p.trajectories.items()}
-            mine = _Cached(p.content_hash, p.segments, demo_facts(p.segments, raw, self.tol))
-            demos = self._task_facts(task, exclude=did) + [mine]
-            lib, model = self._library(task, demos)
-            keep = self._task_arrays(lib)
-            occs = mine.facts.occurrences
+            out: list[IngestResult | Exception] = []
+            before: dict[str, dict[str, str] | None] = {}  # demo id -> the store's record
+            now: dict[str, dict[str, str] | None] = {}  # demo id -> its record once the items so far apply
+            written: dict[str, tuple[Prepared, _Cached]] = {}  # demo id -> its last new content
+            touched: set[str] = set()
+            for p, replace in items:
+                did = p.demo_id
+                if did not in now:
+                    before[did] = now[did] = self.record(did)
+                cur = now[did]
+                if cur is not None and cur["hash"] == p.content_hash:
+                    out.append(IngestResult(did, p.task, created=False))
+                    continue
+                if cur is not None and not replace:
+                    out.append(Conflict(did, cur["hash"], p.content_hash))
+                    continue
+                try:
+                    raw = {oid: (tr.t, tr.xyz) for oid, tr in p.trajectories.items()}
+                    mine = _Cached(p.content_hash, p.segments, demo_facts(p.segments, raw, self.tol))
+                except Exception as exc:  # noqa: BLE001 - this item fails, the batch goes on
+                    out.append(exc)
+                    continue
+                if cur is not None:
+                    touched.add(cur["task"])
+                now[did] = {"hash": p.content_hash, "task": p.task, "format": p.source_format}
+                written[did] = (p, mine)
+                touched.add(p.task)
+                out.append(IngestResult(did, p.task, created=True))
+            if not written:
+                return out
+            for did, (p, _) in written.items():  # arrays before the RDF that references them
+                self.arrays.delete_prefix(demo_arrays(did))
+                for oid, tr in p.trajectories.items():
+                    self.arrays.put(demo_array_key(did, oid), tr.as_array(),
+                                    {"demo_id": did, "occurrence": oid, "hand": tr.hand, "frame": tr.object,
+                                     "keypoint": "wrist", "layout": "frames x (t, x, y, z)", "rate": p.rate})
+            touched |= {r["task"] for did, r in before.items() if r is not None and did in written}
             graphs = {
-                demo_graph(did): demo_triples(p.segments, p.source_format, p.content_hash, occs, mine.facts.pairs,
-                                              p.trajectories, p.rate),
-                task_graph(task): task_triples(lib, model),
+                demo_graph(did): demo_triples(p.segments, p.source_format, p.content_hash, mine.facts.occurrences,
+                                              mine.facts.pairs, p.trajectories, p.rate)
+                for did, (p, mine) in written.items()
             }
             delete: list[str] = []
-            old_task = old["task"] if old is not None and old["task"] != task else None
-            if old_task is not None:  # a replace that moved the demonstration to another task
-                rest = self._task_facts(old_task, exclude=did)
-                if rest:
-                    old_lib, old_model = self._library(old_task, rest)
-                    old_keep = self._task_arrays(old_lib)
-                    graphs[task_graph(old_task)] = task_triples(old_lib, old_model)
-                else:
-                    old_keep = set()
-                    delete.append(task_graph(old_task))
+            keep: dict[str, set[str]] = {}
+            for task in sorted(touched):
+                demos = self._task_facts(task, exclude=written.keys())
+                demos += [mine for p, mine in written.values() if p.task == task]
+                keep[task] = set()
+                if demos:
+                    lib, model = self._library(task, demos)
+                    keep[task] = self._task_arrays(lib)
+                    graphs[task_graph(task)] = task_triples(lib, model)
+                else:  # a replace moved the task's last demonstration away
+                    delete.append(task_graph(task))
             self.store.put_graphs(graphs, delete=delete)
-            self._cache[did] = mine
-            self._drop_stale(task, keep)
-            if old_task is not None:
-                self._drop_stale(old_task, old_keep)
-            return IngestResult(did, task, created=True)
+            for did, (_, mine) in written.items():
+                self._cache[did] = mine
+            for task, k in keep.items():
+                self._drop_stale(task, k)
+            return out
 
     def delete(self, demo_id: str) -> bool:
         """Remove a demonstration's graph and arrays and recompute its task; False if unknown."""
@@ -225,7 +286,7 @@ class Ingestor:
             if old is None:
                 return False
             task = old["task"]
-            rest = self._task_facts(task, exclude=demo_id)
+            rest = self._task_facts(task, exclude={demo_id})
             keep: set[str] = set()
             if rest:
                 lib, model = self._library(task, rest)

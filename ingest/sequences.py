@@ -72,8 +72,14 @@ def demo_steps(occurrences: list[Occurrence], pairs: list[Pair], names: dict[Key
     return sorted(steps, key=lambda s: (s.start, s.end, s.node))
 
 
-def sequences(demos: list[Segments]) -> tuple[list[list[Step]], dict[Key, str]]:
-    """The step sequence of every demonstration of one task, with the task's primitive names."""
-    occs = [extract_occurrences(d) for d in demos]
-    names = primitive_names(o.key for os in occs for o in os)
-    return [demo_steps(os, find_pairs(os), names) for os in occs], names
+def sequences(
+    demos: list[Segments], facts: list[tuple[list[Occurrence], list[Pair]]] | None = None,
+) -> tuple[list[list[Step]], dict[Key, str]]:
+    """The step sequence of every demonstration of one task, with the task's primitive names.
+
+    ``facts``: each demonstration's occurrences and pairs when the caller has them already (the
+    ingestor caches them), instead of extracting them again."""
+    if facts is None:
+        facts = [(os, find_pairs(os)) for os in (extract_occurrences(d) for d in demos)]
+    names = primitive_names(o.key for os, _ in facts for o in os)
+    return [demo_steps(os, prs, names) for os, prs in facts], names

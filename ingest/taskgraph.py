@@ -36,6 +36,8 @@ import numpy as np
 
 from ingest import htn
 from ingest.formats import Segments
+from ingest.occurrences import Occurrence
+from ingest.pairs import Pair
 from ingest.sequences import Step, sequences
 
 METHODS = ("hasse", "paper")
@@ -452,14 +454,16 @@ def _harmonise(steps: list[list[Step]]) -> list[list[Step]]:
     return out
 
 
-def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse") -> TaskModel:
-    """Learn the task model of several ``segments/1`` demonstrations of one task (section III.B)."""
+def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse",
+          facts: list[tuple[list[Occurrence], list[Pair]]] | None = None) -> TaskModel:
+    """Learn the task model of several ``segments/1`` demonstrations of one task (section III.B).
+    ``facts``: their occurrences and pairs if already extracted (see ``ingest.sequences.sequences``)."""
     if not demos:
         raise ValueError("no demonstrations")
     tasks = sorted({d.task for d in demos})
     if len(tasks) > 1:
         raise ValueError(f"demonstrations of different tasks: {', '.join(tasks)}")
-    steps, _ = sequences(demos)
+    steps, _ = sequences(demos, facts)
     steps = _harmonise(steps)
     info: dict[str, dict[str, Any]] = {}
     for seq in steps:

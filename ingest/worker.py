@@ -1,6 +1,7 @@
 """Ingest workers: a process pool parses and segments uploads, one writer thread puts them in the store.
 
-Jobs are taken in submission order and written in that order. On :meth:`WorkerPool.start` jobs a
+Jobs are taken in submission order and written in that order, the ready ones coalesced into one
+batch (one store transaction, one recompute per task; see :class:`WorkerPool`). On :meth:`WorkerPool.start` jobs a
 crashed worker left ``running`` go back to the queue. A job's store write and its completion are two
 steps (the store and the job table are different files), so a crash can fall between them; re-running
 the job is then harmless because the ingestor skips content already stored (content hash), and the
@@ -24,8 +25,8 @@ from collections import deque
 from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass
 
-from ingest.formats import DEFAULT_MAX_BYTES, FormatError
-from ingest.jobs import Conflict, Job, JobQueue
+from ingest.formats import DEFAULT_MAX_BYTES
+from ingest.jobs import Job, JobQueue
 from ingest.pipeline import Ingestor, Prepared, prepare_bytes
 
 
@@ -48,12 +49,26 @@ class DataDir:
         return os.path.join(self.root, "jobs.sqlite")
 
 
+#: At most this many ready jobs are written as one batch (one store transaction, one task recompute).
+BATCH = 64
+#: Payload bytes claimed ahead of the writer (at least one job is always taken).
+MAX_INFLIGHT_BYTES = 256 * 2**20
+
+
 class WorkerPool:
-    """Takes jobs from ``queue`` in order; ``processes`` parse in parallel (0: parse in the writer thread)."""
+    """Takes jobs from ``queue`` in order; ``processes`` parse in parallel (0: parse in the writer thread).
+
+    The writer takes the oldest job once parsed, plus every job behind it already parsed (up to
+    ``batch``), and writes them with ONE ``Ingestor.ingest_batch``; their completions are one job-table
+    transaction, in submission order. If the batch's store write fails, its jobs are retried one by
+    one so only a job that cannot be written fails."""
 
     def __init__(self, queue: JobQueue, ingestor: Ingestor, processes: int = 1,
-                 max_bytes: int = DEFAULT_MAX_BYTES, poll: float = 0.05):
+                 max_bytes: int = DEFAULT_MAX_BYTES, poll: float = 0.05, batch: int = BATCH):
         self.queue = queue
+        self.batch = max(1, int(batch))
+        self.depth = max(self.batch, 2 * max(1, int(processes)))  # jobs claimed and parsing ahead of the writer
+        self.max_inflight_bytes = MAX_INFLIGHT_BYTES
         self.ingestor = ingestor
         self.processes = max(0, int(processes))
         self.max_bytes = max_bytes
@@ -132,37 +147,56 @@ class WorkerPool:
 
     def _run(self) -> None:
         inflight: deque[tuple[Job, Future[Prepared]]] = deque()
-        depth = max(1, self.processes) * 2
         while not self._stop.is_set():
-            while len(inflight) < depth:
-                claimed = self.queue.claim()
-                if claimed is None:
-                    break
-                job, payload, filename = claimed
-                inflight.append((job, self._prepare(payload, filename)))
+            if len(inflight) < self.depth:
+                for job, payload, filename in self.queue.claim_many(self.depth - len(inflight), self.max_inflight_bytes):
+                    inflight.append((job, self._prepare(payload, filename)))
             if not inflight:
                 self._wake.wait(self.poll)
                 self._wake.clear()
                 continue
-            job, fut = inflight.popleft()
-            try:
-                prepared = fut.result()
-                with self._write_lock:
-                    self.ingestor.ingest_prepared(prepared, replace=job.replace)
-                    self.queue.complete(job.job)
-            except (FormatError, Conflict) as exc:
-                self.queue.fail(job.job, f"{type(exc).__name__}: {exc}")
-            except Exception as exc:  # noqa: BLE001 - a failed job must not kill the writer
-                if self._stop.is_set():
-                    break  # shutting down: leave it running, the next start re-queues it
-                self.queue.fail(job.job, f"{type(exc).__name__}: {exc}")
+            # the oldest job, then every job behind it whose parse is already done: one batch
+            inflight[0][1].exception()  # wait for the head
+            batch: list[tuple[Job, Future[Prepared]]] = []
+            while inflight and len(batch) < self.batch and inflight[0][1].done():
+                batch.append(inflight.popleft())
+            if not self._write(batch):
+                break
         # Jobs claimed but not written stay ``running``; the next start re-queues them.
 
+    def _write(self, batch: list[tuple[Job, Future[Prepared]]]) -> bool:
+        """Write one batch and finish its jobs in submission order; False to stop (shutting down)."""
+        errors: dict[int, str] = {}
+        items: list[tuple[int, tuple[Prepared, bool]]] = []
+        for k, (job, fut) in enumerate(batch):
+            exc = fut.exception()
+            if exc is not None:
+                errors[k] = f"{type(exc).__name__}: {exc}"
+            else:
+                items.append((k, (fut.result(), job.replace)))
+        with self._write_lock:
+            try:
+                results = self.ingestor.ingest_batch([it for _, it in items]) if items else []
+            except Exception:  # noqa: BLE001 - the store write failed: nothing of the batch was written
+                if self._stop.is_set():
+                    return False  # shutting down: leave them running, the next start re-queues them
+                results = []
+                for _, it in items:  # one by one, so only the job that cannot be written fails
+                    try:
+                        results.extend(self.ingestor.ingest_batch([it]))
+                    except Exception as exc:  # noqa: BLE001 - a failed job must not kill the writer
+                        if self._stop.is_set():
+                            return False
+                        results.append(exc)
+            for (k, _), res in zip(items, results, strict=True):
+                if isinstance(res, Exception):
+                    errors[k] = f"{type(res).__name__}: {res}"
+            self.queue.finish([(job.job, errors.get(k)) for k, (job, _) in enumerate(batch)])
+        return True
 
 def open_pool(data_dir: str, processes: int = 1, store_spec: str | None = None) -> WorkerPool:
     """A pool over a data directory: oxigraph store, array store and job table under ``data_dir``."""
     from ontology.arrays import ArrayStore
-
     from ontology.store import open_store
 
     d = DataDir(data_dir)
