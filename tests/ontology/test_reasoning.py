@@ -106,3 +106,31 @@ def test_full_soma_dul_tbox_and_abox_are_consistent(abox: Graph) -> None:
     assert res.consistent, res.message
     assert {TKB.Screwing, DUL.Action} <= set(res.inferred.objects(O3, RDF.type))
     assert os.path.exists(soma / "SOMA.owl")
+
+
+def test_real_writer_abox_is_consistent(tmp_path) -> None:
+    """The graphs the real writer (ingest.pipeline -> ingest.knowledge) stores for the bundled
+    demonstrations pass HermiT with the TBox + alignment, and their occurrences classify."""
+    from pathlib import Path
+
+    from ingest.formats import parse_file
+    from ingest.pipeline import Ingestor
+    from ontology.arrays import ArrayStore
+    from ontology.store import open_store
+
+    bundled = sorted((Path(__file__).resolve().parents[2] / "ingest" / "bundled").glob("*.truth.json"))
+    assert bundled, "no bundled demonstrations"
+    store = open_store("memory")
+    ing = Ingestor(store, ArrayStore(tmp_path / "arrays"))
+    for path in bundled:
+        ing.ingest(parse_file(str(path)))
+    abox = Graph()
+    for g in store.graphs():
+        abox += store.get_graph(g)
+    res = classify(abox)
+    assert res.consistent, res.message
+    screws = set(abox.subjects(TKB.motion, TKB.screw))
+    occurrences = {s for s in screws if (None, TKB.includesAction, s) in abox}
+    assert occurrences
+    for o in occurrences:
+        assert {TKB.Screwing, DUL.Action} <= set(res.inferred.objects(o, RDF.type))
