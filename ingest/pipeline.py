@@ -219,14 +219,13 @@ class Ingestor:
         """
         with self._lock:
             out: list[IngestResult | Exception] = []
-            before: dict[str, dict[str, str] | None] = {}  # demo id -> the store's record
             now: dict[str, dict[str, str] | None] = {}  # demo id -> its record once the items so far apply
             written: dict[str, tuple[Prepared, _Cached]] = {}  # demo id -> its last new content
             touched: set[str] = set()
             for p, replace in items:
                 did = p.demo_id
                 if did not in now:
-                    before[did] = now[did] = self.record(did)
+                    now[did] = self.record(did)
                 cur = now[did]
                 if cur is not None and cur["hash"] == p.content_hash:
                     out.append(IngestResult(did, p.task, created=False))
@@ -241,7 +240,7 @@ class Ingestor:
                     out.append(exc)
                     continue
                 if cur is not None:
-                    touched.add(cur["task"])
+                    touched.add(cur["task"])  # a replace may move the demonstration to another task
                 now[did] = {"hash": p.content_hash, "task": p.task, "format": p.source_format}
                 written[did] = (p, mine)
                 touched.add(p.task)
@@ -254,7 +253,6 @@ class Ingestor:
                     self.arrays.put(demo_array_key(did, oid), tr.as_array(),
                                     {"demo_id": did, "occurrence": oid, "hand": tr.hand, "frame": tr.object,
                                      "keypoint": "wrist", "layout": "frames x (t, x, y, z)", "rate": p.rate})
-            touched |= {r["task"] for did, r in before.items() if r is not None and did in written}
             graphs = {
                 demo_graph(did): demo_triples(p.segments, p.source_format, p.content_hash, mine.facts.occurrences,
                                               mine.facts.pairs, p.trajectories, p.rate)
