@@ -7,7 +7,6 @@ import os
 
 import pytest
 from abox import demo_abox, merged
-from conftest import require_shared
 from rdflib import Graph, Literal, URIRef
 from rdflib.namespace import OWL, RDF, RDFS
 
@@ -95,12 +94,12 @@ def test_tbox_graph_carries_the_inferred_closure() -> None:
 
 @pytest.mark.slow
 @pytest.mark.timeout(2400)
-def test_full_soma_dul_tbox_and_abox_are_consistent(abox: Graph) -> None:
+def test_full_soma_dul_tbox_and_abox_are_consistent(abox: Graph, shared_dir) -> None:
     """HermiT on the full DUL + SOMA + our TBox + alignment + the ABox (minutes; CI runs it).
 
-    Under CI=true a missing ../shared fails this test (require_shared) instead of skipping it.
+    Under CI=true a missing ../shared fails this test (the shared_dir fixture) instead of skipping it.
     """
-    soma = require_shared("ontologies/soma")
+    soma = shared_dir / "ontologies" / "soma"
     res = classify(abox, with_soma=soma)
     print(f"full SOMA + DUL + taskkb + ABox: consistent={res.consistent} in {res.seconds:.0f} s")
     assert res.consistent, res.message

@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import OxigraphServer
+from oxiserver import OxigraphServer
 
 from ontology.backends.oxigraph import OxigraphStore
 from ontology.backends.remote import RemoteStore
