@@ -14,6 +14,7 @@ Plain functions from plain data to an rdflib ``Graph``; O(size of the output).
 
 from __future__ import annotations
 
+import functools
 import json
 from typing import Any
 from urllib.parse import quote, unquote
@@ -41,10 +42,12 @@ MODEL_CLASS = {"sequential": TKB.SequentialNode, "parallel": TKB.ParallelNode, "
 
 # IRIs --------------------------------------------------------------------------------------------
 
+@functools.lru_cache(maxsize=1 << 17)  # a task graph links every occurrence of every demo: 18k at 1000 demos
 def demo_iri(demo_id: str, local: str = "demo") -> URIRef:
     return URIRef(f"{demo_graph(demo_id)}#{local}")
 
 
+@functools.lru_cache(maxsize=1 << 12)
 def task_iri(task: str, local: str = "task") -> URIRef:
     return URIRef(f"{task_graph(task)}#{local}")
 

@@ -31,22 +31,23 @@ class Step:
     end: float
 
 
-def _partner(occ: Occurrence, pairs: list[Pair]) -> Occurrence | None:
-    """The occurrence ``occ`` is paired with: meantime partners first, then the earliest main."""
-    cands: list[tuple[int, float, Occurrence]] = []
+def _partners(occurrences: list[Occurrence], pairs: list[Pair]) -> dict[str, Occurrence | None]:
+    """The occurrence each occurrence is paired with: meantime partners first, then the earliest
+    (the first such in pair order on a tie). O(n + P a) for P pairs of at most a actions."""
+    cands: dict[str, list[tuple[int, float, Occurrence]]] = {o.id: [] for o in occurrences}
     for p in pairs:
         rank = 0 if p.constraint == "meantime" else 1
-        if p.main.id == occ.id:
-            cands += [(rank, a.start, a) for a in p.assistive]
-        elif any(a.id == occ.id for a in p.assistive):
-            cands.append((rank, p.main.start, p.main))
-    return min(cands, key=lambda c: (c[0], c[1]))[2] if cands else None
+        cands.setdefault(p.main.id, []).extend((rank, a.start, a) for a in p.assistive)
+        for aid in dict.fromkeys(a.id for a in p.assistive):
+            if aid != p.main.id:
+                cands.setdefault(aid, []).append((rank, p.main.start, p.main))
+    return {o.id: min(cands[o.id], key=lambda c: (c[0], c[1]))[2] if cands[o.id] else None for o in occurrences}
 
 
 def demo_steps(occurrences: list[Occurrence], pairs: list[Pair], names: dict[Key, str]) -> list[Step]:
-    """Steps of one demonstration, ordered by start time. O(n * P) for n occurrences, P pairs."""
+    """Steps of one demonstration, ordered by start time. O(n log n + P) for n occurrences, P pairs."""
     counts = Counter(names[o.key] for o in occurrences)
-    partner = {o.id: _partner(o, pairs) for o in occurrences}
+    partner = _partners(occurrences, pairs)
 
     base_id: dict[str, str] = {}
     seen: Counter[str] = Counter()

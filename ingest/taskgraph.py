@@ -450,7 +450,9 @@ def _harmonise(steps: list[list[Step]]) -> list[list[Step]]:
                 s = Step(**{**s.__dict__, "node": f"{s.primitive}@{prim_of[s.paired_with]}"})
             rows.append(s)
         renamed = {a.node: b.node for a, b in zip(seq, rows, strict=True)}
-        out.append([Step(**{**s.__dict__, "paired_with": renamed.get(s.paired_with, s.paired_with)}) for s in rows])
+        # copy only the steps whose partner was renamed (copying every step dominated at 1000 demos)
+        out.append([s if renamed.get(s.paired_with, s.paired_with) == s.paired_with
+                    else Step(**{**s.__dict__, "paired_with": renamed[s.paired_with]}) for s in rows])
     return out
 
 
