@@ -20,8 +20,13 @@ from fastapi.middleware.cors import CORSMiddleware
 from app.cache import ResponseCache
 from app.errors import error_response
 from app.observability import Metrics, ObservabilityMiddleware, configure_logging
+from app.routes import demonstrations, graph_store, health, planner, sparql, tasks
 from app.settings import Settings
 from app.sparql.guards import QueryGuard
+from ingest.jobs import JobQueue
+from ingest.pipeline import Ingestor
+from ingest.worker import WorkerPool
+from ontology.arrays import ArrayStore
 from ontology.store import Store, StoreError, open_store
 
 log = logging.getLogger("taskkb.app")
@@ -44,23 +49,10 @@ TAGS = [
 
 
 def _open_ingest(app: FastAPI, settings: Settings, store: Store) -> None:
-    """Array store, job queue, ingestor and worker pool; absent pieces leave their state None."""
+    """Array store, job queue, ingestor and worker pool, under the data directory."""
     state = app.state
-    state.arrays = state.jobs = state.workers = state.ingestor = None
     data = settings.data_dir or tempfile.mkdtemp(prefix="taskkb-")  # a throwaway server still queues jobs
-    try:
-        from ontology.arrays import ArrayStore
-
-        state.arrays = ArrayStore(os.path.join(data, "arrays"))
-    except (ImportError, TypeError) as exc:
-        log.warning("no array store", extra={"fields": {"why": str(exc)}})
-    try:
-        from ingest.jobs import JobQueue
-        from ingest.pipeline import Ingestor
-        from ingest.worker import WorkerPool
-    except ImportError as exc:
-        log.warning("ingest is not available", extra={"fields": {"why": str(exc)}})
-        return
+    state.arrays = ArrayStore(os.path.join(data, "arrays"))
     state.ingestor = Ingestor(store, state.arrays)
     state.jobs = JobQueue(os.path.join(data, "jobs.sqlite"))
     state.workers = WorkerPool(state.jobs, state.ingestor, processes=settings.worker_processes,
@@ -68,10 +60,7 @@ def _open_ingest(app: FastAPI, settings: Settings, store: Store) -> None:
 
 
 def _jobs_version(app: FastAPI) -> Any:
-    jobs = app.state.jobs
-    if jobs is None:
-        return 0
-    counts = dict(jobs.counts())
+    counts = dict(app.state.jobs.counts())
     return tuple(sorted((str(k), int(v)) for k, v in counts.items() if str(k) not in ("queued", "running")))
 
 
@@ -85,15 +74,13 @@ def create_app(settings: Settings | None = None, store: Store | None = None) -> 
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        if app.state.workers is not None:
-            app.state.workers.start()
+        app.state.workers.start()
         if settings.load_bundled:
             from app.commands.serve import load_bundled
 
             load_bundled(app)
         yield
-        if app.state.workers is not None:
-            app.state.workers.stop()
+        app.state.workers.stop()
         app.state.guard.shutdown()
         if owns_store:
             store.close()
@@ -127,13 +114,8 @@ def create_app(settings: Settings | None = None, store: Store | None = None) -> 
         log.exception("unhandled error", extra={"fields": {"path": request.url.path}})
         return error_response(request, 500, f"internal error ({type(exc).__name__}); see the server log")
 
-    from app.routes import graph_store, health, sparql
-
-    for module in _planner_routes():
+    for module in (planner, tasks, demonstrations, sparql, graph_store, health):
         app.include_router(module.router)
-    app.include_router(sparql.router)
-    app.include_router(graph_store.router)
-    app.include_router(health.router)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"],
                            allow_headers=["*"], expose_headers=["X-Request-ID", "Location"])
@@ -141,11 +123,3 @@ def create_app(settings: Settings | None = None, store: Store | None = None) -> 
                        log_requests=settings.log_requests)
     return app
 
-
-def _planner_routes() -> list[Any]:
-    try:
-        from app.routes import demonstrations, planner, tasks
-    except ImportError as exc:  # the services are being written in parallel
-        log.warning("planner routes unavailable", extra={"fields": {"why": str(exc)}})
-        return []
-    return [planner, tasks, demonstrations]

@@ -17,6 +17,7 @@ from app.errors import error_response, responses
 from app.models.api import Deleted, JobAccepted
 from app.models.knowledge import DemoDetail, DemoPage
 from app.services import knowledge
+from ingest.export.timeline import timeline_svg
 from ingest.formats import FormatError, Segments
 from ingest.jobs import Conflict, Job
 
@@ -36,13 +37,6 @@ _UPLOAD_DOC = {"requestBody": {"required": True, "content": {
         "file": {"type": "string", "format": "binary", "description": ".json or .npz"}}}},
     "application/octet-stream": {"schema": {"type": "string", "format": "binary", "description": "an .npz upload"}},
 }}}
-
-
-def _jobs(request: Request):
-    jobs = request.app.state.jobs
-    if jobs is None:
-        raise RuntimeError("ingest is not configured on this server")
-    return jobs
 
 
 async def _payload(request: Request) -> tuple[bytes, str] | Response:
@@ -79,8 +73,6 @@ async def upload(
     if isinstance(got, Response):
         return got
     payload, filename = got
-    if state.jobs is None:
-        return error_response(request, 503, "ingest is not configured on this server")
     try:
         job = await run_in_threadpool(state.jobs.submit, payload, filename, replace,
                                       state.settings.max_body_bytes)
@@ -89,16 +81,15 @@ async def upload(
     except Conflict as exc:
         return error_response(request, 409, str(exc), where="demo_id", reason="exists with different content")
     location = {"Location": f"/jobs/{job.job}"}
-    if state.workers is not None:
-        state.workers.notify()
-        if wait:
-            job = await run_in_threadpool(state.workers.wait, job.job, timeout)
-            if job.state == "done":
-                state.cache.invalidate()
-                return JSONResponse(jsonable_encoder(job), status_code=201, headers=location)
-            if job.state == "failed":
-                return error_response(request, 422, f"the demonstration could not be ingested: {job.error}",
-                                      where="", reason=job.error or "failed")
+    state.workers.notify()
+    if wait:
+        job = await run_in_threadpool(state.workers.wait, job.job, timeout)
+        if job.state == "done":
+            state.cache.invalidate()
+            return JSONResponse(jsonable_encoder(job), status_code=201, headers=location)
+        if job.state == "failed":
+            return error_response(request, 422, f"the demonstration could not be ingested: {job.error}",
+                                  where="", reason=job.error or "failed")
     return JSONResponse(JobAccepted(job=job.job, demo_id=job.demo_id, state=job.state).model_dump(),
                         status_code=202, headers=location)
 
@@ -106,7 +97,7 @@ async def upload(
 @router.get("/jobs/{job_id}", response_model=Job, summary="an ingest job's state", responses=responses(404))
 async def job(request: Request, job_id: str = Path(..., description="the id POST /demonstrations answered")) -> Response:
     state = request.app.state
-    found = None if state.jobs is None else await run_in_threadpool(state.jobs.get, job_id)
+    found = await run_in_threadpool(state.jobs.get, job_id)
     if found is None:
         return error_response(request, 404, f"unknown job {job_id!r}")
     return JSONResponse(jsonable_encoder(found))
@@ -130,12 +121,8 @@ async def demonstration(request: Request, demo_id: str = _DEMO) -> Response:
 
 
 @router.get("/demonstrations/{demo_id}/timeline.svg", summary="a demonstration's timeline (SVG)",
-            responses={200: {"content": {"image/svg+xml": {}}}, **responses(404, 503)})
+            responses={200: {"content": {"image/svg+xml": {}}}, **responses(404)})
 async def timeline(request: Request, demo_id: str = _DEMO) -> Response:
-    try:
-        from ingest.export.timeline import timeline_svg
-    except ImportError:
-        return error_response(request, 503, "the timeline export is not installed on this server")
     d = await run_in_threadpool(knowledge.get_demonstration, request.app.state.store, demo_id)
     if d is None:
         return error_response(request, 404, f"unknown demonstration {demo_id!r}")
@@ -150,17 +137,8 @@ async def timeline(request: Request, demo_id: str = _DEMO) -> Response:
 async def delete(request: Request, demo_id: str = _DEMO) -> Response:
     state = request.app.state
 
-    def remove() -> bool:
-        if state.workers is not None:
-            return state.workers.delete(demo_id)
-        if state.ingestor is None:
-            return False
-        found = state.ingestor.delete(demo_id)
-        state.jobs.forget(demo_id)
-        return found
-
     try:
-        found = await run_in_threadpool(remove)
+        found = await run_in_threadpool(state.workers.delete, demo_id)
     finally:
         state.cache.invalidate()
     if not found:

@@ -7,13 +7,12 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse, PlainTextResponse
 
 from app.models.api import Health
+from ingest.jobs import JobQueue
 
 router = APIRouter(tags=["operations"])
 
 
-def _job_counts(jobs: object) -> tuple[int, dict[str, int]]:
-    if jobs is None:
-        return 0, {}
+def _job_counts(jobs: JobQueue) -> tuple[int, dict[str, int]]:
     return int(jobs.depth()), {str(k): int(v) for k, v in dict(jobs.counts()).items()}
 
 
