@@ -5,6 +5,7 @@ BIN    := $(VENV)/bin
 PORT   ?= 8000
 HOST   ?= 127.0.0.1
 DATA   ?= ./data
+TOKEN  ?=
 
 .PHONY: install serve test test-fast bench lint schemas clean
 
@@ -17,7 +18,7 @@ $(BIN)/.installed: pyproject.toml
 install: $(BIN)/.installed
 
 serve: install
-	$(BIN)/taskkb serve --host $(HOST) --port $(PORT) --data $(DATA) --load-bundled
+	$(BIN)/taskkb serve --host $(HOST) --port $(PORT) --data $(DATA) --load-bundled $(if $(TOKEN),--token $(TOKEN))
 
 test: install
 	$(BIN)/python -m pytest
