@@ -1,10 +1,15 @@
 """Ingest throughput, end to end: upload bytes -> durable job -> worker pool -> store on disk.
 
 Measures segments/1 and tracks/1 demonstrations per second side by side in one run, all of one
-task (so every ingest also recomputes the task's skill library and task graph from all demos so far),
-with the oxigraph store, the array store and the job table on disk. Prints the figures and the ratio.
+task (so every write batch also recomputes the task's skill library and task graph from all demos
+so far), with the oxigraph store, the array store and the job table on disk; then ``--many``
+segments/1 demonstrations of one task, reporting the overall rate and the rate over the last 10%
+(the throughput at that size). Prints the figures and the ratios.
 
-    .venv/bin/python bench/bench_ingest.py [--segments 30] [--tracks 12] [--processes 1]
+    .venv/bin/python bench/bench_ingest.py [--segments 30] [--tracks 12] [--many 1000] [--processes 1]
+
+All jobs are submitted before the pool starts, so the writer coalesces ready jobs into batches (up
+to ``ingest.worker.BATCH``); ``--batch 1`` gives the one-job-per-write figure for comparison.
 """
 
 from __future__ import annotations
@@ -19,51 +24,82 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from ingest.simulate import simulate  # noqa: E402
-from ingest.worker import open_pool  # noqa: E402
+from ingest.worker import BATCH, open_pool  # noqa: E402
 
 
-def run(payloads: list[bytes], processes: int) -> tuple[float, float]:
-    """Seconds to accept (validate + record) and to finish all jobs, on a fresh data directory."""
+def run(payloads: list[bytes], processes: int, batch: int) -> tuple[float, float, list[float]]:
+    """Seconds to accept (validate + record) and to finish all jobs, and each job's finish time
+    (seconds from the first submit), on a fresh data directory."""
     with tempfile.TemporaryDirectory(prefix="taskkb-bench-") as data:
-        pool = open_pool(data, processes=processes).start()
+        pool = open_pool(data, processes=processes)
+        pool.batch = pool.depth = batch
         try:
-            t0 = time.perf_counter()
+            wall0, t0 = time.time(), time.perf_counter()
             jobs = [pool.queue.submit(p, filename="demo.json") for p in payloads]
             t1 = time.perf_counter()
-            pool.notify()
+            pool.start()
             for j in jobs:
                 got = pool.wait(j.job, timeout=3600)
                 assert got.state == "done", got.error
             t2 = time.perf_counter()
+            finished = sorted(pool.queue.get(j.job).updated - wall0 for j in jobs)
         finally:
             pool.stop()
             pool.ingestor.store.close()
-    return t1 - t0, t2 - t0
+    return t1 - t0, t2 - t0, finished
+
+
+def jittered(truths: list[dict], n: int) -> list[bytes]:
+    """``n`` segments/1 documents: the simulated truths under new ids with durations scaled by 0.9-1.1."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    out = []
+    for i in range(n):
+        d = json.loads(json.dumps(truths[i % len(truths)]))
+        d["demo_id"] = f"many-{i:05d}"
+        scale = float(rng.uniform(0.9, 1.1))
+        for s in d["segments"]:
+            s["start"], s["end"] = round(s["start"] * scale, 4), round(s["end"] * scale, 4)
+        out.append(json.dumps(d).encode())
+    return out
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--segments", type=int, default=30, help="segments/1 demonstrations")
     ap.add_argument("--tracks", type=int, default=12, help="tracks/1 demonstrations")
+    ap.add_argument("--many", type=int, default=1000, help="segments/1 demonstrations of one task (0: skip)")
     ap.add_argument("--processes", type=int, default=1, help="parser processes of the pool")
+    ap.add_argument("--batch", type=int, default=BATCH, help="most jobs per write batch")
     args = ap.parse_args()
-    seg, trk = [], []
-    n = max(args.segments, args.tracks)
+    seg, trk, truths = [], [], []
+    n = max(args.segments, args.tracks, 30)
     for seed in range(n):
         tracks, truth = simulate(seed, legs=2, demo_id=f"bench-{seed}")
         truth["demo_id"] = tracks["demo_id"]
+        truths.append(truth)
         if seed < args.segments:
             seg.append(json.dumps(truth).encode())
         if seed < args.tracks:
             trk.append(json.dumps(tracks).encode())
-    print(f"ingest end to end, store on disk, {args.processes} parser process(es), one task")
+    print(f"ingest end to end, store on disk, {args.processes} parser process(es), batches of up to "
+          f"{args.batch}, one task")
     rates = {}
-    for name, payloads in (("segments/1", seg), ("tracks/1", trk)):
-        accept, total = run(payloads, args.processes)
+    runs = [("segments/1", seg), ("tracks/1", trk)]
+    if args.many:
+        runs.append((f"segments/1 x{args.many}", jittered(truths, args.many)))
+    for name, payloads in runs:
+        accept, total, finished = run(payloads, args.processes, args.batch)
         mb = sum(map(len, payloads)) / len(payloads) / 1e6
         rates[name] = len(payloads) / total
-        print(f"  {name:10s} {len(payloads):3d} demos ({mb:.2f} MB each): accept {len(payloads) / accept:7.1f}/s, "
-              f"done {rates[name]:6.2f} demos/s ({1000 * total / len(payloads):.0f} ms each)")
+        line = (f"  {name:16s} {len(payloads):5d} demos ({mb:.3f} MB each): accept {len(payloads) / accept:7.1f}/s, "
+                f"done {rates[name]:7.2f} demos/s ({1000 * total / len(payloads):.0f} ms each)")
+        if len(payloads) >= 100:
+            k = len(payloads) // 10
+            tail = finished[-1] - finished[-k - 1]
+            line += f"; last {k}: {k / tail:.2f} demos/s" if tail > 0 else f"; last {k}: in one batch"
+        print(line)
     print(f"  ratio segments/1 : tracks/1 = {rates['segments/1'] / rates['tracks/1']:.1f} : 1")
     return 0
 

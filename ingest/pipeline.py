@@ -131,6 +131,17 @@ class Ingestor:
         r = rows[0]
         return {"hash": str(r["hash"]), "task": task_name(str(r["t"])), "format": str(r["format"])}
 
+    def _records(self, demo_ids: Collection[str]) -> dict[str, dict[str, str] | None]:
+        """:meth:`record` of several demonstrations: one query for all of them past a few."""
+        if len(demo_ids) <= _FEW:
+            return {did: self.record(did) for did in demo_ids}
+        out: dict[str, dict[str, str] | None] = dict.fromkeys(demo_ids)
+        for r in loader.run(self.store, "demo_records").rows:
+            did = str(r["demo_id"])
+            if did in out:
+                out[did] = {"hash": str(r["hash"]), "task": task_name(str(r["t"])), "format": str(r["format"])}
+        return out
+
     def _task_facts(self, task: str, exclude: Collection[str] = ()) -> list[_Cached]:
         """The cached facts of every stored demonstration of ``task`` but ``exclude``, in id order.
 
@@ -219,13 +230,12 @@ class Ingestor:
         """
         with self._lock:
             out: list[IngestResult | Exception] = []
-            now: dict[str, dict[str, str] | None] = {}  # demo id -> its record once the items so far apply
+            # demo id -> its record once the items so far apply (first: the store's)
+            now = self._records({p.demo_id for p, _ in items})
             written: dict[str, tuple[Prepared, _Cached]] = {}  # demo id -> its last new content
             touched: set[str] = set()
             for p, replace in items:
                 did = p.demo_id
-                if did not in now:
-                    now[did] = self.record(did)
                 cur = now[did]
                 if cur is not None and cur["hash"] == p.content_hash:
                     out.append(IngestResult(did, p.task, created=False))

@@ -22,7 +22,7 @@ import sys
 import threading
 import time
 from collections import deque
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 
 from ingest.formats import DEFAULT_MAX_BYTES
@@ -51,6 +51,8 @@ class DataDir:
 
 #: At most this many ready jobs are written as one batch (one store transaction, one task recompute).
 BATCH = 64
+#: The writer waits at most this long (s) for parses behind the oldest job (see ``WorkerPool._run``).
+MAX_LINGER = 2.0
 #: Payload bytes claimed ahead of the writer (at least one job is always taken).
 MAX_INFLIGHT_BYTES = 256 * 2**20
 
@@ -69,6 +71,7 @@ class WorkerPool:
         self.batch = max(1, int(batch))
         self.depth = max(self.batch, 2 * max(1, int(processes)))  # jobs claimed and parsing ahead of the writer
         self.max_inflight_bytes = MAX_INFLIGHT_BYTES
+        self._linger = 0.0  # seconds the last write took
         self.ingestor = ingestor
         self.processes = max(0, int(processes))
         self.max_bytes = max_bytes
@@ -155,13 +158,20 @@ class WorkerPool:
                 self._wake.wait(self.poll)
                 self._wake.clear()
                 continue
-            # the oldest job, then every job behind it whose parse is already done: one batch
+            # the oldest job, then every job behind it whose parse is done: one batch. Jobs still
+            # parsing are waited for as long as a write took last time (what writing without them
+            # would cost again), so batches stay large rather than alternating large and small.
             inflight[0][1].exception()  # wait for the head
+            nxt = [f for _, f in list(inflight)[1:self.batch]]
+            if nxt and not all(f.done() for f in nxt):
+                wait(nxt, timeout=self._linger)
             batch: list[tuple[Job, Future[Prepared]]] = []
             while inflight and len(batch) < self.batch and inflight[0][1].done():
                 batch.append(inflight.popleft())
+            t0 = time.monotonic()
             if not self._write(batch):
                 break
+            self._linger = min(MAX_LINGER, time.monotonic() - t0)
         # Jobs claimed but not written stay ``running``; the next start re-queues them.
 
     def _write(self, batch: list[tuple[Job, Future[Prepared]]]) -> bool:
