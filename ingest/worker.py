@@ -15,6 +15,7 @@ completes exactly once.
 from __future__ import annotations
 
 import argparse
+import logging
 import multiprocessing
 import os
 import signal
@@ -23,11 +24,14 @@ import threading
 import time
 from collections import deque
 from concurrent.futures import Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 
 from ingest.formats import DEFAULT_MAX_BYTES
 from ingest.jobs import Job, JobQueue
 from ingest.pipeline import Ingestor, Prepared, prepare_bytes
+
+log = logging.getLogger("taskkb.ingest")
 
 
 @dataclass
@@ -51,6 +55,7 @@ class DataDir:
 
 #: At most this many ready jobs are written as one batch (one store transaction, one task recompute).
 BATCH = 64
+MAX_ATTEMPTS = 3  # a job whose parser process crashed this often fails instead of retrying
 #: The writer waits at most this long (s) for parses behind the oldest job (see ``WorkerPool._run``).
 MAX_LINGER = 2.0
 #: Payload bytes claimed ahead of the writer (at least one job is always taken).
@@ -151,28 +156,57 @@ class WorkerPool:
     def _run(self) -> None:
         inflight: deque[tuple[Job, Future[Prepared]]] = deque()
         while not self._stop.is_set():
-            if len(inflight) < self.depth:
-                for job, payload, filename in self.queue.claim_many(self.depth - len(inflight), self.max_inflight_bytes):
-                    inflight.append((job, self._prepare(payload, filename)))
-            if not inflight:
-                self._wake.wait(self.poll)
-                self._wake.clear()
-                continue
-            # the oldest job, then every job behind it whose parse is done: one batch. Jobs still
-            # parsing are waited for as long as a write took last time (what writing without them
-            # would cost again), so batches stay large rather than alternating large and small.
-            inflight[0][1].exception()  # wait for the head
-            nxt = [f for _, f in list(inflight)[1:self.batch]]
-            if nxt and not all(f.done() for f in nxt):
-                wait(nxt, timeout=self._linger)
-            batch: list[tuple[Job, Future[Prepared]]] = []
-            while inflight and len(batch) < self.batch and inflight[0][1].done():
-                batch.append(inflight.popleft())
-            t0 = time.monotonic()
-            if not self._write(batch):
-                break
-            self._linger = min(MAX_LINGER, time.monotonic() - t0)
+            try:
+                if not self._step(inflight):
+                    break
+            except Exception:  # noqa: BLE001 - the writer must outlive a crashed parser or a claim error
+                if self._stop.is_set():
+                    break
+                log.exception("ingest writer: recovering")
+                self._recover(inflight)
         # Jobs claimed but not written stay ``running``; the next start re-queues them.
+
+    def _recover(self, inflight: deque[tuple[Job, Future[Prepared]]]) -> None:
+        """Put the in-flight jobs back in the queue (failing those tried MAX_ATTEMPTS times) and, when a
+        parser process died, start a new process pool."""
+        spent = [(job.job, f"gave up after {job.attempts} attempts: the parser process crashed")
+                 for job, _ in inflight if job.attempts >= MAX_ATTEMPTS]
+        inflight.clear()
+        if spent:
+            self.queue.finish(spent)
+        self.queue.requeue_running()
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = ProcessPoolExecutor(self.processes, mp_context=multiprocessing.get_context("spawn"))
+        self._stop.wait(self.poll)
+
+    def _step(self, inflight: deque[tuple[Job, Future[Prepared]]]) -> bool:
+        """Claim, parse and write one batch; False to stop."""
+        if len(inflight) < self.depth:
+            for job, payload, filename in self.queue.claim_many(self.depth - len(inflight), self.max_inflight_bytes):
+                inflight.append((job, self._prepare(payload, filename)))
+        if not inflight:
+            self._wake.wait(self.poll)
+            self._wake.clear()
+            return True
+        # the oldest job, then every job behind it whose parse is done: one batch. Jobs still
+        # parsing are waited for as long as a write took last time (what writing without them
+        # would cost again), so batches stay large rather than alternating large and small.
+        inflight[0][1].exception()  # wait for the head
+        nxt = [f for _, f in list(inflight)[1:self.batch]]
+        if nxt and not all(f.done() for f in nxt):
+            wait(nxt, timeout=self._linger)
+        if any(isinstance(f.exception(), BrokenProcessPool) for _, f in inflight if f.done()):
+            # A parser process died (killed, out of memory): not the uploads' fault, try them again.
+            raise BrokenProcessPool("a parser process died")
+        batch: list[tuple[Job, Future[Prepared]]] = []
+        while inflight and len(batch) < self.batch and inflight[0][1].done():
+            batch.append(inflight.popleft())
+        t0 = time.monotonic()
+        if not self._write(batch):
+            return False
+        self._linger = min(MAX_LINGER, time.monotonic() - t0)
+        return True
 
     def _write(self, batch: list[tuple[Job, Future[Prepared]]]) -> bool:
         """Write one batch and finish its jobs in submission order; False to stop (shutting down)."""
