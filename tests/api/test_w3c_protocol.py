@@ -4,7 +4,7 @@ tests the issue requires, and the update tests too, sent to /sparql with a token
 from __future__ import annotations
 
 import pytest
-from conftest import SHARED
+from shared_data import SHARED
 
 from .conftest import TOKEN, Live
 from .w3c_protocol import load_manifest, run_test
@@ -14,7 +14,7 @@ TESTS = load_manifest(MANIFEST) if MANIFEST.exists() else []
 
 
 def test_manifest_is_there():
-    from conftest import require_shared
+    from shared_data import require_shared
 
     require_shared("w3c/protocol/manifest.ttl")
     assert len(TESTS) == 34

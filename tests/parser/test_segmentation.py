@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import require_shared
+from shared_data import require_shared
 
 from ingest.adapters.kth import grip_forces, load_kth
 from ingest.formats import Segments, Tracks, parse_document, parse_file
