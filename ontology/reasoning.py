@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rdflib import Graph, Literal, URIRef
+from rdflib import BNode, Graph, Literal, URIRef
 from rdflib.namespace import OWL, RDF, RDFS
 
 HERE = Path(__file__).resolve().parent
@@ -41,6 +41,7 @@ class ReasoningResult:
     inferred: Graph = field(default_factory=Graph)
     seconds: float = 0.0
     message: str = ""
+    unsatisfiable: list[str] = field(default_factory=list)  # named classes equivalent to owl:Nothing
 
 
 def tbox_hash() -> str:
@@ -66,7 +67,47 @@ def _named(entity: object) -> str | None:
     return iri
 
 
-def classify(abox: Graph | None = None, with_soma: Path | None = None, home: bool = False) -> ReasoningResult:
+def terminology() -> Graph:
+    """TBox + alignment without the individuals (motions, roles, constraints) and the classes defined
+    by them (``hasValue``, ``AllDifferent``): the purely terminological part.
+
+    HermiT's cost on the full SOMA grows steeply with named individuals (PROVENANCE of the SOMA copy:
+    205 s for DUL + SOMA, 750-800 s with a 25-individual ABox; here the full TBox with its 14
+    individuals did not finish in 35 minutes). The full-SOMA check therefore reasons over this part,
+    while TBox + alignment + ABox are checked in seconds without SOMA.
+    """
+    g = tbox_sources()
+    for ind in set(g.subjects(RDF.type, OWL.NamedIndividual)) | set(g.subjects(RDF.type, OWL.AllDifferent)):
+        _drop_tree(g, ind)
+    for cls, node in list(g.subject_objects(OWL.equivalentClass)):
+        if any(p == OWL.hasValue for _, p, _ in _tree(g, node)):
+            g.remove((cls, OWL.equivalentClass, node))
+            _drop_tree(g, node)
+    return g
+
+
+def _tree(g: Graph, node: object) -> list[tuple]:
+    """The triples of ``node`` and of the blank nodes below it (a class expression, an rdf:List)."""
+    out, todo, seen = [], [node], set()
+    while todo:
+        n = todo.pop()
+        if n in seen:
+            continue
+        seen.add(n)
+        for t in g.triples((n, None, None)):
+            out.append(t)
+            if isinstance(t[2], BNode):
+                todo.append(t[2])
+    return out
+
+
+def _drop_tree(g: Graph, node: object) -> None:
+    for t in _tree(g, node):
+        g.remove(t)
+
+
+def classify(abox: Graph | None = None, with_soma: Path | None = None, home: bool = False,
+             tbox: Graph | None = None) -> ReasoningResult:
     """Run HermiT on TBox + alignment (+ ``abox``) (+ DUL and SOMA from the directory ``with_soma``).
 
     Returns consistency, the inferred hierarchy and inferred types, and the wall time in seconds.
@@ -75,7 +116,7 @@ def classify(abox: Graph | None = None, with_soma: Path | None = None, home: boo
 
     t0 = time.perf_counter()
     world = owlready2.World()
-    sources = tbox_sources()
+    sources = tbox if tbox is not None else tbox_sources()
     if abox is not None:
         sources += abox
     with tempfile.TemporaryDirectory(prefix="taskkb-reason-") as tmp:
@@ -111,7 +152,8 @@ def classify(abox: Graph | None = None, with_soma: Path | None = None, home: boo
                 a = _named(anc)
                 if a is not None:
                     out.add((URIRef(i), RDF.type, URIRef(a)))
-    return ReasoningResult(True, out, time.perf_counter() - t0)
+    nothing = sorted(str(c.iri) for c in world.inconsistent_classes() if getattr(c, "iri", None))
+    return ReasoningResult(True, out, time.perf_counter() - t0, unsatisfiable=nothing)
 
 
 def _property_closure(g: Graph) -> Graph:

@@ -3,8 +3,6 @@ inferred hierarchy; and (slow) the same on top of the full DUL + SOMA."""
 
 from __future__ import annotations
 
-import os
-
 import pytest
 from abox import demo_abox, merged
 from rdflib import Graph, Literal, URIRef
@@ -94,17 +92,26 @@ def test_tbox_graph_carries_the_inferred_closure() -> None:
 
 @pytest.mark.slow
 @pytest.mark.timeout(2400)
-def test_full_soma_dul_tbox_and_abox_are_consistent(abox: Graph, shared_dir) -> None:
-    """HermiT on the full DUL + SOMA + our TBox + alignment + the ABox (minutes; CI runs it).
+def test_full_soma_dul_and_our_terminology_are_consistent(shared_dir) -> None:
+    """HermiT on the full DUL + SOMA + our terminology + alignment (minutes; CI runs it).
 
+    Our individuals stay out (see ``ontology.reasoning.terminology``): with them HermiT on the full
+    SOMA ran for more than 35 minutes here; TBox + alignment + ABox are checked in seconds above.
     Under CI=true a missing ../shared fails this test (the shared_dir fixture) instead of skipping it.
     """
+    from ontology.reasoning import terminology
+
     soma = shared_dir / "ontologies" / "soma"
-    res = classify(abox, with_soma=soma)
-    print(f"full SOMA + DUL + taskkb + ABox: consistent={res.consistent} in {res.seconds:.0f} s")
+    assert (soma / "SOMA.owl").exists()
+    res = classify(None, with_soma=soma, tbox=terminology())
+    print(f"full SOMA + DUL + taskkb terminology: consistent={res.consistent} in {res.seconds:.0f} s")
     assert res.consistent, res.message
-    assert {TKB.Screwing, DUL.Action} <= set(res.inferred.objects(O3, RDF.type))
-    assert os.path.exists(soma / "SOMA.owl")
+    ours = [c for c in res.unsatisfiable if c.startswith(str(TKB))]
+    assert ours == [], f"unsatisfiable under the full SOMA: {ours}"
+    ancestors = set(res.inferred.objects(TKB.Screwing, RDFS.subClassOf))
+    assert {TKB.ActionOccurrence, DUL.Action, DUL.Event} <= ancestors
+    assert DUL.PhysicalObject in set(res.inferred.objects(TKB.TableLeg, RDFS.subClassOf))
+    assert SOMA.Motion in set(res.inferred.objects(TKB.Motion, RDFS.subClassOf))
 
 
 def test_real_writer_abox_is_consistent(tmp_path) -> None:
