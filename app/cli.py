@@ -9,11 +9,23 @@ import argparse
 import importlib
 import sys
 
+from ingest.formats import Demonstration, FormatError, parse_file
+
 COMMANDS = ["serve", "ingest", "query", "export", "simulate", "segment", "evaluate", "timeline", "graph", "schemas"]
 
 
 class CliError(Exception):
     """A user error: printed to stderr, exit code 2."""
+
+
+def read_demonstration(path: str) -> Demonstration:
+    """A tracks/1 or segments/1 file, or a CliError naming the file, the field and the reason."""
+    try:
+        return parse_file(path)
+    except FormatError as exc:
+        raise CliError(f"{path}: {exc}") from None
+    except OSError as exc:
+        raise CliError(f"{path}: {exc.strerror or exc}") from None
 
 
 def build_parser() -> argparse.ArgumentParser:

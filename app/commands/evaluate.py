@@ -6,8 +6,8 @@ import argparse
 import json
 import sys
 
-from app.cli import CliError
-from ingest.formats import FormatError, Segments, Tracks, parse_file
+from app.cli import CliError, read_demonstration
+from ingest.formats import Segments, Tracks
 from ingest.metrics import evaluate
 from ingest.segmentation import segment
 
@@ -19,22 +19,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("truth", nargs="+", help="ground truth segments/1 (the one with the same demo_id is used)")
 
 
-def _load(path: str):  # noqa: ANN202
-    try:
-        return parse_file(path)
-    except FormatError as exc:
-        raise CliError(f"{path}: {exc}") from None
-    except OSError as exc:
-        raise CliError(str(exc)) from None
-
-
 def run(args: argparse.Namespace) -> int:
-    pred = _load(args.pred)
+    pred = read_demonstration(args.pred)
     times = None
     if isinstance(pred, Tracks):
         times = pred.arrays.time
         pred = segment(pred)
-    truths = [_load(p) for p in args.truth]
+    truths = [read_demonstration(p) for p in args.truth]
     for path, t in zip(args.truth, truths, strict=True):
         if not isinstance(t, Segments):
             raise CliError(f"{path}: ground truth must be segments/1")

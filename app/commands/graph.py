@@ -6,8 +6,8 @@ import argparse
 import os
 import sys
 
-from app.cli import CliError
-from ingest.formats import FormatError, Segments, Tracks, parse_file
+from app.cli import CliError, read_demonstration
+from ingest.formats import Segments, Tracks
 
 HELP = "learn the task graph and hierarchical task model from demonstrations (segments/1 or tracks/1)"
 FORMATS = ("json", "graphml", "dot", "svg", "png", "hddl")
@@ -26,12 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _load(path: str) -> Segments:
-    try:
-        doc = parse_file(path)
-    except FormatError as exc:
-        raise CliError(f"{path}: {exc}") from None
-    except OSError as exc:
-        raise CliError(f"{path}: {exc.strerror or exc}") from None
+    doc = read_demonstration(path)
     if isinstance(doc, Tracks):
         from ingest.segmentation import segment
 

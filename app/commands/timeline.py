@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from app.cli import CliError
+from app.cli import CliError, read_demonstration
 from ingest.export.timeline import timeline_png, timeline_svg
-from ingest.formats import FormatError, Segments, Tracks, parse_file
+from ingest.formats import Segments, Tracks
 from ingest.segmentation import segment
 
 HELP = "draw per-hand action timelines (SVG or PNG), truth beside prediction when given"
@@ -18,22 +18,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", required=True, help="output file, .svg or .png")
 
 
-def _load(path: str):  # noqa: ANN202
-    try:
-        return parse_file(path)
-    except FormatError as exc:
-        raise CliError(f"{path}: {exc}") from None
-    except OSError as exc:
-        raise CliError(str(exc)) from None
-
-
 def run(args: argparse.Namespace) -> int:
     if not args.output.endswith((".svg", ".png")):
         raise CliError("--output must end in .svg or .png")
-    pred = _load(args.file)
+    pred = read_demonstration(args.file)
     if isinstance(pred, Tracks):
         pred = segment(pred)
-    truth = _load(args.truth) if args.truth else None
+    truth = read_demonstration(args.truth) if args.truth else None
     if truth is not None and not isinstance(truth, Segments):
         raise CliError(f"{args.truth}: ground truth must be segments/1")
     if args.output.endswith(".svg"):
