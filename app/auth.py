@@ -7,6 +7,7 @@ With no token configured, writes are open (a local, single-user server). Tokens 
 from __future__ import annotations
 
 import hmac
+import os
 import secrets
 
 from fastapi import HTTPException, Request
@@ -15,6 +16,26 @@ from fastapi import HTTPException, Request
 def generate_token() -> str:
     """A fresh random token (32 url-safe bytes of entropy)."""
     return secrets.token_urlsafe(32)
+
+
+def stored_token(data_dir: str | None) -> str:
+    """The token generated for a data directory, kept in ``<data>/token`` (mode 0600) so clients keep
+    working across restarts; a fresh one when there is no data directory."""
+    if not data_dir:
+        return generate_token()
+    path = os.path.join(data_dir, "token")
+    try:
+        with open(path) as f:
+            token = f.read().strip()
+        if token:
+            return token
+    except FileNotFoundError:
+        pass
+    token = generate_token()
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(fd, "w") as f:
+        f.write(token + "\n")
+    return token
 
 
 def token_matches(expected: str, header: str | None) -> bool:

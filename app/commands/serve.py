@@ -59,7 +59,7 @@ def load_bundled(app) -> int:
 def run(args: argparse.Namespace) -> int:
     import uvicorn
 
-    from app.auth import generate_token
+    from app.auth import stored_token
     from app.main import create_app
     from app.settings import Settings
 
@@ -69,13 +69,14 @@ def run(args: argparse.Namespace) -> int:
                                      sparql_max_rows=args.sparql_max_rows, worker_processes=args.workers)
     except ValueError as exc:
         raise CliError(str(exc)) from exc
+    if settings.data_dir:
+        os.makedirs(settings.data_dir, exist_ok=True)
     if args.no_token:
         settings.token = None
     elif settings.token is None:
-        settings.token = generate_token()
-        print(f"taskkb: writes need `Authorization: Bearer {settings.token}`", file=sys.stderr, flush=True)
-    if settings.data_dir:
-        os.makedirs(settings.data_dir, exist_ok=True)
+        settings.token = stored_token(settings.data_dir)
+        where = f" (kept in {os.path.join(settings.data_dir, 'token')})" if settings.data_dir else ""
+        print(f"taskkb: writes need `Authorization: Bearer {settings.token}`{where}", file=sys.stderr, flush=True)
     try:
         app = create_app(settings)
     except Exception as exc:  # noqa: BLE001 - an unopenable store is a user error (path, lock, URL)
