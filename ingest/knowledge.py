@@ -82,9 +82,15 @@ def task_arrays(task: str) -> str:
     return f"task/{_key(task)}"
 
 
-def demo_array_key(demo_id: str, occurrence_id: str) -> str:
+def demo_version_arrays(demo_id: str, content_hash: str) -> str:
+    """Array-store prefix of one *content* of a demonstration: a replace writes its arrays beside the
+    old ones and the old are dropped only after the store commit, so a failed write loses nothing."""
+    return f"{demo_arrays(demo_id)}/{content_hash[:16]}"
+
+
+def demo_array_key(demo_id: str, content_hash: str, occurrence_id: str) -> str:
     """Array-store key of one occurrence's raw trajectory."""
-    return f"{demo_arrays(demo_id)}/{_key(occurrence_id)}"
+    return f"{demo_version_arrays(demo_id, content_hash)}/{_key(occurrence_id)}"
 
 
 def primitive_array_key(task: str, name: str) -> str:
@@ -174,7 +180,7 @@ def demo_triples(
             t = demo_iri(did, f"traj-{o.id}")
             g.add((x, TKB.hasTrajectory, t))
             g.add((t, RDF.type, TKB.Trajectory))
-            g.add((t, TKB.arrayId, _s(demo_array_key(did, o.id))))
+            g.add((t, TKB.arrayId, _s(demo_array_key(did, content_hash, o.id))))
             g.add((t, TKB.frames, _i(len(tr.t))))
             g.add((t, TKB.keypoint, _s("wrist")))
             g.add((t, TKB.referenceFrame, object_iri(task, tr.object)))

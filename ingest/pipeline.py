@@ -11,7 +11,7 @@ are ready into one batch, so n demonstrations cost O(n^2 / batch size) task reco
 Idempotent: a demonstration whose content hash is already in the store is not written again, which
 is what makes re-running a job after a crash harmless. Everything needed to recompute a task lives
 in the store: each demonstration graph keeps its segments (``tkb:segmentsJson``) and the array store
-its occurrences' raw wrist paths (``demo/<id>/<occurrence>``); the in-process cache of each
+its occurrences' raw wrist paths (``demo/<id>/<content hash>/<occurrence>``); the in-process cache of each
 demonstration's facts (keyed by content hash) only saves reading and re-deriving them.
 """
 
@@ -29,6 +29,7 @@ from ingest.knowledge import (
     demo_array_key,
     demo_arrays,
     demo_triples,
+    demo_version_arrays,
     primitive_array_key,
     task_arrays,
     task_iri,
@@ -166,7 +167,7 @@ class Ingestor:
                 digest, text = segments[did]
                 segs = Segments.model_validate_json(text)
                 raw = {}
-                for key in self.arrays.keys(demo_arrays(did)):
+                for key in self.arrays.keys(demo_version_arrays(did, digest)):
                     arr, meta = self.arrays.get(key)
                     raw[str(meta.get("occurrence", key.rsplit("/", 1)[1]))] = (arr[:, 0], arr[:, 1:4])
                 self._cache[did] = _Cached(digest, segs, demo_facts(segs, raw, self.tol))
@@ -258,9 +259,8 @@ class Ingestor:
             if not written:
                 return out
             for did, (p, _) in written.items():  # arrays before the RDF that references them
-                self.arrays.delete_prefix(demo_arrays(did))
                 for oid, tr in p.trajectories.items():
-                    self.arrays.put(demo_array_key(did, oid), tr.as_array(),
+                    self.arrays.put(demo_array_key(did, p.content_hash, oid), tr.as_array(),
                                     {"demo_id": did, "occurrence": oid, "hand": tr.hand, "frame": tr.object,
                                      "keypoint": "wrist", "layout": "frames x (t, x, y, z)", "rate": p.rate})
             graphs = {
@@ -281,8 +281,12 @@ class Ingestor:
                 else:  # a replace moved the task's last demonstration away
                     delete.append(task_graph(task))
             self.store.put_graphs(graphs, delete=delete)
-            for did, (_, mine) in written.items():
+            for did, (p, mine) in written.items():
                 self._cache[did] = mine
+                current = demo_version_arrays(did, p.content_hash)
+                for key in self.arrays.keys(demo_arrays(did)):  # the replaced content's arrays
+                    if not key.startswith(current + "/"):
+                        self.arrays.delete(key)
             for task, k in keep.items():
                 self._drop_stale(task, k)
             return out

@@ -167,3 +167,42 @@ def test_pool_coalesces_queued_jobs(tmp_path: Path, ingestor, store, truth_doc):
     assert [j.attempts for j in final] == [1] * len(jobs)
     assert ingestor.record("pool-03")["hash"] == final[-1].content_hash  # the replace, applied after the first
     assert k.list_tasks(store)[0].demonstrations == 20
+
+
+def test_a_failed_replace_keeps_the_old_arrays(tmp_path: Path, tracks_files):
+    """A replace whose store write fails loses nothing: the arrays the old RDF references are still there."""
+    from ingest.formats import parse_file
+    from queries import loader
+
+    path = str(tmp_path / "store")
+    arrays = ArrayStore(str(tmp_path / "arrays"))
+    first, second = parse_file(str(tracks_files[0])), parse_file(str(tracks_files[1]))
+    store = open_store(path)
+    Ingestor(store, arrays).ingest(first)
+    store.close()
+    replacement = prepare(second.model_copy(update={"demo_id": first.demo_id}))
+    assert replacement.content_hash != prepare(first).content_hash and replacement.trajectories
+
+    def referenced(s) -> set[str]:
+        q = "SELECT ?id WHERE { GRAPH ?g { ?t <https://taskkb.org/ont/taskkb#arrayId> ?id } }"
+        return {str(r["id"]) for r in s.query(q).rows if str(r["id"]).startswith("demo/")}
+
+    ro = open_store(path, read_only=True)
+    try:
+        old_refs = referenced(ro)
+        assert old_refs
+        with pytest.raises(StoreError):
+            Ingestor(ro, arrays).ingest_batch([(replacement, True)])
+        assert referenced(ro) == old_refs
+        assert all(arrays.has(key) for key in old_refs)  # the old content's arrays survived
+    finally:
+        ro.close()
+    store = open_store(path)
+    try:
+        Ingestor(store, arrays).ingest_batch([(replacement, True)])
+        new_refs = referenced(store)
+        assert new_refs and new_refs.isdisjoint(old_refs)
+        assert set(arrays.keys(f"demo/{first.demo_id}")) == new_refs  # the replaced arrays are gone
+        assert loader.run(store, "demo_record", demo_id=first.demo_id).rows
+    finally:
+        store.close()
