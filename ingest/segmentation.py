@@ -232,8 +232,9 @@ class OnlineParser:
 
     Latency (continuous tracking): a segment is returned at most ``speed_half_window + onset_window +
     min_duration + batch`` seconds (0.4 s by default) of recording time after its end. Equal to :func:`segment` on the same
-    frames. Memory grows with the recording (frames are kept as arrays); work per frame is a window of
-    about ``2 * speed_half_window + max_gap`` seconds.
+    frames. Frames no later window needs are dropped, so memory is bounded by the window (about
+    ``2 * speed_half_window + onset_window + max_gap`` seconds plus the unlabelled tail), not by the
+    recording; work per frame is that window.
     """
 
     def __init__(self, tracks_header: Tracks, config: ParserConfig | None = None, rules: RuleTable | None = None,
@@ -318,6 +319,7 @@ class OnlineParser:
         )
         codes, self._carry = frame_codes(scene, self.config, self.table, slice(r0 - w0, r1 - w0), self._carry)
         self._ready = r1
+        self._compact(margin)
         out: list[Segment] = []
         for h, hid in enumerate(self.hand_ids):
             runs = self.streams[h].feed(t[r0:r1], codes[:, h])
@@ -325,6 +327,20 @@ class OnlineParser:
                 runs += self.streams[h].finish(float(t[-1]))
             out += _to_segments(runs, hid, self.hand_agents[h], self.object_ids, self.table, self.codec)
         return out
+
+    def _compact(self, margin: float) -> None:
+        """Drop the frames before the next window's start (amortised: only once they fill half the buffer)."""
+        n, ready = self._n, self._ready
+        start = self._t[min(ready, n - 1)] - margin  # the next window starts at or after this
+        k = max(0, int(np.searchsorted(self._t[:n], start, side="left")) - 1)
+        if k <= self._cap // 2:
+            return
+        self._t[: n - k] = self._t[k:n]
+        for arr in self._hands + self._objs:
+            arr[: n - k] = arr[k:n]
+        self._n, self._ready = n - k, ready - k
+        # A hand last seen before the kept frames is in a long gap: the same as never seen (-1).
+        self._last_valid = [p - k if p >= k else -1 for p in self._last_valid]
 
     def finish(self) -> list[Segment]:
         """End of the recording: label the remaining frames and return every segment not yet returned."""

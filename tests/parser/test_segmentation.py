@@ -131,3 +131,19 @@ def test_kth_handover_overlaps_the_grip_force_window() -> None:
         assert mine, f"no handover for {who}"
         assert any(s.start < window[1] and s.end > window[0] for s in mine)
     assert all(s.start < window[1] + 0.1 and s.end > window[0] - 0.1 for s in handovers)
+
+
+def test_online_memory_is_bounded_by_the_window_not_the_recording() -> None:
+    tr = parse_document(simulate(11, legs=4, noise_mm=3.0)[0])
+    parser = OnlineParser(tr)
+    a = tr.arrays
+    segs = []
+    for i, ti in enumerate(a.time):
+        segs += parser.push(float(ti), {h: a.hands[h][i] for h in parser.hand_ids},
+                            {o: a.objects[o][i] for o in parser.object_ids})
+    segs += parser.finish()
+    n = len(a.time)
+    window = (2 * parser.config.speed_half_window + parser.config.onset_window + parser.config.max_gap) / float(
+        np.median(np.diff(a.time)))
+    assert n > 1000 and parser._cap <= max(512, 8 * window) < n / 2, (parser._cap, window, n)
+    assert [s.model_dump() for s in parser.result(segs).segments] == [s.model_dump() for s in segment(tr).segments]
