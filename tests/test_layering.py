@@ -7,8 +7,8 @@ import ast
 from pathlib import Path
 
 import pytest
+from shared_data import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 FORBIDDEN = {"ontology": {"ingest", "app"}, "queries": {"ingest", "app"}, "ingest": {"app"}}
 
 

@@ -7,7 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from shared_data import ROOT
 
 
 def test_ruff_is_clean() -> None:

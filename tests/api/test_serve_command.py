@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import re
-import socket
 import subprocess
 import sys
 import time
@@ -11,13 +10,9 @@ from pathlib import Path
 
 import httpx
 
+from .conftest import free_port
+
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _serve(data: Path, port: int) -> tuple[subprocess.Popen, str]:
@@ -51,7 +46,7 @@ def _stop(proc: subprocess.Popen) -> None:
 
 def test_generated_token_is_kept_across_restarts(tmp_path: Path) -> None:
     data = tmp_path / "data"
-    port = _free_port()
+    port = free_port()
     proc, first = _serve(data, port)
     try:
         assert first and (data / "token").read_text().strip() == first
