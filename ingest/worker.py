@@ -92,8 +92,7 @@ class WorkerPool:
     def start(self) -> WorkerPool:
         self.queue.requeue_running()
         if self.processes:
-            # spawn, not fork: the parent holds store handles and threads a fork would copy.
-            self._pool = ProcessPoolExecutor(self.processes, mp_context=multiprocessing.get_context("spawn"))
+            self._pool = self._new_pool()
         self._stop.clear()
         self._thread = threading.Thread(target=self._run, name="taskkb-ingest-writer", daemon=True)
         self._thread.start()
@@ -166,6 +165,10 @@ class WorkerPool:
                 self._recover(inflight)
         # Jobs claimed but not written stay ``running``; the next start re-queues them.
 
+    def _new_pool(self) -> ProcessPoolExecutor:
+        # spawn, not fork: the parent holds store handles and threads a fork would copy.
+        return ProcessPoolExecutor(self.processes, mp_context=multiprocessing.get_context("spawn"))
+
     def _recover(self, inflight: deque[tuple[Job, Future[Prepared]]]) -> None:
         """Put the in-flight jobs back in the queue (failing those tried MAX_ATTEMPTS times) and, when a
         parser process died, start a new process pool."""
@@ -177,7 +180,7 @@ class WorkerPool:
         self.queue.requeue_running()
         if self._pool is not None:
             self._pool.shutdown(wait=False, cancel_futures=True)
-            self._pool = ProcessPoolExecutor(self.processes, mp_context=multiprocessing.get_context("spawn"))
+            self._pool = self._new_pool()
         self._stop.wait(self.poll)
 
     def _step(self, inflight: deque[tuple[Job, Future[Prepared]]]) -> bool:
