@@ -23,7 +23,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from ingest.simulate import simulate  # noqa: E402
+from ingest.parser.simulate import simulate  # noqa: E402
 from ingest.worker import BATCH, open_pool  # noqa: E402
 
 

@@ -17,8 +17,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from ingest.formats import Tracks, parse_document  # noqa: E402
-from ingest.segmentation import segment, segment_online  # noqa: E402
-from ingest.simulate import simulate  # noqa: E402
+from ingest.parser.segmentation import segment, segment_online  # noqa: E402
+from ingest.parser.simulate import simulate  # noqa: E402
 
 
 def long_recording(minutes: float = 10.0) -> Tracks:

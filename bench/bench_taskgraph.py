@@ -20,14 +20,14 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from ingest.htn import random_execution  # noqa: E402
-from ingest.taskgraph import (  # noqa: E402
+from ingest.taskgraph.htn import random_execution  # noqa: E402
+from ingest.taskgraph.model import learn_sequences  # noqa: E402
+from ingest.taskgraph.paper_algorithm import paper_baseline  # noqa: E402
+from ingest.taskgraph.precedence import (  # noqa: E402
     acyclic_order,
     before_counts,
     disambiguate,
-    learn_sequences,
     node_order,
-    paper_baseline,
     positions,
     primitive_relationship_matrix,
     transitive_reduction,

@@ -1,6 +1,6 @@
 """Ingest or delete demonstrations end to end (paper sections III.B and III.C).
 
-``prepare`` (CPU-heavy, runs in a worker process): validate, segment tracks (``ingest.segmentation``),
+``prepare`` (CPU-heavy, runs in a worker process): validate, segment tracks (``ingest.parser.segmentation``),
 extract the per-occurrence wrist paths in object frames. ``Ingestor.ingest_batch`` (the single
 writer): put the raw paths in the array store, recompute the skill library and task model of each
 affected task from every demonstration of the task, and write the batch's demonstration graphs and
@@ -25,7 +25,7 @@ import numpy as np
 
 from ingest.formats import DEFAULT_MAX_BYTES, Segments, Tracks, content_hash, parse_bytes
 from ingest.jobs import Conflict
-from ingest.knowledge import (
+from ingest.rdf import (
     demo_array_key,
     demo_arrays,
     demo_triples,
@@ -36,11 +36,11 @@ from ingest.knowledge import (
     task_name,
     task_triples,
 )
-from ingest.occurrences import extract_occurrences
-from ingest.pairs import DEFAULT_TOL, find_pairs
-from ingest.semantic import DemoFacts, SkillLibrary, skill_library
-from ingest.taskgraph import learn
-from ingest.trajectories import N_SAMPLES, RawTrajectory, occurrence_trajectories, resample
+from ingest.semantic.occurrences import extract_occurrences
+from ingest.semantic.pairs import DEFAULT_TOL, find_pairs
+from ingest.semantic.skill_library import DemoFacts, SkillLibrary, skill_library
+from ingest.semantic.trajectories import N_SAMPLES, RawTrajectory, occurrence_trajectories, resample
+from ingest.taskgraph.model import learn
 from ontology.arrays import ArrayStore
 from ontology.store import Store
 from ontology.vocab import demo_graph, task_graph
@@ -78,7 +78,7 @@ def prepare(doc: Tracks | Segments) -> Prepared:
     digest = content_hash(doc)
     if isinstance(doc, Segments):
         return Prepared(doc, "segments/1", digest)
-    from ingest.segmentation import segment  # the parser's step: only tracks need it
+    from ingest.parser.segmentation import segment  # the parser's step: only tracks need it
 
     segs = segment(doc)
     return Prepared(segs, "tracks/1", digest, occurrence_trajectories(doc, extract_occurrences(segs)), doc.fps)

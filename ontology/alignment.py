@@ -18,13 +18,12 @@ entailed by the original), so the alignment is consistent with the full ontologi
 ``tests/ontology`` checks that. Property characteristics (dul:associatedWith is symmetric and
 transitive) are left out: we do not rely on them, and they only slow HermiT down.
 
-Regenerate with ``python -m ontology.alignment [SOMA_DIR]`` (default ``../shared/ontologies/soma``).
+Regenerate with ``python -m ontology.alignment [SOMA_DIR]`` (default ``tests/data/soma``).
 Cost: one parse of DUL + SOMA (~1 s) and a closure walk linear in the triples touched.
 """
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
@@ -37,7 +36,7 @@ from ontology.vocab import DUL, SOMA
 HERE = Path(__file__).resolve().parent
 TBOX = HERE / "taskkb.ttl"
 ALIGNMENT = HERE / "alignment.ttl"
-DEFAULT_SOMA = Path(os.environ.get("TASKKB_SHARED", HERE.parents[1] / "shared")) / "ontologies" / "soma"
+DEFAULT_SOMA = HERE.parent / "tests" / "data" / "soma"  # the test fixture a source checkout has
 ALIGNMENT_IRI = URIRef("https://taskkb.org/ont/taskkb/alignment")
 
 

@@ -7,7 +7,7 @@ import ast
 from pathlib import Path
 
 import pytest
-from shared_data import ROOT
+from testdata import ROOT
 
 FORBIDDEN = {"ontology": {"ingest", "app"}, "queries": {"ingest", "app"}, "ingest": {"app"}}
 

@@ -7,7 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from shared_data import ROOT
+from testdata import ROOT
 
 
 def test_ruff_is_clean() -> None:

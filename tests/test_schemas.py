@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from shared_data import ROOT
+from testdata import ROOT
 
 from ingest.formats import json_schemas
 

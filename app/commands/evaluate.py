@@ -8,8 +8,8 @@ import sys
 
 from app.cli import CliError, read_demonstration
 from ingest.formats import Segments, Tracks
-from ingest.metrics import evaluate
-from ingest.segmentation import segment
+from ingest.parser.metrics import evaluate
+from ingest.parser.segmentation import segment
 
 HELP = "compare predicted segments (or tracks, segmented first) with ground-truth segments"
 

@@ -28,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def _load(path: str) -> Segments:
     doc = read_demonstration(path)
     if isinstance(doc, Tracks):
-        from ingest.segmentation import segment
+        from ingest.parser.segmentation import segment
 
         return segment(doc)
     return doc
@@ -36,7 +36,7 @@ def _load(path: str) -> Segments:
 
 def run(args: argparse.Namespace) -> int:
     from ingest import export
-    from ingest.taskgraph import learn
+    from ingest.taskgraph.model import learn
 
     if not (0.5 < args.min_support <= 1.0):
         raise CliError(f"--min-support must be in (0.5, 1], got {args.min_support}")

@@ -8,8 +8,8 @@ import sys
 
 from app.cli import CliError
 from ingest.formats import FormatError, Tracks, parse_file
-from ingest.rules import load_rules
-from ingest.segmentation import segment, segment_online
+from ingest.parser.rules import load_rules
+from ingest.parser.segmentation import segment, segment_online
 
 HELP = "segment a tracks/1 recording into per-hand actions (segments/1 JSON on stdout)"
 

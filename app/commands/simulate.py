@@ -11,7 +11,7 @@ import json
 import os
 
 from app.cli import CliError
-from ingest.simulate import simulate
+from ingest.parser.simulate import simulate
 
 HELP = "write simulated LACK demonstrations (tracks/1) with their ground truth (segments/1)"
 

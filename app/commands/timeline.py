@@ -7,7 +7,7 @@ import argparse
 from app.cli import CliError, read_demonstration
 from ingest.export.timeline import timeline_png, timeline_svg
 from ingest.formats import Segments, Tracks
-from ingest.segmentation import segment
+from ingest.parser.segmentation import segment
 
 HELP = "draw per-hand action timelines (SVG or PNG), truth beside prediction when given"
 

@@ -31,7 +31,7 @@ async def tasks(request: Request) -> Response:
 def _relearn(store, task: str, min_support: float) -> dict | None:
     """The task model recomputed from the stored demonstrations' segments with another min_support."""
     from ingest.formats import Segments
-    from ingest.taskgraph import learn
+    from ingest.taskgraph.model import learn
 
     page = knowledge.list_demonstrations(store, 0, 10**9, task=task)
     demos = []

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from testdata import load
 
 from app.services import knowledge as k
 from ingest.formats import Segments
@@ -17,8 +18,6 @@ from ingest.worker import WorkerPool
 from ontology.arrays import ArrayStore
 from ontology.store import StoreError, open_store
 from ontology.vocab import demo_graph, task_graph
-
-from .conftest import load
 
 
 def _doc(truth_doc: dict, demo_id: str, stretch: float = 1.0, task: str | None = None) -> Segments:

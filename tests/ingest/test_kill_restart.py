@@ -11,14 +11,14 @@ import time
 from pathlib import Path
 
 import pytest
+from testdata import ROOT
 
 from ingest.formats import Segments
 from ingest.jobs import JobQueue
-from ingest.occurrences import extract_occurrences
-from ingest.simulate import simulate
+from ingest.parser.simulate import simulate
+from ingest.semantic.occurrences import extract_occurrences
 from queries import loader
 
-ROOT = Path(__file__).resolve().parents[2]
 N_JOBS = 8
 
 

@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+from testdata import load
 
 from app.services import knowledge as k
 from ingest.formats import Segments
@@ -15,8 +16,6 @@ from ingest.pipeline import Ingestor
 from ontology.arrays import ArrayStore
 from ontology.store import open_store
 from ontology.vocab import demo_graph, task_graph
-
-from .conftest import load
 
 
 def test_paper_answers_from_segments(ingestor, store, truth_files):

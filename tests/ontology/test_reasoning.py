@@ -7,6 +7,7 @@ import pytest
 from abox import demo_abox, merged
 from rdflib import Graph, Literal, URIRef
 from rdflib.namespace import OWL, RDF, RDFS
+from testdata import BUNDLED
 
 from ontology.reasoning import (
     INFERRED_FILE,
@@ -92,16 +93,15 @@ def test_tbox_graph_carries_the_inferred_closure() -> None:
 
 @pytest.mark.slow
 @pytest.mark.timeout(2400)
-def test_full_soma_dul_and_our_terminology_are_consistent(shared_dir) -> None:
+def test_full_soma_dul_and_our_terminology_are_consistent(soma_dir) -> None:
     """HermiT on the full DUL + SOMA + our terminology + alignment (minutes; CI runs it).
 
     Our individuals stay out (see ``ontology.reasoning.terminology``): with them HermiT on the full
     SOMA ran for more than 35 minutes here; TBox + alignment + ABox are checked in seconds above.
-    Under CI=true a missing ../shared fails this test (the shared_dir fixture) instead of skipping it.
     """
     from ontology.reasoning import terminology
 
-    soma = shared_dir / "ontologies" / "soma"
+    soma = soma_dir
     assert (soma / "SOMA.owl").exists()
     res = classify(None, with_soma=soma, tbox=terminology())
     print(f"full SOMA + DUL + taskkb terminology: consistent={res.consistent} in {res.seconds:.0f} s")
@@ -115,16 +115,15 @@ def test_full_soma_dul_and_our_terminology_are_consistent(shared_dir) -> None:
 
 
 def test_real_writer_abox_is_consistent(tmp_path) -> None:
-    """The graphs the real writer (ingest.pipeline -> ingest.knowledge) stores for the bundled
+    """The graphs the real writer (ingest.pipeline -> ingest.rdf) stores for the bundled
     demonstrations pass HermiT with the TBox + alignment, and their occurrences classify."""
-    from pathlib import Path
 
     from ingest.formats import parse_file
     from ingest.pipeline import Ingestor
     from ontology.arrays import ArrayStore
     from ontology.store import open_store
 
-    bundled = sorted((Path(__file__).resolve().parents[2] / "ingest" / "bundled").glob("*.truth.json"))
+    bundled = sorted(BUNDLED.glob("*.truth.json"))
     assert bundled, "no bundled demonstrations"
     store = open_store("memory")
     ing = Ingestor(store, ArrayStore(tmp_path / "arrays"))

@@ -8,12 +8,12 @@ from pathlib import Path
 
 from rdflib import BNode, Graph, URIRef
 from rdflib.namespace import OWL, RDF, RDFS
+from testdata import ROOT
 
 from ontology import alignment
 from ontology.reasoning import ALIGNMENT_FILE, TBOX_FILE, tbox_sources
 from ontology.vocab import DUL, SOMA, TKB
 
-ROOT = Path(__file__).resolve().parents[2]
 TERM_TYPES = (OWL.Class, OWL.ObjectProperty, OWL.DatatypeProperty, OWL.NamedIndividual)
 
 
@@ -80,8 +80,7 @@ def test_alignment_declares_every_external_iri_the_tbox_builds_on() -> None:
     assert (DUL.Event, OWL.disjointWith, DUL.Object) in al or (DUL.Object, OWL.disjointWith, DUL.Event) in al
 
 
-def test_alignment_is_a_subset_of_soma_and_dul_and_up_to_date(shared_dir: Path) -> None:
-    soma_dir = shared_dir / "ontologies" / "soma"
+def test_alignment_is_a_subset_of_soma_and_dul_and_up_to_date(soma_dir: Path) -> None:
     upper = alignment.load_upper(soma_dir)
     al = Graph().parse(ALIGNMENT_FILE, format="turtle")
     for s, p, o in al:

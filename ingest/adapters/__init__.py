@@ -1,1 +1,0 @@
-"""Adapters from other recording formats to ``tracks/1``."""

@@ -1,0 +1,1 @@
+"""Importers: real recording formats -> ``tracks/1`` (``kth``: the KTH OptiTrack handovers)."""

@@ -1,0 +1,178 @@
+"""Action classification rules (Table II, paper section III.A) as data, and their evaluation.
+
+A rule table (``rules/1`` JSON, default ``ingest/parser/tables/lack.json``) has one row per motion over the
+state variables of Table I. Objects are referred to by role letter (``roles``: l = part, b = base,
+f = support in the LACK table):
+
+- ``handmoving``, ``hand2hand``: ``true`` / ``false`` / ``"-"`` (does not matter);
+- ``inhand``: ``"none"``, ``"any"``, or a role letter (the held object has that role);
+- ``intouch(l,X)``: the held object touches some object of role X (``true`` / ``false`` / ``"-"``);
+- ``moving(l)`` (beyond the paper): the held object's centre moves faster than ``moving_speed``.
+
+The object of the motion is the held object; ``target`` (a role letter) names the touched object of
+that role that a segment also reports (a screw's base). Rows are tried in order and the first match
+wins; a frame matching no row gets :data:`NO_MATCH`, and the segmenter keeps the previous action there.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from ingest.formats import FormatError
+from ingest.parser.state_variables import Scene, StateVariables
+
+DEFAULT_RULES = Path(__file__).with_name("tables") / "lack.json"
+NO_MATCH = -1
+UNKNOWN = -2
+_INTOUCH = re.compile(r"^intouch\(l,\s*([A-Za-z]\w*)\)$")
+
+Tri = bool | Literal["-"]
+
+
+class Rule(BaseModel):
+    model_config = ConfigDict(extra="allow")
+
+    motion: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_]+$")
+    handmoving: Tri = "-"
+    inhand: str = "-"
+    hand2hand: Tri = "-"
+    target: str | None = None
+
+
+class RuleTable(BaseModel):
+    """``rules/1``: the rows of Table II (or another task's table)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    format: Literal["rules/1"] = "rules/1"
+    name: str = Field(min_length=1)
+    description: str = ""
+    roles: dict[str, Literal["part", "base", "support"]]
+    variables: list[str]
+    rules: list[Rule] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _check(self) -> RuleTable:
+        for v in self.variables:
+            m = _INTOUCH.match(v)
+            if v not in ("handmoving", "inhand", "hand2hand", "moving(l)") and not (m and m.group(1) in self.roles):
+                raise ValueError(f"unknown state variable {v!r}; use handmoving, inhand, hand2hand, moving(l), "
+                                 "intouch(l,X) with X in roles")
+        for i, r in enumerate(self.rules):
+            extra = r.model_extra or {}
+            for key, val in extra.items():
+                if key not in self.variables:
+                    raise ValueError(f"rules[{i}]: {key!r} is not one of the table's variables {self.variables}")
+                if val not in (True, False, "-"):
+                    raise ValueError(f"rules[{i}].{key}: expected true, false or '-', got {val!r}")
+            if r.inhand not in ("-", "none", "any", *self.roles):
+                raise ValueError(f"rules[{i}].inhand: expected none, any, '-' or a role letter, got {r.inhand!r}")
+            if r.target is not None and r.target not in self.roles:
+                raise ValueError(f"rules[{i}].target: {r.target!r} is not a role letter of {sorted(self.roles)}")
+        return self
+
+    @property
+    def motions(self) -> list[str]:
+        """Distinct motions in row order."""
+        return list(dict.fromkeys(r.motion for r in self.rules))
+
+
+def touch_pairs(table: RuleTable, roles: list[str]) -> set[tuple[int, int]]:
+    """Object index pairs (a, b), a < b, whose ``intouch`` some rule can read: a rule that tests
+    ``intouch(l,X)`` reads it for a held object allowed by the rule's ``inhand`` and any object of
+    role X (targets included). O(R * O^2)."""
+    out: set[tuple[int, int]] = set()
+    for rule in table.rules:
+        letters = {m.group(1) for k, v in (rule.model_extra or {}).items() if (m := _INTOUCH.match(k)) and v != "-"}
+        if rule.target is not None:
+            letters.add(rule.target)
+        if not letters or rule.inhand == "none":
+            continue
+        held_ok = (lambda r: True) if rule.inhand in ("-", "any") else (lambda r, want=table.roles[rule.inhand]: r == want)
+        for a, ra in enumerate(roles):
+            if ra == "support" or not held_ok(ra):
+                continue
+            for b, rb in enumerate(roles):
+                if b != a and any(table.roles[x] == rb for x in letters):
+                    out.add((min(a, b), max(a, b)))
+    return out
+
+
+def load_rules(path: str | Path | None = None) -> RuleTable:
+    """Read and validate a rule table (the LACK table by default)."""
+    p = Path(path) if path is not None else DEFAULT_RULES
+    try:
+        data = json.loads(p.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise FormatError("", f"cannot read rule table {p}: {exc}") from None
+    try:
+        return RuleTable.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(x) for x in err.get("loc", ()))
+        raise FormatError(where, err.get("msg", "invalid rule table")) from None
+
+
+def classify(scene: Scene, sv: StateVariables, inhand: np.ndarray, hand2hand: np.ndarray,
+             table: RuleTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Apply the rule table to every hand and frame.
+
+    ``inhand`` and ``hand2hand`` (N, H) are the Table I variables that depend on the grip model
+    (:func:`ingest.parser.state_variables.grip`). Returns ``(motion, obj, target)``, each (N, H) int: motion is an index into ``table.motions``,
+    :data:`NO_MATCH` or :data:`UNKNOWN` (hand not tracked); obj/target are object indices or -1.
+    O(N * H * (R + O)) for R rules.
+    """
+    n, nh = inhand.shape
+    roles = np.array(scene.object_roles + ["none"])  # index -1 -> "none"
+    held = inhand
+    held_role = roles[held]
+    has = held >= 0
+    touch_role: dict[str, np.ndarray] = {}  # letter -> (N, H) bool, and the touched object index
+    touch_obj: dict[str, np.ndarray] = {}
+    for letter, role in table.roles.items():
+        cols = [o for o, r in enumerate(scene.object_roles) if r == role]
+        if not cols:
+            touch_role[letter] = np.zeros((n, nh), bool)
+            touch_obj[letter] = np.full((n, nh), -1)
+            continue
+        # intouch of the held object with each object of that role: (N, H, len(cols))
+        rows = sv.intouch[np.arange(n)[:, None], np.clip(held, 0, None)][..., cols] & has[..., None]
+        touch_role[letter] = rows.any(axis=2)
+        touch_obj[letter] = np.where(touch_role[letter], np.array(cols)[rows.argmax(axis=2)], -1)
+
+    held_moving = np.take_along_axis(sv.object_moving, np.clip(held, 0, None), axis=1) & has
+    motion_names = table.motions
+    motion = np.full((n, nh), NO_MATCH)
+    target = np.full((n, nh), -1)
+    undecided = np.ones((n, nh), bool)
+    for rule in table.rules:
+        ok = undecided.copy()
+        if rule.handmoving != "-":
+            ok &= sv.handmoving == rule.handmoving
+        if rule.hand2hand != "-":
+            ok &= hand2hand == rule.hand2hand
+        if rule.inhand == "none":
+            ok &= ~has
+        elif rule.inhand == "any":
+            ok &= has
+        elif rule.inhand != "-":
+            ok &= held_role == table.roles[rule.inhand]
+        for key, val in (rule.model_extra or {}).items():
+            m = _INTOUCH.match(key)
+            if m and val != "-":
+                ok &= touch_role[m.group(1)] == val
+            elif key == "moving(l)" and val != "-":
+                ok &= has & (held_moving == val)
+        motion[ok] = motion_names.index(rule.motion)
+        if rule.target is not None:
+            target[ok] = touch_obj[rule.target][ok]
+        undecided &= ~ok
+    obj = np.where(motion >= 0, held, -1)
+    motion = np.where(sv.known, motion, UNKNOWN)
+    return motion, obj, target

@@ -1,0 +1,387 @@
+"""Tracks -> per-hand action segments (paper section III.A): offline and online (frame by frame).
+
+Pipeline, per hand:
+
+1. state variables of Table I for every frame (:mod:`ingest.parser.state_variables`);
+2. the rule table of Table II gives each frame a label (motion, object, target) or *no match*
+   (:mod:`ingest.parser.rules`); a frame where the hand is unknown (a dropout longer than ``max_gap``) is
+   *unknown*;
+3. *keep previous*: a frame that matches no rule keeps the last matched label (the paper: the
+   segmentation points are where the action status changes). Before any rule matched it is idle;
+4. *flicker*: a run of one label shorter than ``min_duration`` seconds is absorbed by the label before
+   it (a minimum-duration hysteresis: a new action must persist ``min_duration`` to be accepted);
+   unknown runs are never absorbed and never absorb;
+5. an unknown run between two runs of the same label is bridged (the action went on while the tracker
+   lost the hand); otherwise it is left out of the segments (a gap in that hand's timeline);
+6. segments are the runs: ``start`` is the time of a run's first frame, ``end`` the next run's first
+   frame (the last run ends at the last time stamp).
+
+Online mode (:class:`OnlineParser`) feeds the same steps frame by frame. A frame's label is final
+once every hand's track is known ``speed_half_window`` seconds past it (the speed window), and a
+segment is emitted once the label after it has lasted ``min_duration``: with continuous tracking the
+latency of a finished segment is at most ``speed_half_window + onset_window + min_duration`` plus the
+online batch (0.1 + 0 + 0.2 + 0.1 = 0.4 s by default) after its end; while a hand is lost, the decision waits until the dropout ends or exceeds ``max_gap``.
+Because the same functions run on the same frames, online and offline give the same segments.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ingest.formats import AgentInfo, Segment, Segments, Tracks
+from ingest.parser.rules import NO_MATCH, UNKNOWN, RuleTable, classify, load_rules, touch_pairs
+from ingest.parser.state_variables import (
+    ParserConfig,
+    Scene,
+    adapted,
+    compute,
+    grip,
+    hand2hand,
+    scene_from_tracks,
+)
+
+__all__ = ["ParserConfig", "RuleTable", "segment", "OnlineParser", "frame_codes", "LabelCodec"]
+
+_DEFAULT_RULES: RuleTable | None = None
+
+
+def default_rules() -> RuleTable:
+    global _DEFAULT_RULES
+    if _DEFAULT_RULES is None:
+        _DEFAULT_RULES = load_rules()
+    return _DEFAULT_RULES
+
+
+@dataclass(frozen=True)
+class LabelCodec:
+    """(motion index, object index, target index) <-> one int per frame; -1/-2 are no match/unknown."""
+
+    n_objects: int
+
+    def encode(self, motion: np.ndarray, obj: np.ndarray, target: np.ndarray) -> np.ndarray:
+        b = self.n_objects + 1
+        code = (motion * b + (obj + 1)) * b + (target + 1)
+        return np.where(motion >= 0, code, motion)
+
+    def decode(self, code: int) -> tuple[int, int, int]:
+        b = self.n_objects + 1
+        return code // (b * b), (code // b) % b - 1, code % b - 1
+
+
+def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable, frames: slice | None = None,
+                carry: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Steps 1-2 for the frames ``frames`` of a scene (all by default): (n, H) label codes (or
+    NO_MATCH / UNKNOWN), and the grip carry for the next chunk. O(N * H * O)."""
+    sv = compute(scene, config, touch_pairs(table, scene.object_roles))
+    if frames is not None:
+        sv = sv.slice(frames.start, frames.stop)
+    inhand, carry = grip(sv.near, sv.handmoving, sv.known, carry)
+    h2h = hand2hand(sv, inhand, scene.hand_agents, config)
+    motion, obj, target = classify(scene, sv, inhand, h2h, table)
+    return LabelCodec(len(scene.object_ids)).encode(motion, obj, target), carry
+
+
+class _HandStream:
+    """Steps 3-6 for one hand, fed chunks of frames in time order; the same code serves offline (one
+    chunk) and online (one frame at a time). Emits finished runs (code, start, end). O(frames + runs)."""
+
+    def __init__(self, idle_code: int, min_duration: float):
+        self.carry = idle_code  # last matched label (step 3)
+        self.min_duration = min_duration
+        self.last_label: int | None = None  # label of the last frame fed (after step 3)
+        self.cur: int | None = None  # accepted label of the open run (step 4)
+        self.cur_start = 0.0
+        self.pend: int | None = None  # candidate label not yet accepted, and its start
+        self.pend_start = 0.0
+        self.held: list[tuple[int, float, float]] = []  # accepted closed runs not yet emitted (step 5)
+
+    def _fill(self, codes: np.ndarray) -> np.ndarray:
+        matched = codes >= 0
+        idx = np.where(matched, np.arange(codes.size), -1)
+        last = np.maximum.accumulate(idx)
+        filled = np.where(last >= 0, codes[np.clip(last, 0, None)], self.carry)
+        out = np.where(codes == NO_MATCH, filled, codes)
+        if matched.any():
+            self.carry = int(codes[np.flatnonzero(matched)[-1]])
+        return out
+
+    def _accept(self, code: int, start: float) -> None:
+        if self.cur is not None:
+            self.held.append((self.cur, self.cur_start, start))
+        self.cur, self.cur_start = code, start
+
+    def feed(self, times: np.ndarray, codes: np.ndarray) -> list[tuple[int, float, float]]:
+        if times.size == 0:
+            return []
+        labels = self._fill(np.asarray(codes))
+        prev = labels[0] if self.last_label is None else self.last_label
+        starts = np.flatnonzero(np.diff(np.r_[prev, labels]))
+        if self.last_label is None:
+            starts = np.r_[0, starts[starts > 0]]
+        for s in starts:
+            self._run_starts(int(labels[s]), float(times[s]))
+        self.last_label = int(labels[-1])
+        self._check_pending(float(times[-1]))
+        return self._release()
+
+    def _run_starts(self, code: int, t0: float) -> None:
+        """A run of ``code`` starts at t0 (the previous run, if any, ended there)."""
+        if self.cur is None:
+            self.cur, self.cur_start = code, t0
+            return
+        if self.pend is not None:
+            self._check_pending(t0)
+            self.pend = None  # not accepted by t0: absorbed into the current run
+        if code == self.cur:
+            return
+        if code == UNKNOWN or self.cur == UNKNOWN:
+            self._accept(code, t0)
+            return
+        self.pend, self.pend_start = code, t0
+
+    def _check_pending(self, now: float) -> None:
+        if self.pend is not None and now - self.pend_start >= self.min_duration - 1e-9:
+            code, start = self.pend, self.pend_start
+            self.pend = None
+            self._accept(code, start)
+
+    def _release(self) -> list[tuple[int, float, float]]:
+        """Step 5: merge and bridge the closed runs; emit them, keeping back what a later run may bridge."""
+        merged: list[tuple[int, float, float]] = []
+        for run in self.held:
+            if merged and merged[-1][0] == run[0]:
+                merged[-1] = (run[0], merged[-1][1], run[2])
+            elif len(merged) >= 2 and merged[-1][0] == UNKNOWN and merged[-2][0] == run[0]:
+                merged.pop()
+                a = merged.pop()
+                merged.append((a[0], a[1], run[2]))
+            else:
+                merged.append(run)
+        keep = 0
+        if self.cur is not None and merged:
+            if self.cur == UNKNOWN and merged[-1][0] != UNKNOWN:
+                keep = 1
+            elif merged[-1][0] == UNKNOWN and len(merged) >= 2:
+                keep = 2
+        cut = len(merged) - keep
+        out, self.held = merged[:cut], merged[cut:]
+        return out
+
+    def finish(self, end: float) -> list[tuple[int, float, float]]:
+        if self.cur is None:
+            return []
+        self._check_pending(end)
+        self.pend = None
+        if end > self.cur_start:
+            self.held.append((self.cur, self.cur_start, end))
+        elif self.held:
+            last = self.held[-1]
+            self.held[-1] = (last[0], last[1], end)
+        self.cur = None
+        return self._release()
+
+
+def _idle_code(table: RuleTable, codec: LabelCodec) -> int:
+    if "idle" in table.motions:
+        return int(codec.encode(np.array(table.motions.index("idle")), np.array(-1), np.array(-1)))
+    return UNKNOWN
+
+
+def _to_segments(runs: list[tuple[int, float, float]], hand: str, agent: str, object_ids: list[str],
+                 table: RuleTable, codec: LabelCodec) -> list[Segment]:
+    out: list[Segment] = []
+    for code, start, end in runs:
+        if code < 0 or end <= start:
+            continue
+        m, o, tg = codec.decode(code)
+        out.append(Segment(agent=agent, hand=hand, motion=table.motions[m], object=object_ids[o] if o >= 0 else None,
+                           start=round(start, 6), end=round(end, 6), target=object_ids[tg] if tg >= 0 else None))
+    return out
+
+
+def _header(tracks: Tracks) -> dict:
+    return {
+        "demo_id": tracks.demo_id,
+        "task": tracks.task,
+        "agents": {k: AgentInfo(role=v.role, kind=v.kind) for k, v in tracks.agents.items()},
+        "hands": tracks.hand_info,
+        "objects": tracks.object_info,
+    }
+
+
+def _build(header: dict, segments: list[Segment], motions: list[str] | None = None) -> Segments:
+    segs = sorted(segments, key=lambda s: (s.agent, s.hand, s.start))
+    if not segs:
+        raise ValueError("no segment: every hand was lost for the whole recording")
+    return Segments.model_validate({"format": "segments/1", "segments": segs, **header},
+                                   context={"motions": motions} if motions else None)
+
+
+def segment(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable | None = None) -> Segments:
+    """Offline segmentation of a whole recording (steps 1-6). O(N * H * O) numpy work."""
+    table = rules or default_rules()
+    scene = scene_from_tracks(tracks)
+    config = adapted(config or ParserConfig(), scene)
+    codes, _ = frame_codes(scene, config, table)
+    codec = LabelCodec(len(scene.object_ids))
+    t = scene.time
+    segs: list[Segment] = []
+    for h, hid in enumerate(scene.hand_ids):
+        stream = _HandStream(_idle_code(table, codec), config.min_duration)
+        runs = stream.feed(t, codes[:, h]) + stream.finish(float(t[-1]))
+        segs += _to_segments(runs, hid, scene.hand_agents[h], scene.object_ids, table, codec)
+    return _build(_header(tracks), segs, table.motions)
+
+
+class OnlineParser:
+    """Incremental parser: :meth:`push` one frame at a time, get back the segments that finished.
+
+    Latency (continuous tracking): a segment is returned at most ``speed_half_window + onset_window +
+    min_duration + batch`` seconds (0.4 s by default) of recording time after its end. Equal to :func:`segment` on the same
+    frames. Frames no later window needs are dropped, so memory is bounded by the window (about
+    ``2 * speed_half_window + onset_window + max_gap`` seconds plus the unlabelled tail), not by the
+    recording; work per frame is that window.
+    """
+
+    def __init__(self, tracks_header: Tracks, config: ParserConfig | None = None, rules: RuleTable | None = None,
+                 batch: float = 0.1):
+        base = scene_from_tracks(tracks_header)
+        # The noise estimate comes from the recording given here (in a live setting, a calibration clip).
+        self.config = adapted(config or ParserConfig(), base)
+        self.batch = batch  # s: label ready frames once they span this long (fewer window passes)
+        self.table = rules or default_rules()
+        self.header = _header(tracks_header)
+        self.hand_ids, self.hand_agents = base.hand_ids, base.hand_agents
+        self.object_ids, self.roles, self.shapes = base.object_ids, base.object_roles, base.object_shapes
+        self.n_kp = [p.shape[1] for p in base.hand_points]
+        self.n_pts = [g.shape[1] for g in base.object_geoms]
+        self.codec = LabelCodec(len(self.object_ids))
+        idle = _idle_code(self.table, self.codec)
+        self.streams = [_HandStream(idle, self.config.min_duration) for _ in self.hand_ids]
+        self._cap = 256
+        self._n = 0
+        self._t = np.zeros(self._cap)
+        self._hands = [np.full((self._cap, k, 3), np.nan) for k in self.n_kp]
+        self._objs = [np.zeros((self._cap, p, 3)) for p in self.n_pts]
+        self._ready = 0  # frames [0, _ready) have final labels
+        self._last_valid = [-1] * len(self.hand_ids)
+        self._carry: np.ndarray | None = None  # grip state after the last labelled frame
+
+    def _grow(self) -> None:
+        self._cap *= 2
+        self._t = np.resize(self._t, self._cap)
+        self._hands = [np.concatenate([h, np.full_like(h, np.nan)]) for h in self._hands]
+        self._objs = [np.concatenate([o, np.zeros_like(o)]) for o in self._objs]
+
+    def push(self, t: float, hands: dict[str, np.ndarray | None], objects: dict[str, np.ndarray]) -> list[Segment]:
+        """Add one frame: hand keypoints (K x 3, NaN or None when lost) and object points (P x 3)."""
+        if self._n and not t > self._t[self._n - 1]:
+            raise ValueError(f"time {t} does not follow {self._t[self._n - 1]}")
+        if self._n == self._cap:
+            self._grow()
+        i = self._n
+        self._t[i] = t
+        for h, hid in enumerate(self.hand_ids):
+            p = hands.get(hid)
+            self._hands[h][i] = np.nan if p is None else np.asarray(p, dtype=float)
+            if p is not None and not np.isnan(self._hands[h][i, 0]).any():
+                self._last_valid[h] = i
+        for o, oid in enumerate(self.object_ids):
+            self._objs[o][i] = np.asarray(objects[oid], dtype=float)
+        self._n += 1
+        return self._advance(final=False)
+
+    def _resolved_until(self) -> float:
+        """Time up to which every hand's interpolation is decided."""
+        now = self._t[self._n - 1]
+        lim = now
+        for h in range(len(self.hand_ids)):
+            p = self._last_valid[h]
+            if p == self._n - 1:
+                continue
+            if p < 0 or now - self._t[p] > self.config.max_gap + 1e-9:
+                continue  # never seen, or a long gap: the frames after p are unknown whatever comes
+            lim = min(lim, self._t[p])
+        return lim
+
+    def _advance(self, final: bool) -> list[Segment]:
+        n = self._n
+        t = self._t[:n]
+        if final:
+            r1 = n
+        else:
+            horizon = self._resolved_until() - self.config.speed_half_window - self.config.onset_window
+            r1 = int(np.searchsorted(t, horizon + 1e-9, side="right"))
+        r0 = self._ready
+        if r1 <= r0 or (not final and t[r1 - 1] - t[r0] < self.batch - 1e-9):
+            return []
+        margin = 2 * self.config.speed_half_window + self.config.onset_window + self.config.max_gap + 1e-6
+        w0 = int(np.searchsorted(t, t[r0] - margin, side="left"))
+        w0 = max(0, w0 - 1)
+        scene = Scene(
+            time=t[w0:n].copy(), hand_ids=self.hand_ids, hand_agents=self.hand_agents,
+            hand_points=[h[w0:n] for h in self._hands], object_ids=self.object_ids,
+            object_roles=self.roles, object_shapes=self.shapes, object_geoms=[o[w0:n] for o in self._objs],
+        )
+        codes, self._carry = frame_codes(scene, self.config, self.table, slice(r0 - w0, r1 - w0), self._carry)
+        self._ready = r1
+        self._compact(margin)
+        out: list[Segment] = []
+        for h, hid in enumerate(self.hand_ids):
+            runs = self.streams[h].feed(t[r0:r1], codes[:, h])
+            if final:
+                runs += self.streams[h].finish(float(t[-1]))
+            out += _to_segments(runs, hid, self.hand_agents[h], self.object_ids, self.table, self.codec)
+        return out
+
+    def _compact(self, margin: float) -> None:
+        """Drop the frames before the next window's start (amortised: only once they fill half the buffer)."""
+        n, ready = self._n, self._ready
+        start = self._t[min(ready, n - 1)] - margin  # the next window starts at or after this
+        k = max(0, int(np.searchsorted(self._t[:n], start, side="left")) - 1)
+        if k <= self._cap // 2:
+            return
+        self._t[: n - k] = self._t[k:n]
+        for arr in self._hands + self._objs:
+            arr[: n - k] = arr[k:n]
+        self._n, self._ready = n - k, ready - k
+        # A hand last seen before the kept frames is in a long gap: the same as never seen (-1).
+        self._last_valid = [p - k if p >= k else -1 for p in self._last_valid]
+
+    def finish(self) -> list[Segment]:
+        """End of the recording: label the remaining frames and return every segment not yet returned."""
+        if self._n == 0:
+            return []
+        if self._ready >= self._n:
+            out: list[Segment] = []
+            for h, hid in enumerate(self.hand_ids):
+                runs = self.streams[h].finish(float(self._t[self._n - 1]))
+                out += _to_segments(runs, hid, self.hand_agents[h], self.object_ids, self.table, self.codec)
+            return out
+        return self._advance(final=True)
+
+    def result(self, segments: list[Segment]) -> Segments:
+        """Wrap collected segments as a ``segments/1`` document."""
+        return _build(self.header, segments, self.table.motions)
+
+
+def segment_online(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable | None = None) -> tuple[Segments, list[float]]:
+    """Replay a recording through :class:`OnlineParser` frame by frame.
+
+    Returns the segments and, for each, the latency: recording time of the frame whose push returned
+    it minus the segment's end (the last segments, returned by ``finish``, count from the last frame).
+    """
+    parser = OnlineParser(tracks, config, rules)
+    a = tracks.arrays
+    collected: list[Segment] = []
+    latency: list[float] = []
+    for i, ti in enumerate(a.time):
+        got = parser.push(float(ti), {h: a.hands[h][i] for h in parser.hand_ids}, {o: a.objects[o][i] for o in parser.object_ids})
+        collected += got
+        latency += [float(ti) - s.end for s in got]
+    last = parser.finish()
+    collected += last
+    latency += [max(0.0, float(a.time[-1]) - s.end) for s in last]
+    return parser.result(collected), latency

@@ -1,0 +1,317 @@
+"""The RDF writer: a demonstration's named graph and a task's skill-library graph (``docs/vocabulary.md``).
+
+- :func:`demo_triples`: the demonstration, its agents, hands, occurrences (intervals), observed pairs
+  and per-occurrence trajectories by reference (``tkb:arrayId``), plus its segments as JSON
+  (``tkb:segmentsJson``) so the task can be recomputed from the store alone.
+- :func:`task_triples`: the task, its objects, primitives (with ``tkb:instantiates`` links from the
+  occurrences: primitive names depend on every demonstration of the task, so the links live in the
+  task graph, which is recomputed, not in the demonstration graphs), cooperative pairs with
+  constraint and support, the task graph (nodes, Hasse edges) and task model, and the whole task
+  model JSON (``tkb:graphJson`` / ``tkb:modelJson``).
+
+Plain functions from plain data to an rdflib ``Graph``; O(size of the output).
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+from typing import Any
+from urllib.parse import quote, unquote
+
+import numpy as np
+from rdflib import RDF, Graph, Literal, URIRef
+from rdflib.namespace import XSD
+
+from ingest.formats import Segments
+from ingest.semantic.occurrences import Occurrence
+from ingest.semantic.pairs import Pair
+from ingest.semantic.skill_library import SkillLibrary
+from ingest.semantic.trajectories import N_SAMPLES, RawTrajectory
+from ontology.vocab import TKB, demo_graph, task_graph
+
+MOTION_CLASS = {"idle": "Idling", "grasp": "Grasping", "move": "Moving", "handover": "HandingOver",
+                "screw": "Screwing", "hold": "Holding"}
+ROLE_INDIVIDUAL = {"main": TKB.MainRole, "assistant": TKB.AssistantRole, "joint": TKB.JointRole}
+PRIMITIVE_CLASS = {"main": TKB.MainAction, "assistant": TKB.AssistiveAction, "joint": TKB.JointAction}
+OBJECT_CLASS = {"table_leg": TKB.TableLeg, "table_top": TKB.TableTop, "platform": TKB.Platform}
+OBJECT_ROLE = {"part": TKB.PartRole, "base": TKB.BaseRole, "support": TKB.SupportRole}
+MODEL_CLASS = {"sequential": TKB.SequentialNode, "parallel": TKB.ParallelNode, "partial": TKB.PartialNode,
+               "primitive": TKB.PrimitiveNode}
+
+
+# IRIs --------------------------------------------------------------------------------------------
+
+@functools.lru_cache(maxsize=1 << 17)  # a task graph links every occurrence of every demo: 18k at 1000 demos
+def demo_iri(demo_id: str, local: str = "demo") -> URIRef:
+    return URIRef(f"{demo_graph(demo_id)}#{local}")
+
+
+@functools.lru_cache(maxsize=1 << 12)
+def task_iri(task: str, local: str = "task") -> URIRef:
+    return URIRef(f"{task_graph(task)}#{local}")
+
+
+def task_name(iri: str) -> str:
+    """The task name of a task IRI (inverse of :func:`task_iri`)."""
+    prefix = task_graph("")
+    if not iri.startswith(prefix):
+        raise ValueError(f"not a task IRI: {iri}")
+    return unquote(iri[len(prefix):].split("#", 1)[0])
+
+
+def primitive_iri(task: str, name: str) -> URIRef:
+    return task_iri(task, f"primitive-{quote(name, safe='-_.~')}")
+
+
+def object_iri(task: str, object_id: str) -> URIRef:
+    return task_iri(task, f"object-{quote(object_id, safe='-_.~')}")
+
+
+def _key(part: str) -> str:
+    return quote(part, safe="-_.~@+=,")  # array keys allow no ':'; ids may have one
+
+
+def demo_arrays(demo_id: str) -> str:
+    """Array-store prefix of one demonstration's arrays."""
+    return f"demo/{_key(demo_id)}"
+
+
+def task_arrays(task: str) -> str:
+    """Array-store prefix of one task's arrays."""
+    return f"task/{_key(task)}"
+
+
+def demo_version_arrays(demo_id: str, content_hash: str) -> str:
+    """Array-store prefix of one *content* of a demonstration: a replace writes its arrays beside the
+    old ones and the old are dropped only after the store commit, so a failed write loses nothing."""
+    return f"{demo_arrays(demo_id)}/{content_hash[:16]}"
+
+
+def demo_array_key(demo_id: str, content_hash: str, occurrence_id: str) -> str:
+    """Array-store key of one occurrence's raw trajectory."""
+    return f"{demo_version_arrays(demo_id, content_hash)}/{_key(occurrence_id)}"
+
+
+def primitive_array_key(task: str, name: str) -> str:
+    """Array-store key of a primitive's representative trajectory (mean, std)."""
+    return f"{task_arrays(task)}/{_key(name)}/trajectory"
+
+
+def _s(v: str) -> Literal:
+    return Literal(v, datatype=XSD.string)
+
+
+def _d(v: float) -> Literal:
+    return Literal(float(v), datatype=XSD.double)
+
+
+def _i(v: int) -> Literal:
+    return Literal(int(v), datatype=XSD.integer)
+
+
+def _points(a: np.ndarray) -> Literal:
+    return _s(json.dumps(np.round(a, 6).tolist(), separators=(",", ":")))
+
+
+# The demonstration graph ------------------------------------------------------------------------
+
+def demo_triples(
+    demo: Segments,
+    source_format: str,
+    content_hash: str,
+    occurrences: list[Occurrence],
+    pairs: list[Pair],
+    trajectories: dict[str, RawTrajectory] | None = None,
+    rate: float | None = None,
+) -> Graph:
+    """The named graph of one demonstration."""
+    g = Graph()
+    did, task = demo.demo_id, demo.task
+    d = demo_iri(did)
+    g.add((d, RDF.type, TKB.Demonstration))
+    g.add((d, TKB.name, _s(did)))
+    g.add((d, TKB.task, task_iri(task)))
+    g.add((d, TKB.contentHash, _s(content_hash)))
+    g.add((d, TKB.sourceFormat, _s(source_format)))
+    g.add((d, TKB.duration, _d(max(s.end for s in demo.segments))))
+    g.add((d, TKB.segmentsJson, _s(demo.model_dump_json(exclude_none=True))))
+    hands = demo.hands or {}
+    for aid, info in sorted(demo.agents.items()):
+        a = demo_iri(did, f"agent-{aid}")
+        g.add((d, TKB.hasAgent, a))
+        g.add((a, RDF.type, TKB.Robot if info.kind == "robot" else TKB.Human))
+        g.add((a, TKB.name, _s(aid)))
+        g.add((a, TKB.collaborationRole, ROLE_INDIVIDUAL[info.role]))
+    hand_ids = sorted({s.hand for s in demo.segments} | set(hands))
+    for hid in hand_ids:
+        h = demo_iri(did, f"hand-{hid}")
+        agent = hands[hid].agent if hid in hands else next(s.agent for s in demo.segments if s.hand == hid)
+        g.add((demo_iri(did, f"agent-{agent}"), TKB.hasHand, h))
+        g.add((h, RDF.type, TKB.Hand))
+        g.add((h, TKB.name, _s(hid)))
+        side = hands[hid].side if hid in hands else ("left" if "left" in hid else "right" if "right" in hid else None)
+        if side:
+            g.add((h, TKB.side, _s(side)))
+    for oid in sorted(demo.object_catalogue()):
+        g.add((d, TKB.hasObject, object_iri(task, oid)))
+    trajectories = trajectories or {}
+    for o in occurrences:
+        x = demo_iri(did, o.id)
+        g.add((d, TKB.includesAction, x))
+        g.add((x, RDF.type, TKB.ActionOccurrence))
+        if o.motion in MOTION_CLASS:
+            g.add((x, RDF.type, TKB[MOTION_CLASS[o.motion]]))
+        g.add((x, TKB.name, _s(o.id)))
+        g.add((x, TKB.motion, TKB[o.motion]))
+        g.add((x, TKB.actsOn, object_iri(task, o.object)))
+        if o.target:
+            g.add((x, TKB.target, object_iri(task, o.target)))
+        for aid in o.agents:
+            g.add((x, TKB.performedBy, demo_iri(did, f"agent-{aid}")))
+        for hid in o.hands:
+            g.add((x, TKB.usesHand, demo_iri(did, f"hand-{hid}")))
+        g.add((x, TKB.collaborationRole, ROLE_INDIVIDUAL[o.role]))
+        g.add((x, TKB.startTime, _d(o.start)))
+        g.add((x, TKB.endTime, _d(o.end)))
+        g.add((x, TKB.duration, _d(o.duration)))
+        tr = trajectories.get(o.id)
+        if tr is not None:
+            t = demo_iri(did, f"traj-{o.id}")
+            g.add((x, TKB.hasTrajectory, t))
+            g.add((t, RDF.type, TKB.Trajectory))
+            g.add((t, TKB.arrayId, _s(demo_array_key(did, content_hash, o.id))))
+            g.add((t, TKB.frames, _i(len(tr.t))))
+            g.add((t, TKB.keypoint, _s("wrist")))
+            g.add((t, TKB.referenceFrame, object_iri(task, tr.object)))
+            if rate:
+                g.add((t, TKB.rate, _d(rate)))
+    for k, p in enumerate(pairs):
+        x = demo_iri(did, f"pair-{k}")
+        g.add((x, RDF.type, TKB.ObservedPair))
+        g.add((x, TKB.mainAction, demo_iri(did, p.main.id)))
+        for a in p.assistive:
+            g.add((x, TKB.assistiveAction, demo_iri(did, a.id)))
+        g.add((x, TKB.assistiveSequence, _s(",".join(f"{a.motion}_{a.object}" for a in p.assistive))))
+        g.add((x, TKB.allenRelation, _s(p.relation)))
+        if p.constraint:
+            g.add((x, TKB.constraint, TKB[p.constraint]))
+    return g
+
+
+# The task graph ----------------------------------------------------------------------------------
+
+def task_triples(lib: SkillLibrary, model: dict[str, Any] | None) -> Graph:
+    """The named graph of one task: skill library, task graph and model."""
+    g = Graph()
+    task = lib.task
+    t = task_iri(task)
+    g.add((t, RDF.type, TKB.AssemblyTask))
+    g.add((t, TKB.name, _s(task)))
+    g.add((t, TKB.demonstrationCount, _i(len(lib.demo_ids))))
+    for oid, info in sorted(lib.objects.items()):
+        o = object_iri(task, oid)
+        g.add((o, RDF.type, TKB.ManipulatedObject))
+        if info.type in OBJECT_CLASS:
+            g.add((o, RDF.type, OBJECT_CLASS[info.type]))
+        g.add((o, TKB.name, _s(oid)))
+        g.add((o, TKB.objectType, _s(info.type)))
+        g.add((o, TKB.objectRole, OBJECT_ROLE[info.role]))
+    for p in lib.primitives.values():
+        x = primitive_iri(task, p.name)
+        g.add((x, RDF.type, TKB.ActionPrimitive))
+        g.add((x, RDF.type, PRIMITIVE_CLASS[p.role]))
+        g.add((x, TKB.name, _s(p.name)))
+        g.add((x, TKB.task, t))
+        g.add((x, TKB.actionType, _s(p.action_type)))
+        g.add((x, TKB.collaborationRole, ROLE_INDIVIDUAL[p.role]))
+        g.add((x, TKB.motion, TKB[p.motion]))
+        g.add((x, TKB.actsOn, object_iri(task, p.object)))
+        g.add((x, TKB.occurrenceCount, _i(p.count)))
+        g.add((x, TKB.meanDuration, _d(float(np.mean(p.durations)))))
+        g.add((x, TKB.minDuration, _d(min(p.durations))))
+        g.add((x, TKB.maxDuration, _d(max(p.durations))))
+        for demo_id, occ_id in p.occurrences:
+            g.add((demo_iri(demo_id, occ_id), TKB.instantiates, x))
+        if p.mean_path is not None and p.std_path is not None:
+            tr = task_iri(task, f"traj-{quote(p.name, safe='-_.~')}")
+            g.add((x, TKB.hasTrajectory, tr))
+            g.add((tr, RDF.type, TKB.Trajectory))
+            g.add((tr, TKB.arrayId, _s(primitive_array_key(task, p.name))))
+            g.add((tr, TKB.samples, _i(N_SAMPLES)))
+            g.add((tr, TKB.keypoint, _s("wrist")))
+            g.add((tr, TKB.referenceFrame, object_iri(task, p.object)))
+            g.add((tr, TKB.support, _i(p.paths)))
+            g.add((tr, TKB.points, _points(p.mean_path)))
+            g.add((tr, TKB.spread, _points(p.std_path)))
+    for k, pr in enumerate(lib.pairs):
+        x = task_iri(task, f"pair-{k}")
+        g.add((x, RDF.type, TKB.CooperativePair))
+        g.add((x, TKB.task, t))
+        g.add((x, TKB.mainAction, primitive_iri(task, pr.main)))
+        for a in pr.assistive:
+            g.add((x, TKB.assistiveAction, primitive_iri(task, a)))
+        g.add((x, TKB.assistiveSequence, _s(",".join(pr.assistive))))
+        if pr.constraint:
+            g.add((x, TKB.constraint, TKB[pr.constraint]))
+        g.add((x, TKB.allenRelation, _s(pr.allen)))
+        g.add((x, TKB.support, _i(pr.support)))
+        g.add((x, TKB.priorSupport, _i(pr.prior_support)))
+        g.add((x, TKB.meantimeSupport, _i(pr.meantime_support)))
+        for demo_id in pr.demonstrations:
+            g.add((x, TKB.observedIn, demo_iri(demo_id)))
+    if model is not None:
+        _model_triples(g, task, lib, model)
+    return g
+
+
+def _model_triples(g: Graph, task: str, lib: SkillLibrary, model: dict[str, Any]) -> None:
+    gr = task_iri(task, "graph")
+    g.add((gr, RDF.type, TKB.TaskGraph))
+    g.add((gr, TKB.task, task_iri(task)))
+    g.add((gr, TKB.demonstrationCount, _i(len(lib.demo_ids))))
+    graph_json = {k: model[k] for k in ("task", "nodes", "edges") if k in model}
+    g.add((gr, TKB.graphJson, _s(json.dumps(graph_json, sort_keys=True))))
+    g.add((gr, TKB.modelJson, _s(json.dumps(model, sort_keys=True))))
+
+    def node(v: str) -> URIRef:
+        return task_iri(task, f"node-{quote(v, safe='')}")
+
+    for n in model.get("nodes", []):
+        x = node(n["id"])
+        g.add((gr, TKB.hasNode, x))
+        g.add((x, RDF.type, TKB.TaskGraphNode))
+        g.add((x, TKB.name, _s(n["id"])))
+        if n.get("primitive") in lib.primitives:
+            g.add((x, TKB.nodePrimitive, primitive_iri(task, n["primitive"])))
+        if n.get("paired_with"):
+            g.add((x, TKB.pairedWith, node(n["paired_with"])))
+        if n.get("support") is not None:
+            g.add((x, TKB.support, _i(n["support"])))
+    for k, e in enumerate(model.get("edges", [])):
+        x = task_iri(task, f"edge-{k}")
+        g.add((gr, TKB.hasEdge, x))
+        g.add((x, RDF.type, TKB.PrecedenceEdge))
+        g.add((x, TKB.source, node(e["source"])))
+        g.add((x, TKB.targetNode, node(e["target"])))
+        g.add((x, TKB.support, _i(e.get("count", 0))))
+    htn = model.get("htn")
+    if isinstance(htn, dict):
+        counter = [0]
+
+        def add(tree: dict[str, Any]) -> URIRef:
+            x = task_iri(task, f"htn-{counter[0]}")
+            counter[0] += 1
+            kind = str(tree.get("type", tree.get("kind", "primitive"))).lower()
+            g.add((x, RDF.type, MODEL_CLASS.get(kind, TKB.TaskModelNode)))
+            label = tree.get("node", tree.get("id", tree.get("name")))
+            if isinstance(label, str):
+                g.add((x, TKB.name, _s(label)))
+            for i, child in enumerate(tree.get("children", []) or []):
+                if isinstance(child, dict):
+                    c = add(child)
+                    g.add((x, TKB.hasChild, c))
+                    g.add((c, TKB.childIndex, _i(i)))
+            return x
+
+        g.add((gr, TKB.hasModelRoot, add(htn)))

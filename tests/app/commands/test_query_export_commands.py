@@ -1,0 +1,98 @@
+"""`taskkb query` and `taskkb export` on an on-disk store and on the remote store."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+import pytest
+from abox import demo_abox
+from rdflib import Dataset, Graph
+
+from app.cli import main as cli
+from ontology.backends.remote import RemoteStore
+from ontology.store import open_store
+from ontology.vocab import TKB, demo_graph, task_graph
+
+Q = "PREFIX tkb: <https://taskkb.org/ont/taskkb#> SELECT ?o ?m ?s WHERE { ?o tkb:motion ?m ; tkb:startTime ?s } ORDER BY ?s"
+
+
+@pytest.fixture
+def data_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    monkeypatch.delenv("TASKKB_STORE", raising=False)
+    s = open_store(None, str(tmp_path))
+    s.put_graphs(demo_abox())
+    s.close()
+    return tmp_path
+
+
+def test_query_table_json_csv(data_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli(["query", Q, "--data", str(data_dir)]) == 0
+    out = capsys.readouterr().out
+    assert "tkb:screw" in out and "(3 rows)" in out
+    assert cli(["query", Q, "--data", str(data_dir), "--format", "json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["head"]["vars"] == ["o", "m", "s"]
+    assert [b["m"]["value"] for b in doc["results"]["bindings"]] == [str(TKB.handover), str(TKB.hold), str(TKB.screw)]
+    assert cli(["query", Q, "--data", str(data_dir), "--format", "csv"]) == 0
+    rows = list(csv.reader(io.StringIO(capsys.readouterr().out)))
+    assert rows[0] == ["o", "m", "s"] and [float(r[2]) for r in rows[1:]] == [2.0, 5.0, 6.0]
+
+
+def test_query_construct_as_turtle_and_ask(data_dir: Path, capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    f = tmp_path / "q.rq"
+    f.write_text("PREFIX tkb: <https://taskkb.org/ont/taskkb#> CONSTRUCT { ?o a tkb:Screwing } WHERE { ?o tkb:motion tkb:screw ; tkb:startTime ?s }")
+    assert cli(["query", f"@{f}", "--data", str(data_dir), "--format", "turtle"]) == 0
+    g = Graph().parse(data=capsys.readouterr().out, format="turtle")
+    assert len(g) == 1
+    assert cli(["query", "ASK { GRAPH ?g { ?s ?p ?o } }", "--data", str(data_dir)]) == 0
+    assert capsys.readouterr().out.strip() == "true"
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["query", "SELECT ?x WHERE {"], "syntax error"),
+    (["query", Q, "--format", "turtle"], "CONSTRUCT"),
+    (["query", "@/nonexistent.rq"], "cannot read"),
+])
+def test_query_errors_exit_2(data_dir: Path, capsys: pytest.CaptureFixture[str], argv: list[str], needle: str) -> None:
+    assert cli([*argv, "--data", str(data_dir)]) == 2
+    assert needle in capsys.readouterr().err
+
+
+def test_missing_store_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("TASKKB_STORE", raising=False)
+    assert cli(["export", "--data", str(tmp_path / "none")]) == 2
+    assert "no knowledge base" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("fmt", ["trig", "nquads"])
+def test_export(data_dir: Path, capsysbinary: pytest.CaptureFixture[bytes], fmt: str) -> None:
+    assert cli(["export", "--data", str(data_dir), "--format", fmt]) == 0
+    ds = Dataset()
+    ds.parse(data=capsysbinary.readouterr().out, format=fmt)
+    names = {str(g.identifier) for g in ds.graphs() if len(g)}
+    assert names == {demo_graph("demo01"), task_graph("ikea_lack")}
+
+
+def test_export_to_file_and_help(data_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "kb.nq"
+    assert cli(["export", "--data", str(data_dir), "--format", "nquads", "-o", str(out)]) == 0
+    assert out.read_text().count("\n") == sum(len(g) for g in demo_abox().values())
+    for cmd in ("query", "export"):
+        with pytest.raises(SystemExit) as exc:
+            cli([cmd, "--help"])
+        assert exc.value.code == 0
+        assert "--data" in capsys.readouterr().out
+
+
+def test_query_remote_store_via_env(oxigraph_server, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    remote = RemoteStore.from_url(oxigraph_server.url, env={})
+    remote.update("DROP ALL")
+    remote.put_graphs(demo_abox())
+    monkeypatch.setenv("TASKKB_STORE", oxigraph_server.url)
+    assert cli(["query", Q, "--format", "json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert len(doc["results"]["bindings"]) == 3
+    assert cli(["query", "SELECT ?x WHERE {"]) == 2

@@ -1,0 +1,125 @@
+"""Uploads (JSON, multipart, .npz), jobs, listing, detail, timeline, trajectories and deletes, over a
+real server; bad input is a 4xx naming the field and changes nothing."""
+
+from __future__ import annotations
+
+import io
+import json
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+from live_server import Live, settings, start_server
+
+from ingest.formats import parse_file, to_npz
+
+
+@pytest.fixture(scope="module")
+def tracks_server(example_pairs) -> Iterator[Live]:
+    live = start_server(settings())
+    yield live
+    live.stop()
+
+
+def _count_graphs(c) -> int:
+    r = c.get("/sparql", params={"query": "SELECT (COUNT(DISTINCT ?g) AS ?n) { GRAPH ?g { ?s ?p ?o } }"})
+    return int(r.json()["results"]["bindings"][0]["n"]["value"])
+
+
+def test_upload_json_202_then_job_done(tracks_server: Live, example_pairs):
+    tracks, _ = example_pairs[0]
+    with tracks_server.client() as c:
+        r = c.post("/demonstrations", content=tracks.read_bytes(),
+                   headers={**tracks_server.auth, "content-type": "application/json"})
+        assert r.status_code == 202, r.text
+        body = r.json()
+        assert body["demo_id"] == "lack-example-101-00" and r.headers["location"] == f"/jobs/{body['job']}"
+        for _ in range(600):
+            job = c.get(f"/jobs/{body['job']}").json()
+            if job["state"] in ("done", "failed"):
+                break
+            import time
+
+            time.sleep(0.05)
+        assert job["state"] == "done", job
+        detail = c.get("/demonstrations/lack-example-101-00").json()
+        assert detail["format"] == "tracks/1" and detail["segments"] and detail["occurrences"]
+        assert c.get("/jobs/nope").status_code == 404
+
+
+def test_upload_npz_multipart_with_wait(tracks_server: Live, example_pairs):
+    tracks, _ = example_pairs[1]
+    npz = to_npz(parse_file(str(tracks)))
+    with tracks_server.client() as c:
+        r = c.post("/demonstrations", params={"wait": "true"}, headers=tracks_server.auth,
+                   files={"file": ("demo.npz", npz, "application/octet-stream")})
+        assert r.status_code == 201, r.text
+        assert r.json()["state"] == "done" and r.json()["demo_id"] == "lack-example-101-01"
+        page = c.get("/demonstrations", params={"limit": 1}).json()
+        assert page["total"] == 2 and len(page["items"]) == 1
+        assert c.get("/demonstrations", params={"offset": 1, "limit": 5}).json()["items"][0]["demo_id"] == "lack-example-101-01"
+
+
+def test_trajectories_json_and_npy(tracks_server: Live, example_pairs):
+    test_upload_npz_multipart_with_wait(tracks_server, example_pairs)  # idempotent: same content, same job
+    with tracks_server.client() as c:
+        prims = c.get("/primitives", params={"motion": "hold", "object": "table_top"}).json()
+        assert prims and prims[0]["trajectory"] and prims[0]["trajectory_id"]
+        tid = prims[0]["trajectory_id"]
+        j = c.get(f"/trajectories/{tid}").json()
+        raw = c.get(f"/trajectories/{tid}", headers={"accept": "application/octet-stream"})
+        arr = np.load(io.BytesIO(raw.content), allow_pickle=False)
+        assert list(arr.shape) == j["shape"]
+        assert np.allclose(np.asarray(j["data"], dtype=float), arr, equal_nan=True)
+        assert np.allclose(arr[0], np.asarray(prims[0]["trajectory"]), atol=1e-5)
+        assert c.get("/trajectories/no/such/thing").status_code == 404
+
+
+def test_bad_uploads_name_the_field_and_change_nothing(tracks_server: Live, example_pairs):
+    doc = json.loads(example_pairs[0][1].read_text())
+    doc["demo_id"] = "broken"
+    doc["segments"][2]["motion"] = "teleport"
+    with tracks_server.client() as c:
+        before = _count_graphs(c)
+        r = c.post("/demonstrations", json=doc, headers=tracks_server.auth)
+        assert r.status_code == 422
+        err = r.json()
+        assert err["where"] == "segments[2].motion" and "teleport" in err["reason"]
+        assert c.post("/demonstrations", content=b"{not json", headers={**tracks_server.auth,
+                      "content-type": "application/json"}).status_code == 422
+        assert c.post("/demonstrations", content=b"x", headers={**tracks_server.auth,
+                      "content-type": "text/html"}).status_code == 415
+        assert c.post("/demonstrations", headers=tracks_server.auth,
+                      files={"other": ("x.json", b"{}", "application/json")}).status_code == 422
+        assert _count_graphs(c) == before
+        assert c.get("/demonstrations/broken").status_code == 404
+
+
+def test_conflict_then_replace(tracks_server: Live, example_pairs):
+    doc = json.loads(example_pairs[0][1].read_text())
+    doc["demo_id"] = "conflicting"
+    with tracks_server.client() as c:
+        assert c.post("/demonstrations", params={"wait": "true"}, json=doc, headers=tracks_server.auth).status_code == 201
+        doc["segments"][-1]["end"] += 0.5
+        r = c.post("/demonstrations", params={"wait": "true"}, json=doc, headers=tracks_server.auth)
+        assert r.status_code == 409 and r.json()["where"] == "demo_id"
+        r = c.post("/demonstrations", params={"wait": "true", "replace": "true"}, json=doc, headers=tracks_server.auth)
+        assert r.status_code == 201
+        svg = c.get("/demonstrations/conflicting/timeline.svg")
+        assert svg.status_code == 200
+        assert svg.headers["content-type"].startswith("image/svg+xml") and "<svg" in svg.text
+
+
+def test_delete_needs_the_token_and_recomputes(tracks_server: Live, example_pairs):
+    doc = json.loads(example_pairs[0][1].read_text())
+    doc["demo_id"] = "to-delete"
+    with tracks_server.client() as c:
+        assert c.post("/demonstrations", params={"wait": "true"}, json=doc, headers=tracks_server.auth).status_code == 201
+        n = c.get("/tasks").json()[0]["demonstrations"]
+        assert c.delete("/demonstrations/to-delete").status_code == 401
+        assert c.get("/demonstrations/to-delete").status_code == 200
+        r = c.delete("/demonstrations/to-delete", headers=tracks_server.auth)
+        assert r.status_code == 200 and r.json() == {"deleted": "to-delete"}
+        assert c.get("/demonstrations/to-delete").status_code == 404
+        assert c.get("/tasks").json()[0]["demonstrations"] == n - 1
+        assert c.delete("/demonstrations/to-delete", headers=tracks_server.auth).status_code == 404

@@ -1,0 +1,149 @@
+"""The parser on recordings it did not make (../shared/examples), on its simulator, online vs offline,
+and on the real KTH handover."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from testdata import KTH_SAMPLE
+
+from ingest.formats import Segments, Tracks, parse_document, parse_file
+from ingest.parser.importers.kth import grip_forces, load_kth
+from ingest.parser.metrics import evaluate
+from ingest.parser.rules import RuleTable, load_rules
+from ingest.parser.segmentation import OnlineParser, segment, segment_online
+from ingest.parser.simulate import simulate
+from ingest.parser.state_variables import ParserConfig, adapted, scene_from_tracks
+
+
+def _pooled(pairs: list[tuple[Tracks, Segments]]) -> tuple[float, float]:
+    right = total = 0
+    f1 = []
+    for tr, truth in pairs:
+        r = evaluate(segment(tr), truth, tr.arrays.time)
+        right += r.accuracy * r.frames
+        total += r.frames
+        f1.append(r.f1["F1@50"])
+    return right / total, float(np.mean(f1))
+
+
+def test_examples_accuracy_and_f1(example_pairs: list[tuple[Path, Path]]) -> None:
+    pairs = [(parse_file(str(t)), parse_file(str(s))) for t, s in example_pairs]
+    for tr, truth in pairs:
+        r = evaluate(segment(tr), truth, tr.arrays.time)
+        assert r.accuracy >= 0.97, (tr.demo_id, r.accuracy)
+        assert r.f1["F1@50"] >= 95.0, (tr.demo_id, r.f1)
+
+
+@pytest.mark.parametrize("noise", [1.0, 3.0, 6.0])
+def test_simulator_accuracy_at_noise_levels(noise: float) -> None:
+    pairs = []
+    for seed, legs in ((11, 2), (12, 4), (13, 2)):
+        tr, truth = simulate(seed, legs=legs, noise_mm=noise)
+        pairs.append((parse_document(tr), parse_document(truth)))
+    acc, f1 = _pooled(pairs)
+    assert acc >= 0.97, acc
+    assert f1 >= 95.0, f1
+
+
+def test_output_references_and_screw_targets(example_pairs: list[tuple[Path, Path]]) -> None:
+    tr = parse_file(str(example_pairs[0][0]))
+    out = segment(tr)
+    assert (out.demo_id, out.task, set(out.agents)) == (tr.demo_id, tr.task, set(tr.agents))
+    assert set(out.hands or {}) == set(tr.hands) and set(out.objects or {}) == set(tr.objects)
+    again = Segments.model_validate(out.model_dump())  # references checked by the model
+    screws = [s for s in again.segments if s.motion == "screw"]
+    assert screws and all(s.target == "table_top" for s in screws)
+    for hand in tr.hands:  # each hand's segments tile its timeline in order
+        segs = [s for s in out.segments if s.hand == hand]
+        assert all(a.end <= b.start + 1e-9 for a, b in zip(segs, segs[1:], strict=False))
+
+
+def test_online_equals_offline(example_pairs: list[tuple[Path, Path]]) -> None:
+    docs = [parse_file(str(t)) for t, _ in example_pairs]
+    docs.append(parse_document(simulate(5, legs=4, noise_mm=4.0)[0]))
+    for tr in docs:
+        online, _ = segment_online(tr)
+        assert [s.model_dump() for s in online.segments] == [s.model_dump() for s in segment(tr).segments], tr.demo_id
+
+
+def test_online_latency_bound() -> None:
+    tr = parse_document(simulate(7, noise_mm=3.0, dropouts=False)[0])
+    config = adapted(ParserConfig(), scene_from_tracks(tr))
+    _, latency = segment_online(tr, config)
+    dt = float(np.diff(tr.arrays.time).max())
+    bound = config.speed_half_window + config.onset_window + config.min_duration + 0.1 + 2 * dt
+    assert bound <= 0.5 + 2 * dt
+    assert max(latency) <= bound, (max(latency), bound)
+
+
+def test_online_parser_rejects_time_going_back(example_pairs: list[tuple[Path, Path]]) -> None:
+    tr = parse_file(str(example_pairs[0][0]))
+    p = OnlineParser(tr)
+    frame = {h: tr.arrays.hands[h][0] for h in tr.hands}, {o: tr.arrays.objects[o][0] for o in tr.objects}
+    p.push(0.0, *frame)
+    with pytest.raises(ValueError):
+        p.push(0.0, *frame)
+
+
+def test_long_dropout_leaves_a_gap_unless_bridged() -> None:
+    tr_doc, _ = simulate(3, noise_mm=2.0, dropouts=False)
+    n = len(tr_doc["time"])
+    hand = "h1.left" if all(s is not None for s in tr_doc["hands"]["h1.left"]["positions"]) else "h1.right"
+    for i in range(n // 2, n // 2 + 40):  # 1.3 s lost, longer than max_gap
+        tr_doc["hands"][hand]["positions"][i] = None
+    tr = parse_document(tr_doc)
+    segs = [s for s in segment(tr).segments if s.hand == hand]
+    t = tr.arrays.time
+    lost = (t[n // 2], t[n // 2 + 39])
+    covered = any(s.start <= lost[0] and s.end > lost[1] for s in segs)
+    before = [s for s in segs if s.start <= lost[0] - 0.5 < s.end]
+    after = [s for s in segs if s.start <= lost[1] + 0.5 < s.end]
+    same = before and after and (before[0].motion, before[0].object) == (after[0].motion, after[0].object)
+    assert covered == bool(same)
+
+
+def test_a_user_rule_table(example_pairs: list[tuple[Path, Path]]) -> None:
+    base = load_rules().model_dump()
+    # A table without handover: the same recording gets no handover segment
+    base["rules"] = [r for r in base["rules"] if r["motion"] != "handover"]
+    table = RuleTable.model_validate(base)
+    out = segment(parse_file(str(example_pairs[0][0])), rules=table)
+    assert not [s for s in out.segments if s.motion == "handover"]
+    with pytest.raises(ValueError):
+        RuleTable.model_validate({**base, "variables": ["speedy"]})
+
+
+def test_kth_handover_overlaps_the_grip_force_window() -> None:
+    directory = KTH_SAMPLE
+    tr = load_kth(directory)
+    forces = grip_forces(directory)
+    both = np.flatnonzero((forces["giver"] >= 1.0) & (forces["taker"] >= 1.0))
+    window = (tr.arrays.time[both.min()], tr.arrays.time[both.max()])
+    # One point per hand at the hand segment's origin (not the fingers): it sits 4-5 cm off the
+    # baton axis while holding, so the in-hand distance is set a centimetre above the paper's 5 cm.
+    out = segment(tr, ParserConfig(inhand_distance=0.06))
+    handovers = [s for s in out.segments if s.motion == "handover"]
+    for who in ("giver.right", "taker.right"):
+        mine = [s for s in handovers if s.hand == who]
+        assert mine, f"no handover for {who}"
+        assert any(s.start < window[1] and s.end > window[0] for s in mine)
+    assert all(s.start < window[1] + 0.1 and s.end > window[0] - 0.1 for s in handovers)
+
+
+def test_online_memory_is_bounded_by_the_window_not_the_recording() -> None:
+    tr = parse_document(simulate(11, legs=4, noise_mm=3.0)[0])
+    parser = OnlineParser(tr)
+    a = tr.arrays
+    segs = []
+    for i, ti in enumerate(a.time):
+        segs += parser.push(float(ti), {h: a.hands[h][i] for h in parser.hand_ids},
+                            {o: a.objects[o][i] for o in parser.object_ids})
+    segs += parser.finish()
+    n = len(a.time)
+    window = (2 * parser.config.speed_half_window + parser.config.onset_window + parser.config.max_gap) / float(
+        np.median(np.diff(a.time)))
+    assert n > 1000 and parser._cap <= max(512, 8 * window) < n / 2, (parser._cap, window, n)
+    assert [s.model_dump() for s in parser.result(segs).segments] == [s.model_dump() for s in segment(tr).segments]

@@ -1,0 +1,87 @@
+"""The trajectory array store: round trip, atomic replace, key safety, prefix operations."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from testdata import ROOT
+
+from ontology.arrays import ArrayKeyError, ArrayStore
+
+
+def test_put_get_round_trip(tmp_path: Path) -> None:
+    s = ArrayStore(tmp_path)
+    arr = np.random.default_rng(0).normal(size=(120, 3))
+    meta = {"frames": 120, "rate": 30.0, "keypoint": "wrist", "frame": "table_top"}
+    s.put("demo/d1/o3", arr, meta)
+    got, m = s.get("demo/d1/o3")
+    np.testing.assert_array_equal(got, arr)
+    assert m == meta
+    assert s.has("demo/d1/o3") and not s.has("demo/d1/o4")
+
+
+def test_replace_and_missing(tmp_path: Path) -> None:
+    s = ArrayStore(tmp_path)
+    s.put("demo/d1/o1", np.zeros(3), {"v": 1})
+    s.put("demo/d1/o1", np.ones(5), {"v": 2})
+    arr, meta = s.get("demo/d1/o1")
+    assert arr.tolist() == [1.0] * 5 and meta == {"v": 2}
+    with pytest.raises(KeyError):
+        s.get("demo/d1/nope")
+    assert not [p for p in tmp_path.rglob(".tmp-*")]
+
+
+@pytest.mark.parametrize("key", ["../x", "demo/../../etc/passwd", "/abs", "demo//o1", "demo/.hidden", "", "a/b c", "demo/./x"])
+def test_unsafe_keys_are_rejected(tmp_path: Path, key: str) -> None:
+    s = ArrayStore(tmp_path / "root")
+    with pytest.raises(ArrayKeyError):
+        s.put(key, np.zeros(1), {})
+    assert not (tmp_path / "x").exists() and not any((tmp_path / "root").iterdir())
+
+
+def test_keys_and_delete_prefix_match_whole_components(tmp_path: Path) -> None:
+    s = ArrayStore(tmp_path)
+    for k in ["demo/d1/o1", "demo/d1/o2", "demo/d10/o1", "task/t/primitive-x"]:
+        s.put(k, np.zeros(2), {})
+    assert s.keys("demo/d1") == ["demo/d1/o1", "demo/d1/o2"]
+    assert s.keys() == sorted(["demo/d1/o1", "demo/d1/o2", "demo/d10/o1", "task/t/primitive-x"])
+    assert s.delete_prefix("demo/d1") == 2
+    assert s.keys("demo") == ["demo/d10/o1"]
+    assert not (tmp_path / "demo" / "d1").exists()
+    with pytest.raises(ArrayKeyError):
+        s.delete_prefix("")
+
+
+@pytest.mark.slow
+def test_killed_writer_leaves_old_or_new(tmp_path: Path) -> None:
+    """SIGKILL a process that keeps replacing one big array: the file is always one complete version."""
+    s = ArrayStore(tmp_path)
+    s.put("demo/d1/o1", np.full(1_000_000, 0.0), {"version": 0})
+    code = textwrap.dedent(f"""
+        import numpy as np, sys
+        sys.path.insert(0, {str(ROOT)!r})
+        from ontology.arrays import ArrayStore
+        s = ArrayStore({str(tmp_path)!r})
+        print("ready", flush=True)
+        v = 1
+        while True:
+            s.put("demo/d1/o1", np.full(1_000_000, float(v)), {{"version": v}})
+            v += 1
+    """)
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE)
+    assert p.stdout is not None and p.stdout.readline().strip() == b"ready"
+    import time
+
+    time.sleep(1.0)
+    os.kill(p.pid, signal.SIGKILL)
+    p.wait()
+    arr, meta = ArrayStore(tmp_path).get("demo/d1/o1")
+    assert arr.shape == (1_000_000,)
+    assert np.all(arr == float(meta["version"]))
