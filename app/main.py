@@ -18,6 +18,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 
 from app.cache import ResponseCache
+from app.deps import Runtime
 from app.errors import error_response
 from app.observability import Metrics, ObservabilityMiddleware, configure_logging
 from app.routes import demonstrations, graph_store, health, planner, sparql, tasks
@@ -48,19 +49,21 @@ TAGS = [
 ]
 
 
-def _open_ingest(app: FastAPI, settings: Settings, store: Store) -> None:
-    """Array store, job queue, ingestor and worker pool, under the data directory."""
-    state = app.state
+def _open_runtime(settings: Settings, store: Store) -> Runtime:
+    """Array store, job queue, ingestor and worker pool under the data directory, and the web parts."""
     data = settings.data_dir or tempfile.mkdtemp(prefix="taskkb-")  # a throwaway server still queues jobs
-    state.arrays = ArrayStore(os.path.join(data, "arrays"))
-    state.ingestor = Ingestor(store, state.arrays)
-    state.jobs = JobQueue(os.path.join(data, "jobs.sqlite"))
-    state.workers = WorkerPool(state.jobs, state.ingestor, processes=settings.worker_processes,
-                               max_bytes=settings.max_body_bytes)
+    arrays = ArrayStore(os.path.join(data, "arrays"))
+    ingestor = Ingestor(store, arrays)
+    jobs = JobQueue(os.path.join(data, "jobs.sqlite"))
+    workers = WorkerPool(jobs, ingestor, processes=settings.worker_processes, max_bytes=settings.max_body_bytes)
+    guard = QueryGuard(settings.sparql_workers, settings.sparql_timeout, settings.sparql_max_rows)
+    cache = ResponseCache(lambda: _jobs_version(jobs))
+    return Runtime(settings=settings, store=store, arrays=arrays, jobs=jobs, ingestor=ingestor, workers=workers,
+                   guard=guard, cache=cache, metrics=Metrics())
 
 
-def _jobs_version(app: FastAPI) -> Any:
-    counts = dict(app.state.jobs.counts())
+def _jobs_version(jobs: JobQueue) -> Any:
+    counts = dict(jobs.counts())
     return tuple(sorted((str(k), int(v)) for k, v in counts.items() if str(k) not in ("queued", "running")))
 
 
@@ -86,12 +89,11 @@ def create_app(settings: Settings | None = None, store: Store | None = None) -> 
             store.close()
 
     app = FastAPI(title="taskkb", version="0.1.0", description=DESCRIPTION, openapi_tags=TAGS, lifespan=lifespan)
-    app.state.settings = settings
-    app.state.store = store
-    app.state.metrics = Metrics()
-    app.state.guard = QueryGuard(settings.sparql_workers, settings.sparql_timeout, settings.sparql_max_rows)
-    _open_ingest(app, settings, store)
-    app.state.cache = ResponseCache(lambda: _jobs_version(app))
+    runtime = _open_runtime(settings, store)
+    app.state.runtime = runtime
+    # the untyped names, until every route takes its dependencies from app.deps
+    for name in ("settings", "store", "arrays", "jobs", "ingestor", "workers", "guard", "cache", "metrics"):
+        setattr(app.state, name, getattr(runtime, name))
 
     @app.exception_handler(HTTPException)
     async def http_error(request: Request, exc: HTTPException):

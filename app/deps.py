@@ -1,0 +1,86 @@
+"""Typed FastAPI dependencies: what a route may use, by type, instead of ``request.app.state.<x>``.
+
+``create_app`` opens everything once and keeps it in one :class:`Runtime` on ``app.state.runtime``;
+a route declares what it needs (``store: StoreDep``) and FastAPI hands it over. This follows the
+``deps.py`` of FastAPI's full-stack template.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Annotated
+
+from fastapi import Depends, Request
+
+from app.cache import ResponseCache
+from app.observability import Metrics
+from app.settings import Settings
+from app.sparql.guards import QueryGuard
+from ingest.jobs import JobQueue
+from ingest.pipeline import Ingestor
+from ingest.worker import WorkerPool
+from ontology.arrays import ArrayStore
+from ontology.store import Store
+
+
+@dataclass
+class Runtime:
+    """Everything a running app holds open: one per ``create_app``."""
+
+    settings: Settings
+    store: Store
+    arrays: ArrayStore
+    jobs: JobQueue
+    ingestor: Ingestor
+    workers: WorkerPool
+    guard: QueryGuard
+    cache: ResponseCache
+    metrics: Metrics
+
+
+def get_runtime(request: Request) -> Runtime:
+    """The app's :class:`Runtime` (set by ``create_app``)."""
+    return request.app.state.runtime
+
+
+def get_settings(request: Request) -> Settings:
+    return get_runtime(request).settings
+
+
+def get_store(request: Request) -> Store:
+    return get_runtime(request).store
+
+
+def get_arrays(request: Request) -> ArrayStore:
+    return get_runtime(request).arrays
+
+
+def get_jobs(request: Request) -> JobQueue:
+    return get_runtime(request).jobs
+
+
+def get_workers(request: Request) -> WorkerPool:
+    return get_runtime(request).workers
+
+
+def get_guard(request: Request) -> QueryGuard:
+    return get_runtime(request).guard
+
+
+def get_cache(request: Request) -> ResponseCache:
+    return get_runtime(request).cache
+
+
+def get_metrics(request: Request) -> Metrics:
+    return get_runtime(request).metrics
+
+
+RuntimeDep = Annotated[Runtime, Depends(get_runtime)]
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+StoreDep = Annotated[Store, Depends(get_store)]
+ArraysDep = Annotated[ArrayStore, Depends(get_arrays)]
+JobsDep = Annotated[JobQueue, Depends(get_jobs)]
+WorkersDep = Annotated[WorkerPool, Depends(get_workers)]
+GuardDep = Annotated[QueryGuard, Depends(get_guard)]
+CacheDep = Annotated[ResponseCache, Depends(get_cache)]
+MetricsDep = Annotated[Metrics, Depends(get_metrics)]
