@@ -1,0 +1,88 @@
+"""Every setting of taskkb in one place: one pydantic-settings class, and the data-directory layout.
+
+Precedence, highest first: explicit values (CLI flags, ``create_app(Settings(...))``), ``TASKKB_*``
+environment variables, the defaults below. It lives in the lowest layer so that every step reads
+the same class: the vocabulary (``TASKKB_BASE``), the remote store (``TASKKB_STORE_*``), the server
+and the CLI.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Annotated
+
+from pydantic import AliasChoices, Field, field_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+DEFAULT_BASE = "https://taskkb.org/data/"
+DEFAULT_MAX_BODY = 200 * 1024 * 1024
+
+
+class Settings(BaseSettings):
+    """What a taskkb process needs; every field has a safe default for tests and local use."""
+
+    model_config = SettingsConfigDict(env_prefix="TASKKB_", extra="ignore", validate_assignment=True)
+
+    data_dir: str | None = Field(None, validation_alias=AliasChoices("data_dir", "TASKKB_DATA"),
+                                 description="persistent data directory (store, arrays, jobs, token)")
+    store: str | None = Field(None, description="`memory`, a store directory, or a SPARQL endpoint URL")
+    store_update: str | None = Field(None, description="a remote store's Update URL, when not derived from `store`")
+    store_gsp: str | None = Field(None, description="a remote store's Graph Store URL; `none` = through SPARQL")
+    store_timeout: float = Field(60.0, gt=0, description="seconds per request to a remote store")
+    base: str = Field(DEFAULT_BASE, description="IRI base of this deployment's individuals and graphs")
+    token: str | None = Field(None, description="bearer token required for writes; None = writes open")
+    load_bundled: bool = Field(False, description="ingest the bundled LACK demonstrations into an empty store")
+    sparql_timeout: float = Field(10.0, gt=0, description="seconds before a /sparql query answers 503")
+    sparql_max_rows: int = Field(100_000, gt=0, description="result rows (or triples) before 413")
+    sparql_workers: int = Field(2, ge=1, description="researcher queries evaluated at once; more wait, then 503")
+    max_body_bytes: int = Field(DEFAULT_MAX_BODY, gt=0, description="request bodies above this answer 413")
+    cors_origins: Annotated[list[str], NoDecode] = Field(
+        default_factory=list, description="allowed CORS origins (comma-separated in the environment); empty = no CORS")
+    worker_processes: int = Field(1, ge=0, validation_alias=AliasChoices("worker_processes", "TASKKB_WORKERS"),
+                                  description="ingest parser processes; 0 = parse in the writer thread")
+    log_requests: bool = Field(True, description="one JSON log line per request")
+
+    @field_validator("cors_origins", mode="before")
+    @classmethod
+    def _comma_separated(cls, value: object) -> object:
+        if isinstance(value, str):
+            return [o.strip() for o in value.split(",") if o.strip()]
+        return value
+
+    @classmethod
+    def from_env(cls, **overrides: object) -> Settings:
+        """Defaults <- environment <- explicit overrides (those not None)."""
+        return cls(**{k: v for k, v in overrides.items() if v is not None})
+
+    @property
+    def layout(self) -> DataDir | None:
+        """The data directory's layout, or None for a throwaway (in-memory) process."""
+        return DataDir(self.data_dir) if self.data_dir else None
+
+
+@dataclass(frozen=True)
+class DataDir:
+    """Where a deployment keeps its state: the one place that names the files under ``--data``."""
+
+    root: str
+
+    @property
+    def store(self) -> str:
+        """The embedded (oxigraph, RocksDB) store."""
+        return os.path.join(self.root, "store")
+
+    @property
+    def arrays(self) -> str:
+        """The trajectory array store."""
+        return os.path.join(self.root, "arrays")
+
+    @property
+    def jobs(self) -> str:
+        """The durable job queue (SQLite)."""
+        return os.path.join(self.root, "jobs.sqlite")
+
+    @property
+    def token(self) -> str:
+        """The generated write token (mode 0600)."""
+        return os.path.join(self.root, "token")
