@@ -10,11 +10,32 @@ spanned by the edge to corner 1 and the part of the edge to corner 3 orthogonal 
 so that it is a true rectangle whatever the noise.
 
 Complexity: O(size of the broadcast batch) each, a constant number of vector operations.
+
+Examples
+--------
+The distance of a hand's keypoints to a table leg, the paper's ``d_t = min(dis(l_{p1,p2}, h_t))``:
+
+>>> import numpy as np
+>>> hand = np.array([[[0.0, 0.10, 0.0], [0.0, 0.04, 0.0]]])  # one frame, two keypoints
+>>> leg = np.array([[[-0.2, 0.0, 0.0], [0.2, 0.0, 0.0]]])  # one frame, the leg's two end points
+>>> print(np.round(points_shape(hand, "segment", leg), 3))
+[0.04]
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+__all__ = [
+    "point_segment",
+    "point_rectangle",
+    "segment_segment",
+    "segment_rectangle",
+    "rectangle_rectangle",
+    "points_shape",
+    "shape_shape",
+    "points_points",
+]
 
 _EPS = 1e-12
 
@@ -28,7 +49,37 @@ def _norm(a: np.ndarray) -> np.ndarray:
 
 
 def point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance from points ``p`` to segments ``[a, b]``: clamp the projection parameter to [0, 1]."""
+    """Distance from points to line segments.
+
+    The distance from ``p`` to the closest point ``a + u (b - a)`` of the segment, where ``u`` is the
+    parameter of ``p``'s projection on the line, clamped to ``[0, 1]``.
+
+    Parameters
+    ----------
+    p : ndarray, shape (..., 3)
+        The points.
+    a, b : ndarray, shape (..., 3)
+        The segments' end points; broadcast against ``p``. ``a == b`` is a point.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        The distances (the broadcast shape of the inputs without the coordinate axis).
+
+    Notes
+    -----
+    O(size of the broadcast batch). The closest point on a segment is Ericson, *Real-Time Collision
+    Detection* (2005), section 5.1.2. Paper III.A, Figure 2: a table leg is the segment between
+    its end points.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> a, b = np.array([0.0, 0, 0]), np.array([2.0, 0, 0])
+    >>> p = np.array([[1.0, 2, 0], [4, 0, 0], [0, 0, 0]])  # above the middle, beyond b, at a
+    >>> print(np.round(point_segment(p, a, b), 3))
+    [2. 2. 0.]
+    """
     ab = b - a
     denom = np.maximum(_dot(ab, ab), _EPS)
     u = np.clip(_dot(p - a, ab) / denom, 0.0, 1.0)
@@ -68,7 +119,37 @@ def _edges(rect: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
 
 
 def point_rectangle(p: np.ndarray, rect: np.ndarray) -> np.ndarray:
-    """Distance from points to filled rectangles: clamp the in-plane coordinates to the rectangle."""
+    """Distance from points to filled rectangles.
+
+    In the rectangle's orthonormal frame (origin at corner 0, axes along its two edges), the closest
+    point has the coordinates of ``p``'s projection clamped to ``[0, length]`` along each axis.
+
+    Parameters
+    ----------
+    p : ndarray, shape (..., 3)
+        The points.
+    rect : ndarray, shape (..., 4, 3)
+        The rectangles' corners in order (see the module docstring for noisy corners); broadcast
+        against ``p``.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        The distances; 0 for a point on the rectangle.
+
+    Notes
+    -----
+    O(size of the broadcast batch). Ericson, *Real-Time Collision Detection* (2005), section 5.1.4
+    (closest point on a 3D rectangle). Paper III.A: flat objects (table top, platform) are rectangles.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> square = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+    >>> p = np.array([[0.5, 0.5, 2], [2, 0.5, 0], [2, 2, 0]])  # above, beside an edge, off a corner
+    >>> print(np.round(point_rectangle(p, square), 3))
+    [2.    1.    1.414]
+    """
     o, ua, ub, la, lb = _frame(rect)
     d = p - o
     su = np.clip(_dot(d, ua), 0, la)
@@ -78,9 +159,38 @@ def point_rectangle(p: np.ndarray, rect: np.ndarray) -> np.ndarray:
 
 
 def segment_segment(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
-    """Distance between segments ``[a0, a1]`` and ``[b0, b1]`` (closest points with clamping).
+    """Distance between two line segments.
 
-    Ericson, Real-Time Collision Detection, 5.1.9, vectorised; degenerate (point) segments included.
+    The minimum of ``|a0 + s (a1 - a0) - b0 - t (b1 - b0)|`` over ``s, t`` in ``[0, 1]``: the
+    unconstrained closest points of the two lines, then clamped to the segments one parameter at a
+    time.
+
+    Parameters
+    ----------
+    a0, a1 : ndarray, shape (..., 3)
+        End points of the first segments.
+    b0, b1 : ndarray, shape (..., 3)
+        End points of the second segments; all four broadcast together.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        The distances; 0 where the segments meet.
+
+    Notes
+    -----
+    O(size of the broadcast batch). Ericson, *Real-Time Collision Detection* (2005), section 5.1.9
+    (``ClosestPtSegmentSegment``), vectorised with ``np.where`` in place of its branches; parallel
+    segments and degenerate (point) segments included, as there.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> a0, a1 = np.array([0.0, 0, 0]), np.array([1.0, 0, 0])
+    >>> b0 = np.array([[0.5, -1, 1], [2, 1, 0]])  # a crossing segment 1 above, a parallel one
+    >>> b1 = np.array([[0.5, 1, 1], [3, 1, 0]])
+    >>> print(np.round(segment_segment(a0, a1, b0, b1), 3))
+    [1.    1.414]
     """
     d1, d2, r = a1 - a0, b1 - b0, a0 - b0
     a, e, f = _dot(d1, d1), _dot(d2, d2), _dot(d2, r)
@@ -101,10 +211,36 @@ def segment_segment(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarr
 
 
 def segment_rectangle(a0: np.ndarray, a1: np.ndarray, rect: np.ndarray) -> np.ndarray:
-    """Distance between segments and filled rectangles.
+    """Distance between line segments and filled rectangles.
 
     Zero when the segment pierces the rectangle; otherwise the minimum of the endpoint-rectangle and the
     segment-edge distances (the closest pair of a segment and a convex planar region lies on one of those).
+
+    Parameters
+    ----------
+    a0, a1 : ndarray, shape (..., 3)
+        The segments' end points.
+    rect : ndarray, shape (..., 4, 3)
+        The rectangles' corners in order; broadcast against the segments.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        The distances.
+
+    Notes
+    -----
+    O(size of the broadcast batch): one plane crossing test, 2 :func:`point_rectangle` and 4
+    :func:`segment_segment` calls. Used for ``intouch(leg, top)`` (paper III.A, Table I).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> square = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+    >>> a0 = np.array([[0.5, 0.5, -1], [0.5, 0.5, 1], [2, 0.5, 0]])  # through, above, beside
+    >>> a1 = np.array([[0.5, 0.5, 1], [0.5, 0.5, 2], [3, 0.5, 0]])
+    >>> print(np.round(segment_rectangle(a0, a1, square), 3))
+    [0. 1. 1.]
     """
     o, ua, ub, _, _ = _frame(rect)
     n = np.cross(ua, ub)
@@ -121,15 +257,76 @@ def segment_rectangle(a0: np.ndarray, a1: np.ndarray, rect: np.ndarray) -> np.nd
 
 
 def rectangle_rectangle(r1: np.ndarray, r2: np.ndarray) -> np.ndarray:
-    """Distance between two filled rectangles: the minimum over each one's edges against the other."""
+    """Distance between two filled rectangles.
+
+    The minimum of :func:`segment_rectangle` over each rectangle's 4 edges against the other
+    rectangle: when they intersect, an edge of one meets the other; when they do not, a closest pair
+    can be chosen with one point on an edge.
+
+    Parameters
+    ----------
+    r1, r2 : ndarray, shape (..., 4, 3)
+        The rectangles' corners in order; broadcast together.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        The distances.
+
+    Notes
+    -----
+    O(size of the broadcast batch): 8 :func:`segment_rectangle` calls.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> square = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+    >>> float(np.round(rectangle_rectangle(square, square + [0, 0, 0.5]), 3))  # stacked
+    0.5
+    >>> wall = np.array([[0.5, 0, -0.5], [0.5, 0, 0.5], [0.5, 1, 0.5], [0.5, 1, -0.5]])
+    >>> float(np.round(rectangle_rectangle(square, wall), 3))  # crossing
+    0.0
+    """
     best = np.minimum.reduce([segment_rectangle(a, b, r2) for a, b in _edges(r1)])
     return np.minimum(best, np.minimum.reduce([segment_rectangle(a, b, r1) for a, b in _edges(r2)]))
 
 
 def points_shape(points: np.ndarray, shape: str, geom: np.ndarray) -> np.ndarray:
-    """Distance from points ``(N, K, 3)`` to one shape per frame ``(N, P, 3)``, minimised over K -> ``(N,)``.
+    """Distance from a set of points to one shape, per frame.
 
-    NaN points (a lost keypoint) are ignored; a frame with no valid point gives NaN.
+    ``d_t = min_k dis(geom_t, points_{t,k})``: the paper's hand-object distance, the minimum over the
+    hand's keypoints of their distance to the object's segment or rectangle.
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, K, 3)
+        K points per frame (the hand's keypoints); NaN where lost.
+    shape : {"segment", "rectangle"}
+        The kind of shape.
+    geom : ndarray, shape (N, P, 3)
+        The shape per frame: P = 2 end points of a segment or P = 4 corners of a rectangle.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        The distances. NaN points (a lost keypoint) are ignored; a frame with no valid point gives NaN.
+
+    Raises
+    ------
+    ValueError
+        If ``shape`` is neither ``"segment"`` nor ``"rectangle"``.
+
+    Notes
+    -----
+    O(N * K). Paper III.A, ``d_t = min(dis(l_{p1,p2}, h_t))`` (Figure 2, Table I ``inhand``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> hand = np.array([[[0.0, 1, 0], [0, 0.5, 0]], [[np.nan] * 3] * 2])  # 2 frames; lost in the 2nd
+    >>> leg = np.array([[[-1.0, 0, 0], [1, 0, 0]]] * 2)
+    >>> print(points_shape(hand, "segment", leg))
+    [0.5 nan]
     """
     g = geom[:, None]
     if shape == "segment":
@@ -144,7 +341,40 @@ def points_shape(points: np.ndarray, shape: str, geom: np.ndarray) -> np.ndarray
 
 
 def shape_shape(shape1: str, g1: np.ndarray, shape2: str, g2: np.ndarray) -> np.ndarray:
-    """Distance between two shapes given per frame, ``(N, P, 3)`` each -> ``(N,)``."""
+    """Distance between two shapes, per frame.
+
+    Dispatches on the pair of kinds to :func:`segment_segment`, :func:`segment_rectangle` or
+    :func:`rectangle_rectangle`.
+
+    Parameters
+    ----------
+    shape1, shape2 : {"segment", "rectangle"}
+        The kinds of the two shapes.
+    g1, g2 : ndarray, shape (N, P, 3)
+        The shapes per frame (P = 2 for a segment, 4 for a rectangle).
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        The distances.
+
+    Raises
+    ------
+    ValueError
+        If a kind is neither ``"segment"`` nor ``"rectangle"``.
+
+    Notes
+    -----
+    O(N). Paper III.A, Table I ``intouch(o1, o2)``: the minimum distance between the two objects.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> leg = np.array([[[-1.0, 0, 0], [1, 0, 0]]])
+    >>> top = np.array([[[0.0, 0, 0.25], [1, 0, 0.25], [1, 1, 0.25], [0, 1, 0.25]]])
+    >>> print(shape_shape("segment", leg, "rectangle", top))
+    [0.25]
+    """
     if shape1 == "segment" and shape2 == "segment":
         return segment_segment(g1[..., 0, :], g1[..., 1, :], g2[..., 0, :], g2[..., 1, :])
     if shape1 == "segment" and shape2 == "rectangle":
@@ -157,7 +387,34 @@ def shape_shape(shape1: str, g1: np.ndarray, shape2: str, g2: np.ndarray) -> np.
 
 
 def points_points(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Minimum distance between two point sets per frame, ``(N, K, 3)`` x ``(N, L, 3)`` -> ``(N,)``, NaN-aware."""
+    """Minimum distance between two point sets, per frame.
+
+    ``min_{k, l} |p_{t,k} - q_{t,l}|`` over all pairs of valid points.
+
+    Parameters
+    ----------
+    p : ndarray, shape (N, K, 3)
+        The first point sets (one hand's keypoints); NaN where lost.
+    q : ndarray, shape (N, L, 3)
+        The second point sets.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        The distances; NaN for a frame where one of the sets has no valid point.
+
+    Notes
+    -----
+    O(N * K * L). Paper III.A, Table I ``hand2hand``: the distance between two hands.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> p = np.array([[[0.0, 1, 0], [0, 0.5, 0]], [[np.nan] * 3] * 2])
+    >>> q = np.zeros((2, 1, 3))
+    >>> print(points_points(p, q))
+    [0.5 nan]
+    """
     d = _norm(p[:, :, None, :] - q[:, None, :, :])
     d = np.where(np.isnan(d), np.inf, d).reshape(d.shape[0], -1)
     out = d.min(axis=-1)
