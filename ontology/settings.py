@@ -12,7 +12,7 @@ import os
 from dataclasses import dataclass
 from typing import Annotated
 
-from pydantic import AliasChoices, Field, field_validator
+from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 DEFAULT_BASE = "https://taskkb.org/data/"
@@ -22,9 +22,12 @@ DEFAULT_MAX_BODY = 200 * 1024 * 1024
 class Settings(BaseSettings):
     """What a taskkb process needs; every field has a safe default for tests and local use."""
 
-    model_config = SettingsConfigDict(env_prefix="TASKKB_", extra="ignore", validate_assignment=True)
+    # populate_by_name: code passes field names (data_dir=...), the environment the aliases only; an
+    # empty variable counts as unset (TASKKB_TOKEN= is no token, as before).
+    model_config = SettingsConfigDict(env_prefix="TASKKB_", extra="ignore", validate_assignment=True,
+                                      populate_by_name=True, env_ignore_empty=True)
 
-    data_dir: str | None = Field(None, validation_alias=AliasChoices("data_dir", "TASKKB_DATA"),
+    data_dir: str | None = Field(None, validation_alias="TASKKB_DATA",
                                  description="persistent data directory (store, arrays, jobs, token)")
     store: str | None = Field(None, description="`memory`, a store directory, or a SPARQL endpoint URL")
     store_update: str | None = Field(None, description="a remote store's Update URL, when not derived from `store`")
@@ -39,7 +42,7 @@ class Settings(BaseSettings):
     max_body_bytes: int = Field(DEFAULT_MAX_BODY, gt=0, description="request bodies above this answer 413")
     cors_origins: Annotated[list[str], NoDecode] = Field(
         default_factory=list, description="allowed CORS origins (comma-separated in the environment); empty = no CORS")
-    worker_processes: int = Field(1, ge=0, validation_alias=AliasChoices("worker_processes", "TASKKB_WORKERS"),
+    worker_processes: int = Field(1, ge=0, validation_alias="TASKKB_WORKERS",
                                   description="ingest parser processes; 0 = parse in the writer thread")
     log_requests: bool = Field(True, description="one JSON log line per request")
 

@@ -2,18 +2,19 @@
 
 from __future__ import annotations
 
-import os
 import re
 from urllib.parse import quote
 
 from rdflib import Namespace
 
+from ontology.settings import Settings
+
 TKB = Namespace("https://taskkb.org/ont/taskkb#")  # the TBox (ontology/taskkb.ttl)
 DUL = Namespace("http://www.ontologydesignpatterns.org/ont/dul/DUL.owl#")
 SOMA = Namespace("http://www.ease-crc.org/ont/SOMA.owl#")
 
-#: Individuals of this deployment; override with TASKKB_BASE.
-BASE = os.environ.get("TASKKB_BASE", "https://taskkb.org/data/")
+#: Individuals of this deployment: ``Settings.base`` (TASKKB_BASE), read once, when the vocabulary is imported.
+BASE = Settings().base
 DATA = Namespace(BASE)
 
 PREFIXES = {"tkb": str(TKB), "dul": str(DUL), "soma": str(SOMA), "data": BASE,
@@ -37,6 +38,7 @@ def task_graph(task: str) -> str:
 
 
 def individual(*parts: str) -> str:
+    """An individual of this deployment: ``BASE`` + the slugged parts joined by ``/``."""
     return BASE + "/".join(_slug(p) for p in parts)
 
 
