@@ -12,6 +12,20 @@ from collections import Counter
 
 import numpy as np
 
+__all__ = [
+    "disambiguate",
+    "node_order",
+    "positions",
+    "before_counts",
+    "supported",
+    "primitive_relationship_matrix",
+    "immediate_successors",
+    "transitive_closure",
+    "transitive_reduction",
+    "acyclic_order",
+]
+
+# Slack for comparing a count with ``min_support * both`` in floating point.
 _EPS = 1e-9
 
 
@@ -23,7 +37,27 @@ def disambiguate(seqs: list[list[str]]) -> list[list[str]]:
     """Rename a node id that repeats within one sequence to ``id#1``, ``id#2``, ... by occurrence order.
 
     A node id is renamed in every sequence when it repeats in any of them, so that the first
-    occurrence has the same id everywhere. O(total length).
+    occurrence has the same id everywhere.
+
+    Parameters
+    ----------
+    seqs : list of list of str
+        One sequence of node ids per demonstration, in start order.
+
+    Returns
+    -------
+    list of list of str
+        New lists (the input is not modified) in which every id occurs at most once per sequence.
+
+    Notes
+    -----
+    O(total length). The paper (section III.B) assumes every action occurs once per
+    demonstration; the k-th occurrence becoming its own node ``id#k`` is our extension.
+
+    Examples
+    --------
+    >>> disambiguate([["a", "b", "a"], ["b", "a"]])
+    [['a#1', 'b', 'a#2'], ['b', 'a#1']]
     """
     repeated = {v for s in seqs if len(set(s)) < len(s) for v, c in Counter(s).items() if c > 1}
     out: list[list[str]] = []
@@ -42,7 +76,32 @@ def disambiguate(seqs: list[list[str]]) -> list[list[str]]:
 
 def node_order(seqs: list[list[str]]) -> list[str]:
     """All node ids, ordered by mean relative position over the sequences that contain them, then id.
-    O(total length + n log n)."""
+
+    The relative position of a node in a sequence of length L is its index divided by ``L - 1``
+    (by 1 for a sequence of one node), so 0 is first and 1 last whatever the length.
+
+    Parameters
+    ----------
+    seqs : list of list of str
+        Sequences of node ids in which no id repeats within a sequence (see :func:`disambiguate`).
+
+    Returns
+    -------
+    list of str
+        Every id that occurs in ``seqs``, each once; ties in mean position are broken by id.
+
+    Notes
+    -----
+    O(total length + n log n) for n distinct ids. This fixes the row and column order of every
+    matrix of the task model; it has no meaning in the paper beyond a readable layout.
+
+    Examples
+    --------
+    >>> node_order([["b", "a", "c"], ["a", "b", "c"]])
+    ['a', 'b', 'c']
+    >>> node_order([["c", "a"], ["c", "b"]])
+    ['c', 'a', 'b']
+    """
     ids = sorted({v for s in seqs for v in s})
     pos = positions(seqs, ids)
     lengths = np.array([max(len(s) - 1, 1) for s in seqs], dtype=float)[:, None]
@@ -51,8 +110,42 @@ def node_order(seqs: list[list[str]]) -> list[str]:
 
 
 def positions(seqs: list[list[str]], nodes: list[str], times: list[list[float]] | None = None) -> np.ndarray:
-    """The m x n array of each node's position (index, or start time when ``times`` is given) in each
-    sequence, NaN where the node does not occur. O(total length)."""
+    """The m x n array of each node's position in each sequence, NaN where the node does not occur.
+
+    Parameters
+    ----------
+    seqs : list of list of str
+        m sequences of node ids; no id repeats within a sequence (a repeated id keeps its last
+        position).
+    nodes : list of str
+        The n column labels; every id of ``seqs`` must be among them.
+    times : list of list of float, optional
+        Each step's start time, one list per sequence, of the same lengths as ``seqs``. When given,
+        the position is the start time instead of the index, so two steps with equal starts are
+        unordered.
+
+    Returns
+    -------
+    numpy.ndarray
+        Float array of shape (m, n): ``pos[k, j]`` is the index (or start time) of ``nodes[j]`` in
+        ``seqs[k]``, NaN when absent.
+
+    Raises
+    ------
+    KeyError
+        If a sequence contains an id that is not in ``nodes``.
+
+    Notes
+    -----
+    O(total length) plus O(m n) to allocate the array.
+
+    Examples
+    --------
+    >>> positions([["a", "b", "c"], ["a", "c"]], ["a", "b", "c"]).tolist()
+    [[0.0, 1.0, 2.0], [0.0, nan, 1.0]]
+    >>> positions([["a", "b"], ["b"]], ["a", "b"], times=[[0.0, 1.5], [2.0]]).tolist()
+    [[0.0, 1.5], [nan, 2.0]]
+    """
     col = {v: j for j, v in enumerate(nodes)}
     pos = np.full((len(seqs), len(nodes)), np.nan)
     for k, s in enumerate(seqs):
@@ -64,8 +157,39 @@ def positions(seqs: list[list[str]], nodes: list[str], times: list[list[float]] 
 
 
 def before_counts(pos: np.ndarray, chunk: int = 16) -> tuple[np.ndarray, np.ndarray]:
-    """``before[i, j]``: in how many sequences node i starts strictly before node j; ``both[i, j]``: how
-    many sequences contain both. Vectorised over chunks of sequences: O(m n^2) time, O(chunk n^2) memory."""
+    """Count, for every ordered pair of nodes, the sequences in which the first starts strictly
+    before the second, and the sequences that contain both.
+
+    Parameters
+    ----------
+    pos : numpy.ndarray
+        The m x n position array of :func:`positions` (NaN = absent).
+    chunk : int, default 16
+        Sequences compared per vectorised step; bounds the temporary memory.
+
+    Returns
+    -------
+    before : numpy.ndarray
+        int64 (n, n): ``before[i, j]`` is the number of sequences with ``pos[k, i] < pos[k, j]``.
+    both : numpy.ndarray
+        int64 (n, n): ``both[i, j]`` is the number of sequences containing nodes i and j (the
+        diagonal counts the sequences containing i).
+
+    Notes
+    -----
+    O(m n^2) time and O(chunk n^2) memory: one broadcast comparison per chunk of sequences, and
+    ``both = P^T P`` for the 0/1 presence matrix P. The paper (section III.B) goes through all
+    sequences for every pair, O(m^2 n^2) by its own count.
+
+    Examples
+    --------
+    >>> pos = positions([["a", "b", "c"], ["a", "c", "b"]], ["a", "b", "c"])
+    >>> before, both = before_counts(pos)
+    >>> before.tolist()
+    [[0, 2, 2], [0, 0, 1], [0, 1, 0]]
+    >>> both.tolist()
+    [[2, 2, 2], [2, 2, 2], [2, 2, 2]]
+    """
     m, n = pos.shape
     present = ~np.isnan(pos)
     pf = present.astype(np.float64)
@@ -80,13 +204,80 @@ def before_counts(pos: np.ndarray, chunk: int = 16) -> tuple[np.ndarray, np.ndar
 
 
 def supported(before: np.ndarray, both: np.ndarray, min_support: float) -> np.ndarray:
-    """``R[i, j]``: i before j in at least ``min_support`` of the sequences that contain both. O(n^2)."""
+    """The "i precedes j" relation: i before j in at least ``min_support`` of the sequences that
+    contain both.
+
+    Parameters
+    ----------
+    before, both : numpy.ndarray
+        The counts of :func:`before_counts`.
+    min_support : float
+        Fraction in (0, 1]; 1 is the paper's "in all sequences".
+
+    Returns
+    -------
+    numpy.ndarray
+        bool (n, n): ``R[i, j]`` when ``both[i, j] > 0`` and ``before[i, j] >= min_support *
+        both[i, j]``. Pairs never seen together are unrelated.
+
+    Notes
+    -----
+    O(n^2). With ``min_support <= 0.5`` a pair can be related both ways; :func:`learn_sequences
+    <ingest.taskgraph.model.learn_sequences>` therefore requires it to be above 0.5.
+
+    Examples
+    --------
+    >>> pos = positions([["a", "b", "c"], ["a", "c", "b"], ["a", "b", "c"]], ["a", "b", "c"])
+    >>> before, both = before_counts(pos)
+    >>> supported(before, both, 1.0).astype(int).tolist()
+    [[0, 1, 1], [0, 0, 0], [0, 0, 0]]
+    >>> supported(before, both, 0.6).astype(int).tolist()
+    [[0, 1, 1], [0, 0, 1], [0, 0, 0]]
+    """
     return (both > 0) & (before >= min_support * both - _EPS)
 
 
 def primitive_relationship_matrix(before: np.ndarray, both: np.ndarray, min_support: float = 1.0) -> np.ndarray:
-    """The paper's PRM (section III.B): ``prm[i, j] = 1`` when a_j is a pre-order action of a_i (a_j before a_i
-    in all sequences containing both, or in ``min_support`` of them), -1 when post-order, 0 independent. O(n^2)."""
+    """The paper's primitive relationship matrix (PRM) of the demonstrated actions.
+
+    ``prm[i, j] = alpha_{a_i a_j}``: 1 when a_j is a *pre-order* action of a_i (a_j occurs before
+    a_i in all sequences that contain both, or in ``min_support`` of them), -1 when a_j is a
+    *post-order* action of a_i (a_i before a_j), 0 when they are independent.
+
+    Parameters
+    ----------
+    before, both : numpy.ndarray
+        The counts of :func:`before_counts`.
+    min_support : float, default 1.0
+        See :func:`supported`.
+
+    Returns
+    -------
+    numpy.ndarray
+        int8 (n, n) with entries in {-1, 0, 1}, zero diagonal, ``prm == -prm.T`` when
+        ``min_support > 0.5``.
+
+    See Also
+    --------
+    supported : the relation R with ``prm == R.T - R``.
+
+    Notes
+    -----
+    O(n^2). The paper's typeset matrix lists ``alpha_{a_j a_i}`` in row i, column j, i.e. ours
+    transposed; we follow the symbol, which is the definition. "In all sequences" is read as "in
+    all sequences containing both" so that an action missing from a demonstration does not break
+    the relations of the others.
+
+    References
+    ----------
+    Paper section III.B, definitions of pre-order, post-order and independent actions.
+
+    Examples
+    --------
+    >>> pos = positions([["a", "b", "c"], ["a", "c", "b"]], ["a", "b", "c"])
+    >>> primitive_relationship_matrix(*before_counts(pos)).tolist()
+    [[0, -1, -1], [1, 0, 0], [1, 0, 0]]
+    """
     r = supported(before, both, min_support)
     out = np.zeros(r.shape, dtype=np.int8)
     out[r.T] = 1
@@ -96,8 +287,39 @@ def primitive_relationship_matrix(before: np.ndarray, both: np.ndarray, min_supp
 
 
 def immediate_successors(prm: np.ndarray) -> np.ndarray:
-    """The paper's ISA relation: ``isa[i, j]`` when a_i is an immediate successor of a_j, i.e.
-    ``Phi_i = Phi_j + {a_j}`` with ``Phi_i = {k : prm[i, k] = 1}``. Rows are hashed: O(n^2)."""
+    """The paper's immediate-successor relation (ISA) of a PRM.
+
+    a_i is an immediate successor action of a_j when ``Phi_i = Phi_j + {a_j}``, where
+    ``Phi_i = {k : prm[i, k] = 1}`` is the pre-order set of a_i.
+
+    Parameters
+    ----------
+    prm : numpy.ndarray
+        An (n, n) PRM as returned by :func:`primitive_relationship_matrix`.
+
+    Returns
+    -------
+    numpy.ndarray
+        bool (n, n): ``isa[i, j]`` when a_i is an ISA of a_j (so a_j is an IPA of a_i).
+
+    Notes
+    -----
+    O(n^2): every pre-order set is hashed once (as packed bits), then each ``Phi_j + {a_j}`` is
+    looked up. Unlike the cover relation of the order (:func:`transitive_reduction`), ISA needs
+    equal pre-order sets: an action after two parallel branches is the ISA of neither.
+
+    References
+    ----------
+    Paper section III.B, the ISA and IPA definitions.
+
+    Examples
+    --------
+    Both b and c have the pre-order set {a}, so both are immediate successors of a:
+
+    >>> pos = positions([["a", "b", "c"], ["a", "c", "b"]], ["a", "b", "c"])
+    >>> immediate_successors(primitive_relationship_matrix(*before_counts(pos))).astype(int).tolist()
+    [[0, 0, 0], [1, 0, 0], [1, 0, 0]]
+    """
     n = prm.shape[0]
     phi = prm == 1
     index: dict[bytes, list[int]] = {}
@@ -119,8 +341,42 @@ def immediate_successors(prm: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------
 
 def transitive_closure(rel: np.ndarray) -> np.ndarray:
-    """Transitive closure of a relation (bool n x n) by repeated squaring, ``C <- C or C.C``:
-    O(n^3 log n) as float32 matmuls (milliseconds at n = 200). A cycle shows as a True diagonal."""
+    """Transitive closure of a relation given as a boolean matrix.
+
+    ``C[i, j]`` is True when there is a path of one or more steps from i to j in ``rel``.
+
+    Parameters
+    ----------
+    rel : numpy.ndarray
+        (n, n), any dtype read as bool: ``rel[i, j]`` is an edge i -> j.
+
+    Returns
+    -------
+    numpy.ndarray
+        bool (n, n), a new array. A cycle through i shows as ``C[i, i]``.
+
+    Notes
+    -----
+    Repeated squaring, ``C <- C or C.C``, until nothing changes: after k rounds every path of up
+    to 2^k steps is covered, so at most ceil(log2 n) + 1 rounds of float32 matrix products, O(n^3
+    log n) (milliseconds at n = 200). Closure is equivalent to Boolean matrix multiplication, which
+    removes the log factor [1]_, and has the same complexity as transitive reduction [2]_.
+
+    References
+    ----------
+    .. [1] M. J. Fischer, A. R. Meyer. Boolean matrix multiplication and transitive closure. 12th
+       Annual Symposium on Switching and Automata Theory, 129-131, 1971.
+    .. [2] A. V. Aho, M. R. Garey, J. D. Ullman. The transitive reduction of a directed graph. SIAM
+       Journal on Computing 1(2):131-137, 1972.
+
+    Examples
+    --------
+    >>> rel = np.array([[0, 1, 0], [0, 0, 1], [0, 0, 0]], dtype=bool)
+    >>> transitive_closure(rel).astype(int).tolist()
+    [[0, 1, 1], [0, 0, 1], [0, 0, 0]]
+    >>> transitive_closure(np.array([[0, 1], [1, 0]], dtype=bool)).astype(int).tolist()
+    [[1, 1], [1, 1]]
+    """
     c = rel.astype(bool).copy()
     while True:
         f = c.astype(np.float32)
@@ -131,15 +387,90 @@ def transitive_closure(rel: np.ndarray) -> np.ndarray:
 
 
 def transitive_reduction(order: np.ndarray) -> np.ndarray:
-    """Cover relation (Hasse diagram) of a strict order: ``order & not (order @ order)``. O(n^3) matmul."""
+    """Transitive reduction of a strict order: its cover relation (Hasse diagram).
+
+    ``H[i, j]`` when i < j and there is no k with i < k < j; for a strict order this is the
+    unique smallest relation with the same transitive closure.
+
+    Parameters
+    ----------
+    order : numpy.ndarray
+        bool (n, n), a strict order: transitive and irreflexive (e.g. the output of
+        :func:`acyclic_order`).
+
+    Returns
+    -------
+    numpy.ndarray
+        bool (n, n): ``order & not (order @ order)``.
+
+    Notes
+    -----
+    O(n^3), one float32 matrix product. The formula relies on ``order`` being transitive: on a
+    relation that is not, it removes only the edges bridged by a two-step path, so close such a
+    relation first with :func:`transitive_closure`. For a DAG the transitive reduction is unique
+    and computable as fast as the closure [1]_; this is the default task graph (``method="hasse"``),
+    where the paper uses its Algorithm 1 instead (:mod:`ingest.taskgraph.paper_algorithm`).
+
+    References
+    ----------
+    .. [1] A. V. Aho, M. R. Garey, J. D. Ullman. The transitive reduction of a directed graph. SIAM
+       Journal on Computing 1(2):131-137, 1972.
+
+    Examples
+    --------
+    >>> order = np.array([[0, 1, 1], [0, 0, 1], [0, 0, 0]], dtype=bool)
+    >>> transitive_reduction(order).astype(int).tolist()
+    [[0, 1, 0], [0, 0, 1], [0, 0, 0]]
+    """
     o = order.astype(np.float32)
     return order & ~((o @ o) > 0)
 
 
 def acyclic_order(rel: np.ndarray, strength: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int]]]:
-    """The transitive closure of ``rel``; when ``rel`` has cycles (possible with missing actions or a low
-    ``min_support``), pairs are added strongest first and a pair whose reverse is already implied is
-    dropped and returned as a conflict. O(n^3) acyclic, O(e n^2) otherwise."""
+    """The strict order generated by a precedence relation, breaking its cycles by strength.
+
+    When ``rel`` is acyclic this is its transitive closure. When it has cycles (possible with
+    missing actions or a low ``min_support``), its pairs are added strongest first, and a pair
+    whose reverse is already implied by the pairs kept so far is dropped and reported.
+
+    Parameters
+    ----------
+    rel : numpy.ndarray
+        bool (n, n): ``rel[i, j]`` when i precedes j (e.g. ``supported(...)``).
+    strength : numpy.ndarray
+        float (n, n): how strongly ``rel[i, j]`` is supported (the learned model uses the fraction
+        ``before / both``). Ties go to the smaller (i, j).
+
+    Returns
+    -------
+    order : numpy.ndarray
+        bool (n, n), transitive and irreflexive.
+    conflicts : list of tuple of int
+        The dropped pairs (i, j) of ``rel``, in the order they were considered; empty when ``rel``
+        is acyclic.
+
+    Notes
+    -----
+    O(n^3 log n) when acyclic (one :func:`transitive_closure`), O(e n^2) for e pairs otherwise:
+    the closure is kept up to date by an outer product per kept pair. The greedy is Tideman's
+    ranked-pairs rule [1]_ (lock in pairs by decreasing strength unless they close a cycle),
+    applied to precedences instead of votes.
+
+    References
+    ----------
+    .. [1] T. N. Tideman. Independence of clones as a criterion for voting rules. Social Choice and
+       Welfare 4(3):185-206, 1987.
+
+    Examples
+    --------
+    A 3-cycle a<b (0.9), b<c (0.8), c<a (0.6): the weakest pair is dropped.
+
+    >>> rel = np.array([[0, 1, 0], [0, 0, 1], [1, 0, 0]], dtype=bool)
+    >>> strength = np.array([[0, 0.9, 0], [0, 0, 0.8], [0.6, 0, 0]])
+    >>> order, conflicts = acyclic_order(rel, strength)
+    >>> order.astype(int).tolist(), conflicts
+    ([[0, 1, 1], [0, 0, 1], [0, 0, 0]], [(2, 0)])
+    """
     closure = transitive_closure(rel)
     if not closure.diagonal().any():
         return closure, []
