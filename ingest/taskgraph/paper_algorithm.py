@@ -14,11 +14,54 @@ import numpy as np
 
 from ingest.taskgraph.precedence import immediate_successors
 
+__all__ = ["paper_algorithm1", "paper_baseline"]
+
 
 def paper_algorithm1(prm: np.ndarray) -> np.ndarray:
-    """The paper's Algorithm 1 on its PRM: initial actions have an empty pre-order set; from the head set,
-    add an edge to every ISA; the ISAs become the next head set; stop when no ISA is found.
-    Returns the adjacency matrix. O(n^2) given the ISA relation."""
+    """The task graph of the paper's Algorithm 1, computed on a primitive relationship matrix.
+
+    The initial actions are those with an empty pre-order set (``Phi_i`` empty); from the head
+    set, add an edge a1 -> a2 to every immediate successor a2 of every a1; the successors found
+    become the next head set; stop when none is found.
+
+    Parameters
+    ----------
+    prm : numpy.ndarray
+        An (n, n) PRM, ``prm[i, j] = 1`` when a_j is a pre-order action of a_i (see
+        :func:`~ingest.taskgraph.precedence.primitive_relationship_matrix`).
+
+    Returns
+    -------
+    numpy.ndarray
+        bool (n, n) adjacency matrix: ``adj[i, j]`` is an edge a_i -> a_j.
+
+    See Also
+    --------
+    paper_baseline : the same algorithm on raw sequences, in plain Python.
+    ingest.taskgraph.precedence.transitive_reduction : the default task graph.
+
+    Notes
+    -----
+    O(n^2) for the ISA relation plus O(n + e) for the breadth-first loop. The paper replaces
+    the head set by the end set each round; we skip heads already expanded, which adds the same
+    edges (a node's ISAs do not depend on the round that reaches it). An action whose pre-order
+    set is the union of two parallel branches is the ISA of no action and gets no incoming edge
+    (see the module docstring).
+
+    References
+    ----------
+    Paper section III.B, Algorithm 1 (task graph generation) and the ISA definition.
+
+    Examples
+    --------
+    >>> from ingest.taskgraph.precedence import before_counts, positions, primitive_relationship_matrix
+    >>> nodes = ["g1", "s1", "g2", "s2", "top"]
+    >>> seqs = [["g1", "s1", "g2", "s2", "top"], ["g2", "s2", "g1", "s1", "top"]]
+    >>> prm = primitive_relationship_matrix(*before_counts(positions(seqs, nodes)))
+    >>> adj = paper_algorithm1(prm)
+    >>> [(nodes[i], nodes[j]) for i, j in zip(*adj.nonzero())]
+    [('g1', 's1'), ('g2', 's2')]
+    """
     isa = immediate_successors(prm)
     adj = np.zeros(prm.shape, dtype=bool)
     head = set(np.flatnonzero(~(prm == 1).any(axis=1)).tolist())
@@ -36,8 +79,45 @@ def paper_algorithm1(prm: np.ndarray) -> np.ndarray:
 
 
 def paper_baseline(seqs: list[list[str]]) -> nx.DiGraph:
-    """The paper's method as published, in plain Python, for ``bench/``: generationPRM by going through
-    all sequences for every pair of actions, then Algorithm 1. O(m n^2) Python steps with position maps."""
+    """The task graph of the paper's method as published, in plain Python (the ``bench/`` baseline).
+
+    generationPRM goes through all sequences for every ordered pair of actions: a_j is a
+    pre-order action of a_i when it occurs before a_i in every sequence that contains both (and
+    at least one does); then Algorithm 1 links every head to its immediate successors, breadth
+    first from the actions with an empty pre-order set.
+
+    Parameters
+    ----------
+    seqs : list of list of str
+        One sequence of action ids per demonstration; no id repeats within a sequence.
+
+    Returns
+    -------
+    networkx.DiGraph
+        Every action as a node, Algorithm 1's edges.
+
+    See Also
+    --------
+    paper_algorithm1 : the same graph from the vectorised PRM.
+
+    Notes
+    -----
+    O(m n^2) Python steps with one position map per sequence (the paper counts O(m^2 n^2)); the
+    check of a pair stops at its first counter-example. Kept deliberately unvectorised so that the
+    bench compares with the method as written.
+
+    References
+    ----------
+    Paper section III.B, generationPRM and Algorithm 1.
+
+    Examples
+    --------
+    >>> sorted(paper_baseline([["a", "b", "c"], ["a", "c", "b"]]).edges)
+    [('a', 'b'), ('a', 'c')]
+    >>> g = paper_baseline([["g1", "s1", "g2", "s2", "top"], ["g2", "s2", "g1", "s1", "top"]])
+    >>> sorted(g.edges), g.in_degree("top")
+    ([('g1', 's1'), ('g2', 's2')], 0)
+    """
     nodes = sorted({v for s in seqs for v in s})
     where = [{v: k for k, v in enumerate(s)} for s in seqs]
     phi: dict[str, frozenset[str]] = {}
