@@ -1,37 +1,53 @@
-"""Ingest or delete demonstrations end to end (paper sections III.B and III.C).
+"""Ingest or delete demonstrations end to end, as named steps (paper sections III.B and III.C).
 
-``prepare`` (CPU-heavy, runs in a worker process): validate, segment tracks (``ingest.parser.segmentation``),
-extract the per-occurrence wrist paths in object frames. ``Ingestor.ingest_batch`` (the single
-writer): put the raw paths in the array store, recompute the skill library and task model of each
-affected task from every demonstration of the task, and write the batch's demonstration graphs and
-the task graphs in ONE ``store.put_graphs`` call, so the store holds the old state or the new one,
-never half. ``ingest_prepared`` / ``ingest`` are batches of one; the worker coalesces the jobs that
-are ready into one batch, so n demonstrations cost O(n^2 / batch size) task recomputes, not O(n^2).
+One batch of uploads goes through these steps, each a function of its own:
+
+1. validate: ``ingest.formats.parse_bytes`` (upload bytes -> ``Tracks`` | ``Segments``);
+2. parse: :func:`prepare` segments tracks (``ingest.parser.segmentation``) and cuts each occurrence's
+   wrist path in its object's frame -> :class:`Prepared` (CPU-heavy: runs in a worker process);
+3. semantic facts: :func:`plan_batch` applies the items in order against the stored records
+   (unchanged, conflict or new content) and derives each new content's occurrences, pairs and
+   resampled paths (:func:`new_demo_version`, :func:`demo_facts`);
+4. learn task: :func:`learn_task` recomputes the skill library and task model of each affected task
+   from every demonstration of the task (:func:`rebuild_task`);
+5. write arrays: :func:`write_demo_arrays` (the raw paths) and :func:`write_primitive_arrays` (the
+   representative trajectories), before the RDF that references them;
+6. write graphs: the batch's demonstration graphs (:func:`new_demo_graph`) and task graphs
+   (:func:`task_graph_writes`) in ONE ``store.put_graphs``, so the store holds the old state or the
+   new one, never half; only once that has committed are the cache updated and the arrays no graph
+   references any more dropped (:func:`drop_replaced_demo_arrays`, :func:`drop_stale_primitive_arrays`).
+
+:class:`Ingestor` is the single writer and keeps only what needs state: the store, the array store,
+the in-process cache and the lock. ``Ingestor.ingest_prepared`` / ``ingest`` are batches of one;
+``delete`` and ``recompute_task`` run steps 4 to 6. The worker coalesces the jobs that are ready
+into one batch, so n demonstrations cost O(n^2 / batch size) task recomputes, not O(n^2).
 
 Idempotent: a demonstration whose content hash is already in the store is not written again, which
 is what makes re-running a job after a crash harmless. Everything needed to recompute a task lives
 in the store: each demonstration graph keeps its segments (``tkb:segmentsJson``) and the array store
-its occurrences' raw wrist paths (``demo/<id>/<content hash>/<occurrence>``); the in-process cache of each
-demonstration's facts (keyed by content hash) only saves reading and re-deriving them.
+its occurrences' raw wrist paths (``demo/<id>/<content hash>/<occurrence>``); the in-process cache of
+each demonstration's facts (keyed by content hash) only saves reading and re-deriving them.
 """
 
 from __future__ import annotations
 
 import threading
-from collections.abc import Collection
+from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass, field
+from typing import Any, TypedDict
 
 import numpy as np
+from rdflib import Graph
 
 from ingest.formats import DEFAULT_MAX_BYTES, Segments, Tracks, content_hash, parse_bytes
 from ingest.jobs import Conflict
 from ingest.rdf import (
     demo_array_key,
-    demo_arrays,
+    demo_array_prefix,
     demo_triples,
-    demo_version_arrays,
+    demo_version_array_prefix,
     primitive_array_key,
-    task_arrays,
+    task_array_prefix,
     task_iri,
     task_name,
     task_triples,
@@ -46,17 +62,54 @@ from ontology.store import Store
 from ontology.vocab import demo_graph, task_graph
 from queries import loader
 
+#: An occurrence's raw wrist path: (t (n,) seconds, xyz (n, 3) metres, NaN where lost).
+RawPath = tuple[np.ndarray, np.ndarray]
+
 
 @dataclass
 class IngestResult:
+    """What writing one demonstration did.
+
+    Attributes
+    ----------
+    demo_id : str
+        The demonstration's id.
+    task : str
+        Its task.
+    created : bool
+        False when the identical demonstration was already in the store (nothing written).
+    """
+
     demo_id: str
     task: str
-    created: bool  # False when the identical demonstration was already in the store
+    created: bool
+
+
+class DemoRecord(TypedDict):
+    """What the store says about one demonstration: content hash, task name, source format."""
+
+    hash: str
+    task: str
+    format: str
 
 
 @dataclass
 class Prepared:
-    """A validated demonstration ready to be written (picklable: crosses the process pool)."""
+    """A validated demonstration ready to be written (picklable: crosses the process pool).
+
+    Attributes
+    ----------
+    segments : Segments
+        The demonstration as segments (given, or segmented from its tracks).
+    source_format : str
+        ``"segments/1"`` or ``"tracks/1"``: what was uploaded.
+    content_hash : str
+        :func:`ingest.formats.content_hash` of the upload.
+    trajectories : dict of str to RawTrajectory
+        Occurrence id -> raw wrist path in the object's frame (empty for ``segments/1``).
+    rate : float or None
+        Frame rate of the tracks (None for ``segments/1``).
+    """
 
     segments: Segments
     source_format: str
@@ -66,15 +119,111 @@ class Prepared:
 
     @property
     def demo_id(self) -> str:
+        """The demonstration's id."""
         return self.segments.demo_id
 
     @property
     def task(self) -> str:
+        """The demonstration's task."""
         return self.segments.task
 
 
+@dataclass(frozen=True)
+class DemoVersion:
+    """One content of a demonstration, as a task recompute needs it (what the cache holds).
+
+    Attributes
+    ----------
+    hash : str
+        The content hash.
+    segments : Segments
+        The demonstration's segments.
+    facts : DemoFacts
+        Its occurrences, pairs and resampled paths (:func:`demo_facts`).
+    """
+
+    hash: str
+    segments: Segments
+    facts: DemoFacts
+
+
+@dataclass(frozen=True)
+class NewDemo:
+    """A demonstration a batch writes: the prepared upload and the version derived from it."""
+
+    prepared: Prepared
+    version: DemoVersion
+
+    @property
+    def demo_id(self) -> str:
+        """The demonstration's id."""
+        return self.prepared.demo_id
+
+
+@dataclass
+class BatchPlan:
+    """What a batch means once its items are applied in order (see :func:`plan_batch`).
+
+    Attributes
+    ----------
+    outcomes : list of IngestResult or Exception
+        One per item, in item order: its result, or the error (a :class:`ingest.jobs.Conflict`, or
+        what deriving its facts raised) that keeps it from being written.
+    written : dict of str to NewDemo
+        Demo id -> the last new content the batch gives it, in first-written order.
+    tasks : set of str
+        The tasks to recompute: those of the written items, and the old task of a demonstration a
+        replace moved to another task.
+    """
+
+    outcomes: list[IngestResult | Exception] = field(default_factory=list)
+    written: dict[str, NewDemo] = field(default_factory=dict)
+    tasks: set[str] = field(default_factory=set)
+
+    def versions_of(self, task: str) -> list[DemoVersion]:
+        """The new versions the batch writes into ``task``, in ``written`` order."""
+        return [w.version for w in self.written.values() if w.prepared.task == task]
+
+
+@dataclass
+class TaskUpdate:
+    """A task's recomputed state (see :func:`rebuild_task`).
+
+    Attributes
+    ----------
+    task : str
+        The task name.
+    graph : Graph or None
+        Its new task graph; None when no demonstration is left (the graph is dropped).
+    array_keys : set of str
+        The primitive array keys the new graph references (every other key of the task is stale).
+    """
+
+    task: str
+    graph: Graph | None
+    array_keys: set[str]
+
+
+# -- steps 1 and 2: validate and parse (in a worker process) ---------------------------------
+
 def prepare(doc: Tracks | Segments) -> Prepared:
-    """Segments (segmented from tracks if need be) and raw occurrence trajectories. O(frames)."""
+    """Turn a validated demonstration into what the writer needs.
+
+    Parameters
+    ----------
+    doc : Tracks or Segments
+        A validated upload.
+
+    Returns
+    -------
+    Prepared
+        Its segments (segmented from tracks if need be) and, for tracks, each occurrence's raw
+        wrist path in its object's frame.
+
+    Notes
+    -----
+    O(frames) for tracks; O(1) beyond hashing for segments.
+    """
     digest = content_hash(doc)
     if isinstance(doc, Segments):
         return Prepared(doc, "segments/1", digest)
@@ -85,12 +234,54 @@ def prepare(doc: Tracks | Segments) -> Prepared:
 
 
 def prepare_bytes(payload: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BYTES) -> Prepared:
-    """``prepare`` of raw upload bytes (the process-pool entry point)."""
+    """Validate and :func:`prepare` raw upload bytes (the process-pool entry point).
+
+    Parameters
+    ----------
+    payload : bytes
+        The upload: JSON, or ``.npz`` tracks.
+    filename : str, optional
+        The upload's file name (``.npz`` selects the npz reader).
+    max_bytes : int, optional
+        Largest upload accepted.
+
+    Returns
+    -------
+    Prepared
+        See :func:`prepare`.
+
+    Raises
+    ------
+    ingest.formats.FormatError
+        The upload is not a valid demonstration.
+    """
     return prepare(parse_bytes(payload, filename=filename, max_bytes=max_bytes))
 
 
-def demo_facts(segments: Segments, raw: dict[str, tuple[np.ndarray, np.ndarray]], tol: float = DEFAULT_TOL) -> DemoFacts:
-    """One demonstration's occurrences, pairs and resampled paths (``raw``: occurrence id -> (t, xyz))."""
+# -- step 3: semantic facts --------------------------------------------------------------------
+
+def demo_facts(segments: Segments, raw: Mapping[str, RawPath], tol: float = DEFAULT_TOL) -> DemoFacts:
+    """One demonstration's occurrences, cooperative pairs and resampled paths.
+
+    Parameters
+    ----------
+    segments : Segments
+        The demonstration.
+    raw : mapping of str to (ndarray, ndarray)
+        Occurrence id -> raw wrist path ``(t, xyz)``; occurrences with fewer than two tracked
+        frames get no resampled path.
+    tol : float, optional
+        Time tolerance (s) of the pairing rule (``ingest.semantic.pairs.find_pairs``).
+
+    Returns
+    -------
+    DemoFacts
+        What the demonstration contributes to its task's skill library.
+
+    Notes
+    -----
+    O(segments log segments + total path length).
+    """
     occs = extract_occurrences(segments)
     paths = {}
     for oid, (t, xyz) in raw.items():
@@ -101,50 +292,389 @@ def demo_facts(segments: Segments, raw: dict[str, tuple[np.ndarray, np.ndarray]]
                      segments.object_catalogue(), paths)
 
 
-_FEW = 16  # cache misses read one by one up to this many, else with one task query
+def new_demo_version(p: Prepared, tol: float = DEFAULT_TOL) -> DemoVersion:
+    """The :class:`DemoVersion` of a prepared upload (its facts from its own trajectories).
+
+    Parameters
+    ----------
+    p : Prepared
+        The upload.
+    tol : float, optional
+        Pairing tolerance, see :func:`demo_facts`.
+
+    Returns
+    -------
+    DemoVersion
+        Its hash, segments and facts.
+    """
+    raw = {oid: (tr.t, tr.xyz) for oid, tr in p.trajectories.items()}
+    return DemoVersion(p.content_hash, p.segments, demo_facts(p.segments, raw, tol))
 
 
-@dataclass
-class _Cached:
-    hash: str
-    segments: Segments
-    facts: DemoFacts
+def read_demo_paths(arrays: ArrayStore, demo_id: str, digest: str) -> dict[str, RawPath]:
+    """The raw wrist paths :func:`write_demo_arrays` stored for one content of a demonstration.
+
+    Parameters
+    ----------
+    arrays : ArrayStore
+        The array store.
+    demo_id, digest : str
+        The demonstration and its content hash.
+
+    Returns
+    -------
+    dict of str to (ndarray, ndarray)
+        Occurrence id -> ``(t, xyz)``; empty for a ``segments/1`` demonstration.
+    """
+    raw = {}
+    for key in arrays.keys(demo_version_array_prefix(demo_id, digest)):
+        arr, meta = arrays.get(key)
+        raw[str(meta.get("occurrence", key.rsplit("/", 1)[1]))] = (arr[:, 0], arr[:, 1:4])
+    return raw
+
+
+def stored_demo_version(arrays: ArrayStore, demo_id: str, digest: str, segments_json: str,
+                        tol: float = DEFAULT_TOL) -> DemoVersion:
+    """Rebuild a stored demonstration's :class:`DemoVersion` from its segments JSON and its arrays.
+
+    Parameters
+    ----------
+    arrays : ArrayStore
+        The array store holding the demonstration's raw paths.
+    demo_id, digest : str
+        The demonstration and its content hash (as the store records them).
+    segments_json : str
+        Its ``tkb:segmentsJson``.
+    tol : float, optional
+        Pairing tolerance, see :func:`demo_facts`.
+
+    Returns
+    -------
+    DemoVersion
+        The same version :func:`new_demo_version` gave when it was written.
+    """
+    segs = Segments.model_validate_json(segments_json)
+    return DemoVersion(digest, segs, demo_facts(segs, read_demo_paths(arrays, demo_id, digest), tol))
+
+
+def plan_batch(items: Iterable[tuple[Prepared, bool]], stored: Mapping[str, DemoRecord | None],
+               tol: float = DEFAULT_TOL) -> BatchPlan:
+    """Apply a batch's items in order to the stored records, deriving the facts of the new content.
+
+    Each item means what it would mean alone after the items before it: content identical to what
+    its demo id holds -> ``created`` False; other content under a taken id -> a
+    :class:`ingest.jobs.Conflict` unless its replace flag is set; an item whose facts cannot be
+    derived gets the exception in its slot (the other items go on). Writes nothing.
+
+    Parameters
+    ----------
+    items : iterable of (Prepared, bool)
+        The uploads, each with its replace flag.
+    stored : mapping of str to DemoRecord or None
+        Demo id -> the store's record (None: unknown), for every demo id of the items. Not modified.
+    tol : float, optional
+        Pairing tolerance, see :func:`demo_facts`.
+
+    Returns
+    -------
+    BatchPlan
+        The outcome of each item, the new content to write and the tasks to recompute.
+
+    Notes
+    -----
+    O(b) for b items, plus :func:`demo_facts` of each new content.
+    """
+    plan = BatchPlan()
+    current = dict(stored)  # demo id -> its record once the items so far apply
+    for p, replace in items:
+        did = p.demo_id
+        cur = current.get(did)
+        if cur is not None and cur["hash"] == p.content_hash:
+            plan.outcomes.append(IngestResult(did, p.task, created=False))
+            continue
+        if cur is not None and not replace:
+            plan.outcomes.append(Conflict(did, cur["hash"], p.content_hash))
+            continue
+        try:
+            version = new_demo_version(p, tol)
+        except Exception as exc:  # noqa: BLE001 - this item fails, the batch goes on
+            plan.outcomes.append(exc)
+            continue
+        if cur is not None:
+            plan.tasks.add(cur["task"])  # a replace may move the demonstration to another task
+        current[did] = {"hash": p.content_hash, "task": p.task, "format": p.source_format}
+        plan.written[did] = NewDemo(p, version)
+        plan.tasks.add(p.task)
+        plan.outcomes.append(IngestResult(did, p.task, created=True))
+    return plan
+
+
+# -- step 4: learn task ------------------------------------------------------------------------
+
+def learn_task(task: str, demos: Collection[DemoVersion], *, tol: float = DEFAULT_TOL,
+               min_support: float = 1.0) -> tuple[SkillLibrary, dict[str, Any]]:
+    """Learn a task's skill library and task model from all of its demonstrations.
+
+    Parameters
+    ----------
+    task : str
+        The task name.
+    demos : collection of DemoVersion
+        Every demonstration of the task (non-empty; any order: they are taken in id order).
+    tol : float, optional
+        The pairing tolerance the facts were derived with; the task model reuses them only when it
+        is the default one (``learn`` pairs with the default).
+    min_support : float, optional
+        Fraction of the demonstrations a precedence must hold in (``ingest.taskgraph.model.learn``).
+
+    Returns
+    -------
+    tuple of (SkillLibrary, dict)
+        The skill library, and the task model as JSON (``TaskModel.to_json()``).
+
+    Raises
+    ------
+    ValueError
+        ``demos`` is empty.
+
+    Notes
+    -----
+    O(n log n) in the task's occurrences, plus the task-graph learning.
+    """
+    ordered = sorted(demos, key=lambda v: v.segments.demo_id)
+    library = skill_library(task, [v.facts for v in ordered])
+    facts = [(v.facts.occurrences, v.facts.pairs) for v in ordered] if tol == DEFAULT_TOL else None
+    model = learn([v.segments for v in ordered], min_support=min_support, facts=facts).to_json()
+    return library, model
+
+
+def rebuild_task(arrays: ArrayStore, task: str, demos: Collection[DemoVersion], *, tol: float = DEFAULT_TOL,
+                 min_support: float = 1.0) -> TaskUpdate:
+    """Learn a task (:func:`learn_task`), write its primitive arrays and build its new graph.
+
+    Parameters
+    ----------
+    arrays : ArrayStore
+        Where the primitives' representative trajectories go.
+    task : str
+        The task name.
+    demos : collection of DemoVersion
+        Every demonstration the task has once the write commits; empty: the task goes away.
+    tol, min_support : float, optional
+        See :func:`learn_task`.
+
+    Returns
+    -------
+    TaskUpdate
+        The task graph to write (None: drop it) and the primitive array keys it references.
+    """
+    if not demos:
+        return TaskUpdate(task, None, set())
+    library, model = learn_task(task, demos, tol=tol, min_support=min_support)
+    keys = write_primitive_arrays(arrays, library)
+    return TaskUpdate(task, task_triples(library, model), keys)
+
+
+# -- step 5: write arrays ----------------------------------------------------------------------
+
+def write_demo_arrays(arrays: ArrayStore, p: Prepared) -> list[str]:
+    """Put a prepared demonstration's raw wrist paths in the array store, under its content hash.
+
+    A replace writes beside the old content's arrays (see :func:`drop_replaced_demo_arrays`).
+
+    Parameters
+    ----------
+    arrays : ArrayStore
+        The array store.
+    p : Prepared
+        The demonstration.
+
+    Returns
+    -------
+    list of str
+        The keys written (one per occurrence with a trajectory; none for ``segments/1``).
+    """
+    keys = []
+    for oid, tr in p.trajectories.items():
+        key = demo_array_key(p.demo_id, p.content_hash, oid)
+        arrays.put(key, tr.as_array(),
+                   {"demo_id": p.demo_id, "occurrence": oid, "hand": tr.hand, "frame": tr.object,
+                    "keypoint": "wrist", "layout": "frames x (t, x, y, z)", "rate": p.rate})
+        keys.append(key)
+    return keys
+
+
+def write_primitive_arrays(arrays: ArrayStore, library: SkillLibrary) -> set[str]:
+    """Put each primitive's representative trajectory (mean and std path) in the array store.
+
+    Parameters
+    ----------
+    arrays : ArrayStore
+        The array store.
+    library : SkillLibrary
+        The task's skill library.
+
+    Returns
+    -------
+    set of str
+        The keys written (primitives without a representative trajectory have none).
+    """
+    keys = set()
+    for p in library.primitives.values():
+        if p.mean_path is not None and p.std_path is not None:
+            key = primitive_array_key(library.task, p.name)
+            arrays.put(key, np.stack([p.mean_path, p.std_path]),
+                       {"primitive": p.name, "task": library.task, "samples": N_SAMPLES, "occurrences": p.paths,
+                        "layout": "[mean, std] x samples x (x, y, z)", "frame": p.object})
+            keys.add(key)
+    return keys
+
+
+def drop_replaced_demo_arrays(arrays: ArrayStore, demo_id: str, digest: str) -> None:
+    """Delete a demonstration's arrays of every content but ``digest`` (after the store commit).
+
+    Parameters
+    ----------
+    arrays : ArrayStore
+        The array store.
+    demo_id : str
+        The demonstration.
+    digest : str
+        The content hash the store now holds for it.
+    """
+    current = demo_version_array_prefix(demo_id, digest)
+    for key in arrays.keys(demo_array_prefix(demo_id)):
+        if not key.startswith(current + "/"):
+            arrays.delete(key)
+
+
+def drop_stale_primitive_arrays(arrays: ArrayStore, task: str, keep: Collection[str]) -> None:
+    """Delete a task's primitive arrays that its graph no longer references (after the store commit).
+
+    Parameters
+    ----------
+    arrays : ArrayStore
+        The array store.
+    task : str
+        The task.
+    keep : collection of str
+        The keys the task graph references (:attr:`TaskUpdate.array_keys`).
+    """
+    for key in arrays.keys(task_array_prefix(task)):
+        if key not in keep:
+            arrays.delete_prefix(key)  # component-wise: this key only
+
+
+# -- step 6: write graphs ----------------------------------------------------------------------
+
+def new_demo_graph(new: NewDemo) -> Graph:
+    """The named graph of a demonstration a batch writes (``ingest.rdf.demo_triples``)."""
+    p, facts = new.prepared, new.version.facts
+    return demo_triples(p.segments, p.source_format, p.content_hash, facts.occurrences, facts.pairs,
+                        p.trajectories, p.rate)
+
+
+def task_graph_writes(updates: Iterable[TaskUpdate]) -> tuple[dict[str, Graph], list[str]]:
+    """The task graphs to put and those to delete, for ``Store.put_graphs``.
+
+    Parameters
+    ----------
+    updates : iterable of TaskUpdate
+        The recomputed tasks.
+
+    Returns
+    -------
+    tuple of (dict of str to Graph, list of str)
+        Task graph IRI -> new graph, in ``updates`` order; the IRIs of the tasks left without
+        demonstrations.
+    """
+    graphs: dict[str, Graph] = {}
+    delete: list[str] = []
+    for u in updates:
+        if u.graph is None:
+            delete.append(task_graph(u.task))  # a replace or delete took the task's last demonstration
+        else:
+            graphs[task_graph(u.task)] = u.graph
+    return graphs, delete
+
+
+_FEW_MISSES = 16  # cache misses read one by one up to this many, else with one task query
+
+
+def _record(row: Mapping[str, Any]) -> DemoRecord:
+    return {"hash": str(row["hash"]), "task": task_name(str(row["t"])), "format": str(row["format"])}
 
 
 class Ingestor:
-    """The single writer of demonstrations into the store and array store."""
+    """The single writer of demonstrations into the store and the array store.
+
+    Parameters
+    ----------
+    store : Store
+        The RDF store (named graphs).
+    arrays : ArrayStore
+        The array store beside it.
+    tol : float, optional
+        Pairing tolerance (s), see :func:`demo_facts`.
+    min_support : float, optional
+        Precedence support of the task model, see :func:`learn_task`.
+
+    Notes
+    -----
+    Thread-safe: every write holds one lock. Keeps an in-process cache of each demonstration's
+    :class:`DemoVersion`, filled only with what the store holds (a failed write leaves it unchanged).
+    """
 
     def __init__(self, store: Store, arrays: ArrayStore, *, tol: float = DEFAULT_TOL, min_support: float = 1.0):
         self.store = store
         self.arrays = arrays
         self.tol = tol
         self.min_support = min_support
-        self._cache: dict[str, _Cached] = {}
+        self._cache: dict[str, DemoVersion] = {}  # demo id -> the version last read or written
         self._lock = threading.RLock()
 
     # -- reads of the store ----------------------------------------------------------------
 
-    def record(self, demo_id: str) -> dict[str, str] | None:
-        """``{"hash", "task", "format"}`` of a stored demonstration, or None."""
-        rows = loader.run(self.store, "demo_record", demo_id=demo_id).rows
-        if not rows:
-            return None
-        r = rows[0]
-        return {"hash": str(r["hash"]), "task": task_name(str(r["t"])), "format": str(r["format"])}
+    def record(self, demo_id: str) -> DemoRecord | None:
+        """The store's record of a demonstration.
 
-    def _records(self, demo_ids: Collection[str]) -> dict[str, dict[str, str] | None]:
-        """:meth:`record` of several demonstrations: one query for all of them past a few."""
-        if len(demo_ids) <= _FEW:
+        Parameters
+        ----------
+        demo_id : str
+            The demonstration.
+
+        Returns
+        -------
+        DemoRecord or None
+            ``{"hash", "task", "format"}``, or None when it is not in the store.
+        """
+        rows = loader.run(self.store, "demo_record", demo_id=demo_id).rows
+        return _record(rows[0]) if rows else None
+
+    def records(self, demo_ids: Collection[str]) -> dict[str, DemoRecord | None]:
+        """:meth:`record` of several demonstrations: one query for all of them past a few.
+
+        Parameters
+        ----------
+        demo_ids : collection of str
+            The demonstrations.
+
+        Returns
+        -------
+        dict of str to DemoRecord or None
+            Every id of ``demo_ids`` -> its record (None: not stored).
+        """
+        if len(demo_ids) <= _FEW_MISSES:
             return {did: self.record(did) for did in demo_ids}
-        out: dict[str, dict[str, str] | None] = dict.fromkeys(demo_ids)
+        out: dict[str, DemoRecord | None] = dict.fromkeys(demo_ids)
         for r in loader.run(self.store, "demo_records").rows:
             did = str(r["demo_id"])
             if did in out:
-                out[did] = {"hash": str(r["hash"]), "task": task_name(str(r["t"])), "format": str(r["format"])}
+                out[did] = _record(r)
         return out
 
-    def _task_facts(self, task: str, exclude: Collection[str] = ()) -> list[_Cached]:
-        """The cached facts of every stored demonstration of ``task`` but ``exclude``, in id order.
+    def _stored_versions(self, task: str, exclude: Collection[str] = ()) -> list[DemoVersion]:
+        """The :class:`DemoVersion` of every stored demonstration of ``task`` but ``exclude``, in id order.
 
         One cheap query for (demo id, hash); segments JSON and arrays are read only for demonstrations
         missing from the in-process cache (or cached under another hash). O(n) rows plus O(m) reads
@@ -153,8 +683,8 @@ class Ingestor:
         rows = [(did, digest) for did, digest in rows if did not in exclude]
         missing = [did for did, digest in rows if (c := self._cache.get(did)) is None or c.hash != digest]
         if missing:
-            segments: dict[str, tuple[str, str]] = {}
-            if len(missing) > _FEW:
+            segments: dict[str, tuple[str, str]] = {}  # demo id -> (hash, segments JSON)
+            if len(missing) > _FEW_MISSES:
                 for r in loader.run(self.store, "task_segments", t=task_iri(task)).rows:
                     segments[str(r["demo_id"])] = (str(r["hash"]), str(r["segments"]))
             else:
@@ -165,51 +695,83 @@ class Ingestor:
                 if did not in segments:
                     continue  # deleted between the two reads (only the writer deletes: not in practice)
                 digest, text = segments[did]
-                segs = Segments.model_validate_json(text)
-                raw = {}
-                for key in self.arrays.keys(demo_version_arrays(did, digest)):
-                    arr, meta = self.arrays.get(key)
-                    raw[str(meta.get("occurrence", key.rsplit("/", 1)[1]))] = (arr[:, 0], arr[:, 1:4])
-                self._cache[did] = _Cached(digest, segs, demo_facts(segs, raw, self.tol))
+                self._cache[did] = stored_demo_version(self.arrays, did, digest, text, self.tol)
         return [c for did, digest in rows if (c := self._cache.get(did)) is not None and c.hash == digest]
 
-    # -- building ---------------------------------------------------------------------------
+    # -- the steps that need the store -------------------------------------------------------
 
-    def _library(self, task: str, demos: list[_Cached]) -> tuple[SkillLibrary, dict]:
-        demos = sorted(demos, key=lambda c: c.segments.demo_id)
-        lib = skill_library(task, [c.facts for c in demos])
-        # learn pairs occurrences with the default tolerance: reuse ours only when it is the same
-        facts = [(c.facts.occurrences, c.facts.pairs) for c in demos] if self.tol == DEFAULT_TOL else None
-        model = learn([c.segments for c in demos], min_support=self.min_support, facts=facts).to_json()
-        return lib, model
+    def _rebuild_task(self, task: str, exclude: Collection[str] = (),
+                      added: Collection[DemoVersion] = ()) -> TaskUpdate:
+        """Steps 4 and 5 for one task: its stored demonstrations but ``exclude``, plus ``added``."""
+        demos = self._stored_versions(task, exclude=exclude) + list(added)
+        return rebuild_task(self.arrays, task, demos, tol=self.tol, min_support=self.min_support)
 
-    def _task_arrays(self, lib: SkillLibrary) -> set[str]:
-        keys = set()
-        for p in lib.primitives.values():
-            if p.mean_path is not None and p.std_path is not None:
-                key = primitive_array_key(lib.task, p.name)
-                self.arrays.put(key, np.stack([p.mean_path, p.std_path]),
-                                {"primitive": p.name, "task": lib.task, "samples": N_SAMPLES, "occurrences": p.paths,
-                                 "layout": "[mean, std] x samples x (x, y, z)", "frame": p.object})
-                keys.add(key)
-        return keys
+    def _commit(self, updates: list[TaskUpdate], written: Collection[NewDemo] = (),
+                deleted: Collection[str] = ()) -> None:
+        """Step 6: ONE ``store.put_graphs``, then (only once it has committed) the cache and the arrays.
 
-    def _drop_stale(self, task: str, keep: set[str]) -> None:
-        for key in self.arrays.keys(task_arrays(task)):
-            if key not in keep:
-                self.arrays.delete_prefix(key)  # component-wise: this key only
+        Puts the graphs of ``written`` and the task graphs of ``updates``, deletes the graphs of the
+        ``deleted`` demo ids and of the tasks left empty. A store failure raises before anything else
+        changes: the cache and every array the old graphs reference are as they were.
+        """
+        graphs = {demo_graph(w.demo_id): new_demo_graph(w) for w in written}
+        task_graphs, empty_tasks = task_graph_writes(updates)
+        graphs.update(task_graphs)
+        self.store.put_graphs(graphs, delete=[*(demo_graph(did) for did in deleted), *empty_tasks])
+        for w in written:
+            self._cache[w.demo_id] = w.version
+            drop_replaced_demo_arrays(self.arrays, w.demo_id, w.version.hash)
+        for did in deleted:
+            self._cache.pop(did, None)
+            self.arrays.delete_prefix(demo_array_prefix(did))
+        for u in updates:
+            drop_stale_primitive_arrays(self.arrays, u.task, u.array_keys)
 
     # -- writes -----------------------------------------------------------------------------
 
     def ingest(self, doc: Tracks | Segments, replace: bool = False) -> IngestResult:
-        """Validate-and-write one demonstration (see :meth:`ingest_batch`)."""
+        """Prepare and write one demonstration (see :meth:`ingest_prepared`).
+
+        Parameters
+        ----------
+        doc : Tracks or Segments
+            A validated demonstration.
+        replace : bool, optional
+            Overwrite other content stored under its id.
+
+        Returns
+        -------
+        IngestResult
+            What was written.
+
+        Raises
+        ------
+        ingest.jobs.Conflict
+            Other content is stored under its id and ``replace`` is false.
+        """
         return self.ingest_prepared(prepare(doc), replace=replace)
 
     def ingest_prepared(self, p: Prepared, replace: bool = False) -> IngestResult:
         """Write one prepared demonstration and recompute its task: a batch of one.
 
-        Same content already stored -> nothing written, ``created`` False. Same id with different
-        content -> :class:`ingest.jobs.Conflict` unless ``replace``.
+        Parameters
+        ----------
+        p : Prepared
+            The demonstration.
+        replace : bool, optional
+            Overwrite other content stored under its id.
+
+        Returns
+        -------
+        IngestResult
+            ``created`` False when the same content was already stored (nothing written).
+
+        Raises
+        ------
+        ingest.jobs.Conflict
+            Other content is stored under its id and ``replace`` is false.
+        Exception
+            What deriving its facts or the store write raised.
         """
         (out,) = self.ingest_batch([(p, replace)])
         if isinstance(out, Exception):
@@ -219,107 +781,79 @@ class Ingestor:
     def ingest_batch(self, items: list[tuple[Prepared, bool]]) -> list[IngestResult | Exception]:
         """Write several prepared demonstrations (each with its ``replace`` flag) in ONE store transaction.
 
-        Each item means what it would mean alone, applied in order: content identical to what the
-        demo id holds (in the store, or after an earlier item of the batch) -> ``created`` False;
-        other content under a taken id -> a :class:`ingest.jobs.Conflict` in that item's slot unless
-        replace (the other items are written). Then the arrays of the demonstrations written, and ONE
-        ``store.put_graphs`` with every demo graph and one recomputed task graph per affected task
-        (the tasks of the items, and the old task of a demonstration a replace moved), so the store
-        holds all of the batch or none of it. A store failure raises (nothing of the batch in the
-        store, the cache unchanged). O(b + sum over affected tasks of their demonstrations) for b
-        items, instead of O(b * n) one by one.
+        Each item means what it would mean alone, applied in order (:func:`plan_batch`). Then the
+        arrays of the demonstrations written, one recomputed task per affected task (the tasks of
+        the items, and the old task of a demonstration a replace moved), and ONE ``store.put_graphs``
+        with every demo graph and task graph, so the store holds all of the batch or none of it.
+
+        Parameters
+        ----------
+        items : list of (Prepared, bool)
+            The demonstrations, each with its replace flag.
+
+        Returns
+        -------
+        list of IngestResult or Exception
+            One per item, in order: its result, or the error that kept it from being written (a
+            :class:`ingest.jobs.Conflict`, a failure to derive its facts); the other items are written.
+
+        Raises
+        ------
+        ontology.store.StoreError
+            The store write failed: nothing of the batch is in the store, the cache is unchanged.
+
+        Notes
+        -----
+        O(b + sum over affected tasks of their demonstrations) for b items, instead of O(b * n)
+        one by one.
         """
         with self._lock:
-            out: list[IngestResult | Exception] = []
-            # demo id -> its record once the items so far apply (first: the store's)
-            now = self._records({p.demo_id for p, _ in items})
-            written: dict[str, tuple[Prepared, _Cached]] = {}  # demo id -> its last new content
-            touched: set[str] = set()
-            for p, replace in items:
-                did = p.demo_id
-                cur = now[did]
-                if cur is not None and cur["hash"] == p.content_hash:
-                    out.append(IngestResult(did, p.task, created=False))
-                    continue
-                if cur is not None and not replace:
-                    out.append(Conflict(did, cur["hash"], p.content_hash))
-                    continue
-                try:
-                    raw = {oid: (tr.t, tr.xyz) for oid, tr in p.trajectories.items()}
-                    mine = _Cached(p.content_hash, p.segments, demo_facts(p.segments, raw, self.tol))
-                except Exception as exc:  # noqa: BLE001 - this item fails, the batch goes on
-                    out.append(exc)
-                    continue
-                if cur is not None:
-                    touched.add(cur["task"])  # a replace may move the demonstration to another task
-                now[did] = {"hash": p.content_hash, "task": p.task, "format": p.source_format}
-                written[did] = (p, mine)
-                touched.add(p.task)
-                out.append(IngestResult(did, p.task, created=True))
-            if not written:
-                return out
-            for did, (p, _) in written.items():  # arrays before the RDF that references them
-                for oid, tr in p.trajectories.items():
-                    self.arrays.put(demo_array_key(did, p.content_hash, oid), tr.as_array(),
-                                    {"demo_id": did, "occurrence": oid, "hand": tr.hand, "frame": tr.object,
-                                     "keypoint": "wrist", "layout": "frames x (t, x, y, z)", "rate": p.rate})
-            graphs = {
-                demo_graph(did): demo_triples(p.segments, p.source_format, p.content_hash, mine.facts.occurrences,
-                                              mine.facts.pairs, p.trajectories, p.rate)
-                for did, (p, mine) in written.items()
-            }
-            delete: list[str] = []
-            keep: dict[str, set[str]] = {}
-            for task in sorted(touched):
-                demos = self._task_facts(task, exclude=written.keys())
-                demos += [mine for p, mine in written.values() if p.task == task]
-                keep[task] = set()
-                if demos:
-                    lib, model = self._library(task, demos)
-                    keep[task] = self._task_arrays(lib)
-                    graphs[task_graph(task)] = task_triples(lib, model)
-                else:  # a replace moved the task's last demonstration away
-                    delete.append(task_graph(task))
-            self.store.put_graphs(graphs, delete=delete)
-            for did, (p, mine) in written.items():
-                self._cache[did] = mine
-                current = demo_version_arrays(did, p.content_hash)
-                for key in self.arrays.keys(demo_arrays(did)):  # the replaced content's arrays
-                    if not key.startswith(current + "/"):
-                        self.arrays.delete(key)
-            for task, k in keep.items():
-                self._drop_stale(task, k)
-            return out
+            plan = plan_batch(items, self.records({p.demo_id for p, _ in items}), self.tol)
+            if plan.written:
+                for w in plan.written.values():  # arrays before the RDF that references them
+                    write_demo_arrays(self.arrays, w.prepared)
+                updates = [self._rebuild_task(task, exclude=plan.written.keys(), added=plan.versions_of(task))
+                           for task in sorted(plan.tasks)]
+                self._commit(updates, written=plan.written.values())
+            return plan.outcomes
 
     def delete(self, demo_id: str) -> bool:
-        """Remove a demonstration's graph and arrays and recompute its task; False if unknown."""
+        """Remove a demonstration's graph and arrays and recompute its task.
+
+        Parameters
+        ----------
+        demo_id : str
+            The demonstration.
+
+        Returns
+        -------
+        bool
+            False when it is not in the store (nothing changed).
+
+        Raises
+        ------
+        ontology.store.StoreError
+            The store write failed (nothing changed).
+        """
         with self._lock:
             old = self.record(demo_id)
             if old is None:
                 return False
-            task = old["task"]
-            rest = self._task_facts(task, exclude={demo_id})
-            keep: set[str] = set()
-            if rest:
-                lib, model = self._library(task, rest)
-                keep = self._task_arrays(lib)
-                self.store.put_graphs({task_graph(task): task_triples(lib, model)}, delete=[demo_graph(demo_id)])
-            else:
-                self.store.put_graphs({}, delete=[demo_graph(demo_id), task_graph(task)])
-            self._cache.pop(demo_id, None)
-            self.arrays.delete_prefix(demo_arrays(demo_id))
-            self._drop_stale(task, keep)
+            self._commit([self._rebuild_task(old["task"], exclude={demo_id})], deleted=[demo_id])
             return True
 
     def recompute_task(self, task: str) -> None:
-        """Rebuild a task's graph from its demonstrations in the store (drop it when there are none)."""
+        """Rebuild a task's graph and primitive arrays from its demonstrations in the store.
+
+        Parameters
+        ----------
+        task : str
+            The task; its graph is dropped when it has no demonstrations.
+
+        Raises
+        ------
+        ontology.store.StoreError
+            The store write failed (the old graph stays).
+        """
         with self._lock:
-            demos = self._task_facts(task)
-            if not demos:
-                self.store.put_graphs({}, delete=[task_graph(task)])
-                self._drop_stale(task, set())
-                return
-            lib, model = self._library(task, demos)
-            keep = self._task_arrays(lib)
-            self.store.put_graphs({task_graph(task): task_triples(lib, model)})
-            self._drop_stale(task, keep)
+            self._commit([self._rebuild_task(task)])

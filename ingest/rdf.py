@@ -44,16 +44,62 @@ MODEL_CLASS = {"sequential": TKB.SequentialNode, "parallel": TKB.ParallelNode, "
 
 @functools.lru_cache(maxsize=1 << 17)  # a task graph links every occurrence of every demo: 18k at 1000 demos
 def demo_iri(demo_id: str, local: str = "demo") -> URIRef:
+    """The IRI of something in a demonstration's graph.
+
+    Parameters
+    ----------
+    demo_id : str
+        The demonstration.
+    local : str, optional
+        The fragment: ``"demo"`` (the demonstration itself), ``"agent-<id>"``, ``"hand-<id>"``,
+        an occurrence id, ``"traj-<occurrence>"``, ``"pair-<k>"``.
+
+    Returns
+    -------
+    URIRef
+        ``<demo graph IRI>#<local>``.
+    """
     return URIRef(f"{demo_graph(demo_id)}#{local}")
 
 
 @functools.lru_cache(maxsize=1 << 12)
 def task_iri(task: str, local: str = "task") -> URIRef:
+    """The IRI of something in a task's graph.
+
+    Parameters
+    ----------
+    task : str
+        The task name.
+    local : str, optional
+        The fragment: ``"task"`` (the task itself), ``"graph"``, ``"primitive-<name>"``,
+        ``"object-<id>"``, ``"node-<id>"``, ``"edge-<k>"``, ``"pair-<k>"``, ``"htn-<k>"``.
+
+    Returns
+    -------
+    URIRef
+        ``<task graph IRI>#<local>``.
+    """
     return URIRef(f"{task_graph(task)}#{local}")
 
 
 def task_name(iri: str) -> str:
-    """The task name of a task IRI (inverse of :func:`task_iri`)."""
+    """The task name of a task IRI (inverse of :func:`task_iri`).
+
+    Parameters
+    ----------
+    iri : str
+        A task IRI, with or without fragment.
+
+    Returns
+    -------
+    str
+        The task name.
+
+    Raises
+    ------
+    ValueError
+        ``iri`` is not under the task graph namespace.
+    """
     prefix = task_graph("")
     if not iri.startswith(prefix):
         raise ValueError(f"not a task IRI: {iri}")
@@ -61,44 +107,51 @@ def task_name(iri: str) -> str:
 
 
 def primitive_iri(task: str, name: str) -> URIRef:
+    """The IRI of a task's action primitive (``name`` percent-encoded)."""
     return task_iri(task, f"primitive-{quote(name, safe='-_.~')}")
 
 
 def object_iri(task: str, object_id: str) -> URIRef:
+    """The IRI of a task's manipulated object (``object_id`` percent-encoded)."""
     return task_iri(task, f"object-{quote(object_id, safe='-_.~')}")
 
 
-def _key(part: str) -> str:
+# Array-store keys: demo/<id>/<hash[:16]>/<occurrence> and task/<task>/<primitive>/trajectory -------
+
+def _key_part(part: str) -> str:
     return quote(part, safe="-_.~@+=,")  # array keys allow no ':'; ids may have one
 
 
-def demo_arrays(demo_id: str) -> str:
-    """Array-store prefix of one demonstration's arrays."""
-    return f"demo/{_key(demo_id)}"
+def demo_array_prefix(demo_id: str) -> str:
+    """Array-store prefix of every array of one demonstration (all its contents)."""
+    return f"demo/{_key_part(demo_id)}"
 
 
-def task_arrays(task: str) -> str:
-    """Array-store prefix of one task's arrays."""
-    return f"task/{_key(task)}"
+def task_array_prefix(task: str) -> str:
+    """Array-store prefix of every array of one task (its primitives' trajectories)."""
+    return f"task/{_key_part(task)}"
 
 
-def demo_version_arrays(demo_id: str, content_hash: str) -> str:
-    """Array-store prefix of one *content* of a demonstration: a replace writes its arrays beside the
-    old ones and the old are dropped only after the store commit, so a failed write loses nothing."""
-    return f"{demo_arrays(demo_id)}/{content_hash[:16]}"
+def demo_version_array_prefix(demo_id: str, content_hash: str) -> str:
+    """Array-store prefix of one *content* of a demonstration.
+
+    A replace writes its arrays beside the old ones and the old are dropped only after the store
+    commit, so a failed write loses nothing.
+    """
+    return f"{demo_array_prefix(demo_id)}/{content_hash[:16]}"
 
 
 def demo_array_key(demo_id: str, content_hash: str, occurrence_id: str) -> str:
-    """Array-store key of one occurrence's raw trajectory."""
-    return f"{demo_version_arrays(demo_id, content_hash)}/{_key(occurrence_id)}"
+    """Array-store key of one occurrence's raw trajectory (``frames x (t, x, y, z)``)."""
+    return f"{demo_version_array_prefix(demo_id, content_hash)}/{_key_part(occurrence_id)}"
 
 
 def primitive_array_key(task: str, name: str) -> str:
-    """Array-store key of a primitive's representative trajectory (mean, std)."""
-    return f"{task_arrays(task)}/{_key(name)}/trajectory"
+    """Array-store key of a primitive's representative trajectory (``[mean, std] x samples x 3``)."""
+    return f"{task_array_prefix(task)}/{_key_part(name)}/trajectory"
 
 
-def _s(v: str) -> Literal:
+def _s(v: str) -> Literal:  # the typed literals the vocabulary uses: xsd:string, double, integer
     return Literal(v, datatype=XSD.string)
 
 
@@ -110,7 +163,7 @@ def _i(v: int) -> Literal:
     return Literal(int(v), datatype=XSD.integer)
 
 
-def _points(a: np.ndarray) -> Literal:
+def _points(a: np.ndarray) -> Literal:  # an (n, 3) path as compact JSON, rounded to micrometres
     return _s(json.dumps(np.round(a, 6).tolist(), separators=(",", ":")))
 
 
@@ -125,7 +178,30 @@ def demo_triples(
     trajectories: dict[str, RawTrajectory] | None = None,
     rate: float | None = None,
 ) -> Graph:
-    """The named graph of one demonstration."""
+    """The named graph of one demonstration.
+
+    Parameters
+    ----------
+    demo : Segments
+        The demonstration (kept whole as ``tkb:segmentsJson``).
+    source_format : str
+        ``"segments/1"`` or ``"tracks/1"``.
+    content_hash : str
+        The upload's content hash (also names its arrays).
+    occurrences : list of Occurrence
+        Its action occurrences (``ingest.semantic.occurrences``).
+    pairs : list of Pair
+        Its observed cooperative pairs (``ingest.semantic.pairs``).
+    trajectories : dict of str to RawTrajectory, optional
+        Occurrence id -> raw wrist path; each gets a ``tkb:Trajectory`` referencing its array key.
+    rate : float, optional
+        The tracks' frame rate.
+
+    Returns
+    -------
+    Graph
+        The demonstration's triples. O(segments + occurrences + pairs).
+    """
     g = Graph()
     did, task = demo.demo_id, demo.task
     d = demo_iri(did)
@@ -202,7 +278,21 @@ def demo_triples(
 # The task graph ----------------------------------------------------------------------------------
 
 def task_triples(lib: SkillLibrary, model: dict[str, Any] | None) -> Graph:
-    """The named graph of one task: skill library, task graph and model."""
+    """The named graph of one task: skill library, task graph and model.
+
+    Parameters
+    ----------
+    lib : SkillLibrary
+        The task's skill library (objects, primitives with their ``tkb:instantiates`` links,
+        cooperative pairs).
+    model : dict or None
+        The task model JSON (``TaskModel.to_json()``): nodes, edges, HTN; None for none.
+
+    Returns
+    -------
+    Graph
+        The task's triples. O(occurrences + primitives + pairs + model size).
+    """
     g = Graph()
     task = lib.task
     t = task_iri(task)
@@ -266,6 +356,7 @@ def task_triples(lib: SkillLibrary, model: dict[str, Any] | None) -> Graph:
 
 
 def _model_triples(g: Graph, task: str, lib: SkillLibrary, model: dict[str, Any]) -> None:
+    """Add the task graph (nodes, Hasse edges), the HTN tree and the model JSON to ``g``."""
     gr = task_iri(task, "graph")
     g.add((gr, RDF.type, TKB.TaskGraph))
     g.add((gr, TKB.task, task_iri(task)))
