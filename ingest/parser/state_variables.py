@@ -15,6 +15,27 @@
 
 Tracker dropouts (NaN keypoints) shorter than ``max_gap`` seconds (between the last and the next
 tracked frame) are interpolated linearly; in longer gaps the hand is *unknown*.
+
+The flow: :func:`compute` gives the frame-wise distances, ``handmoving``, the object *near* each hand
+and ``intouch``; :func:`grip` turns *near* into ``inhand``; :func:`hand2hand` needs ``inhand``.
+
+Examples
+--------
+A still wrist 2 cm from a table leg, and another agent's wrist 10 cm further away:
+
+>>> import numpy as np
+>>> n = 30
+>>> t = np.arange(n) / 30
+>>> wrist_a = np.tile([0.0, 0.02, 0.0], (n, 1, 1))  # (N, K=1, 3)
+>>> wrist_b = np.tile([0.0, 0.12, 0.0], (n, 1, 1))
+>>> leg = np.tile([[-0.2, 0.0, 0.0], [0.2, 0.0, 0.0]], (n, 1, 1))
+>>> scene = Scene(t, ["a.right", "b.left"], ["a", "b"], [wrist_a, wrist_b], ["leg"], ["part"],
+...               ["segment"], [leg])
+>>> config = ParserConfig()
+>>> sv = compute(scene, config)
+>>> inhand, _ = grip(sv.near, sv.handmoving, sv.known)
+>>> inhand[0].tolist(), hand2hand(sv, inhand, scene.hand_agents, config)[0].tolist()
+([0, -1], [True, True])
 """
 
 from __future__ import annotations
@@ -26,25 +47,91 @@ import numpy as np
 
 from ingest.parser import geometry
 
+__all__ = [
+    "ParserConfig",
+    "Scene",
+    "StateVariables",
+    "interpolate_gaps",
+    "regression_speed",
+    "regression_slope",
+    "hysteresis",
+    "keypoint_noise",
+    "noise_window",
+    "adapted",
+    "compute",
+    "grip",
+    "hand2hand",
+    "scene_from_tracks",
+]
+
 
 @dataclass
 class ParserConfig:
-    """Every threshold of the parser; defaults are the paper's values (Table I) where it gives one."""
+    """Every threshold of the parser; defaults are the paper's values (Table I) where it gives one.
 
-    moving_speed: float = 0.15  # m/s, Table I handmoving
-    inhand_distance: float = 0.05  # m, Table I inhand
-    hand2hand_distance: float = 0.15  # m, Table I hand2hand
-    intouch_distance: float = 0.03  # m, Table I intouch
-    shared_object_handover: bool = True  # beyond the paper: two agents holding one object is hand2hand
-    hand2hand_still: bool = True  # beyond the paper: the exchange is while both hands are still
-    speed_half_window: float = 0.1  # s, half width of the local regression that gives the speed
-    adapt_to_noise: bool = True  # widen speed_half_window when the keypoint noise needs it (noise_window)
-    moving_speed_low: float = 0.07  # m/s, hysteresis: a motion's onset/end is where the speed passes this
-    onset_window: float = 0.0  # s, how far from a frame above moving_speed the low threshold extends (0: off)
-    max_gap: float = 0.5  # s, longest tracker dropout that is interpolated
-    min_duration: float = 0.2  # s, shorter action runs are flicker, absorbed by the action before them
-    release_speed: float = 0.1  # m/s, a moving hand whose distance to the object grows faster lets go
-    release_fraction: float = 0.6  # ... once that distance is past this fraction of inhand_distance
+    Parameters
+    ----------
+    moving_speed : float
+        m/s; ``handmoving`` is the wrist speed above this (Table I: 0.15 m/s). Also the threshold of
+        an object's centre for ``moving(l)``.
+    inhand_distance : float
+        m; an object is near a hand when its geometry is within this of a keypoint (Table I: 5 cm).
+    hand2hand_distance : float
+        m; ``hand2hand`` distance between two agents' hands (Table I: 15 cm).
+    intouch_distance : float
+        m; ``intouch`` distance between two objects (Table I: 3 cm).
+    shared_object_handover : bool
+        Beyond the paper: two agents' hands holding one object is also ``hand2hand``.
+    hand2hand_still : bool
+        Beyond the paper: ``hand2hand`` only while both hands are still (the exchange itself).
+    speed_half_window : float
+        s; half width of the local regression that gives the speed (:func:`regression_speed`).
+    adapt_to_noise : bool
+        Widen ``speed_half_window`` when the measured keypoint noise needs it (:func:`adapted`).
+    moving_speed_low : float
+        m/s; the low threshold of :func:`hysteresis`: a motion's onset and end are where the speed
+        passes this.
+    onset_window : float
+        s; how far from a frame above ``moving_speed`` the low threshold extends (0: hysteresis off).
+    max_gap : float
+        s; the longest tracker dropout that is interpolated (:func:`interpolate_gaps`).
+    min_duration : float
+        s; shorter action runs are flicker, absorbed by the action before them (the segmenter).
+    release_speed : float
+        m/s; a moving hand whose distance to the object grows faster than this lets go of it...
+    release_fraction : float
+        ... once that distance is past this fraction of ``inhand_distance``.
+
+    Raises
+    ------
+    ValueError
+        If a float setting is negative, infinite or NaN.
+
+    Examples
+    --------
+    >>> c = ParserConfig()
+    >>> c.moving_speed, c.inhand_distance, c.hand2hand_distance, c.intouch_distance
+    (0.15, 0.05, 0.15, 0.03)
+    >>> ParserConfig(max_gap=-1.0)
+    Traceback (most recent call last):
+        ...
+    ValueError: ParserConfig.max_gap must be a finite number >= 0, got -1.0
+    """
+
+    moving_speed: float = 0.15
+    inhand_distance: float = 0.05
+    hand2hand_distance: float = 0.15
+    intouch_distance: float = 0.03
+    shared_object_handover: bool = True
+    hand2hand_still: bool = True
+    speed_half_window: float = 0.1
+    adapt_to_noise: bool = True
+    moving_speed_low: float = 0.07
+    onset_window: float = 0.0
+    max_gap: float = 0.5
+    min_duration: float = 0.2
+    release_speed: float = 0.1
+    release_fraction: float = 0.6
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -54,6 +141,32 @@ class ParserConfig:
 
     @classmethod
     def from_dict(cls, data: dict) -> ParserConfig:
+        """A config from a mapping of setting names to values (the others keep their defaults).
+
+        Parameters
+        ----------
+        data : dict
+            Setting name -> value. Values are converted with ``float`` or, for the boolean settings,
+            ``bool`` (so pass JSON booleans: the string ``"false"`` is true).
+
+        Returns
+        -------
+        ParserConfig
+
+        Raises
+        ------
+        ValueError
+            If a name is not a setting, or a float setting is negative or not finite.
+
+        Examples
+        --------
+        >>> ParserConfig.from_dict({"moving_speed": 0.2, "adapt_to_noise": False}).moving_speed
+        0.2
+        >>> ParserConfig.from_dict({"speed": 0.2})
+        Traceback (most recent call last):
+            ...
+        ValueError: unknown parser settings ['speed']; known: [...]
+        """
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
@@ -63,43 +176,133 @@ class ParserConfig:
 
 @dataclass
 class Scene:
-    """Plain arrays the state variables are computed from (one recording or a window of one)."""
+    """Plain arrays the state variables are computed from (one recording or a window of one).
 
-    time: np.ndarray  # (N,)
+    N frames, H hands, O objects; the lists are parallel (index h or o).
+
+    Attributes
+    ----------
+    time : ndarray, shape (N,)
+        Time stamps, seconds, strictly increasing.
+    hand_ids, hand_agents : list of str
+        Each hand's id and the agent it belongs to.
+    hand_points : list of ndarray, each shape (N, K, 3)
+        Each hand's keypoints (the first is the wrist), metres; NaN where lost.
+    object_ids : list of str
+        The objects' ids.
+    object_roles : list of {"part", "base", "support"}
+        The rule table's roles (l, b, f in the LACK table).
+    object_shapes : list of {"segment", "rectangle"}
+        How each object is abstracted (paper III.A, Figure 2).
+    object_geoms : list of ndarray, each shape (N, P, 3)
+        Each object's 2 end points or 4 corners per frame.
+    """
+
+    time: np.ndarray
     hand_ids: list[str]
     hand_agents: list[str]
-    hand_points: list[np.ndarray]  # each (N, K, 3), NaN where lost
+    hand_points: list[np.ndarray]
     object_ids: list[str]
-    object_roles: list[str]  # part | base | support
-    object_shapes: list[str]  # segment | rectangle
-    object_geoms: list[np.ndarray]  # each (N, P, 3)
+    object_roles: list[str]
+    object_shapes: list[str]
+    object_geoms: list[np.ndarray]
 
 
 @dataclass
 class StateVariables:
-    """Table I for every frame. H hands, O objects; object indices refer to ``Scene.object_ids``."""
+    """Table I for every frame, except those that depend on the grip (:func:`grip`, :func:`hand2hand`).
 
-    known: np.ndarray  # (N, H) bool: the hand is tracked (or its gap was interpolated)
-    speed: np.ndarray  # (N, H) m/s, NaN when unknown
-    handmoving: np.ndarray  # (N, H) bool
-    hand_object: np.ndarray  # (N, H, O) m, min keypoint-geometry distance (inf for supports; inf where
-    #                         it is certainly above 10 * inhand_distance)
-    near: np.ndarray  # (N, H) int, nearest non-support object within inhand_distance, -1 none, -2 letting go
-    hand_hand: np.ndarray  # (N, H, H) m, min keypoint distance between hands of different agents (inf
-    #                       where certainly above hand2hand_distance)
-    object_moving: np.ndarray  # (N, O) bool: the object's centre moves faster than moving_speed
-    intouch: np.ndarray  # (N, O, O) bool, symmetric, False on the diagonal; only where o1 or o2 is near a hand
+    N frames, H hands, O objects; object indices refer to ``Scene.object_ids``.
+
+    Attributes
+    ----------
+    known : ndarray of bool, shape (N, H)
+        The hand is tracked (or its gap was interpolated).
+    speed : ndarray, shape (N, H)
+        Wrist speed, m/s (:func:`regression_speed`); NaN when unknown.
+    handmoving : ndarray of bool, shape (N, H)
+        Table I ``handmoving``: the speed above ``moving_speed`` (with :func:`hysteresis`).
+    hand_object : ndarray, shape (N, H, O)
+        Minimum keypoint-geometry distance, m; inf for supports, and inf where a cheap lower bound
+        shows it is above ``10 * inhand_distance``.
+    near : ndarray of int, shape (N, H)
+        The nearest non-support object within ``inhand_distance``; -1 none, -2 letting go (the
+        hand moves away from it faster than ``release_speed``).
+    hand_hand : ndarray, shape (N, H, H)
+        Minimum keypoint distance between hands of different agents, m; inf for hands of one agent
+        and where certainly above ``hand2hand_distance``.
+    object_moving : ndarray of bool, shape (N, O)
+        The object's centre moves faster than ``moving_speed`` (the rule tables' ``moving(l)``).
+    intouch : ndarray of bool, shape (N, O, O)
+        Table I ``intouch``: symmetric, False on the diagonal; computed only at frames where o1 or
+        o2 is near a hand (False elsewhere), and only for the requested pairs.
+    extra : dict
+        Not used by the parser, and not carried over by :meth:`slice`.
+    """
+
+    known: np.ndarray
+    speed: np.ndarray
+    handmoving: np.ndarray
+    hand_object: np.ndarray
+    near: np.ndarray
+    hand_hand: np.ndarray
+    object_moving: np.ndarray
+    intouch: np.ndarray
     extra: dict = field(default_factory=dict)
 
     def slice(self, a: int, b: int) -> StateVariables:
-        """Frames [a, b)."""
+        """The state variables of frames ``[a, b)`` (numpy views, not copies).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> z = np.zeros((10, 1), bool)
+        >>> sv = StateVariables(z, z * 0.0, z, np.zeros((10, 1, 0)), z * 0 - 1, np.zeros((10, 1, 1)),
+        ...                     np.zeros((10, 0), bool), np.zeros((10, 0, 0), bool))
+        >>> sv.slice(2, 5).near.shape
+        (3, 1)
+        """
         return StateVariables(self.known[a:b], self.speed[a:b], self.handmoving[a:b], self.hand_object[a:b],
                               self.near[a:b], self.hand_hand[a:b], self.object_moving[a:b], self.intouch[a:b])
 
 
 def interpolate_gaps(t: np.ndarray, x: np.ndarray, max_gap: float) -> np.ndarray:
-    """Fill NaN runs along axis 0 of ``x`` (N, ...) linearly when the gap between the tracked frames
-    around them is at most ``max_gap`` seconds; longer gaps and gaps at either end stay NaN. O(N * width)."""
+    """Fill short runs of NaN by linear interpolation in time.
+
+    A NaN at frame i of a column, between the column's previous valid frame p and next valid frame q,
+    becomes ``x[p] + (t[i] - t[p]) / (t[q] - t[p]) * (x[q] - x[p])`` when ``t[q] - t[p] <= max_gap``;
+    longer gaps and gaps at either end stay NaN.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Time stamps, seconds, increasing.
+    x : ndarray, shape (N, ...)
+        The values; each trailing index is a column interpolated on its own.
+    max_gap : float
+        Seconds; the longest gap between the tracked frames around a run that is filled.
+
+    Returns
+    -------
+    ndarray, shape (N, ...)
+        ``x`` itself when it has no NaN, else a new array.
+
+    Notes
+    -----
+    O(N * width), vectorised with running maxima/minima of the valid indices. Tracker dropouts
+    (paper section IV: hands blocked by objects) shorter than ``max_gap`` are bridged; longer
+    ones make the hand *unknown*.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(5) / 10
+    >>> x = np.array([0.0, np.nan, 2.0, np.nan, np.nan])
+    >>> print(interpolate_gaps(t, x, max_gap=0.5))  # the trailing gap has no frame after it
+    [ 0.  1.  2. nan nan]
+    >>> print(interpolate_gaps(t, x, max_gap=0.1))  # 0.2 s between frames 0 and 2: too long
+    [ 0. nan  2. nan nan]
+    """
     n = t.size
     if not np.isnan(x).any():
         return x
@@ -120,14 +323,78 @@ def interpolate_gaps(t: np.ndarray, x: np.ndarray, max_gap: float) -> np.ndarray
 
 
 def regression_speed(t: np.ndarray, p: np.ndarray, half_window: float) -> np.ndarray:
-    """Speed (N,) from positions (N, 3): norm of the least-squares slope of p against t over the frames
-    within ``half_window`` seconds of each frame (NaN frames left out). O(N * k), k frames per window."""
+    """Speed of a point from its noisy positions: the norm of the local regression slope.
+
+    ``v_i = |b_i|`` with ``b_i`` the least-squares slope of the positions against time over the frames
+    within ``half_window`` seconds of frame i (:func:`regression_slope`).
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Time stamps, seconds, increasing (jittered or with dropped frames).
+    p : ndarray, shape (N, 3)
+        Positions, metres; NaN frames are left out of the fits.
+    half_window : float
+        Seconds either side of each frame.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        m/s; NaN where the slope is undefined (see :func:`regression_slope`).
+
+    Notes
+    -----
+    O(N * k), k frames per window. The paper's speed ``v_ti = dis(w_ti, w_tj) fps / (t_i - t_j)``
+    (III.A) is a two-point difference; a least-squares slope over a window is the same estimate with
+    the keypoint noise averaged out, and uses the real time stamps instead of ``1 / fps``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(10) / 10
+    >>> p = np.stack([0.5 * t, np.zeros(10), np.zeros(10)], axis=1)  # 0.5 m/s along x
+    >>> print(np.round(regression_speed(t, p, 0.1), 3))  # the ends have only 2 frames in the window
+    [nan 0.5 0.5 0.5 0.5 0.5 0.5 0.5 0.5 nan]
+    """
     return np.linalg.norm(regression_slope(t, p, half_window), axis=1)
 
 
 def regression_slope(t: np.ndarray, p: np.ndarray, half_window: float) -> np.ndarray:
-    """Least-squares slope (N, C) of each column of ``p`` (N, C) against t over the frames within
-    ``half_window`` seconds (rows with any NaN/inf left out; NaN where fewer than 3). O(N * k * C)."""
+    """Local least-squares slope of each column against time.
+
+    For frame i and the set W_i of frames j with ``|t_j - t_i| <= half_window`` and a finite row,
+    with ``d_j = t_j - t_i``: ``b_i = (n S_dp - S_d S_p) / (n S_dd - S_d^2)`` (ordinary least squares of
+    ``p_j`` on ``d_j``; n = |W_i|, S the sums over W_i).
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Time stamps, seconds, increasing.
+    p : ndarray, shape (N, C)
+        Values; a row with any NaN or inf is left out of every fit.
+    half_window : float
+        Seconds either side of each frame.
+
+    Returns
+    -------
+    ndarray, shape (N, C)
+        Units of ``p`` per second; NaN at frames whose own row is not finite, or whose window has
+        fewer than 3 valid rows.
+
+    Notes
+    -----
+    O(N * k * C), with k = ceil(half_window / smallest frame interval): the sums are accumulated
+    over the k frame offsets either side, each a vector operation over all frames.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(10) / 10
+    >>> p = (0.5 * t)[:, None]
+    >>> p[4] = np.nan  # a lost frame: its neighbours keep only 2 frames in their windows
+    >>> print(np.round(regression_slope(t, p, 0.1), 3).ravel())
+    [nan 0.5 0.5 nan nan nan 0.5 0.5 0.5 nan]
+    """
     n = t.size
     c = p.shape[1]
     dts = np.diff(t)
@@ -161,10 +428,46 @@ def regression_slope(t: np.ndarray, p: np.ndarray, half_window: float) -> np.nda
 
 
 def hysteresis(t: np.ndarray, x: np.ndarray, high: float, low: float, window: float) -> np.ndarray:
-    """Double-threshold test (as in Canny's edge linking): a frame is on when ``x > high``, or when
-    ``x > low`` and a frame with ``x > high`` is reachable through frames above ``low`` within
-    ``window`` seconds. This places a motion's onset and end where the speed leaves the noise floor,
-    not where it crosses the decision threshold. NaN counts as below. O(N)."""
+    """Double-threshold test with a time limit (hysteresis thresholding).
+
+    A frame is on when ``x > high``, or when ``x > low`` and a frame with ``x > high`` is reachable
+    through frames above ``low`` within ``window`` seconds. This places a motion's onset and end where
+    the speed leaves the noise floor, not where it crosses the decision threshold.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Time stamps, seconds, increasing.
+    x : ndarray, shape (N,)
+        The signal (a speed); NaN counts as below both thresholds.
+    high, low : float
+        The thresholds; a ``low`` above ``high`` acts as ``high``.
+    window : float
+        Seconds; how far from a frame above ``high`` the low threshold applies (0: only ``x > high``).
+
+    Returns
+    -------
+    ndarray of bool, shape (N,)
+
+    Notes
+    -----
+    O(N): the nearest frame above ``high`` before and after each frame, and the runs of frames
+    above ``low``, by running maxima/minima. The double threshold is Canny's edge linking (Canny,
+    "A computational approach to edge detection", IEEE TPAMI 1986), here in one dimension with a time
+    limit. Beyond the paper, whose ``handmoving`` is a single threshold (Table I).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(8) * 0.1
+    >>> x = np.array([0, 0.1, 0.2, 0.3, 0.2, 0.1, 0.05, 0])
+    >>> hysteresis(t, x, high=0.25, low=0.08, window=0.0).astype(int).tolist()
+    [0, 0, 0, 1, 0, 0, 0, 0]
+    >>> hysteresis(t, x, high=0.25, low=0.08, window=0.1).astype(int).tolist()
+    [0, 0, 1, 1, 1, 0, 0, 0]
+    >>> hysteresis(t, x, high=0.25, low=0.08, window=1.0).astype(int).tolist()
+    [0, 1, 1, 1, 1, 1, 0, 0]
+    """
     n = t.size
     xv = np.nan_to_num(x, nan=-np.inf)
     hi = xv > high
@@ -181,9 +484,39 @@ def hysteresis(t: np.ndarray, x: np.ndarray, high: float, low: float, window: fl
 
 
 def keypoint_noise(t: np.ndarray, points: list[np.ndarray]) -> float:
-    """Robust estimate of the per-coordinate keypoint noise (m): the median absolute second difference
-    of the wrists, scaled for Gaussian noise (a second difference of white noise has std sigma*sqrt(6));
-    hands are still or slow most of the time, so the median sees mostly noise. O(N * H)."""
+    """Robust estimate of the per-coordinate keypoint noise, in metres.
+
+    ``sigma = 1.4826 * median |w_{i+1} - 2 w_i + w_{i-1}| / sqrt(6)`` over the wrists' coordinates:
+    the second difference of white noise of std sigma has std ``sigma * sqrt(6)``, and 1.4826 makes
+    the median absolute value a consistent estimate of a Gaussian's std. Hands are still or slow
+    most of the time, so the median sees mostly noise.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Time stamps (unused: the second differences are per frame).
+    points : list of ndarray, each shape (N, K, 3)
+        Each hand's keypoints; only the wrist (keypoint 0) is used, frames with NaN left out.
+
+    Returns
+    -------
+    float
+        The estimate; 0.0 when fewer than 10 coordinate differences are available.
+
+    Notes
+    -----
+    O(N * H). The median-absolute-deviation scale estimate (Hampel, "The influence curve and its
+    role in robust estimation", JASA 1974), applied to second differences to remove the motion.
+    Beyond the paper.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> wrist = np.array([0.1, 0.2, 0.3]) + rng.normal(0, 0.003, (300, 1, 3))  # 3 mm noise
+    >>> round(keypoint_noise(np.arange(300) / 30, [wrist]), 4)
+    0.0027
+    """
     vals = []
     for p in points:
         w = p[:, 0, :]
@@ -196,10 +529,39 @@ def keypoint_noise(t: np.ndarray, points: list[np.ndarray]) -> float:
 
 
 def noise_window(sigma: float, fps: float, config: ParserConfig) -> float:
-    """Half window (s) for which the regression speed of a still hand with keypoint noise ``sigma`` stays
-    below 0.8 * moving_speed at 4 standard deviations: the slope's std is sigma / sqrt(sum dt^2) with
-    sum dt^2 ~ (2/3) h^3 fps for a window of +-h, so h = (37.5 sigma^2 / (v^2 fps))^(1/3); never below
-    ``speed_half_window``. O(1)."""
+    """Half window (s) of the speed regression that keeps a still, noisy hand below the threshold.
+
+    The regression slope of white noise of std sigma over a window of ``+-h`` at ``fps`` has std
+    ``sigma / sqrt(sum dt^2)`` with ``sum dt^2 ~ (2/3) h^3 fps``; asking that 4 standard deviations
+    stay below ``0.8 * moving_speed`` gives ``h = (37.5 sigma^2 / (moving_speed^2 fps))^(1/3)``.
+
+    Parameters
+    ----------
+    sigma : float
+        Keypoint noise, m (:func:`keypoint_noise`).
+    fps : float
+        Frame rate, frames per second.
+    config : ParserConfig
+        Gives ``moving_speed`` and the floor ``speed_half_window``.
+
+    Returns
+    -------
+    float
+        ``h`` capped at 0.5 s, and never below ``config.speed_half_window``; that floor when sigma,
+        fps or ``moving_speed`` is not positive.
+
+    Notes
+    -----
+    O(1). The variance of a least-squares slope is sigma^2 / sum (dt - mean dt)^2. Beyond the paper.
+
+    Examples
+    --------
+    >>> config = ParserConfig()
+    >>> noise_window(0.003, 30.0, config)  # 3 mm at 30 fps: the default 0.1 s is enough
+    0.1
+    >>> round(noise_window(0.01, 30.0, config), 3)  # 1 cm needs a wider window
+    0.177
+    """
     if sigma <= 0 or fps <= 0 or config.moving_speed <= 0:
         return config.speed_half_window
     h = (37.5 * sigma * sigma / (config.moving_speed ** 2 * fps)) ** (1.0 / 3.0)
@@ -207,8 +569,39 @@ def noise_window(sigma: float, fps: float, config: ParserConfig) -> float:
 
 
 def adapted(config: ParserConfig, scene: Scene) -> ParserConfig:
-    """The config with ``speed_half_window`` widened for the scene's measured keypoint noise (when
-    ``adapt_to_noise``); the result has ``adapt_to_noise`` off so that it is applied once."""
+    """The config with ``speed_half_window`` widened for the scene's measured keypoint noise.
+
+    ``speed_half_window = noise_window(keypoint_noise(scene), fps)``, with fps from the median frame
+    interval (30 when there is a single frame).
+
+    Parameters
+    ----------
+    config : ParserConfig
+        Returned unchanged when ``adapt_to_noise`` is off.
+    scene : Scene
+        The recording whose wrist noise is measured.
+
+    Returns
+    -------
+    ParserConfig
+        A copy with ``adapt_to_noise`` off, so that it is applied once.
+
+    Notes
+    -----
+    O(N * H). Beyond the paper.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(30) / 30
+    >>> rng = np.random.default_rng(0)
+    >>> wrist = np.array([0.0, 0.2, 0.0]) + rng.normal(0, 0.01, (30, 1, 3))  # 1 cm noise
+    >>> leg = np.tile([[-0.2, 0.0, 0.0], [0.2, 0.0, 0.0]], (30, 1, 1))
+    >>> scene = Scene(t, ["a.right"], ["a"], [wrist], ["leg"], ["part"], ["segment"], [leg])
+    >>> c = adapted(ParserConfig(), scene)
+    >>> round(c.speed_half_window, 2), c.adapt_to_noise
+    (0.19, False)
+    """
     if not config.adapt_to_noise:
         return config
     t = scene.time
@@ -218,9 +611,55 @@ def adapted(config: ParserConfig, scene: Scene) -> ParserConfig:
 
 
 def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | None = None) -> StateVariables:
-    """Table I over all frames of a scene. O(N * (H * O * K + O^2 + H^2 * K^2)).
+    """The state variables of Table I over all frames of a scene.
 
-    ``pairs`` limits ``intouch`` to the object pairs (a < b) the rules read (all pairs by default)."""
+    Per hand: gaps interpolated (:func:`interpolate_gaps`), the wrist speed (:func:`regression_speed`)
+    and ``handmoving`` (:func:`hysteresis` of it); per hand and object the minimum keypoint-geometry
+    distance (:func:`geometry.points_shape <ingest.parser.geometry.points_shape>`), giving the nearest
+    object within ``inhand_distance``, or -2 while the hand moves away from it (the distance grows
+    faster than ``release_speed`` past ``release_fraction * inhand_distance``); ``intouch`` per object
+    pair, ``hand_hand`` per pair of hands of different agents, and ``object_moving``.
+
+    Parameters
+    ----------
+    scene : Scene
+        The arrays (a recording or a window of one).
+    config : ParserConfig
+        The thresholds (used as given: see :func:`adapted`).
+    pairs : set of (int, int), optional
+        Object index pairs ``(a, b)``, ``a < b``, for which ``intouch`` is computed: the ones the
+        rules read (:func:`ingest.parser.rules.touch_pairs`). All pairs by default.
+
+    Returns
+    -------
+    StateVariables
+
+    Notes
+    -----
+    O(N * (H * O * K + O^2 + H^2 * K^2)) in the worst case. Exact distances are needed only up to a
+    cap, so frames where a cheap lower bound (centre distance minus both radii) exceeds it are
+    skipped; ``intouch`` is computed only at frames where one of the two objects is near a hand.
+    Paper III.A, Table I (thresholds 0.15 m/s, 5 cm, 15 cm, 3 cm); the release (-2), the
+    hysteresis and ``object_moving`` are beyond the paper.
+
+    Examples
+    --------
+    A still wrist 2 cm from a leg lying 1 cm above the table:
+
+    >>> import numpy as np
+    >>> n = 30
+    >>> t = np.arange(n) / 30
+    >>> wrist = np.tile([0.0, 0.02, 0.0], (n, 1, 1))
+    >>> leg = np.tile([[-0.2, 0.0, 0.0], [0.2, 0.0, 0.0]], (n, 1, 1))
+    >>> table = np.tile([[-1.0, -1, -0.01], [1, -1, -0.01], [1, 1, -0.01], [-1, 1, -0.01]], (n, 1, 1))
+    >>> scene = Scene(t, ["a.right"], ["a"], [wrist], ["leg", "table"], ["part", "support"],
+    ...               ["segment", "rectangle"], [leg, table])
+    >>> sv = compute(scene, ParserConfig())
+    >>> bool(sv.known.all()), bool(sv.handmoving.any()), int(sv.near[0, 0]), bool(sv.intouch[0, 0, 1])
+    (True, False, 0, True)
+    >>> print(np.round(sv.hand_object[0, 0], 3))  # the support is never held: inf
+    [0.02  inf]
+    """
     t = scene.time
     n, nh, no = t.size, len(scene.hand_ids), len(scene.object_ids)
     points = [interpolate_gaps(t, hp, config.max_gap) for hp in scene.hand_points]
@@ -305,13 +744,46 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
 
 def grip(near: np.ndarray, handmoving: np.ndarray, known: np.ndarray,
          carry: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """``inhand`` (N, H) from the object near each hand: a hand takes hold of an object when it is near
-    it *and stops* (a hand passing by an object does not hold it), and keeps it while it stays near.
+    """Table I ``inhand`` from the object near each hand: a grip needs a stop.
 
-    While the hand is unknown (a long dropout) the grip is kept: a hand found near the same object after
-    the dropout still holds it. ``carry`` (H,) is the object held at the frame before the first (-1 for
-    none), so that the online parser can run this on consecutive chunks; returns (inhand, carry for the
-    next chunk). O(N * H).
+    A hand takes hold of an object when it is near it *and stops* (a hand passing by an object does
+    not hold it), and keeps it while it stays near. While the hand is unknown (a long dropout) the
+    grip is kept: a hand found near the same object after the dropout still holds it. A hand letting
+    go (``near == -2``) holds nothing, and must stop again to hold.
+
+    Parameters
+    ----------
+    near : ndarray of int, shape (N, H)
+        ``StateVariables.near``: the nearest object within ``inhand_distance``, -1 none, -2 letting go.
+    handmoving : ndarray of bool, shape (N, H)
+    known : ndarray of bool, shape (N, H)
+    carry : ndarray of int, shape (H,), optional
+        The object held at the frame before the first (-1 for none, the default), so that the online
+        parser can run this on consecutive chunks.
+
+    Returns
+    -------
+    inhand : ndarray of int, shape (N, H)
+        The held object's index, -1 for none (and for unknown frames).
+    carry : ndarray of int, shape (H,)
+        The grip state after the last frame, for the next chunk.
+
+    Notes
+    -----
+    O(N * H), vectorised with running maxima over frame indices. Paper III.A, Table I ``inhand``
+    ("the finger of the hand is attached around an object and finger-hand distance < 5 cm"); the
+    stop condition is this implementation's reading of "attached".
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> near = np.array([[-1], [0], [0], [0], [-1]])  # one hand passes near object 0 ...
+    >>> moving = np.array([[True], [True], [False], [False], [False]])  # ... and stops at frame 2
+    >>> inhand, carry = grip(near, moving, np.ones((5, 1), bool))
+    >>> inhand.ravel().tolist(), carry.tolist()
+    ([-1, -1, 0, 0, -1], [-1])
+    >>> grip(near[1:2], moving[1:2], np.ones((1, 1), bool), carry=np.array([0]))[0].tolist()  # held before
+    [[0]]
     """
     n, nh = near.shape
     if carry is None:
@@ -336,8 +808,49 @@ def grip(near: np.ndarray, handmoving: np.ndarray, known: np.ndarray,
 
 
 def hand2hand(sv: StateVariables, inhand: np.ndarray, agents: list[str], config: ParserConfig) -> np.ndarray:
-    """``hand2hand`` (N, H): with some hand of another agent, within ``hand2hand_distance`` while one of
-    the two holds an object, or (beyond the paper) both holding the same object. O(N * H^2)."""
+    """Table I ``hand2hand`` per hand: in a handover with some hand of another agent.
+
+    For hands h1, h2 of different agents, both known: ``hand_hand < hand2hand_distance`` while one of
+    the two holds an object, or (``shared_object_handover``) both hold the same object; with
+    ``hand2hand_still``, only while neither hand moves. A hand is ``hand2hand`` when it is so with
+    at least one other hand.
+
+    Parameters
+    ----------
+    sv : StateVariables
+        Gives ``hand_hand``, ``handmoving`` and ``known``.
+    inhand : ndarray of int, shape (N, H)
+        From :func:`grip`.
+    agents : list of str
+        Each hand's agent (``Scene.hand_agents``).
+    config : ParserConfig
+
+    Returns
+    -------
+    ndarray of bool, shape (N, H)
+
+    Notes
+    -----
+    O(N * H^2). Paper III.A, Table I: "the distance between hand1 to hand2 < 15 cm, and at least one
+    of hands has an object inhand"; the shared object and the stillness are beyond the paper (long
+    objects are handed over with the hands 0.3-0.4 m apart).
+
+    Examples
+    --------
+    Two agents' still hands 10 cm apart, the first holding object 0:
+
+    >>> import numpy as np
+    >>> n = 30
+    >>> t = np.arange(n) / 30
+    >>> hands = [np.tile([0.0, 0.02, 0.0], (n, 1, 1)), np.tile([0.0, 0.12, 0.0], (n, 1, 1))]
+    >>> leg = np.tile([[-0.2, 0.0, 0.0], [0.2, 0.0, 0.0]], (n, 1, 1))
+    >>> scene = Scene(t, ["a.right", "b.left"], ["a", "b"], hands, ["leg"], ["part"], ["segment"], [leg])
+    >>> config = ParserConfig()
+    >>> sv = compute(scene, config)
+    >>> inhand, _ = grip(sv.near, sv.handmoving, sv.known)
+    >>> inhand[0].tolist(), hand2hand(sv, inhand, scene.hand_agents, config)[0].tolist()
+    ([0, -1], [True, True])
+    """
     n, nh = inhand.shape
     out = np.zeros((n, nh), bool)
     for h1 in range(nh):
@@ -357,7 +870,36 @@ def hand2hand(sv: StateVariables, inhand: np.ndarray, agents: list[str], config:
 
 
 def scene_from_tracks(tracks) -> Scene:  # noqa: ANN001 - ingest.formats.Tracks (kept import-light)
-    """The arrays of a validated ``tracks/1`` document, in document order."""
+    """The arrays of a validated ``tracks/1`` document, in document order.
+
+    Parameters
+    ----------
+    tracks : ingest.formats.Tracks
+
+    Returns
+    -------
+    Scene
+        Hands and objects in the document's order; static objects are broadcast over the frames.
+
+    Notes
+    -----
+    O(H + O): the arrays are the document's, not copied (object geometries as float arrays).
+
+    Examples
+    --------
+    >>> from ingest.formats import parse_document
+    >>> doc = {"format": "tracks/1", "demo_id": "d1", "task": "t", "fps": 10, "agents": {"a": {"role": "main"}},
+    ...        "time": [0.0, 0.1],
+    ...        "hands": {"a.right": {"agent": "a", "side": "right", "keypoints": ["wrist"],
+    ...                              "positions": [[[0.0, 0.0, 0.1]], None]}},
+    ...        "objects": {"leg": {"type": "table_leg", "role": "part", "shape": "segment", "static": True,
+    ...                            "positions": [[0.0, 0.0, 0.0], [0.4, 0.0, 0.0]]}}}
+    >>> scene = scene_from_tracks(parse_document(doc))
+    >>> scene.hand_ids, scene.hand_agents, scene.object_roles, scene.object_geoms[0].shape
+    (['a.right'], ['a'], ['part'], (2, 2, 3))
+    >>> bool(np.isnan(scene.hand_points[0][1]).all())  # the lost frame
+    True
+    """
     a = tracks.arrays
     hand_ids = list(tracks.hands)
     object_ids = list(tracks.objects)
