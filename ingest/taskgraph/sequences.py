@@ -16,10 +16,27 @@ from ingest.semantic.names import Key, primitive_names
 from ingest.semantic.occurrences import Occurrence, extract_occurrences
 from ingest.semantic.pairs import Pair, find_pairs
 
+__all__ = ["Step", "demo_steps", "sequences"]
+
 
 @dataclass
 class Step:
-    """One node occurrence in one demonstration."""
+    """One node occurrence in one demonstration: an element of a sequence xi of section III.B.
+
+    Attributes
+    ----------
+    node : str
+        The task-graph node id: the primitive name, with ``@<partner primitive>`` and/or ``#k``
+        where the primitive repeats in the demonstration.
+    primitive : str
+        The primitive name (``motion_object``, see :func:`~ingest.semantic.names.primitive_names`).
+    role, motion, object : str
+        Of the occurrence (role ``main``, ``assistant`` or ``joint``).
+    paired_with : str or None
+        The node id of the occurrence it is paired with, if any.
+    start, end : float
+        Seconds.
+    """
 
     node: str
     primitive: str
@@ -45,7 +62,55 @@ def _partners(occurrences: list[Occurrence], pairs: list[Pair]) -> dict[str, Occ
 
 
 def demo_steps(occurrences: list[Occurrence], pairs: list[Pair], names: dict[Key, str]) -> list[Step]:
-    """Steps of one demonstration, ordered by start time. O(n log n + P) for n occurrences, P pairs."""
+    """The steps of one demonstration, with their task-graph node ids, ordered by start time.
+
+    A primitive that occurs once in the demonstration is its own node id. One that occurs more
+    than once is told apart by the primitive of the occurrence it is paired with
+    (``prim@partner``; meantime partners first, then the earliest), and only where that still
+    repeats, or there is no partner, by occurrence order (``#1``, ``#2``, ...).
+
+    Parameters
+    ----------
+    occurrences : list of Occurrence
+        The demonstration's occurrences (:func:`~ingest.semantic.occurrences.extract_occurrences`).
+    pairs : list of Pair
+        Its cooperative pairs (:func:`~ingest.semantic.pairs.find_pairs`).
+    names : dict
+        Primitive name per (role, motion, object) key; must cover every occurrence.
+
+    Returns
+    -------
+    list of Step
+        One per occurrence, sorted by (start, end, node).
+
+    Raises
+    ------
+    KeyError
+        If an occurrence's key is not in ``names``.
+
+    Notes
+    -----
+    O(n log n + P a) for n occurrences and P pairs of at most a actions. The paper takes an action
+    unit to be one (motion, object) and does not say what happens when it repeats; telling
+    repetitions apart by their partner is ours (see the module docstring).
+
+    Examples
+    --------
+    The assistant holds the table top once per screw:
+
+    >>> from ingest.semantic.names import primitive_names
+    >>> from ingest.semantic.occurrences import Occurrence
+    >>> from ingest.semantic.pairs import find_pairs
+    >>> occ = [Occurrence("o0", "assistant", "hold", "table_top", 0.0, 3.0),
+    ...        Occurrence("o1", "main", "screw", "table_leg1", 0.5, 2.5, target="table_top"),
+    ...        Occurrence("o2", "assistant", "hold", "table_top", 4.0, 7.0),
+    ...        Occurrence("o3", "main", "screw", "table_leg2", 4.5, 6.5, target="table_top")]
+    >>> names = primitive_names(o.key for o in occ)
+    >>> [s.node for s in demo_steps(occ, find_pairs(occ), names)]
+    ['hold_table_top@screw_table_leg1', 'screw_table_leg1', 'hold_table_top@screw_table_leg2', 'screw_table_leg2']
+    >>> [s.node for s in demo_steps(occ, [], names)]
+    ['hold_table_top#1', 'screw_table_leg1', 'hold_table_top#2', 'screw_table_leg2']
+    """
     counts = Counter(names[o.key] for o in occurrences)
     partner = _partners(occurrences, pairs)
 
@@ -78,8 +143,46 @@ def sequences(
 ) -> tuple[list[list[Step]], dict[Key, str]]:
     """The step sequence of every demonstration of one task, with the task's primitive names.
 
-    ``facts``: each demonstration's occurrences and pairs when the caller has them already (the
-    ingestor caches them), instead of extracting them again."""
+    Parameters
+    ----------
+    demos : list of Segments
+        ``segments/1`` demonstrations of one task.
+    facts : list of (occurrences, pairs), optional
+        Each demonstration's occurrences and pairs when the caller has them already (the ingestor
+        caches them), instead of extracting them again; same order as ``demos``.
+
+    Returns
+    -------
+    steps : list of list of Step
+        Per demonstration, :func:`demo_steps`.
+    names : dict
+        The primitive name of every (role, motion, object) key of the task.
+
+    Notes
+    -----
+    O(s log s) per demonstration of s segments (extraction and pairing dominate). These are the
+    paper's sequences Xi (section III.B) with idle removed; node ids are made consistent across
+    demonstrations later, by :func:`~ingest.taskgraph.model.learn`.
+
+    Examples
+    --------
+    The assistant fetches a leg and hands it over; the main operator moves and screws it while the
+    assistant holds the table top:
+
+    >>> from ingest.formats import parse_document
+    >>> rows = [("a", "a_r", "grasp", "table_leg1", 0, 1), ("a", "a_r", "move", "table_leg1", 1, 2),
+    ...         ("a", "a_r", "handover", "table_leg1", 2, 3), ("m", "m_r", "handover", "table_leg1", 2, 3),
+    ...         ("m", "m_r", "move", "table_leg1", 3, 4), ("m", "m_r", "screw", "table_leg1", 4, 6),
+    ...         ("a", "a_l", "hold", "table_top", 3.5, 6.5)]
+    >>> demo = parse_document({"format": "segments/1", "demo_id": "d1", "task": "lack",
+    ...     "agents": {"m": {"role": "main"}, "a": {"role": "assistant"}},
+    ...     "segments": [dict(zip(("agent", "hand", "motion", "object", "start", "end"), r)) for r in rows]})
+    >>> steps, names = sequences([demo])
+    >>> [(s.node, s.paired_with) for s in steps[0]]  # doctest: +NORMALIZE_WHITESPACE
+    [('grasp_table_leg1', 'move_table_leg1'), ('move_table_leg1_by_assistant', 'move_table_leg1'),
+     ('handover_table_leg1', 'move_table_leg1'), ('move_table_leg1', 'grasp_table_leg1'),
+     ('hold_table_top', 'screw_table_leg1'), ('screw_table_leg1', 'hold_table_top')]
+    """
     if facts is None:
         facts = [(os, find_pairs(os)) for os in (extract_occurrences(d) for d in demos)]
     names = primitive_names(o.key for os, _ in facts for o in os)
