@@ -12,6 +12,14 @@ f = support in the LACK table):
 The object of the motion is the held object; ``target`` (a role letter) names the touched object of
 that role that a segment also reports (a screw's base). Rows are tried in order and the first match
 wins; a frame matching no row gets :data:`NO_MATCH`, and the segmenter keeps the previous action there.
+
+Examples
+--------
+>>> table = load_rules()  # the LACK table
+>>> table.roles
+{'l': 'part', 'b': 'base', 'f': 'support'}
+>>> table.motions
+['idle', 'handover', 'grasp', 'move', 'screw', 'hold']
 """
 
 from __future__ import annotations
@@ -27,8 +35,13 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from ingest.formats import FormatError
 from ingest.parser.state_variables import Scene, StateVariables
 
+__all__ = ["DEFAULT_RULES", "NO_MATCH", "UNKNOWN", "Rule", "RuleTable", "touch_pairs", "load_rules", "classify"]
+
+#: The LACK table (Table II with a ``moving(l)`` column); ``tables/lack-paper.json`` is Table II as printed.
 DEFAULT_RULES = Path(__file__).with_name("tables") / "lack.json"
+#: Motion code of a frame that matches no row.
 NO_MATCH = -1
+#: Motion code of a frame where the hand is unknown (a dropout longer than ``max_gap``).
 UNKNOWN = -2
 _INTOUCH = re.compile(r"^intouch\(l,\s*([A-Za-z]\w*)\)$")
 
@@ -36,6 +49,30 @@ Tri = bool | Literal["-"]
 
 
 class Rule(BaseModel):
+    """One row of a rule table: the values of the state variables under which a frame is ``motion``.
+
+    Attributes
+    ----------
+    motion : str
+        The motion the row gives (several rows may give the same motion).
+    handmoving, hand2hand : bool or "-"
+        Required value of the Table I variable; ``"-"`` (the default) does not matter.
+    inhand : str
+        ``"none"`` (no object held), ``"any"``, a role letter of the table (the held object has that
+        role), or ``"-"`` (the default, does not matter).
+    target : str, optional
+        A role letter: the touched object of that role that the segment reports (a screw's base).
+
+    Any other field is a column of the table (``intouch(l,X)``, ``moving(l)``) with value ``true``,
+    ``false`` or ``"-"``; :class:`RuleTable` checks them against its ``variables``.
+
+    Examples
+    --------
+    >>> r = Rule.model_validate({"motion": "move", "handmoving": True, "inhand": "l", "intouch(l,b)": False})
+    >>> r.handmoving, r.hand2hand, r.model_extra
+    (True, '-', {'intouch(l,b)': False})
+    """
+
     model_config = ConfigDict(extra="allow")
 
     motion: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_]+$")
@@ -46,7 +83,47 @@ class Rule(BaseModel):
 
 
 class RuleTable(BaseModel):
-    """``rules/1``: the rows of Table II (or another task's table)."""
+    """``rules/1``: the rows of Table II (or another task's table), validated.
+
+    Attributes
+    ----------
+    format : "rules/1"
+    name : str
+    description : str
+    roles : dict of str to {"part", "base", "support"}
+        Role letters (the paper's l, b, f) and the object roles they stand for.
+    variables : list of str
+        The table's columns: ``handmoving``, ``inhand``, ``hand2hand``, ``moving(l)`` and
+        ``intouch(l,X)`` with X a role letter.
+    rules : list of Rule
+        The rows, tried in order; the first match wins.
+
+    Raises
+    ------
+    pydantic.ValidationError
+        On an unknown variable, a row column not in ``variables``, a value other than true, false
+        or ``"-"``, or an ``inhand`` / ``target`` that is not a role letter.
+
+    Notes
+    -----
+    Paper III.A, the action classification rules (Table II in this project; the LACK table is
+    ``tables/lack.json``).
+
+    Examples
+    --------
+    >>> t = RuleTable.model_validate({"name": "reach", "roles": {"l": "part"}, "variables": ["handmoving", "inhand"],
+    ...                               "rules": [{"motion": "reach", "handmoving": True, "inhand": "none"},
+    ...                                         {"motion": "idle"}]})
+    >>> t.motions
+    ['reach', 'idle']
+    >>> from pydantic import ValidationError
+    >>> try:  # no role b
+    ...     RuleTable.model_validate({"name": "x", "roles": {"l": "part"}, "variables": ["intouch(l,b)"],
+    ...                               "rules": [{"motion": "idle"}]})
+    ... except ValidationError as exc:
+    ...     print(exc.errors()[0]["msg"])
+    Value error, unknown state variable 'intouch(l,b)'; use handmoving, inhand, hand2hand, moving(l), intouch(l,X) with X in roles
+    """
 
     model_config = ConfigDict(extra="forbid")
 
@@ -84,9 +161,35 @@ class RuleTable(BaseModel):
 
 
 def touch_pairs(table: RuleTable, roles: list[str]) -> set[tuple[int, int]]:
-    """Object index pairs (a, b), a < b, whose ``intouch`` some rule can read: a rule that tests
-    ``intouch(l,X)`` reads it for a held object allowed by the rule's ``inhand`` and any object of
-    role X (targets included). O(R * O^2)."""
+    """The object pairs whose ``intouch`` some rule can read.
+
+    A rule that tests ``intouch(l,X)`` (or names X as its ``target``) reads it for a held object
+    allowed by the rule's ``inhand`` (never a support, never with ``inhand: none``) and any object
+    of role X.
+
+    Parameters
+    ----------
+    table : RuleTable
+    roles : list of str
+        Each object's role (``Scene.object_roles``).
+
+    Returns
+    -------
+    set of (int, int)
+        Object index pairs ``(a, b)`` with ``a < b``, for :func:`ingest.parser.state_variables.compute`.
+
+    Notes
+    -----
+    O(R * O^2) for R rules and O objects. Most pairs of a scene (leg-leg in the LACK task) are read by
+    no rule, and ``intouch`` is the costly variable.
+
+    Examples
+    --------
+    >>> sorted(touch_pairs(load_rules(), ["part", "base", "support"]))  # leg-top, leg-platform
+    [(0, 1), (0, 2)]
+    >>> sorted(touch_pairs(load_rules(), ["part", "part", "base"]))  # no rule reads leg-leg
+    [(0, 2), (1, 2)]
+    """
     out: set[tuple[int, int]] = set()
     for rule in table.rules:
         letters = {m.group(1) for k, v in (rule.model_extra or {}).items() if (m := _INTOUCH.match(k)) and v != "-"}
@@ -105,7 +208,32 @@ def touch_pairs(table: RuleTable, roles: list[str]) -> set[tuple[int, int]]:
 
 
 def load_rules(path: str | Path | None = None) -> RuleTable:
-    """Read and validate a rule table (the LACK table by default)."""
+    """Read and validate a ``rules/1`` table.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        A JSON file; :data:`DEFAULT_RULES` (the LACK table) by default.
+
+    Returns
+    -------
+    RuleTable
+
+    Raises
+    ------
+    ingest.formats.FormatError
+        If the file cannot be read or parsed, or is not a valid table (``where`` is the JSON path of
+        the first error).
+
+    Examples
+    --------
+    >>> load_rules().name
+    'lack'
+    >>> load_rules("/nonexistent/rules.json")
+    Traceback (most recent call last):
+        ...
+    ingest.formats.FormatError: cannot read rule table /nonexistent/rules.json: ...
+    """
     p = Path(path) if path is not None else DEFAULT_RULES
     try:
         data = json.loads(p.read_text())
@@ -121,12 +249,56 @@ def load_rules(path: str | Path | None = None) -> RuleTable:
 
 def classify(scene: Scene, sv: StateVariables, inhand: np.ndarray, hand2hand: np.ndarray,
              table: RuleTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Apply the rule table to every hand and frame.
+    """Apply the rule table to every hand and frame: the motion, its object and its target.
 
-    ``inhand`` and ``hand2hand`` (N, H) are the Table I variables that depend on the grip model
-    (:func:`ingest.parser.state_variables.grip`). Returns ``(motion, obj, target)``, each (N, H) int: motion is an index into ``table.motions``,
-    :data:`NO_MATCH` or :data:`UNKNOWN` (hand not tracked); obj/target are object indices or -1.
-    O(N * H * (R + O)) for R rules.
+    Each (frame, hand) gets the motion of the first row whose every column matches the state
+    variables: ``handmoving``, ``hand2hand``, ``inhand`` (the held object's role), ``intouch(l,X)``
+    (the held object touches some object of role X) and ``moving(l)`` (the held object moves).
+
+    Parameters
+    ----------
+    scene : Scene
+        Gives the objects' roles.
+    sv : StateVariables
+        From :func:`ingest.parser.state_variables.compute`.
+    inhand, hand2hand : ndarray, shape (N, H)
+        The Table I variables that depend on the grip model
+        (:func:`ingest.parser.state_variables.grip`, :func:`ingest.parser.state_variables.hand2hand`).
+    table : RuleTable
+
+    Returns
+    -------
+    motion : ndarray of int, shape (N, H)
+        An index into ``table.motions``, :data:`NO_MATCH`, or :data:`UNKNOWN` (hand not tracked).
+    obj : ndarray of int, shape (N, H)
+        The held object's index where a row matched, else -1.
+    target : ndarray of int, shape (N, H)
+        For rows with a ``target`` letter, the touched object of that role (the first by index), else -1.
+
+    Notes
+    -----
+    O(N * H * (R + O)) for R rules. Paper III.A: "the physical knowledge of action is designed as
+    rules to classify the action" (the action classification rules, Table II).
+
+    Examples
+    --------
+    A still hand holding a leg that lies on the platform: a grasp (``intouch(l,f)``) of object 0.
+
+    >>> import numpy as np
+    >>> from ingest.parser.state_variables import ParserConfig, Scene, compute, grip, hand2hand
+    >>> table = load_rules()
+    >>> n = 30
+    >>> wrist = np.tile([0.0, 0.02, 0.0], (n, 1, 1))
+    >>> leg = np.tile([[-0.2, 0.0, 0.0], [0.2, 0.0, 0.0]], (n, 1, 1))
+    >>> platform = np.tile([[-1.0, -1, -0.01], [1, -1, -0.01], [1, 1, -0.01], [-1, 1, -0.01]], (n, 1, 1))
+    >>> scene = Scene(np.arange(n) / 30, ["a.right"], ["a"], [wrist], ["leg", "platform"],
+    ...               ["part", "support"], ["segment", "rectangle"], [leg, platform])
+    >>> config = ParserConfig()
+    >>> sv = compute(scene, config, touch_pairs(table, scene.object_roles))
+    >>> inhand, _ = grip(sv.near, sv.handmoving, sv.known)
+    >>> motion, obj, target = classify(scene, sv, inhand, hand2hand(sv, inhand, scene.hand_agents, config), table)
+    >>> table.motions[motion[0, 0]], int(obj[0, 0]), int(target[0, 0])
+    ('grasp', 0, -1)
     """
     n, nh = inhand.shape
     roles = np.array(scene.object_roles + ["none"])  # index -1 -> "none"
