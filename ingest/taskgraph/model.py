@@ -53,12 +53,54 @@ from ingest.taskgraph.precedence import (
 from ingest.taskgraph.sequences import Step, sequences
 from ingest.taskgraph.suggestion import grounded_relation, suggest_demonstration
 
+__all__ = ["METHODS", "TaskModel", "learn_sequences", "learn"]
+
+#: Task-graph constructions: the Hasse diagram of the order (default) or the paper's Algorithm 1.
 METHODS = ("hasse", "paper")
 
 
 @dataclass
 class TaskModel:
-    """What the task's demonstrations determine: nodes, PRM, precedence order, task graph, HTN."""
+    """What the task's demonstrations determine: nodes, PRM, precedence order, task graph, HTN.
+
+    Made by :func:`learn` or :func:`learn_sequences`; every matrix is indexed by ``nodes``.
+
+    Attributes
+    ----------
+    task : str
+        The task id.
+    nodes : list of str
+        Node ids, by mean relative position (:func:`~ingest.taskgraph.precedence.node_order`).
+    info : dict
+        Per node: ``primitive``, ``role``, ``motion``, ``object``, ``paired_with`` (may be empty).
+    support : dict
+        Per node: the number of demonstrations containing it.
+    prm : numpy.ndarray
+        int8 (n, n), the paper's primitive relationship matrix, ``prm[i, j] = alpha_{a_i a_j}``.
+    isa : numpy.ndarray
+        bool (n, n), ``isa[i, j]`` when a_i is an immediate successor of a_j.
+    order : numpy.ndarray
+        bool (n, n), the learned strict precedence order.
+    graph : networkx.DiGraph
+        The task graph; edge attributes ``support`` (fraction of the demonstrations with both in
+        which the source came first) and ``count``, node attributes from ``info`` and ``support``.
+    htn : Tree
+        The hierarchical task model (:func:`~ingest.taskgraph.htn.decompose`).
+    sequences : list of list of str
+        The node sequences learned from, one per demonstration.
+    method : str
+        ``"hasse"`` or ``"paper"`` (see :data:`METHODS`).
+    min_support : float
+        Fraction of the demonstrations containing a pair that must agree on its order.
+    demo_ids : list of str
+        One per demonstration.
+    conflicts : list of (str, str)
+        Precedences dropped to keep the order acyclic.
+    grounded : numpy.ndarray or None
+        The grounded part of ``order`` (:func:`~ingest.taskgraph.suggestion.grounded_relation`).
+    suggestion : dict or None
+        The next demonstration to ask for (:func:`~ingest.taskgraph.suggestion.suggest_demonstration`).
+    """
 
     task: str
     nodes: list[str]
@@ -78,13 +120,44 @@ class TaskModel:
     suggestion: dict[str, Any] | None = None
 
     def unconfirmed_edges(self) -> list[tuple[str, str]]:
-        """Task-graph edges supported only by never having seen the reverse."""
+        """Task-graph edges supported only by never having seen the reverse.
+
+        Returns
+        -------
+        list of (str, str)
+            The edges of ``graph`` that are not in ``grounded`` (none when ``grounded`` is None).
+
+        Examples
+        --------
+        b and a act on the same object, so a < b is grounded; a < c is not:
+
+        >>> info = {"a": {"primitive": "grasp_x", "object": "x"}, "b": {"primitive": "move_x", "object": "x"}}
+        >>> learn_sequences([["a", "b", "c"], ["a", "c", "b"]], info).unconfirmed_edges()
+        [('a', 'c')]
+        """
         if self.grounded is None:
             return []
         col = {v: j for j, v in enumerate(self.nodes)}
         return [(a, b) for a, b in self.graph.edges if not self.grounded[col[a], col[b]]]
 
     def to_json(self) -> dict[str, Any]:
+        """The model as JSON-ready data, the input of every export (:mod:`ingest.export`).
+
+        Returns
+        -------
+        dict
+            ``task, method, min_support, demonstrations, demo_ids, nodes, edges, htn, prm,
+            immediate_successors, precedences, unconfirmed, suggestion, conflicts``; ``prm`` is
+            ``{"labels", "matrix"}``, edges are sorted by (source, target) position in ``nodes``.
+
+        Examples
+        --------
+        >>> j = learn_sequences([["a", "b", "c"], ["a", "c", "b"]]).to_json()
+        >>> j["prm"]
+        {'labels': ['a', 'b', 'c'], 'matrix': [[0, -1, -1], [1, 0, 0], [1, 0, 0]]}
+        >>> [(e["source"], e["target"], e["support"], e["count"]) for e in j["edges"]]
+        [('a', 'b', 1.0, 2), ('a', 'c', 1.0, 2)]
+        """
         nodes = []
         for v in self.nodes:
             i = self.info.get(v, {})
@@ -131,10 +204,66 @@ def learn_sequences(
     task: str = "task",
     demo_ids: list[str] | None = None,
 ) -> TaskModel:
-    """Learn a :class:`TaskModel` from plain sequences of node ids (one per demonstration, in start
-    order; ``times`` optionally gives each step's start time, so that equal starts are unordered).
-    Repeated ids within a sequence are told apart by occurrence order (``id#k``).
-    O(m n^2) for the relations plus O(n^3) for closure and reduction."""
+    """Learn a :class:`TaskModel` from plain sequences of node ids, one per demonstration.
+
+    Repeated ids within a sequence are told apart by occurrence order (``id#k``). Then: the PRM
+    of the paper, the precedence order (pairs in the same order in at least ``min_support`` of
+    the sequences containing both, closed transitively, cycles broken by strength), the task
+    graph (its Hasse diagram, or the paper's Algorithm 1), the hierarchical task model, the
+    grounded precedences and the suggested next demonstration.
+
+    Parameters
+    ----------
+    seqs : list of list of str
+        Node ids in start order, one list per demonstration.
+    node_info : dict, optional
+        Per node id: ``primitive``, ``role``, ``motion``, ``object``, ``paired_with``.
+    min_support : float, default 1.0
+        In (0.5, 1]; 1 is the paper's "in all sequences".
+    method : {"hasse", "paper"}, default "hasse"
+        The task-graph construction; with ``"paper"`` the tree is decomposed from the closure of
+        the paper's graph, so graph and tree agree.
+    times : list of list of float, optional
+        Each step's start time, so that equal starts are unordered.
+    task : str, default "task"
+        The task id recorded on the model.
+    demo_ids : list of str, optional
+        One id per sequence; default ``d0, d1, ...``.
+
+    Returns
+    -------
+    TaskModel
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``method``, ``min_support`` outside (0.5, 1], no non-empty sequence, or
+        ``times`` not matching ``seqs``.
+
+    See Also
+    --------
+    learn : the same from ``segments/1`` demonstrations.
+
+    Notes
+    -----
+    O(m n^2) for the relations of m sequences over n nodes, plus O(n^3 log n) for the closure
+    and O(n^3) for the reduction and the tree (series-parallel case); the paper states O(m^2 n^2)
+    for its method (section IV.B).
+
+    References
+    ----------
+    Paper section III.B; where we depart from it, see the module docstring.
+
+    Examples
+    --------
+    >>> m = learn_sequences([["g1", "s1", "g2", "s2", "top"], ["g2", "s2", "g1", "s1", "top"]])
+    >>> sorted(m.graph.edges)
+    [('g1', 's1'), ('g2', 's2'), ('s1', 'top'), ('s2', 'top')]
+    >>> sorted(learn_sequences(m.sequences, method="paper").graph.edges)  # Algorithm 1 orphans top
+    [('g1', 's1'), ('g2', 's2')]
+    >>> m.htn["type"], [c["type"] for c in m.htn["children"]]
+    ('sequential', ['parallel', 'primitive'])
+    """
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     if not (0.5 < min_support <= 1.0):
@@ -199,7 +328,55 @@ def _harmonise(steps: list[list[Step]]) -> list[list[Step]]:
 def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse",
           facts: list[tuple[list[Occurrence], list[Pair]]] | None = None) -> TaskModel:
     """Learn the task model of several ``segments/1`` demonstrations of one task (section III.B).
-    ``facts``: their occurrences and pairs if already extracted (see ``ingest.taskgraph.sequences.sequences``)."""
+
+    Each demonstration becomes its step sequence (:func:`~ingest.taskgraph.sequences.sequences`),
+    a primitive that has context ids (``prim@partner``) in any demonstration gets them in all,
+    and the sequences with their start times go to :func:`learn_sequences`.
+
+    Parameters
+    ----------
+    demos : list of Segments
+        Demonstrations of one task.
+    min_support : float, default 1.0
+        See :func:`learn_sequences`.
+    method : {"hasse", "paper"}, default "hasse"
+        See :func:`learn_sequences`.
+    facts : list of (occurrences, pairs), optional
+        Their occurrences and pairs if already extracted (see
+        :func:`~ingest.taskgraph.sequences.sequences`).
+
+    Returns
+    -------
+    TaskModel
+        With ``task`` and ``demo_ids`` from the demonstrations.
+
+    Raises
+    ------
+    ValueError
+        For no demonstrations, demonstrations of different tasks, or the errors of
+        :func:`learn_sequences`.
+
+    Notes
+    -----
+    O(s log s) per demonstration of s segments, then :func:`learn_sequences`.
+
+    Examples
+    --------
+    >>> from ingest.formats import parse_document
+    >>> rows = [("a", "a_r", "grasp", "table_leg1", 0, 1), ("a", "a_r", "move", "table_leg1", 1, 2),
+    ...         ("a", "a_r", "handover", "table_leg1", 2, 3), ("m", "m_r", "handover", "table_leg1", 2, 3),
+    ...         ("m", "m_r", "move", "table_leg1", 3, 4), ("m", "m_r", "screw", "table_leg1", 4, 6),
+    ...         ("a", "a_l", "hold", "table_top", 3.5, 6.5)]
+    >>> demo = parse_document({"format": "segments/1", "demo_id": "d1", "task": "lack",
+    ...     "agents": {"m": {"role": "main"}, "a": {"role": "assistant"}},
+    ...     "segments": [dict(zip(("agent", "hand", "motion", "object", "start", "end"), r)) for r in rows]})
+    >>> model = learn([demo])
+    >>> model.nodes  # doctest: +NORMALIZE_WHITESPACE
+    ['grasp_table_leg1', 'move_table_leg1_by_assistant', 'handover_table_leg1', 'move_table_leg1',
+     'hold_table_top', 'screw_table_leg1']
+    >>> model.unconfirmed_edges()
+    [('move_table_leg1', 'hold_table_top')]
+    """
     if not demos:
         raise ValueError("no demonstrations")
     tasks = sorted({d.task for d in demos})
