@@ -18,12 +18,40 @@ from dataclasses import dataclass, field
 
 from ingest.formats import Segments
 
+__all__ = ["JOINT", "Occurrence", "extract_occurrences"]
+
+#: The role of a handover, an occurrence of both agents at once.
 JOINT = "joint"
 
 
 @dataclass
 class Occurrence:
-    """One action occurrence: an interval in which a role performs a motion on an object."""
+    """One action occurrence: an interval in which a role performs a motion on an object.
+
+    An instance of an action primitive (paper section III.C): the action unit ``[motion,
+    object]`` of section III.B, with its role and time interval ``[t^l, t^r]``.
+
+    Attributes
+    ----------
+    id : str
+        Unique within the demonstration, ``o0``, ``o1``, ... in start order.
+    role : str
+        ``main``, ``assistant`` or ``joint`` (:data:`JOINT`, a handover).
+    motion, object : str
+        What is done, to which object.
+    start, end : float
+        Seconds.
+    agents, hands : list of str
+        Who took part, sorted.
+    target : str or None
+        For a screw: the base it goes into.
+
+    Examples
+    --------
+    >>> o = Occurrence("o0", "main", "screw", "table_leg1", 4.0, 6.5, target="table_top")
+    >>> o.key, o.duration
+    (('main', 'screw', 'table_leg1'), 2.5)
+    """
 
     id: str  # unique within the demonstration, e.g. "o3"
     role: str  # main | assistant | joint
@@ -42,6 +70,7 @@ class Occurrence:
 
     @property
     def duration(self) -> float:
+        """Seconds from start to end."""
         return self.end - self.start
 
 
@@ -62,10 +91,49 @@ def _merge(items: list[Occurrence], join_gap: float) -> list[Occurrence]:
 
 
 def extract_occurrences(demo: Segments, join_gap: float = 0.1) -> list[Occurrence]:
-    """The occurrences of one demonstration, sorted by (start, end, role, motion, object).
+    """The action occurrences of one demonstration, from its per-hand segments.
 
-    Complexity O(s log s) for s segments. Screws without an explicit ``target`` get the
-    demonstration's base object when there is exactly one (Table II: a screw has intouch(l, b)).
+    Idle is dropped; same-key segments (role, motion, object) that overlap or are at most
+    ``join_gap`` apart become one occurrence, whichever hand and agent; a handover is one
+    ``joint`` occurrence of both agents (see the module docstring for the rules).
+
+    Parameters
+    ----------
+    demo : Segments
+        A ``segments/1`` demonstration.
+    join_gap : float, default 0.1
+        Seconds: same-key segments closer than this are joined (a tracker flicker does not make
+        two actions).
+
+    Returns
+    -------
+    list of Occurrence
+        Sorted by (start, end, role, motion, object), with ids ``o0, o1, ...`` in that order,
+        so the ids depend on the demonstration alone.
+
+    Notes
+    -----
+    O(s log s) for s segments. Screws without an explicit ``target`` get the demonstration's base
+    object when there is exactly one (Table II: a screw has intouch(l, b)). The paper removes idle
+    before building task graphs (section IV.B); the merging rules are ours.
+
+    Examples
+    --------
+    A two-handed hold, a handover seen on both agents' hands, and a screw split by a flicker:
+
+    >>> from ingest.formats import parse_document
+    >>> rows = [("a", "a_l", "hold", "table_top", 0, 3), ("a", "a_r", "hold", "table_top", 0.05, 3.2),
+    ...         ("a", "a_r", "handover", "table_leg1", 4, 5), ("m", "m_r", "handover", "table_leg1", 4.1, 5),
+    ...         ("m", "m_r", "screw", "table_leg1", 6, 7), ("m", "m_r", "screw", "table_leg1", 7.05, 8),
+    ...         ("m", "m_l", "idle", None, 0, 8)]
+    >>> demo = parse_document({"format": "segments/1", "demo_id": "d1", "task": "lack",
+    ...     "agents": {"m": {"role": "main"}, "a": {"role": "assistant"}},
+    ...     "segments": [dict(zip(("agent", "hand", "motion", "object", "start", "end"), r)) for r in rows]})
+    >>> for o in extract_occurrences(demo):
+    ...     print(o.id, o.role, o.motion, o.object, o.start, o.end, o.hands, o.target)
+    o0 assistant hold table_top 0.0 3.2 ['a_l', 'a_r'] None
+    o1 joint handover table_leg1 4.0 5.0 ['a_r', 'm_r'] None
+    o2 main screw table_leg1 6.0 8.0 ['m_r'] table_top
     """
     catalogue = demo.object_catalogue()
     bases = [oid for oid, info in catalogue.items() if info.role == "base"]
