@@ -32,7 +32,7 @@ def run(payloads: list[bytes], processes: int, batch: int) -> tuple[float, float
     (seconds from the first submit), on a fresh data directory."""
     with tempfile.TemporaryDirectory(prefix="taskkb-bench-") as data:
         pool = open_pool(data, processes=processes)
-        pool.batch = pool.depth = batch
+        pool.batch = pool.claim_ahead = batch
         try:
             wall0, t0 = time.time(), time.perf_counter()
             jobs = [pool.queue.submit(p, filename="demo.json") for p in payloads]

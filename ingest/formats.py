@@ -34,7 +34,15 @@ Id = Annotated[str, Field(min_length=1, max_length=200, pattern=r"^[A-Za-z0-9_.:
 
 
 class FormatError(ValueError):
-    """Bad input: ``where`` is a JSON path into the document, ``reason`` says what is wrong."""
+    """Bad input: ``where`` is a JSON path into the document, ``reason`` says what is wrong.
+
+    Parameters
+    ----------
+    where : str
+        JSON path of the offending value (``hands.h1.positions[12]``); empty for the whole document.
+    reason : str
+        What is wrong, for a person to read.
+    """
 
     def __init__(self, where: str, reason: str):
         self.where = where
@@ -42,6 +50,7 @@ class FormatError(ValueError):
         super().__init__(f"{where}: {reason}" if where else reason)
 
     def as_dict(self) -> dict[str, str]:
+        """``{"where", "reason"}``: the error body of a 4xx answer."""
         return {"where": self.where, "reason": self.reason}
 
 
@@ -141,14 +150,17 @@ class Tracks(_Model):
 
     @property
     def arrays(self) -> TrackArrays:
+        """The numeric content, checked and converted once at validation."""
         return self._arrays
 
     @property
     def object_info(self) -> dict[str, ObjectInfo]:
+        """Object id -> its type and role (what ``segments/1`` keeps of an object)."""
         return {k: ObjectInfo(type=o.type, role=o.role) for k, o in self.objects.items()}
 
     @property
     def hand_info(self) -> dict[str, HandInfo]:
+        """Hand id -> its agent and side (what ``segments/1`` keeps of a hand)."""
         return {k: HandInfo(agent=h.agent, side=h.side) for k, h in self.hands.items()}
 
 
@@ -233,7 +245,13 @@ class Segments(_Model):
         return self
 
     def object_catalogue(self) -> dict[str, ObjectInfo]:
-        """Objects with type and role: given, or inferred from the id (``table_leg1`` -> ``table_leg``)."""
+        """Objects with type and role: given, or inferred from the id (``table_leg1`` -> ``table_leg``).
+
+        Returns
+        -------
+        dict of str to ObjectInfo
+            Every object the segments act on or target (all of ``objects`` when it is given).
+        """
         if self.objects is not None:
             return dict(self.objects)
         out: dict[str, ObjectInfo] = {}
@@ -249,7 +267,18 @@ DEFAULT_OBJECT_ROLES: dict[str, str] = {"table_leg": "part", "table_top": "base"
 
 
 def infer_object(object_id: str) -> ObjectInfo:
-    """Type and role of an object known only by its id, for segments/1 without an ``objects`` map."""
+    """Type and role of an object known only by its id, for segments/1 without an ``objects`` map.
+
+    Parameters
+    ----------
+    object_id : str
+        The id; a trailing number (with ``_`` or ``-``) is dropped to get the type.
+
+    Returns
+    -------
+    ObjectInfo
+        The type, and its role in the LACK rule table (``part`` for a type it does not know).
+    """
     otype = re.sub(r"[_\-]?\d+$", "", object_id) or object_id
     return ObjectInfo(type=otype, role=DEFAULT_OBJECT_ROLES.get(otype, "part"))  # type: ignore[arg-type]
 
@@ -272,7 +301,22 @@ def _first_error(exc: ValidationError) -> FormatError:
 def parse_document(doc: Any, motions: tuple[str, ...] | None = None) -> Demonstration:
     """Validate a decoded JSON document as tracks/1 or segments/1 (by its ``format`` tag).
 
-    ``motions``: the motion names of the task's rule table (default: the LACK table's).
+    Parameters
+    ----------
+    doc : Any
+        The decoded JSON.
+    motions : tuple of str, optional
+        The motion names of the task's rule table (default: the LACK table's).
+
+    Returns
+    -------
+    Tracks or Segments
+        The validated model.
+
+    Raises
+    ------
+    FormatError
+        The first thing wrong with the document, with its JSON path.
     """
     if not isinstance(doc, dict):
         raise FormatError("", "a demonstration is a JSON object")
@@ -299,7 +343,27 @@ def _reject_constant(name: str) -> float:
 
 
 def parse_bytes(data: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BYTES) -> Demonstration:
-    """Decode and validate raw upload bytes: JSON, or ``.npz`` (by name or by its zip magic)."""
+    """Decode and validate raw upload bytes: JSON, or ``.npz`` (by name or by its zip magic).
+
+    Parameters
+    ----------
+    data : bytes
+        The upload.
+    filename : str, optional
+        Its name; ``.npz`` selects the npz reader.
+    max_bytes : int, optional
+        Largest upload accepted.
+
+    Returns
+    -------
+    Tracks or Segments
+        The validated model.
+
+    Raises
+    ------
+    FormatError
+        Empty, too large, malformed, or invalid (see :func:`parse_document`).
+    """
     if len(data) == 0:
         raise FormatError("", "empty demonstration: the upload has no content")
     if len(data) > max_bytes:
@@ -316,6 +380,27 @@ def parse_bytes(data: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BY
 
 
 def parse_file(path: str, max_bytes: int = DEFAULT_MAX_BYTES) -> Demonstration:
+    """:func:`parse_bytes` of a file, checking its size before reading it.
+
+    Parameters
+    ----------
+    path : str
+        The file (``.json`` or ``.npz``).
+    max_bytes : int, optional
+        Largest file accepted.
+
+    Returns
+    -------
+    Tracks or Segments
+        The validated model.
+
+    Raises
+    ------
+    FormatError
+        Too large or invalid.
+    OSError
+        The file cannot be read.
+    """
     import os
 
     size = os.path.getsize(path)
@@ -326,7 +411,23 @@ def parse_file(path: str, max_bytes: int = DEFAULT_MAX_BYTES) -> Demonstration:
 
 
 def parse_npz(data: bytes) -> Tracks:
-    """``.npz`` tracks: header JSON + arrays; NaN in hand arrays means lost."""
+    """Decode and validate ``.npz`` tracks: header JSON + arrays; NaN in hand arrays means lost.
+
+    Parameters
+    ----------
+    data : bytes
+        The npz file's bytes.
+
+    Returns
+    -------
+    Tracks
+        The validated model.
+
+    Raises
+    ------
+    FormatError
+        Unreadable, an array missing, an infinite coordinate, not tracks/1, or invalid.
+    """
     try:
         z = np.load(io.BytesIO(data), allow_pickle=False)
         header = json.loads(str(z["header"]))
@@ -359,7 +460,19 @@ def parse_npz(data: bytes) -> Tracks:
 
 
 def to_npz(doc: Tracks) -> bytes:
-    """Inverse of :func:`parse_npz`."""
+    """Encode tracks as ``.npz`` (inverse of :func:`parse_npz`).
+
+    Parameters
+    ----------
+    doc : Tracks
+        The tracks.
+
+    Returns
+    -------
+    bytes
+        A compressed npz: ``header`` (JSON of everything but the arrays), ``time``, ``hands/<id>``,
+        ``objects/<id>``.
+    """
     header = doc.model_dump(mode="json")
     a = doc.arrays
     out: dict[str, np.ndarray] = {"time": a.time}
@@ -376,11 +489,28 @@ def to_npz(doc: Tracks) -> bytes:
 
 
 def content_hash(doc: Demonstration) -> str:
-    """Hash of the canonical JSON of a demonstration (same content -> same hash, whatever the layout)."""
+    """Hash of the canonical JSON of a demonstration (same content -> same hash, whatever the layout).
+
+    Parameters
+    ----------
+    doc : Tracks or Segments
+        The demonstration.
+
+    Returns
+    -------
+    str
+        The sha256 hex digest of its JSON with sorted keys and no whitespace. O(size).
+    """
     canon = json.dumps(doc.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canon.encode()).hexdigest()
 
 
 def json_schemas() -> dict[str, dict]:
-    """The JSON Schema of each format, for ``schemas/*.schema.json``."""
+    """The JSON Schema of each format, for ``schemas/*.schema.json``.
+
+    Returns
+    -------
+    dict of str to dict
+        ``"tracks-1"`` and ``"segments-1"`` -> the pydantic models' JSON Schemas.
+    """
     return {"tracks-1": Tracks.model_json_schema(), "segments-1": Segments.model_json_schema()}

@@ -19,7 +19,8 @@ import sqlite3
 import threading
 import time
 import uuid
-from typing import Literal
+from collections.abc import Callable
+from typing import Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -27,10 +28,21 @@ from ingest.formats import DEFAULT_MAX_BYTES, content_hash, parse_bytes
 
 JobState = Literal["queued", "running", "done", "failed"]
 STATES: tuple[str, ...] = ("queued", "running", "done", "failed")
+_T = TypeVar("_T")
 
 
 class Conflict(Exception):
-    """The demo id exists with different content and replace was not asked for (HTTP 409)."""
+    """The demo id exists with different content and replace was not asked for (HTTP 409).
+
+    Parameters
+    ----------
+    demo_id : str
+        The demonstration.
+    existing_hash : str
+        The content hash the demo id holds (or will hold once the queue drains).
+    new_hash : str
+        The content hash of the refused upload.
+    """
 
     def __init__(self, demo_id: str, existing_hash: str, new_hash: str):
         self.demo_id = demo_id
@@ -87,7 +99,13 @@ _COLS = "job, demo_id, task, state, error, created, updated, content_hash, repla
 
 
 class JobQueue:
-    """The durable job table. Thread-safe; several processes may open the same file."""
+    """The durable job table. Thread-safe; several processes may open the same file.
+
+    Parameters
+    ----------
+    db_path : str
+        The SQLite file (created with its folder if missing).
+    """
 
     def __init__(self, db_path: str):
         self.path = db_path
@@ -102,7 +120,8 @@ class JobQueue:
 
     # -- helpers ----------------------------------------------------------------------------
 
-    def _tx(self, fn):  # one IMMEDIATE transaction: a writer at a time, committed (fsync'd) on return
+    def _tx(self, fn: Callable[[sqlite3.Connection], _T]) -> _T:
+        """``fn`` in one IMMEDIATE transaction: a writer at a time, committed (fsync'd) on return."""
         with self._lock:
             self._db.execute("BEGIN IMMEDIATE")
             try:
@@ -114,7 +133,8 @@ class JobQueue:
             return out
 
     @staticmethod
-    def _job(row: tuple | None) -> Job | None:
+    def _job_from_row(row: tuple | None) -> Job | None:
+        """The :class:`Job` of a ``SELECT {_COLS}`` row (None for no row)."""
         if row is None:
             return None
         return Job(**dict(zip([c.strip() for c in _COLS.split(",")], row, strict=True)))
@@ -125,20 +145,40 @@ class JobQueue:
                max_bytes: int = DEFAULT_MAX_BYTES) -> Job:
         """Validate an upload and record it as a queued job (durable when this returns).
 
-        Raises ``ingest.formats.FormatError`` for bad input (nothing recorded) and :class:`Conflict`
-        when the demo id is taken by different content and ``replace`` is false. Identical content
-        returns the job that already holds it (done, or still queued/running).
+        Parameters
+        ----------
+        payload : bytes
+            The upload (JSON, or ``.npz`` tracks).
+        filename : str, optional
+            Its file name (kept for the parser: ``.npz`` selects the npz reader).
+        replace : bool, optional
+            Overwrite other content under the same demo id.
+        max_bytes : int, optional
+            Largest upload accepted.
+
+        Returns
+        -------
+        Job
+            The new queued job; for content identical to what the demo id holds (or will hold),
+            the job that already holds it (done, or still queued / running).
+
+        Raises
+        ------
+        ingest.formats.FormatError
+            Bad input (nothing recorded).
+        Conflict
+            The demo id is taken by different content and ``replace`` is false.
         """
         doc = parse_bytes(payload, filename=filename, max_bytes=max_bytes)
         digest = content_hash(doc)
         now = time.time()
 
         def tx(db: sqlite3.Connection) -> Job:
-            current = self._current(db, doc.demo_id)
-            if current is not None:
-                job_id, existing = current
+            expected = self._expected_content(db, doc.demo_id)
+            if expected is not None:
+                job_id, existing = expected
                 if existing == digest:
-                    found = self._job(db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", (job_id,)).fetchone())
+                    found = self._job_from_row(db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", (job_id,)).fetchone())
                     assert found is not None
                     return found
                 if not replace:
@@ -150,14 +190,14 @@ class JobQueue:
                 (job_id, doc.demo_id, doc.task, digest, filename, int(replace), now, now),
             )
             db.execute("INSERT INTO payloads (job, data) VALUES (?, ?)", (job_id, sqlite3.Binary(payload)))
-            found = self._job(db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", (job_id,)).fetchone())
+            found = self._job_from_row(db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", (job_id,)).fetchone())
             assert found is not None
             return found
 
         return self._tx(tx)
 
     @staticmethod
-    def _current(db: sqlite3.Connection, demo_id: str) -> tuple[str, str] | None:
+    def _expected_content(db: sqlite3.Connection, demo_id: str) -> tuple[str, str] | None:
         """(job, hash) of what the demo id will hold once the queue drains: the latest pending job, else the store's."""
         row = db.execute(
             "SELECT job, content_hash FROM jobs WHERE demo_id=? AND state IN ('queued','running')"
@@ -168,17 +208,32 @@ class JobQueue:
         return (row[0], row[1]) if row else None
 
     def get(self, job_id: str) -> Job | None:
+        """The job ``job_id``, or None if there is none."""
         with self._lock:
-            return self._job(self._db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", (job_id,)).fetchone())
+            return self._job_from_row(self._db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", (job_id,)).fetchone())
 
     def list(self, state: str | None = None, limit: int = 100) -> list[Job]:
+        """Jobs in submission order.
+
+        Parameters
+        ----------
+        state : str, optional
+            Only jobs in this state (one of :data:`STATES`).
+        limit : int, optional
+            At most this many.
+
+        Returns
+        -------
+        list of Job
+            The oldest ``limit`` jobs (of ``state``).
+        """
         with self._lock:
             if state is None:
                 rows = self._db.execute(f"SELECT {_COLS} FROM jobs ORDER BY seq LIMIT ?", (limit,)).fetchall()
             else:
                 rows = self._db.execute(f"SELECT {_COLS} FROM jobs WHERE state=? ORDER BY seq LIMIT ?",
                                         (state, limit)).fetchall()
-        return [j for j in map(self._job, rows) if j is not None]
+        return [j for j in map(self._job_from_row, rows) if j is not None]
 
     def depth(self) -> int:
         """Jobs not finished yet (queued or running)."""
@@ -186,6 +241,7 @@ class JobQueue:
             return int(self._db.execute("SELECT COUNT(*) FROM jobs WHERE state IN ('queued','running')").fetchone()[0])
 
     def counts(self) -> dict[str, int]:
+        """How many jobs are in each state (every state of :data:`STATES`, 0 included)."""
         with self._lock:
             rows = dict(self._db.execute("SELECT state, COUNT(*) FROM jobs GROUP BY state").fetchall())
         return {s: int(rows.get(s, 0)) for s in STATES}
@@ -193,46 +249,83 @@ class JobQueue:
     # -- the worker's side ------------------------------------------------------------------
 
     def claim(self) -> tuple[Job, bytes, str] | None:
-        """Take the oldest queued job: mark it running and return it with its payload and file name."""
+        """Take the oldest queued job (see :meth:`claim_many`).
+
+        Returns
+        -------
+        tuple of (Job, bytes, str) or None
+            The job (now running), its payload and file name; None when nothing is queued.
+        """
         got = self.claim_many(1)
         return got[0] if got else None
 
     def claim_many(self, limit: int, max_bytes: int | None = None) -> list[tuple[Job, bytes, str]]:
-        """Take up to ``limit`` queued jobs, oldest first, in ONE transaction (one fsync): mark them
-        running and return each with its payload and file name. ``max_bytes`` stops taking more once
-        the payloads reach it (the first job is always taken)."""
+        """Take up to ``limit`` queued jobs, oldest first, in ONE transaction (one fsync).
+
+        Parameters
+        ----------
+        limit : int
+            Most jobs to take.
+        max_bytes : int, optional
+            Stop taking more once the payloads reach this many bytes (the first job is always taken).
+
+        Returns
+        -------
+        list of (Job, bytes, str)
+            Each job taken (now running, ``attempts`` counted) with its payload and file name.
+        """
 
         def tx(db: sqlite3.Connection) -> list[tuple[Job, bytes, str]]:
             out: list[tuple[Job, bytes, str]] = []
             total = 0
             now = time.time()
-            rows = db.execute("SELECT job FROM jobs WHERE state='queued' ORDER BY seq LIMIT ?", (max(0, limit),)).fetchall()
-            for row in rows:
-                data = db.execute("SELECT data FROM payloads WHERE job=?", row).fetchone()
-                assert data is not None
-                if out and max_bytes is not None and total + len(data[0]) > max_bytes:
+            ids = db.execute("SELECT job FROM jobs WHERE state='queued' ORDER BY seq LIMIT ?", (max(0, limit),)).fetchall()
+            for (job_id,) in ids:
+                payload = db.execute("SELECT data FROM payloads WHERE job=?", (job_id,)).fetchone()
+                assert payload is not None
+                size = len(payload[0])
+                if out and max_bytes is not None and total + size > max_bytes:
                     break
-                db.execute("UPDATE jobs SET state='running', attempts=attempts+1, updated=? WHERE job=?", (now, row[0]))
-                job = self._job(db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", row).fetchone())
-                name = db.execute("SELECT filename FROM jobs WHERE job=?", row).fetchone()[0]
+                db.execute("UPDATE jobs SET state='running', attempts=attempts+1, updated=? WHERE job=?", (now, job_id))
+                job = self._job_from_row(db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", (job_id,)).fetchone())
+                filename = db.execute("SELECT filename FROM jobs WHERE job=?", (job_id,)).fetchone()[0]
                 assert job is not None
-                out.append((job, bytes(data[0]), name))
-                total += len(data[0])
+                out.append((job, bytes(payload[0]), filename))
+                total += size
             return out
 
         return self._tx(tx)
 
     def complete(self, job_id: str) -> bool:
-        """Mark a running job done and record its demonstration; False if it was not running."""
+        """Mark a running job done and record its demonstration (see :meth:`finish`).
+
+        Returns
+        -------
+        bool
+            False if it was not running.
+        """
         return self.finish([(job_id, None)])[0]
 
     def fail(self, job_id: str, error: str) -> None:
+        """Mark a running job failed with ``error`` (see :meth:`finish`)."""
         self.finish([(job_id, error)])
 
     def finish(self, outcomes: list[tuple[str, str | None]]) -> list[bool]:
-        """Mark running jobs done (error None) or failed (with the error), in the order given, in ONE
-        transaction (one fsync). A done job records its demonstration; each job's payload is dropped.
-        Per job: False if it was not running (the guard that makes completion happen once)."""
+        """Mark running jobs done or failed, in the order given, in ONE transaction (one fsync).
+
+        A done job records its demonstration (demo id -> content hash); each finished job's payload
+        is dropped.
+
+        Parameters
+        ----------
+        outcomes : list of (str, str or None)
+            Job id and error: None for done, the error message for failed.
+
+        Returns
+        -------
+        list of bool
+            Per job: False if it was not running (the guard that makes completion happen once).
+        """
 
         def tx(db: sqlite3.Connection) -> list[bool]:
             now = time.time()
@@ -260,7 +353,13 @@ class JobQueue:
         return self._tx(tx)
 
     def requeue_running(self) -> int:
-        """Put jobs a crashed worker left ``running`` back in the queue (their order is kept)."""
+        """Put jobs a crashed worker left ``running`` back in the queue (their order is kept).
+
+        Returns
+        -------
+        int
+            How many jobs were re-queued.
+        """
         return int(self._tx(lambda db: db.execute(
             "UPDATE jobs SET state='queued', updated=? WHERE state='running'", (time.time(),)).rowcount))
 
@@ -269,5 +368,6 @@ class JobQueue:
         self._tx(lambda db: db.execute("DELETE FROM demos WHERE demo_id=?", (demo_id,)))
 
     def close(self) -> None:
+        """Close the database connection."""
         with self._lock:
             self._db.close()

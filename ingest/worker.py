@@ -25,38 +25,19 @@ import time
 from collections import deque
 from concurrent.futures import Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
 
 from ingest.formats import DEFAULT_MAX_BYTES
 from ingest.jobs import Job, JobQueue
 from ingest.pipeline import Ingestor, Prepared, prepare_bytes
+from ontology.settings import DataDir
 
 log = logging.getLogger("taskkb.ingest")
-
-
-@dataclass
-class DataDir:
-    """Where a deployment keeps its state."""
-
-    root: str
-
-    @property
-    def store(self) -> str:
-        return os.path.join(self.root, "store")
-
-    @property
-    def arrays(self) -> str:
-        return os.path.join(self.root, "arrays")
-
-    @property
-    def jobs(self) -> str:
-        return os.path.join(self.root, "jobs.sqlite")
 
 
 #: At most this many ready jobs are written as one batch (one store transaction, one task recompute).
 BATCH = 64
 MAX_ATTEMPTS = 3  # a job whose parser process crashed this often fails instead of retrying
-#: The writer waits at most this long (s) for parses behind the oldest job (see ``WorkerPool._run``).
+#: The writer waits at most this long (s) for parses behind the oldest job (see ``WorkerPool._claim_and_write``).
 MAX_LINGER = 2.0
 #: Payload bytes claimed ahead of the writer (at least one job is always taken).
 MAX_INFLIGHT_BYTES = 256 * 2**20
@@ -68,15 +49,38 @@ class WorkerPool:
     The writer takes the oldest job once parsed, plus every job behind it already parsed (up to
     ``batch``), and writes them with ONE ``Ingestor.ingest_batch``; their completions are one job-table
     transaction, in submission order. If the batch's store write fails, its jobs are retried one by
-    one so only a job that cannot be written fails."""
+    one so only a job that cannot be written fails.
+
+    Parameters
+    ----------
+    queue : JobQueue
+        The durable job table.
+    ingestor : Ingestor
+        The single writer into the store.
+    processes : int, optional
+        Parser processes (``spawn``ed); 0 parses in the writer thread.
+    max_bytes : int, optional
+        Largest upload a parser accepts.
+    poll : float, optional
+        Seconds between looks at an empty queue (:meth:`notify` wakes the writer at once).
+    batch : int, optional
+        Most jobs written as one batch.
+
+    Attributes
+    ----------
+    claim_ahead : int
+        Most jobs claimed (running, parsing) ahead of the writer; at least ``batch``.
+    max_inflight_bytes : int
+        Payload bytes claimed ahead of the writer (at least one job is always claimed).
+    """
 
     def __init__(self, queue: JobQueue, ingestor: Ingestor, processes: int = 1,
                  max_bytes: int = DEFAULT_MAX_BYTES, poll: float = 0.05, batch: int = BATCH):
         self.queue = queue
         self.batch = max(1, int(batch))
-        self.depth = max(self.batch, 2 * max(1, int(processes)))  # jobs claimed and parsing ahead of the writer
+        self.claim_ahead = max(self.batch, 2 * max(1, int(processes)))
         self.max_inflight_bytes = MAX_INFLIGHT_BYTES
-        self._linger = 0.0  # seconds the last write took
+        self._last_write_seconds = 0.0  # how long the writer lingers for parses behind the head
         self.ingestor = ingestor
         self.processes = max(0, int(processes))
         self.max_bytes = max_bytes
@@ -90,6 +94,13 @@ class WorkerPool:
     # -- lifecycle --------------------------------------------------------------------------
 
     def start(self) -> WorkerPool:
+        """Re-queue the jobs a crash left running, start the parser processes and the writer thread.
+
+        Returns
+        -------
+        WorkerPool
+            ``self``, started.
+        """
         self.queue.requeue_running()
         if self.processes:
             self._pool = self._new_pool()
@@ -99,7 +110,13 @@ class WorkerPool:
         return self
 
     def stop(self, timeout: float = 30.0) -> None:
-        """Stop taking jobs; a job in flight is finished or left running (then re-queued on the next start)."""
+        """Stop taking jobs; a job in flight is finished or left running (then re-queued on the next start).
+
+        Parameters
+        ----------
+        timeout : float, optional
+            Seconds to wait for the writer thread.
+        """
         self._stop.set()
         self._wake.set()
         if self._thread is not None:
@@ -114,7 +131,25 @@ class WorkerPool:
         self._wake.set()
 
     def wait(self, job_id: str, timeout: float = 60.0) -> Job:
-        """The job once done or failed, or its state when ``timeout`` seconds have passed."""
+        """Wait for a job to finish.
+
+        Parameters
+        ----------
+        job_id : str
+            The job.
+        timeout : float, optional
+            Seconds to wait at most.
+
+        Returns
+        -------
+        Job
+            The job once done or failed, or as it is when ``timeout`` seconds have passed.
+
+        Raises
+        ------
+        KeyError
+            No such job.
+        """
         deadline = time.monotonic() + timeout
         while True:
             job = self.queue.get(job_id)
@@ -125,7 +160,18 @@ class WorkerPool:
             time.sleep(min(self.poll, max(0.0, deadline - time.monotonic())))
 
     def drain(self, timeout: float = 600.0) -> bool:
-        """Wait until no job is queued or running; False on timeout."""
+        """Wait until no job is queued or running.
+
+        Parameters
+        ----------
+        timeout : float, optional
+            Seconds to wait at most.
+
+        Returns
+        -------
+        bool
+            False on timeout.
+        """
         deadline = time.monotonic() + timeout
         while self.queue.depth():
             if time.monotonic() >= deadline:
@@ -134,7 +180,18 @@ class WorkerPool:
         return True
 
     def delete(self, demo_id: str) -> bool:
-        """Delete a demonstration through the writer (``Ingestor.delete``) and forget it in the job table."""
+        """Delete a demonstration through the writer (``Ingestor.delete``) and forget it in the job table.
+
+        Parameters
+        ----------
+        demo_id : str
+            The demonstration.
+
+        Returns
+        -------
+        bool
+            False when it was not in the store.
+        """
         with self._write_lock:
             found = self.ingestor.delete(demo_id)
             self.queue.forget(demo_id)
@@ -142,7 +199,8 @@ class WorkerPool:
 
     # -- the loop ---------------------------------------------------------------------------
 
-    def _prepare(self, payload: bytes, filename: str) -> Future[Prepared]:
+    def _submit_parse(self, payload: bytes, filename: str) -> Future[Prepared]:
+        """``prepare_bytes`` in a parser process (or, without processes, here and now)."""
         if self._pool is not None:
             return self._pool.submit(prepare_bytes, payload, filename, self.max_bytes)
         fut: Future[Prepared] = Future()
@@ -153,10 +211,11 @@ class WorkerPool:
         return fut
 
     def _run(self) -> None:
+        """The writer thread: batch after batch until stopped, recovering from a dead parser process."""
         inflight: deque[tuple[Job, Future[Prepared]]] = deque()
         while not self._stop.is_set():
             try:
-                if not self._step(inflight):
+                if not self._claim_and_write(inflight):
                     break
             except Exception:  # noqa: BLE001 - the writer must outlive a crashed parser or a claim error
                 if self._stop.is_set():
@@ -166,6 +225,7 @@ class WorkerPool:
         # Jobs claimed but not written stay ``running``; the next start re-queues them.
 
     def _new_pool(self) -> ProcessPoolExecutor:
+        """The parser processes."""
         # spawn, not fork: the parent holds store handles and threads a fork would copy.
         return ProcessPoolExecutor(self.processes, mp_context=multiprocessing.get_context("spawn"))
 
@@ -183,11 +243,12 @@ class WorkerPool:
             self._pool = self._new_pool()
         self._stop.wait(self.poll)
 
-    def _step(self, inflight: deque[tuple[Job, Future[Prepared]]]) -> bool:
-        """Claim, parse and write one batch; False to stop."""
-        if len(inflight) < self.depth:
-            for job, payload, filename in self.queue.claim_many(self.depth - len(inflight), self.max_inflight_bytes):
-                inflight.append((job, self._prepare(payload, filename)))
+    def _claim_and_write(self, inflight: deque[tuple[Job, Future[Prepared]]]) -> bool:
+        """Claim jobs up to ``claim_ahead``, start parsing them, write one batch; False to stop."""
+        if len(inflight) < self.claim_ahead:
+            claimed = self.queue.claim_many(self.claim_ahead - len(inflight), self.max_inflight_bytes)
+            for job, payload, filename in claimed:
+                inflight.append((job, self._submit_parse(payload, filename)))
         if not inflight:
             self._wake.wait(self.poll)
             self._wake.clear()
@@ -196,9 +257,9 @@ class WorkerPool:
         # parsing are waited for as long as a write took last time (what writing without them
         # would cost again), so batches stay large rather than alternating large and small.
         inflight[0][1].exception()  # wait for the head
-        nxt = [f for _, f in list(inflight)[1:self.batch]]
-        if nxt and not all(f.done() for f in nxt):
-            wait(nxt, timeout=self._linger)
+        behind_head = [f for _, f in list(inflight)[1:self.batch]]
+        if behind_head and not all(f.done() for f in behind_head):
+            wait(behind_head, timeout=self._last_write_seconds)
         if any(isinstance(f.exception(), BrokenProcessPool) for _, f in inflight if f.done()):
             # A parser process died (killed, out of memory): not the uploads' fault, try them again.
             raise BrokenProcessPool("a parser process died")
@@ -206,15 +267,15 @@ class WorkerPool:
         while inflight and len(batch) < self.batch and inflight[0][1].done():
             batch.append(inflight.popleft())
         t0 = time.monotonic()
-        if not self._write(batch):
+        if not self._write_batch(batch):
             return False
-        self._linger = min(MAX_LINGER, time.monotonic() - t0)
+        self._last_write_seconds = min(MAX_LINGER, time.monotonic() - t0)
         return True
 
-    def _write(self, batch: list[tuple[Job, Future[Prepared]]]) -> bool:
+    def _write_batch(self, batch: list[tuple[Job, Future[Prepared]]]) -> bool:
         """Write one batch and finish its jobs in submission order; False to stop (shutting down)."""
-        errors: dict[int, str] = {}
-        items: list[tuple[int, tuple[Prepared, bool]]] = []
+        errors: dict[int, str] = {}  # position in batch -> why that job failed
+        items: list[tuple[int, tuple[Prepared, bool]]] = []  # (position in batch, what to write)
         for k, (job, fut) in enumerate(batch):
             exc = fut.exception()
             if exc is not None:
@@ -241,8 +302,24 @@ class WorkerPool:
             self.queue.finish([(job.job, errors.get(k)) for k, (job, _) in enumerate(batch)])
         return True
 
+
 def open_pool(data_dir: str, processes: int = 1, store_spec: str | None = None) -> WorkerPool:
-    """A pool over a data directory: oxigraph store, array store and job table under ``data_dir``."""
+    """A pool over a data directory: oxigraph store, array store and job table under ``data_dir``.
+
+    Parameters
+    ----------
+    data_dir : str
+        The data directory (created if missing).
+    processes : int, optional
+        Parser processes, see :class:`WorkerPool`.
+    store_spec : str, optional
+        Another store to open (``ontology.store.open_store``) instead of ``<data_dir>/store``.
+
+    Returns
+    -------
+    WorkerPool
+        The pool, not started.
+    """
     from ontology.arrays import ArrayStore
     from ontology.store import open_store
 
@@ -253,6 +330,18 @@ def open_pool(data_dir: str, processes: int = 1, store_spec: str | None = None) 
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m ingest.worker``: run a pool on a data directory until SIGTERM / SIGINT.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status (0).
+    """
     ap = argparse.ArgumentParser(prog="python -m ingest.worker", description="run ingest workers on a data directory")
     ap.add_argument("--data", required=True, help="data directory (store, arrays, jobs.sqlite)")
     ap.add_argument("--processes", type=int, default=1, help="parser processes (0: parse in the writer thread)")
