@@ -14,7 +14,9 @@ implement the meanings the text gives, with a tolerance ``tol`` (default 0.25 s,
 - **meantime**: the assistive action spans the main action: ``a.start <= m.start + tol`` and
   ``a.end >= m.end - tol``.
 
-Each pair also records the Allen interval relation (13 relations, endpoints equal within ``tol``).
+Each pair also records the Allen interval relation (13 relations, endpoints equal within ``tol``;
+J. F. Allen, Maintaining knowledge about temporal intervals, Communications of the ACM 26(11),
+1983).
 """
 
 from __future__ import annotations
@@ -23,9 +25,22 @@ from dataclasses import dataclass
 
 from ingest.semantic.occurrences import Occurrence
 
+__all__ = [
+    "DEFAULT_TOL",
+    "DEFAULT_EPISODE_GAP",
+    "ALLEN",
+    "allen_relation",
+    "temporal_constraint",
+    "Pair",
+    "find_pairs",
+]
+
+#: Seconds within which two interval endpoints count as equal (a segmentation boundary error).
 DEFAULT_TOL = 0.25
+#: Seconds: assistive actions on one object closer than this belong to one episode.
 DEFAULT_EPISODE_GAP = 1.0
 
+#: Allen's 13 interval relations, in the order of his table (``a before b`` ... ``a after b``).
 ALLEN = (
     "before", "meets", "overlaps", "finished_by", "contains", "starts", "equals",
     "started_by", "during", "finishes", "overlapped_by", "met_by", "after",
@@ -33,11 +48,47 @@ ALLEN = (
 
 
 def _cmp(x: float, y: float, tol: float) -> int:
+    """-1, 0, 1 as x is below, within ``tol`` of, or above y."""
     return 0 if abs(x - y) <= tol else (-1 if x < y else 1)
 
 
 def allen_relation(a: tuple[float, float], b: tuple[float, float], tol: float = DEFAULT_TOL) -> str:
-    """Allen's relation of interval ``a`` to interval ``b`` ("a before b", ...), endpoints equal within tol. O(1)."""
+    """Allen's interval relation of ``a`` to ``b``, with endpoints equal within a tolerance.
+
+    Parameters
+    ----------
+    a, b : tuple of float
+        Intervals (start, end), start < end.
+    tol : float, default DEFAULT_TOL
+        Two endpoints closer than this count as equal.
+
+    Returns
+    -------
+    str
+        One of :data:`ALLEN`, read "a <relation> b" (``"contains"``: a contains b).
+
+    Notes
+    -----
+    O(1). The end of a against the start of b decides ``before`` / ``meets``, the start of a
+    against the end of b ``after`` / ``met_by``; otherwise the intervals overlap and the two
+    start and the two end comparisons pick one of the nine remaining relations. With ``tol = 0``
+    these are Allen's exact relations [1]_; with a tolerance they still partition every pair of
+    intervals, one relation each.
+
+    References
+    ----------
+    .. [1] J. F. Allen. Maintaining knowledge about temporal intervals. Communications of the ACM
+       26(11):832-843, 1983.
+
+    Examples
+    --------
+    >>> allen_relation((0, 1), (2, 3)), allen_relation((0, 2), (2, 3)), allen_relation((0, 4), (1, 3))
+    ('before', 'meets', 'contains')
+    >>> allen_relation((0.0, 3.0), (0.1, 3.2))  # endpoints within 0.25 s
+    'equals'
+    >>> allen_relation((0.0, 3.0), (0.1, 3.2), tol=0)
+    'overlaps'
+    """
     (a1, a2), (b1, b2) = a, b
     end_vs_start = _cmp(a2, b1, tol)
     if end_vs_start < 0:
@@ -58,7 +109,38 @@ def allen_relation(a: tuple[float, float], b: tuple[float, float], tol: float = 
 
 
 def temporal_constraint(assistive: tuple[float, float], main: tuple[float, float], tol: float = DEFAULT_TOL) -> str | None:
-    """``prior``, ``meantime`` or None (the corrected formulas of section III.C.1). O(1)."""
+    """The temporal constraint an assistive action satisfies with respect to its main action.
+
+    ``prior`` when the assistive action is done before the main action starts
+    (``a.end <= m.start + tol``), else ``meantime`` when it spans the main action
+    (``a.start <= m.start + tol`` and ``a.end >= m.end - tol``), else None.
+
+    Parameters
+    ----------
+    assistive, main : tuple of float
+        Intervals (start, end); for an assistive sequence, its first start and last end.
+    tol : float, default DEFAULT_TOL
+        Seconds of slack on every comparison.
+
+    Returns
+    -------
+    str or None
+        ``"prior"``, ``"meantime"`` or None. Prior is tested first.
+
+    Notes
+    -----
+    O(1). These are the meanings the text of section III.C.1 gives; its printed formulas are
+    garbled (see the module docstring). In Allen's terms (:func:`allen_relation` with the same
+    ``tol``), for intervals longer than ``2 * tol``, prior is ``before`` or ``meets`` and meantime
+    is ``contains``, ``started_by``, ``finished_by`` or ``equals``.
+
+    Examples
+    --------
+    >>> temporal_constraint((0, 1), (2, 3)), temporal_constraint((0, 4), (1, 3))
+    ('prior', 'meantime')
+    >>> print(temporal_constraint((2, 3), (0, 4)))  # during the main action: neither
+    None
+    """
     (a1, a2), (m1, m2) = assistive, main
     if a2 <= m1 + tol:
         return "prior"
@@ -69,7 +151,19 @@ def temporal_constraint(assistive: tuple[float, float], main: tuple[float, float
 
 @dataclass
 class Pair:
-    """One observed cooperative pair in one demonstration."""
+    """One observed cooperative pair ``p = [a_m, a_a]`` in one demonstration (section III.C.1).
+
+    Attributes
+    ----------
+    main : Occurrence
+        The main action a_m (role ``main``).
+    assistive : list of Occurrence
+        The assistive action(s) a_a, time-ordered: one action or a sequence.
+    relation : str
+        Allen relation of the assistive span to the main interval (:func:`allen_relation`).
+    constraint : str or None
+        ``prior``, ``meantime`` or None (:func:`temporal_constraint`).
+    """
 
     main: Occurrence
     assistive: list[Occurrence]  # time-ordered; a single action or a sequence
@@ -78,10 +172,12 @@ class Pair:
 
     @property
     def span(self) -> tuple[float, float]:
+        """The assistive side's interval: first start, last end."""
         return (self.assistive[0].start, max(a.end for a in self.assistive))
 
 
 def _episodes(items: list[Occurrence], gap: float) -> list[list[Occurrence]]:
+    """Runs of time-sorted occurrences, a new run after a gap of more than ``gap`` seconds."""
     items = sorted(items, key=lambda o: (o.start, o.end))
     out: list[list[Occurrence]] = []
     for o in items:
@@ -98,19 +194,56 @@ def find_pairs(
     tol: float = DEFAULT_TOL,
     episode_gap: float = DEFAULT_EPISODE_GAP,
 ) -> list[Pair]:
-    """The cooperative pairs of one demonstration.
+    """The cooperative pairs of one demonstration: main actions with the assistive actions that
+    work on the same object, or an object in touch with it, physically interactively.
 
-    ``touching`` maps a main occurrence id to the objects in touch with its object during it; by
-    default that is the screw's ``target`` (Table II: a screw has intouch(l, b)). For each main
-    occurrence and each object it touches, the assistive occurrences (role assistant or joint) on
-    that object are grouped into episodes (runs with gaps < ``episode_gap``); the latest episode
-    that starts before the main action ends gives two kinds of partner: its actions that overlap
-    the main action by more than ``tol`` (each its own pair, usually *meantime*), and the sequence
-    of its actions that end before the main action starts (one pair, usually *prior*). An action
-    already a meantime partner of an earlier main action is not reused as a prior partner of a
-    later one (the table top held for leg 1 is not "prior" to screwing leg 2).
+    For each main occurrence and each object it touches, the assistive occurrences (role
+    assistant or joint) on that object are grouped into episodes (runs with gaps <
+    ``episode_gap``); the latest episode that starts before the main action ends gives two kinds
+    of partner: its actions that overlap the main action by more than ``tol`` (each its own pair,
+    usually *meantime*), and the sequence of its actions that end before the main action starts
+    (one pair, usually *prior*). An action already a meantime partner of an earlier main action is
+    not reused as a prior partner of a later one (the table top held for leg 1 is not "prior" to
+    screwing leg 2).
 
-    Complexity O(M * A) for M main and A assistive occurrences.
+    Parameters
+    ----------
+    occurrences : list of Occurrence
+        The demonstration's occurrences (:func:`~ingest.semantic.occurrences.extract_occurrences`).
+    touching : dict of str to set of str, optional
+        Maps a main occurrence id to further objects in touch with its object during it; the
+        main object and a screw's ``target`` (Table II: a screw has intouch(l, b)) always count.
+    tol : float, default DEFAULT_TOL
+        Seconds of slack for overlaps, constraints and Allen relations.
+    episode_gap : float, default DEFAULT_EPISODE_GAP
+        Seconds that separate two episodes of assistive actions on one object.
+
+    Returns
+    -------
+    list of Pair
+        By main action start, then object, the prior pair before the overlap pairs.
+
+    Notes
+    -----
+    O(M * A) for M main and A assistive occurrences. The paper's rule is "if a_m and a_a work on
+    an object physical interactively" (section III.C.1); which actions that selects is ours.
+
+    Examples
+    --------
+    The assistant fetches and hands over a leg, then holds the top while the leg is screwed:
+
+    >>> from ingest.semantic.occurrences import Occurrence
+    >>> occ = [Occurrence("o0", "assistant", "grasp", "table_leg1", 0.0, 1.0),
+    ...        Occurrence("o1", "assistant", "move", "table_leg1", 1.0, 2.0),
+    ...        Occurrence("o2", "joint", "handover", "table_leg1", 2.0, 3.0),
+    ...        Occurrence("o3", "main", "move", "table_leg1", 3.0, 4.0),
+    ...        Occurrence("o4", "assistant", "hold", "table_top", 3.5, 6.5),
+    ...        Occurrence("o5", "main", "screw", "table_leg1", 4.0, 6.0, target="table_top")]
+    >>> for p in find_pairs(occ):
+    ...     print(p.main.id, [a.id for a in p.assistive], p.relation, p.constraint)
+    o3 ['o0', 'o1', 'o2'] meets prior
+    o5 ['o0', 'o1', 'o2'] before prior
+    o5 ['o4'] contains meantime
     """
     mains = sorted((o for o in occurrences if o.role == "main"), key=lambda o: o.start)
     assist = [o for o in occurrences if o.role != "main"]
