@@ -42,12 +42,20 @@ from ingest.parser.state_variables import (
     scene_from_tracks,
 )
 
-__all__ = ["ParserConfig", "RuleTable", "segment", "OnlineParser", "frame_codes", "LabelCodec"]
+__all__ = ["ParserConfig", "RuleTable", "segment", "segment_online", "OnlineParser", "frame_codes", "LabelCodec",
+           "default_rules"]
 
 _DEFAULT_RULES: RuleTable | None = None
 
 
 def default_rules() -> RuleTable:
+    """The default rule table (:data:`ingest.parser.rules.DEFAULT_RULES`), read once and cached.
+
+    Examples
+    --------
+    >>> default_rules().name, default_rules() is default_rules()
+    ('lack', True)
+    """
     global _DEFAULT_RULES
     if _DEFAULT_RULES is None:
         _DEFAULT_RULES = load_rules()
@@ -56,24 +64,87 @@ def default_rules() -> RuleTable:
 
 @dataclass(frozen=True)
 class LabelCodec:
-    """(motion index, object index, target index) <-> one int per frame; -1/-2 are no match/unknown."""
+    """(motion index, object index, target index) <-> one int per frame; -1/-2 are no match/unknown.
+
+    With ``b = n_objects + 1``: ``code = (motion * b + obj + 1) * b + target + 1``, a bijection from
+    motion >= 0 and obj, target in ``[-1, n_objects)`` to the non-negative ints, so that a change of
+    label is a change of code (the run-length steps of the segmenter compare ints).
+
+    Parameters
+    ----------
+    n_objects : int
+        How many objects the indices refer to.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> codec = LabelCodec(3)
+    >>> codec.encode(np.array([2, -1]), np.array([0, -1]), np.array([1, -1])).tolist()  # 2nd: no match
+    [38, -1]
+    >>> codec.decode(38)
+    (2, 0, 1)
+    """
 
     n_objects: int
 
     def encode(self, motion: np.ndarray, obj: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """Codes of equal-shaped index arrays; a negative motion (no match, unknown) is kept as is. O(size)."""
         b = self.n_objects + 1
         code = (motion * b + (obj + 1)) * b + (target + 1)
         return np.where(motion >= 0, code, motion)
 
     def decode(self, code: int) -> tuple[int, int, int]:
+        """(motion, object, target) indices of a code >= 0 (-1 for no object or target). O(1)."""
         b = self.n_objects + 1
         return code // (b * b), (code // b) % b - 1, code % b - 1
 
 
 def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable, frames: slice | None = None,
                 carry: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Steps 1-2 for the frames ``frames`` of a scene (all by default): (n, H) label codes (or
-    NO_MATCH / UNKNOWN), and the grip carry for the next chunk. O(N * H * O)."""
+    """Steps 1-2: the label code of every hand at every frame.
+
+    The state variables (:func:`~ingest.parser.state_variables.compute` over the whole scene, so that
+    the speed windows see the frames around ``frames``), the grip and ``hand2hand``, then the rules
+    (:func:`~ingest.parser.rules.classify`), encoded with :class:`LabelCodec`.
+
+    Parameters
+    ----------
+    scene : Scene
+    config : ParserConfig
+        Used as given (see :func:`~ingest.parser.state_variables.adapted`).
+    table : RuleTable
+    frames : slice, optional
+        The frames to label (all by default); the online parser passes the ready part of its window.
+    carry : ndarray of int, shape (H,), optional
+        The grip state before the first of ``frames`` (:func:`~ingest.parser.state_variables.grip`).
+
+    Returns
+    -------
+    codes : ndarray of int, shape (n, H)
+        Label codes, or :data:`~ingest.parser.rules.NO_MATCH` / :data:`~ingest.parser.rules.UNKNOWN`.
+    carry : ndarray of int, shape (H,)
+        The grip state after the last frame, for the next chunk.
+
+    Notes
+    -----
+    O(N * H * O) numpy work for N frames (see :func:`~ingest.parser.state_variables.compute`).
+
+    Examples
+    --------
+    A still hand on a leg lying on the platform, frame 0: a grasp (motion 2 of the LACK table) of object 0.
+
+    >>> import numpy as np
+    >>> from ingest.parser.state_variables import Scene
+    >>> n = 30
+    >>> wrist = np.tile([0.0, 0.02, 0.0], (n, 1, 1))
+    >>> leg = np.tile([[-0.2, 0.0, 0.0], [0.2, 0.0, 0.0]], (n, 1, 1))
+    >>> platform = np.tile([[-1.0, -1, -0.01], [1, -1, -0.01], [1, 1, -0.01], [-1, 1, -0.01]], (n, 1, 1))
+    >>> scene = Scene(np.arange(n) / 30, ["a.right"], ["a"], [wrist], ["leg", "platform"],
+    ...               ["part", "support"], ["segment", "rectangle"], [leg, platform])
+    >>> codes, carry = frame_codes(scene, ParserConfig(), default_rules())
+    >>> LabelCodec(2).decode(int(codes[0, 0])), carry.tolist()
+    ((2, 0, -1), [0])
+    """
     sv = compute(scene, config, touch_pairs(table, scene.object_roles))
     if frames is not None:
         sv = sv.slice(frames.start, frames.stop)
@@ -220,7 +291,52 @@ def _build(header: dict, segments: list[Segment], motions: list[str] | None = No
 
 
 def segment(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable | None = None) -> Segments:
-    """Offline segmentation of a whole recording (steps 1-6). O(N * H * O) numpy work."""
+    """Offline segmentation of a whole recording into per-hand action segments (steps 1-6).
+
+    Parameters
+    ----------
+    tracks : ingest.formats.Tracks
+    config : ParserConfig, optional
+        The thresholds (the paper's by default), adapted to the recording's keypoint noise when
+        ``adapt_to_noise`` (:func:`~ingest.parser.state_variables.adapted`).
+    rules : RuleTable, optional
+        The rule table (:func:`default_rules` by default).
+
+    Returns
+    -------
+    ingest.formats.Segments
+        Sorted by agent, hand and start; times rounded to 1e-6 s.
+
+    Raises
+    ------
+    ValueError
+        If no segment remains (every hand was lost for the whole recording).
+
+    Notes
+    -----
+    O(N * H * O) numpy work, then O(N) per hand for steps 3-6. Paper III.A: "the segmentation points
+    are set when the action status changes, and action segmentation is realized".
+
+    Examples
+    --------
+    One hand reaches for a leg (idle), stops on it (grasp) and lifts it (move):
+
+    >>> import numpy as np
+    >>> from ingest.formats import parse_document
+    >>> t = np.arange(120) / 30  # 4 s at 30 fps
+    >>> x = 0.6 * np.clip(1.5 - t, 0, 0.5)  # the hand reaches from 0.3 m away (1-1.5 s) ...
+    >>> z = 0.3 * np.clip(t - 2.5, 0, 1)  # ... and lifts the leg off the platform (2.5-3.5 s)
+    >>> hand = [[[xi, 0.0, zi + 0.02]] for xi, zi in zip(x, z)]
+    >>> leg = [[[-0.2, 0.0, zi], [0.2, 0.0, zi]] for zi in z]
+    >>> tracks = parse_document({"format": "tracks/1", "demo_id": "d1", "task": "lack", "fps": 30,
+    ...     "agents": {"a": {"role": "main"}}, "time": t.tolist(),
+    ...     "hands": {"a.right": {"agent": "a", "side": "right", "keypoints": ["wrist"], "positions": hand}},
+    ...     "objects": {"leg": {"type": "table_leg", "role": "part", "shape": "segment", "positions": leg},
+    ...                 "platform": {"type": "platform", "role": "support", "shape": "rectangle", "static": True,
+    ...                              "positions": [[-1, -1, -0.01], [1, -1, -0.01], [1, 1, -0.01], [-1, 1, -0.01]]}}})
+    >>> [(s.motion, s.object, round(s.start, 2), round(s.end, 2)) for s in segment(tracks).segments]
+    [('idle', None, 0.0, 1.57), ('grasp', 'leg', 1.57, 2.57), ('move', 'leg', 2.57, 3.97)]
+    """
     table = rules or default_rules()
     scene = scene_from_tracks(tracks)
     config = adapted(config or ParserConfig(), scene)
@@ -243,6 +359,49 @@ class OnlineParser:
     frames. Frames no later window needs are dropped, so memory is bounded by the window (about
     ``2 * speed_half_window + onset_window + max_gap`` seconds plus the unlabelled tail), not by the
     recording; work per frame is that window.
+
+    Parameters
+    ----------
+    tracks_header : ingest.formats.Tracks
+        Gives the agents, hands (with their keypoint counts) and objects; its frames are used only to
+        measure the keypoint noise (in a live setting, a calibration clip).
+    config : ParserConfig, optional
+        As for :func:`segment`.
+    rules : RuleTable, optional
+        As for :func:`segment`.
+    batch : float
+        Seconds: ready frames are labelled once they span this long (fewer window passes).
+
+    Notes
+    -----
+    The paper's parser is "capable of real-time segment[ing]" demonstrations (section I). Amortised
+    O(window * H * O) per labelled batch.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ingest.formats import parse_document
+    >>> t = np.arange(120) / 30  # 4 s at 30 fps
+    >>> x = 0.6 * np.clip(1.5 - t, 0, 0.5)  # the hand reaches from 0.3 m away (1-1.5 s) ...
+    >>> z = 0.3 * np.clip(t - 2.5, 0, 1)  # ... and lifts the leg off the platform (2.5-3.5 s)
+    >>> hand = [[[xi, 0.0, zi + 0.02]] for xi, zi in zip(x, z)]
+    >>> leg = [[[-0.2, 0.0, zi], [0.2, 0.0, zi]] for zi in z]
+    >>> tracks = parse_document({"format": "tracks/1", "demo_id": "d1", "task": "lack", "fps": 30,
+    ...     "agents": {"a": {"role": "main"}}, "time": t.tolist(),
+    ...     "hands": {"a.right": {"agent": "a", "side": "right", "keypoints": ["wrist"], "positions": hand}},
+    ...     "objects": {"leg": {"type": "table_leg", "role": "part", "shape": "segment", "positions": leg},
+    ...                 "platform": {"type": "platform", "role": "support", "shape": "rectangle", "static": True,
+    ...                              "positions": [[-1, -1, -0.01], [1, -1, -0.01], [1, 1, -0.01], [-1, 1, -0.01]]}}})
+    >>> parser = OnlineParser(tracks)
+    >>> a = tracks.arrays
+    >>> done = []
+    >>> for i, ti in enumerate(a.time):
+    ...     new = parser.push(float(ti), {"a.right": a.hands["a.right"][i]}, {o: a.objects[o][i] for o in a.objects})
+    ...     done += [(round(float(ti), 2), s.motion, round(s.end, 2)) for s in new]
+    >>> done  # (time of the push that returned it, motion, end)
+    [(1.93, 'idle', 1.57), (2.87, 'grasp', 2.57)]
+    >>> [s.motion for s in parser.finish()]
+    ['move']
     """
 
     def __init__(self, tracks_header: Tracks, config: ParserConfig | None = None, rules: RuleTable | None = None,
@@ -276,7 +435,29 @@ class OnlineParser:
         self._objs = [np.concatenate([o, np.zeros_like(o)]) for o in self._objs]
 
     def push(self, t: float, hands: dict[str, np.ndarray | None], objects: dict[str, np.ndarray]) -> list[Segment]:
-        """Add one frame: hand keypoints (K x 3, NaN or None when lost) and object points (P x 3)."""
+        """Add one frame; returns the segments it finished.
+
+        Parameters
+        ----------
+        t : float
+            The frame's time, seconds, after the previous frame's.
+        hands : dict of str to ndarray or None
+            Hand id -> keypoints (K, 3); NaN, None or a missing id when lost.
+        objects : dict of str to ndarray
+            Object id -> points (P, 3), for every object of the header.
+
+        Returns
+        -------
+        list of ingest.formats.Segment
+            The segments whose labels became final (often none).
+
+        Raises
+        ------
+        ValueError
+            If ``t`` does not follow the previous frame's time.
+        KeyError
+            If an object of the header is missing from ``objects``.
+        """
         if self._n and not t > self._t[self._n - 1]:
             raise ValueError(f"time {t} does not follow {self._t[self._n - 1]}")
         if self._n == self._cap:
@@ -351,7 +532,13 @@ class OnlineParser:
         self._last_valid = [p - k if p >= k else -1 for p in self._last_valid]
 
     def finish(self) -> list[Segment]:
-        """End of the recording: label the remaining frames and return every segment not yet returned."""
+        """End of the recording: label the remaining frames and return every segment not yet returned.
+
+        Returns
+        -------
+        list of ingest.formats.Segment
+            Empty when no frame was pushed.
+        """
         if self._n == 0:
             return []
         if self._ready >= self._n:
@@ -363,15 +550,62 @@ class OnlineParser:
         return self._advance(final=True)
 
     def result(self, segments: list[Segment]) -> Segments:
-        """Wrap collected segments as a ``segments/1`` document."""
+        """Wrap collected segments as a ``segments/1`` document (the header's agents, hands, objects).
+
+        Raises
+        ------
+        ValueError
+            If ``segments`` is empty.
+        """
         return _build(self.header, segments, self.table.motions)
 
 
 def segment_online(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable | None = None) -> tuple[Segments, list[float]]:
     """Replay a recording through :class:`OnlineParser` frame by frame.
 
-    Returns the segments and, for each, the latency: recording time of the frame whose push returned
-    it minus the segment's end (the last segments, returned by ``finish``, count from the last frame).
+    Parameters
+    ----------
+    tracks : ingest.formats.Tracks
+    config : ParserConfig, optional
+    rules : RuleTable, optional
+        As for :func:`segment`.
+
+    Returns
+    -------
+    segments : ingest.formats.Segments
+        The same as :func:`segment` gives.
+    latency : list of float
+        For each segment in the order returned: recording time of the frame whose push returned it
+        minus the segment's end (the last segments, returned by ``finish``, count from the last frame).
+
+    Raises
+    ------
+    ValueError
+        As :func:`segment`.
+
+    Notes
+    -----
+    O(N * window * H * O) numpy work in batches (see :class:`OnlineParser`). The latencies are what
+    ``tests/ingest/parser/test_segmentation.py`` holds to the bound of :class:`OnlineParser`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ingest.formats import parse_document
+    >>> t = np.arange(120) / 30  # 4 s at 30 fps
+    >>> x = 0.6 * np.clip(1.5 - t, 0, 0.5)  # the hand reaches from 0.3 m away (1-1.5 s) ...
+    >>> z = 0.3 * np.clip(t - 2.5, 0, 1)  # ... and lifts the leg off the platform (2.5-3.5 s)
+    >>> hand = [[[xi, 0.0, zi + 0.02]] for xi, zi in zip(x, z)]
+    >>> leg = [[[-0.2, 0.0, zi], [0.2, 0.0, zi]] for zi in z]
+    >>> tracks = parse_document({"format": "tracks/1", "demo_id": "d1", "task": "lack", "fps": 30,
+    ...     "agents": {"a": {"role": "main"}}, "time": t.tolist(),
+    ...     "hands": {"a.right": {"agent": "a", "side": "right", "keypoints": ["wrist"], "positions": hand}},
+    ...     "objects": {"leg": {"type": "table_leg", "role": "part", "shape": "segment", "positions": leg},
+    ...                 "platform": {"type": "platform", "role": "support", "shape": "rectangle", "static": True,
+    ...                              "positions": [[-1, -1, -0.01], [1, -1, -0.01], [1, 1, -0.01], [-1, 1, -0.01]]}}})
+    >>> online, latency = segment_online(tracks)
+    >>> online.segments == segment(tracks).segments, [round(x, 2) for x in latency]
+    (True, [0.37, 0.3, 0.0])
     """
     parser = OnlineParser(tracks, config, rules)
     a = tracks.arrays
