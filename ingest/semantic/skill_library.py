@@ -25,12 +25,31 @@ from ingest.semantic.occurrences import Occurrence
 from ingest.semantic.pairs import Pair
 from ingest.semantic.trajectories import mean_and_std
 
+__all__ = ["ACTION_TYPES", "DemoFacts", "Primitive", "PairStats", "SkillLibrary", "skill_library"]
+
+#: Action type per role: the paper's main and assistive actions (section III.C.1), and the joint
+#: actions of both agents (handovers) that its semantic model mentions (section III.C.2).
 ACTION_TYPES = {"main": "main action", "assistant": "assistive action", "joint": "joint action"}
 
 
 @dataclass
 class DemoFacts:
-    """What one demonstration contributes to its task's skill library."""
+    """What one demonstration contributes to its task's skill library.
+
+    Attributes
+    ----------
+    demo_id, task : str
+        Ids.
+    occurrences : list of Occurrence
+        :func:`~ingest.semantic.occurrences.extract_occurrences`.
+    pairs : list of Pair
+        :func:`~ingest.semantic.pairs.find_pairs`.
+    objects : dict of str to ObjectInfo
+        The demonstration's object catalogue.
+    paths : dict of str to numpy.ndarray
+        Occurrence id -> resampled (n, 3) wrist path (:func:`~ingest.semantic.trajectories.resample`);
+        empty for a ``segments/1`` upload.
+    """
 
     demo_id: str
     task: str
@@ -42,6 +61,26 @@ class DemoFacts:
 
 @dataclass
 class Primitive:
+    """One action primitive of a task: a (role, motion, object) over all its demonstrations.
+
+    Attributes
+    ----------
+    name : str
+        :func:`~ingest.semantic.names.primitive_names`.
+    role, motion, object : str
+        Its key.
+    action_type : str
+        :data:`ACTION_TYPES` of the role.
+    occurrences : list of (str, str)
+        (demo id, occurrence id), by demo id.
+    durations : list of float
+        Seconds, one per occurrence.
+    mean_path, std_path : numpy.ndarray or None
+        The representative trajectory (:func:`~ingest.semantic.trajectories.mean_and_std`).
+    paths : int
+        How many occurrences had a trajectory.
+    """
+
     name: str
     role: str
     motion: str
@@ -55,11 +94,37 @@ class Primitive:
 
     @property
     def count(self) -> int:
+        """Number of occurrences over all demonstrations."""
         return len(self.occurrences)
 
 
 @dataclass
 class PairStats:
+    """One cooperative pair of a task, aggregated over the demonstrations where it was observed.
+
+    Keyed by the main primitive and the assistive primitive sequence.
+
+    Attributes
+    ----------
+    main : str
+        Main primitive name.
+    assistive : tuple of str
+        Assistive primitive names, in time order.
+    constraint : str or None
+        ``prior`` or ``meantime``, whichever held in more demonstrations (meantime on a tie);
+        None when neither ever held.
+    allen : str
+        The most common Allen relation over the observations (alphabetically first on a tie).
+    support : int
+        Demonstrations in which ``constraint`` held.
+    prior_support, meantime_support : int
+        Demonstrations in which each held.
+    demonstrations : list of str
+        Where the pair was observed, sorted.
+    relations : dict of str to int
+        Observations per Allen relation.
+    """
+
     main: str
     assistive: tuple[str, ...]  # in time order
     constraint: str | None  # the one that held in most demonstrations; meantime wins a tie
@@ -73,6 +138,25 @@ class PairStats:
 
 @dataclass
 class SkillLibrary:
+    """The semantic model of a task (paper section III.C.2): its primitives, cooperative pairs and
+    objects, the robot's skill library.
+
+    Attributes
+    ----------
+    task : str
+        The task id.
+    demo_ids : list of str
+        Sorted.
+    names : dict
+        Primitive name per (role, motion, object) key.
+    primitives : dict of str to Primitive
+        By name, sorted.
+    pairs : list of PairStats
+        Sorted by (main, assistive).
+    objects : dict of str to ObjectInfo
+        Every object of the demonstrations (first description by demo id wins).
+    """
+
     task: str
     demo_ids: list[str]
     names: dict[Key, str]
@@ -82,7 +166,48 @@ class SkillLibrary:
 
 
 def skill_library(task: str, demos: list[DemoFacts]) -> SkillLibrary:
-    """Aggregate the demonstrations of one task. O(n log n + P) for n occurrences and P observed pairs."""
+    """The skill library of one task, aggregated over its demonstrations.
+
+    Parameters
+    ----------
+    task : str
+        The task id.
+    demos : list of DemoFacts
+        Every demonstration of the task.
+
+    Returns
+    -------
+    SkillLibrary
+
+    Raises
+    ------
+    KeyError
+        If an occurrence has a role outside :data:`ACTION_TYPES`.
+
+    Notes
+    -----
+    O(n log n + P + k s) for n occurrences, P observed pairs and k paths of s samples. The
+    paper's semantic model stores the primitives' properties, the objects and the constraints
+    between demonstrators (section III.C); aggregating observations into supports and a majority
+    constraint is ours.
+
+    Examples
+    --------
+    Two demonstrations in which the top is held while leg 1 is screwed:
+
+    >>> from ingest.semantic.occurrences import Occurrence
+    >>> from ingest.semantic.pairs import find_pairs
+    >>> def facts(demo_id, shift):
+    ...     occ = [Occurrence("o0", "assistant", "hold", "table_top", shift, shift + 3.0),
+    ...            Occurrence("o1", "main", "screw", "table_leg1", shift + 0.5, shift + 2.5, target="table_top")]
+    ...     return DemoFacts(demo_id, "lack", occ, find_pairs(occ), {})
+    >>> lib = skill_library("lack", [facts("d1", 0.0), facts("d2", 1.0)])
+    >>> [(p.name, p.action_type, p.count) for p in lib.primitives.values()]
+    [('hold_table_top', 'assistive action', 2), ('screw_table_leg1', 'main action', 2)]
+    >>> pair = lib.pairs[0]
+    >>> pair.main, pair.assistive, pair.constraint, pair.allen, pair.support
+    ('screw_table_leg1', ('hold_table_top',), 'meantime', 'contains', 2)
+    """
     names = primitive_names(o.key for d in demos for o in d.occurrences)
     prims: dict[str, Primitive] = {}
     paths: dict[str, list[np.ndarray]] = defaultdict(list)
@@ -117,6 +242,7 @@ def skill_library(task: str, demos: list[DemoFacts]) -> SkillLibrary:
 
 
 def _aggregate(main: str, assist: tuple[str, ...], items: list[tuple[str, Pair]]) -> PairStats:
+    """One pair's statistics from its observations (demo id, Pair)."""
     held: dict[str, set[str]] = {"prior": set(), "meantime": set()}
     relations: Counter[str] = Counter()
     for demo_id, pr in items:
