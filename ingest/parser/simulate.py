@@ -12,16 +12,30 @@ Hand keypoints (wrist, thumb, index, middle, pinky tips) follow a grip point alo
 with trapezoidal speed profiles (a labeller sees a motion start when the hand visibly moves); the truth boundaries are the phase boundaries. Then the sensor: Gaussian keypoint noise
 (``noise_mm``), 1 mm object noise, tracker dropouts (runs of null frames), dropped frames and time
 jitter. Deterministic for a seed. O(N) per hand and object.
+
+Examples
+--------
+>>> from ingest.formats import parse_document
+>>> tracks, truth = simulate(seed=3, leg_order=[1, 0])
+>>> sorted(parse_document(tracks).hands), truth["leg_order"]
+(['h1.left', 'h1.right', 'h2.left', 'h2.right'], ['table_leg2', 'table_leg1'])
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+__all__ = ["KEYPOINTS", "LEG_LENGTH", "TOP", "TOP_Z", "LEG_R", "simulate"]
+
+#: The hand keypoints each simulated hand reports, wrist first.
 KEYPOINTS = ["wrist", "thumb_tip", "index_tip", "middle_tip", "pinky_tip"]
+#: Length of a table leg, m.
 LEG_LENGTH = 0.40
+#: Side of the (square) table top, m.
 TOP = 0.55
+#: Height of the table top's rectangle above the platform, m.
 TOP_Z = 0.05
+#: Height of a lying leg's axis above the platform (its radius), m.
 LEG_R = 0.02
 
 
@@ -39,7 +53,7 @@ def _trapezoid(u: np.ndarray, ramp: float = 0.15) -> np.ndarray:
 
 
 class _Path:
-    """Piecewise minimum-jerk path through keyframes (time, position); constant outside."""
+    """Piecewise path through keyframes (time, position), trapezoidal speed on each piece; constant outside."""
 
     def __init__(self, start: np.ndarray):
         self.times: list[float] = [0.0]
@@ -90,9 +104,64 @@ def _hand_points(grip: np.ndarray, toward: np.ndarray, rng: np.random.Generator)
 
 def simulate(seed: int, legs: int = 2, noise_mm: float = 3.0, fps: float = 30.0, *, demo_id: str | None = None,
              dropouts: bool = True, drop_fraction: float = 0.03, leg_order: list[int] | None = None) -> tuple[dict, dict]:
-    """One demonstration: (``tracks/1`` JSON dict, ``segments/1`` truth JSON dict with ``leg_order``).
+    """One simulated dual-human LACK demonstration and its ground truth.
 
-    ``legs`` is 2 or 4; ``leg_order`` a permutation of leg indices (default: random for the seed).
+    The scene, the motions and the sensor model are described in the module docstring: per leg,
+    the assistant's idle, grasp, move and handover, the main operator's idle, handover, move and
+    screw, the assistant's hold; segment boundaries are the phase boundaries of the simulation.
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the random generator: the same seed gives the same demonstration.
+    legs : {2, 4}
+        How many legs are mounted.
+    noise_mm : float
+        Std of the Gaussian keypoint noise, mm (objects get 1 mm).
+    fps : float
+        Nominal frame rate; frames are jittered (2 ms) and ``drop_fraction`` of them dropped.
+    demo_id : str, optional
+        Default ``lack-sim-<seed>``.
+    dropouts : bool
+        Simulate tracker dropouts (about one run of 3-14 lost frames per hand per 12 s).
+    drop_fraction : float
+        Fraction of frames dropped from the time axis.
+    leg_order : list of int, optional
+        The order the legs are mounted in, a permutation of ``range(legs)`` (random for the seed by
+        default).
+
+    Returns
+    -------
+    tracks : dict
+        A ``tracks/1`` JSON document (4 hands, the legs, ``table_top``, ``platform``).
+    truth : dict
+        A ``segments/1`` JSON document, plus ``leg_order`` (the leg ids in mounting order).
+
+    Raises
+    ------
+    ValueError
+        If ``legs`` is not 2 or 4, ``noise_mm < 0``, ``fps <= 0``, or ``leg_order`` is not a
+        permutation.
+
+    Notes
+    -----
+    O(N) per hand and object for N frames. The task is the paper's experiment (section IV, the
+    IKEA LACK table assembled by two people); the trajectories and the sensor model are this
+    project's, not the paper's.
+
+    Examples
+    --------
+    >>> tracks, truth = simulate(seed=3, leg_order=[1, 0])
+    >>> tracks["format"], sorted(tracks["objects"])
+    ('tracks/1', ['platform', 'table_leg1', 'table_leg2', 'table_top'])
+    >>> sorted({s["motion"] for s in truth["segments"]})
+    ['grasp', 'handover', 'hold', 'idle', 'move', 'screw']
+    >>> simulate(seed=3) == simulate(seed=3)
+    True
+    >>> simulate(seed=3, legs=3)
+    Traceback (most recent call last):
+        ...
+    ValueError: legs must be 2 or 4
     """
     if legs not in (2, 4):
         raise ValueError("legs must be 2 or 4")
