@@ -7,6 +7,10 @@
   height of its children (a dendrogram), which stays readable for any number of primitives. O(n).
 
 Coordinates are in pixels (SVG units), y growing downwards.
+
+The DAG layout is the layered method of Sugiyama, Tagawa and Toda (Methods for visual understanding
+of hierarchical system structures, IEEE Trans. Systems, Man, and Cybernetics 11(2), 1981): layers,
+dummy vertices on long edges, barycentric crossing reduction.
 """
 
 from __future__ import annotations
@@ -16,18 +20,55 @@ from typing import Any
 
 import networkx as nx
 
+__all__ = [
+    "CHAR_W",
+    "ROW_H",
+    "PAD",
+    "COL_GAP",
+    "TREE_LABEL",
+    "label_width",
+    "DagLayout",
+    "dag_layout",
+    "TreeLayout",
+    "tree_layout",
+]
+
 CHAR_W = 6.8  # px per character at font size 12
-ROW_H = 34.0
-PAD = 18.0
-COL_GAP = 70.0
+ROW_H = 34.0  # px per row of nodes (DAG columns and tree leaves)
+PAD = 18.0  # px margin
+COL_GAP = 70.0  # px between layer columns, room for the edges
 
 
 def label_width(text: str) -> float:
+    """The width in pixels of a node box for ``text``: characters plus padding, at least 40.
+
+    Examples
+    --------
+    >>> label_width("a"), label_width("hold_table_top")
+    (40.0, 111.2)
+    """
     return max(40.0, len(text) * CHAR_W + 16.0)
 
 
 @dataclass
 class DagLayout:
+    """A layered drawing of a DAG.
+
+    Attributes
+    ----------
+    pos : dict of str to (float, float)
+        Centre of each node box.
+    width : dict of str to float
+        Width of each node box (:func:`label_width`).
+    routes : dict of (str, str) to list of (float, float)
+        For every edge, the bend points (dummy vertices) it passes through; empty for an edge
+        between adjacent layers.
+    size : (float, float)
+        Width and height of the drawing.
+    layer : dict of str to int
+        The column of each node, 0 for sources.
+    """
+
     pos: dict[str, tuple[float, float]]  # centre of each node box
     width: dict[str, float]
     routes: dict[tuple[str, str], list[tuple[float, float]]]  # dummy bend points of long edges
@@ -36,7 +77,47 @@ class DagLayout:
 
 
 def dag_layout(nodes: list[str], edges: list[tuple[str, str]], labels: dict[str, str] | None = None) -> DagLayout:
-    """Layered left-to-right layout of a DAG (see module doc)."""
+    """Layered left-to-right layout of a DAG.
+
+    Each node's layer is the length of the longest path from a source to it; an edge spanning
+    several layers gets a dummy vertex in every layer between; then 12 barycentre sweeps (down,
+    up, ...) sort each layer by the mean position of its neighbours in the previous one.
+
+    Parameters
+    ----------
+    nodes : list of str
+        The nodes; their order is the initial order within each layer.
+    edges : list of (str, str)
+        Edges between ``nodes``; together acyclic.
+    labels : dict of str to str, optional
+        The text of each node (default its id), for the box widths.
+
+    Returns
+    -------
+    DagLayout
+
+    Raises
+    ------
+    networkx.NetworkXUnfeasible
+        If the edges contain a cycle.
+    KeyError
+        If ``labels`` misses a node.
+
+    Notes
+    -----
+    O(sweeps * (n + d + e) log n) for d dummy vertices, plus O(n (n + d)) for the initial order.
+    Longest-path layering, dummy vertices and barycentric ordering are the steps of Sugiyama,
+    Tagawa and Toda 1981 (see the module docstring); no coordinate-assignment phase beyond
+    centring each column.
+
+    Examples
+    --------
+    >>> lay = dag_layout(["a", "b", "c"], [("a", "b"), ("b", "c"), ("a", "c")])
+    >>> lay.layer, lay.routes[("a", "c")]
+    ({'a': 0, 'b': 1, 'c': 2}, [(148.0, 69.0)])
+    >>> lay.size
+    (296.0, 104.0)
+    """
     labels = labels or {v: v for v in nodes}
     g = nx.DiGraph()
     g.add_nodes_from(nodes)
@@ -97,15 +178,65 @@ def dag_layout(nodes: list[str], edges: list[tuple[str, str]], labels: dict[str,
 
 @dataclass
 class TreeLayout:
+    """A dendrogram drawing of a hierarchical task model.
+
+    Attributes
+    ----------
+    items : list of dict
+        One per tree node in depth-first order: ``id`` (its index), ``kind`` (the node type),
+        ``label``, ``depth``, ``x``, ``y``, ``parent`` (an ``id`` or None), and ``node`` for
+        primitives, ``ordering`` for inner nodes.
+    size : (float, float)
+        Width and height of the drawing.
+    """
+
     items: list[dict[str, Any]]  # {"id", "kind", "label", "x", "y", "parent"}
     size: tuple[float, float]
 
 
+#: The label of each inner node type.
 TREE_LABEL = {"sequential": "sequential \u2192", "parallel": "parallel \u2225", "partial": "partial \u25c7"}
 
 
 def tree_layout(tree: dict[str, Any], labels: dict[str, str] | None = None) -> TreeLayout:
-    """Dendrogram layout of an HTN tree (see module doc)."""
+    """Dendrogram layout of a hierarchical task model.
+
+    One row per leaf, top to bottom in tree order; every inner node at the mean height of its
+    children and at a column for its depth (root on the left); all leaves in one column at the
+    right, like the bottom row of the paper's Figure 5b.
+
+    Parameters
+    ----------
+    tree : dict
+        A tree of :func:`~ingest.taskgraph.htn.decompose` (the model JSON's ``htn``).
+    labels : dict of str to str, optional
+        Text for primitive nodes (default their id).
+
+    Returns
+    -------
+    TreeLayout
+
+    Raises
+    ------
+    KeyError
+        If an inner node's type is not in :data:`TREE_LABEL`.
+
+    Notes
+    -----
+    O(n) for n tree nodes. Interleaved parallel nodes are labelled ``(interleaved)``.
+
+    Examples
+    --------
+    >>> tree = {"type": "sequential", "children": [
+    ...     {"type": "primitive", "node": "a", "children": []},
+    ...     {"type": "parallel", "interleaved": False, "children": [
+    ...         {"type": "primitive", "node": "b", "children": []},
+    ...         {"type": "primitive", "node": "c", "children": []}]}]}
+    >>> lay = tree_layout(tree)
+    >>> [(it["kind"], it["depth"], it["y"]) for it in lay.items]  # doctest: +NORMALIZE_WHITESPACE
+    [('sequential', 0, 60.5), ('primitive', 1, 35.0), ('parallel', 1, 86.0),
+     ('primitive', 2, 69.0), ('primitive', 2, 103.0)]
+    """
     labels = labels or {}
     items: list[dict[str, Any]] = []
     counter = {"leaf": 0}
