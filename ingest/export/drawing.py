@@ -20,16 +20,19 @@ TITLE_H = 28.0
 
 
 def _layouts(model: dict[str, Any]) -> tuple[DagLayout, TreeLayout]:
+    """The task graph's and the tree's layouts of a model JSON."""
     nodes = [n["id"] for n in model["nodes"]]
     edges = [(e["source"], e["target"]) for e in model["edges"]]
     return dag_layout(nodes, edges), tree_layout(model["htn"])
 
 
 def _role(model: dict[str, Any]) -> dict[str, str | None]:
+    """Node id -> role (None when unknown)."""
     return {n["id"]: n.get("role") for n in model["nodes"]}
 
 
 def _svg_graph(model: dict[str, Any], lay: DagLayout, ox: float, oy: float) -> list[str]:
+    """SVG lines of the task graph, offset by (ox, oy)."""
     role = _role(model)
     out = ['<g class="task-graph">']
     for e in model["edges"]:
@@ -60,6 +63,7 @@ def _svg_graph(model: dict[str, Any], lay: DagLayout, ox: float, oy: float) -> l
 
 
 def _svg_tree(lay: TreeLayout, ox: float, oy: float) -> list[str]:
+    """SVG lines of the tree, offset by (ox, oy)."""
     out = ['<g class="htn">']
     by_id = {it["id"]: it for it in lay.items}
     for it in lay.items:
@@ -88,7 +92,41 @@ def _svg_tree(lay: TreeLayout, ox: float, oy: float) -> list[str]:
 
 
 def svg(model: dict[str, Any], what: str = "both") -> str:
-    """An SVG drawing: ``what`` = graph | tree | both (side by side, Figure 5 style)."""
+    """An SVG drawing of a task model: the task graph, the hierarchical model, or both.
+
+    Parameters
+    ----------
+    model : dict
+        ``TaskModel.to_json()``.
+    what : {"both", "graph", "tree"}, default "both"
+        ``both`` puts (a) the task graph and (b) the tree side by side, like the paper's Figure 5.
+
+    Returns
+    -------
+    str
+        An SVG document: one ``<g class="node">`` per task-graph node (filled by role,
+        unconfirmed edges dashed), one ``<g class="htn-<type>">`` per tree node.
+
+    Raises
+    ------
+    ValueError
+        For any other ``what``.
+
+    See Also
+    --------
+    ingest.export.layout.dag_layout, ingest.export.layout.tree_layout : the layouts.
+
+    Notes
+    -----
+    O(layout + n + e); written as text, no Graphviz or matplotlib.
+
+    Examples
+    --------
+    >>> from ingest.taskgraph.model import learn_sequences
+    >>> doc = svg(learn_sequences([["a", "b", "c"], ["a", "c", "b"]]).to_json())
+    >>> doc.splitlines()[0], doc.count('<g class="node"'), doc.count('<g class="htn-')
+    ('<?xml version="1.0" encoding="UTF-8"?>', 3, 5)
+    """
     if what not in ("graph", "tree", "both"):
         raise ValueError(f"what must be graph, tree or both, got {what!r}")
     glay, tlay = _layouts(model)
@@ -118,7 +156,37 @@ def svg(model: dict[str, Any], what: str = "both") -> str:
 
 
 def png(model: dict[str, Any], what: str = "both", dpi: int = 100) -> bytes:
-    """A PNG drawing (matplotlib Agg) with the same layout as :func:`svg`."""
+    """A PNG drawing of a task model (matplotlib, Agg) with the same layout as :func:`svg`.
+
+    Parameters
+    ----------
+    model : dict
+        ``TaskModel.to_json()``.
+    what : {"both", "graph", "tree"}, default "both"
+        As for :func:`svg`.
+    dpi : int, default 100
+        Pixels per inch; the canvas is capped at 12000 px a side (everything scaled down).
+
+    Returns
+    -------
+    bytes
+        A PNG file.
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``what``.
+
+    Notes
+    -----
+    O(layout + n + e) patches, dominated by matplotlib's rendering.
+
+    Examples
+    --------
+    >>> from ingest.taskgraph.model import learn_sequences
+    >>> png(learn_sequences([["a", "b"]]).to_json(), "graph")[1:4]  # the PNG signature
+    b'PNG'
+    """
     if what not in ("graph", "tree", "both"):
         raise ValueError(f"what must be graph, tree or both, got {what!r}")
     import matplotlib
