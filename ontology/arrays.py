@@ -11,6 +11,17 @@ hidden components are rejected. Prefix operations match whole components: ``demo
 
 Writers store arrays before the RDF that references them and delete them after the RDF is gone, so
 the RDF never points at a missing array (orphans are harmless and removed by ``delete_prefix``).
+
+Examples
+--------
+>>> import tempfile
+>>> import numpy as np
+>>> with tempfile.TemporaryDirectory() as root:
+...     store = ArrayStore(root)
+...     store.put("demo/d1/o3", np.arange(6.0).reshape(2, 3), {"frames": 2, "rate": 30.0})
+...     arr, meta = store.get("demo/d1/o3")
+...     print(arr.shape, meta["rate"], store.keys("demo/d1"), store.keys("demo/d"))
+(2, 3) 30.0 ['demo/d1/o3'] []
 """
 
 from __future__ import annotations
@@ -30,11 +41,36 @@ _SUFFIX = ".npz"
 
 
 class ArrayKeyError(ValueError):
-    """A key that is not a safe relative path of safe components."""
+    """A key that is not a safe relative path of safe components (a ``ValueError``)."""
 
 
 def check_key(key: str) -> list[str]:
-    """The components of ``key``; raises ArrayKeyError for anything that could escape the root."""
+    """The components of an array key, checked to stay inside the store's root.
+
+    Parameters
+    ----------
+    key : str
+        ``/``-separated components, each of ``[A-Za-z0-9._~%@+=,-]`` and not starting with ``.``
+        (so no ``..``, no hidden files, no empty component, no absolute path).
+
+    Returns
+    -------
+    list of str
+
+    Raises
+    ------
+    ArrayKeyError
+        If ``key`` is empty or a component is not safe.
+
+    Examples
+    --------
+    >>> check_key("demo/d1/o3")
+    ['demo', 'd1', 'o3']
+    >>> check_key("demo/../etc")
+    Traceback (most recent call last):
+        ...
+    ontology.arrays.ArrayKeyError: invalid array key 'demo/../etc': use '/'-separated components of [A-Za-z0-9._~%@+=,-], not starting with '.'
+    """
     parts = key.split("/")
     if not key or any(not _COMPONENT.match(p) for p in parts):
         raise ArrayKeyError(f"invalid array key {key!r}: use '/'-separated components of [A-Za-z0-9._~%@+=,-], not starting with '.'")
@@ -42,7 +78,19 @@ def check_key(key: str) -> list[str]:
 
 
 class ArrayStore:
-    """Numpy arrays with JSON metadata under ``root``, addressed by key."""
+    """Numpy arrays with JSON metadata under ``root``, addressed by key.
+
+    Parameters
+    ----------
+    root : str or path-like
+        The directory; created if missing. Key ``a/b/c`` is the file ``<root>/a/b/c.npz``.
+
+    Notes
+    -----
+    Not a cache: each call reads or writes the file system. Writes are atomic per key and durable
+    (file and directory fsynced); there is no cross-key transaction, which the write order of
+    the module docstring makes unnecessary.
+    """
 
     def __init__(self, root: str | os.PathLike[str]):
         self.root = Path(root)
@@ -52,7 +100,30 @@ class ArrayStore:
         return self.root.joinpath(*check_key(key)).with_name(check_key(key)[-1] + _SUFFIX)
 
     def put(self, key: str, arr: np.ndarray, meta: dict[str, Any]) -> None:
-        """Store ``arr`` with ``meta`` (JSON-serialisable) under ``key``, replacing it atomically."""
+        """Store ``arr`` with ``meta`` under ``key``, replacing any previous value atomically.
+
+        Parameters
+        ----------
+        key : str
+            See :func:`check_key`.
+        arr : array_like
+            Stored with ``np.savez`` (uncompressed); object arrays cannot be read back.
+        meta : dict
+            JSON-serialisable metadata, stored with sorted keys.
+
+        Raises
+        ------
+        ArrayKeyError
+            If ``key`` is not safe.
+        TypeError
+            If ``meta`` is not JSON-serialisable.
+        OSError
+            If the file cannot be written (the previous value is then intact).
+
+        Notes
+        -----
+        O(size of ``arr``), plus two fsyncs.
+        """
         path = self._path(key)
         path.parent.mkdir(parents=True, exist_ok=True)
         buf = io.BytesIO()
@@ -71,7 +142,19 @@ class ArrayStore:
         _fsync_dir(path.parent)
 
     def get(self, key: str) -> tuple[np.ndarray, dict[str, Any]]:
-        """The array and metadata under ``key``; KeyError if there is none."""
+        """The array and metadata under ``key``.
+
+        Returns
+        -------
+        (ndarray, dict)
+
+        Raises
+        ------
+        KeyError
+            If there is no array under ``key``.
+        ArrayKeyError
+            If ``key`` is not safe.
+        """
         path = self._path(key)
         try:
             with np.load(path, allow_pickle=False) as z:
@@ -80,10 +163,24 @@ class ArrayStore:
             raise KeyError(key) from None
 
     def has(self, key: str) -> bool:
+        """Whether an array is stored under ``key`` (ArrayKeyError if the key is not safe)."""
         return self._path(key).is_file()
 
     def keys(self, prefix: str = "") -> list[str]:
-        """Sorted keys equal to ``prefix`` or under it (component-wise); all keys for ``""``."""
+        """Sorted keys equal to ``prefix`` or under it, component-wise; every key for ``""``.
+
+        ``demo/d1`` covers ``demo/d1`` and ``demo/d1/o3`` but not ``demo/d10/o3``; temporary and
+        hidden files are not keys.
+
+        Raises
+        ------
+        ArrayKeyError
+            If ``prefix`` is not empty and not a safe key.
+
+        Notes
+        -----
+        O(files under the prefix's directory).
+        """
         base = self.root.joinpath(*check_key(prefix)) if prefix else self.root
         found: list[str] = []
         if prefix and base.with_name(base.name + _SUFFIX).is_file():
@@ -98,6 +195,7 @@ class ArrayStore:
         return sorted(found)
 
     def delete(self, key: str) -> bool:
+        """Delete the array under ``key``; whether there was one (the directory is fsynced)."""
         path = self._path(key)
         try:
             path.unlink()
@@ -107,7 +205,22 @@ class ArrayStore:
         return True
 
     def delete_prefix(self, prefix: str) -> int:
-        """Delete every key equal to or under ``prefix``; returns how many were deleted."""
+        """Delete every key equal to or under ``prefix``, and the directories left empty.
+
+        Returns
+        -------
+        int
+            How many arrays were deleted.
+
+        Raises
+        ------
+        ArrayKeyError
+            If ``prefix`` is empty (deleting everything is refused) or not a safe key.
+
+        Notes
+        -----
+        O(files under the prefix's directory).
+        """
         if not prefix:
             raise ArrayKeyError("refusing to delete every array: give a prefix")
         n = sum(self.delete(k) for k in self.keys(prefix))
