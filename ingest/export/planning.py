@@ -10,6 +10,9 @@ Mapping:
 - the problem's initial task network is the root task, the initial state is empty, and there is no
   goal beyond decomposing the root (every primitive then runs exactly once).
 Identifiers are node ids made HDDL-safe (``@`` -> ``_at_``, ``#`` -> ``_n``, other symbols ``_``).
+
+HDDL: D. Höller, G. Behnke, P. Bercher, S. Biundo, H. Fiorino, D. Pellier, R. Alford, HDDL: an
+extension to PDDL for expressing hierarchical planning problems, AAAI 2020.
 """
 
 from __future__ import annotations
@@ -17,8 +20,11 @@ from __future__ import annotations
 import re
 from typing import Any
 
+__all__ = ["hddl", "action_names"]
+
 
 def _safe(names: list[str]) -> dict[str, str]:
+    """Each name -> a distinct HDDL identifier (lower case, ``[a-z][a-z0-9_-]*``, ``_2`` etc. on a clash)."""
     out: dict[str, str] = {}
     used: set[str] = set()
     for v in names:
@@ -36,7 +42,50 @@ def _safe(names: list[str]) -> dict[str, str]:
 
 
 def hddl(model: dict[str, Any]) -> tuple[str, str]:
-    """(domain, problem) HDDL texts of a task model JSON."""
+    """The HDDL domain and problem of a task model: its tree as methods, its nodes as actions.
+
+    Parameters
+    ----------
+    model : dict
+        ``TaskModel.to_json()`` (uses ``task``, ``nodes``, ``edges``, ``htn``).
+
+    Returns
+    -------
+    domain, problem : str
+        HDDL texts (``:requirements :hierarchy``); see the module docstring for the mapping.
+        A tree that is a single primitive is wrapped in a compound root task ``t_root``.
+
+    Raises
+    ------
+    KeyError
+        If an edge or a tree leaf names a node that is not in ``nodes``.
+
+    See Also
+    --------
+    action_names : plan action -> node id.
+
+    Notes
+    -----
+    O(n + e). The paper's task models are meant for task-level planning (section I); HDDL
+    (Höller et al., AAAI 2020, see the module docstring) is the International Planning
+    Competition's language for such models, so any HTN planner can use the learned task.
+    Every primitive runs exactly once in every plan; preconditions repeat the task-graph edges.
+
+    Examples
+    --------
+    >>> from ingest.taskgraph.model import learn_sequences
+    >>> domain, problem = hddl(learn_sequences([["a", "b", "c"], ["a", "c", "b"]], task="t").to_json())
+    >>> [line.strip() for line in domain.splitlines() if "subtasks" in line]
+    [':ordered-subtasks (and (s0 (a_a)) (s1 (t1_parallel))))', ':subtasks (and (s0 (a_b)) (s1 (a_c))))']
+    >>> print(problem, end="")
+    (define (problem t_demo)
+      (:domain t)
+      (:htn
+        :parameters ()
+        :ordered-subtasks (and (s0 (t0_sequential))))
+      (:init)
+    )
+    """
     nodes = [n["id"] for n in model["nodes"]]
     name = _safe(nodes)
     domain_name = _safe([str(model.get("task", "task"))])[str(model.get("task", "task"))]
@@ -90,6 +139,27 @@ def hddl(model: dict[str, Any]) -> tuple[str, str]:
 
 
 def action_names(model: dict[str, Any]) -> dict[str, str]:
-    """HDDL action name -> task-graph node id (to read a plan back)."""
+    """HDDL action name -> task-graph node id, to read a plan back.
+
+    Parameters
+    ----------
+    model : dict
+        ``TaskModel.to_json()``.
+
+    Returns
+    -------
+    dict of str to str
+        ``a_<safe id>`` -> node id, for every node.
+
+    Notes
+    -----
+    O(n).
+
+    Examples
+    --------
+    >>> from ingest.taskgraph.model import learn_sequences
+    >>> action_names(learn_sequences([["hold@screw#1", "b"]]).to_json())
+    {'a_hold_at_screw_n1': 'hold@screw#1', 'a_b': 'b'}
+    """
     nodes = [n["id"] for n in model["nodes"]]
     return {f"a_{s}": v for v, s in _safe(nodes).items()}
