@@ -16,18 +16,23 @@ from matplotlib.patches import Patch  # noqa: E402
 
 from ingest.formats import Segments  # noqa: E402
 
+__all__ = ["COLOURS", "timeline_svg", "timeline_png"]
+
+#: Bar colour per motion of the LACK rule table; other motions take the next of ``_EXTRA``.
 COLOURS = {"idle": "#d9d9d9", "grasp": "#4e79a7", "move": "#f28e2b", "handover": "#e15759",
            "screw": "#59a14f", "hold": "#b07aa1"}
 _EXTRA = ["#76b7b2", "#edc948", "#ff9da7", "#9c755f", "#bab0ac"]
 
 
 def _colour(motion: str, extra: dict[str, str]) -> str:
+    """The bar colour of a motion; ``extra`` remembers the colours given to unknown motions."""
     if motion in COLOURS:
         return COLOURS[motion]
     return extra.setdefault(motion, _EXTRA[len(extra) % len(_EXTRA)])
 
 
 def _figure(pred: Segments, truth: Segments | None):  # noqa: ANN202 - matplotlib Figure
+    """The Gantt chart as a matplotlib figure (the caller closes it)."""
     hands = sorted({s.hand for s in pred.segments} | ({s.hand for s in truth.segments} if truth else set()))
     rows: list[tuple[str, Segments]] = []
     for h in hands:
@@ -61,7 +66,35 @@ def _figure(pred: Segments, truth: Segments | None):  # noqa: ANN202 - matplotli
 
 
 def timeline_svg(pred: Segments, truth: Segments | None = None) -> str:
-    """The timeline as an SVG document."""
+    """Per-hand action timeline of a demonstration as an SVG document (paper Figure 4).
+
+    Parameters
+    ----------
+    pred : Segments
+        The segmentation to draw.
+    truth : Segments, optional
+        A ground truth of the same demonstration; each hand then gets a truth row above its
+        prediction row.
+
+    Returns
+    -------
+    str
+        SVG text, one row per hand (and truth), bars coloured by motion, labelled with the object.
+
+    Notes
+    -----
+    O(segments), drawn with matplotlib (Agg).
+
+    Examples
+    --------
+    >>> from ingest.formats import parse_document
+    >>> demo = parse_document({"format": "segments/1", "demo_id": "d1", "task": "lack",
+    ...     "agents": {"m": {"role": "main"}},
+    ...     "segments": [{"agent": "m", "hand": "m_r", "motion": "grasp", "object": "table_leg1",
+    ...                   "start": 0, "end": 1}]})
+    >>> "<svg" in timeline_svg(demo)
+    True
+    """
     fig = _figure(pred, truth)
     buf = io.StringIO()
     fig.savefig(buf, format="svg")
@@ -70,7 +103,36 @@ def timeline_svg(pred: Segments, truth: Segments | None = None) -> str:
 
 
 def timeline_png(pred: Segments, truth: Segments | None = None, dpi: int = 120) -> bytes:
-    """The timeline as PNG bytes."""
+    """Per-hand action timeline of a demonstration as PNG bytes (see :func:`timeline_svg`).
+
+    Parameters
+    ----------
+    pred : Segments
+        The segmentation to draw.
+    truth : Segments, optional
+        A ground truth, drawn above each hand's prediction row.
+    dpi : int, default 120
+        Pixels per inch.
+
+    Returns
+    -------
+    bytes
+        A PNG file.
+
+    Notes
+    -----
+    O(segments), drawn with matplotlib (Agg).
+
+    Examples
+    --------
+    >>> from ingest.formats import parse_document
+    >>> demo = parse_document({"format": "segments/1", "demo_id": "d1", "task": "lack",
+    ...     "agents": {"m": {"role": "main"}},
+    ...     "segments": [{"agent": "m", "hand": "m_r", "motion": "grasp", "object": "table_leg1",
+    ...                   "start": 0, "end": 1}]})
+    >>> timeline_png(demo, dpi=40)[1:4]  # the PNG signature
+    b'PNG'
+    """
     fig = _figure(pred, truth)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
