@@ -9,6 +9,13 @@ service loads into ``data:tbox`` at start-up. SPARQL then finds e.g. every dul:A
 HermiT runs through owlready2 on the *whole world* (``sync_reasoner(world)``): passing a list of
 ontologies would leave imported ones out. Cost: TBox + alignment + a demonstration ABox, a few
 seconds (JVM start included); with full DUL + SOMA, minutes (docs/ontology.md has the timings).
+
+References
+----------
+B. Glimm, I. Horrocks, B. Motik, G. Stoilos, Z. Wang, "HermiT: An OWL 2 Reasoner", Journal of
+Automated Reasoning 53(3), 2014. J.-B. Lamy, "Owlready: Ontology-oriented programming in Python
+with automatic classification and high level constructs for biomedical ontologies", Artificial
+Intelligence in Medicine 80, 2017.
 """
 
 from __future__ import annotations
@@ -34,18 +41,44 @@ _HASH_PREFIX = "tbox-sha256:"
 
 @dataclass
 class ReasoningResult:
-    """``inferred``: for every named class its named super-classes (transitive closure), and for every
-    named individual all its named types (asserted + inferred, transitively). Empty when inconsistent."""
+    """The outcome of one HermiT run (:func:`classify`).
+
+    Attributes
+    ----------
+    consistent : bool
+        Whether the ontology (TBox + alignment + ABox ...) is consistent.
+    inferred : rdflib.Graph
+        For every named class its named super-classes (``rdfs:subClassOf``, transitive closure), and
+        for every named individual all its named types (``rdf:type``, asserted + inferred,
+        transitively). Empty when inconsistent.
+    seconds : float
+        Wall time of the run, JVM start included.
+    message : str
+        HermiT's explanation when inconsistent (first 500 characters).
+    unsatisfiable : list of str
+        IRIs of the named classes equivalent to ``owl:Nothing``.
+    """
 
     consistent: bool
     inferred: Graph = field(default_factory=Graph)
     seconds: float = 0.0
     message: str = ""
-    unsatisfiable: list[str] = field(default_factory=list)  # named classes equivalent to owl:Nothing
+    unsatisfiable: list[str] = field(default_factory=list)
 
 
 def tbox_hash() -> str:
-    """sha256 over the TBox and alignment files, as stored in the committed inferred hierarchy."""
+    """sha256 over the TBox and alignment files, as stored in the committed inferred hierarchy.
+
+    Returns
+    -------
+    str
+        64 hex digits of the bytes of ``taskkb.ttl`` followed by ``alignment.ttl``.
+
+    Examples
+    --------
+    >>> len(tbox_hash())
+    64
+    """
     h = hashlib.sha256()
     for f in (TBOX_FILE, ALIGNMENT_FILE):
         h.update(f.read_bytes())
@@ -53,7 +86,13 @@ def tbox_hash() -> str:
 
 
 def tbox_sources() -> Graph:
-    """TBox + alignment (no inferences)."""
+    """The asserted TBox and alignment (``taskkb.ttl`` + ``alignment.ttl``), no inferences.
+
+    Returns
+    -------
+    rdflib.Graph
+        A new graph on each call.
+    """
     g = Graph()
     g.parse(TBOX_FILE, format="turtle")
     g.parse(ALIGNMENT_FILE, format="turtle")
@@ -75,6 +114,17 @@ def terminology() -> Graph:
     205 s for DUL + SOMA, 750-800 s with a 25-individual ABox; here the full TBox with its 14
     individuals did not finish in 35 minutes). The full-SOMA check therefore reasons over this part,
     while TBox + alignment + ABox are checked in seconds without SOMA.
+
+    Returns
+    -------
+    rdflib.Graph
+        :func:`tbox_sources` without every ``owl:NamedIndividual`` and ``owl:AllDifferent`` (with
+        the blank-node trees below them) and without the ``owl:equivalentClass`` definitions that
+        use ``owl:hasValue``.
+
+    Notes
+    -----
+    O(triples): one pass over the individuals and the equivalences, each tree walked once.
     """
     g = tbox_sources()
     for ind in set(g.subjects(RDF.type, OWL.NamedIndividual)) | set(g.subjects(RDF.type, OWL.AllDifferent)):
@@ -110,7 +160,37 @@ def classify(abox: Graph | None = None, with_soma: Path | None = None, home: boo
              tbox: Graph | None = None) -> ReasoningResult:
     """Run HermiT on TBox + alignment (+ ``abox``) (+ DUL and SOMA from the directory ``with_soma``).
 
-    Returns consistency, the inferred hierarchy and inferred types, and the wall time in seconds.
+    Parameters
+    ----------
+    abox : rdflib.Graph, optional
+        Individuals to check and classify with the TBox (a demonstration's triples).
+    with_soma : Path, optional
+        A directory with ``DUL.owl`` and ``SOMA.owl`` (e.g. ``tests/data/soma``), loaded as well.
+    home : bool
+        With ``with_soma``, also load ``SOMA-HOME.owl``.
+    tbox : rdflib.Graph, optional
+        The terminology to use instead of :func:`tbox_sources` (e.g. :func:`terminology`).
+
+    Returns
+    -------
+    ReasoningResult
+        Consistency, the inferred hierarchy and inferred types, the unsatisfiable classes, and the
+        wall time in seconds. An inconsistent ontology is a result, not an exception.
+
+    Raises
+    ------
+    ImportError
+        If owlready2 is not installed.
+    owlready2.OwlReadyJavaError
+        If HermiT fails in Java (other than by finding the ontology inconsistent).
+    OSError
+        If Java cannot be started.
+
+    Notes
+    -----
+    Seconds for TBox + alignment + one demonstration; minutes with DUL + SOMA (module docstring).
+    With both ``tbox`` and ``abox`` given, the ABox's triples are added to ``tbox`` itself (``+=``
+    on the caller's graph); no caller does that today.
     """
     import owlready2
 
@@ -157,7 +237,7 @@ def classify(abox: Graph | None = None, with_soma: Path | None = None, home: boo
 
 
 def _property_closure(g: Graph) -> Graph:
-    """rdfs:subPropertyOf closure (told, transitive): HermiT adds nothing here, SPARQL gains one hop."""
+    """rdfs:subPropertyOf closure (told, transitive): HermiT adds nothing here, SPARQL saves the path."""
     out = Graph()
     for p in set(g.subjects(RDFS.subPropertyOf, None)):
         for sup in g.transitive_objects(p, RDFS.subPropertyOf):
@@ -167,7 +247,20 @@ def _property_closure(g: Graph) -> Graph:
 
 
 def inferred_hierarchy() -> Graph:
-    """Classify the TBox + alignment now (HermiT, seconds) and return the graph to commit."""
+    """Classify the TBox + alignment now (HermiT, seconds) and return the graph to commit.
+
+    Returns
+    -------
+    rdflib.Graph
+        The inferred class hierarchy and individual types (:func:`classify`), the
+        ``rdfs:subPropertyOf`` closure, and an ``owl:Ontology`` header whose ``owl:versionInfo`` is
+        ``tbox-sha256:<tbox_hash()>``.
+
+    Raises
+    ------
+    RuntimeError
+        If the TBox + alignment is inconsistent.
+    """
     res = classify()
     if not res.consistent:
         raise RuntimeError(f"the TBox is inconsistent: {res.message}")
@@ -182,7 +275,23 @@ def inferred_hierarchy() -> Graph:
 
 
 def committed_hash(path: Path = INFERRED_FILE) -> str | None:
-    """The TBox hash the committed inferred hierarchy was computed from."""
+    """The TBox hash the committed inferred hierarchy was computed from.
+
+    Parameters
+    ----------
+    path : Path
+        The committed hierarchy (``ontology/inferred/hierarchy.ttl`` by default).
+
+    Returns
+    -------
+    str or None
+        None when the file is missing or has no ``tbox-sha256:`` version.
+
+    Examples
+    --------
+    >>> committed_hash() == tbox_hash()  # the committed hierarchy is up to date
+    True
+    """
     if not path.exists():
         return None
     g = Graph().parse(path, format="turtle")
@@ -193,7 +302,13 @@ def committed_hash(path: Path = INFERRED_FILE) -> str | None:
 
 
 def tbox_graph() -> Graph:
-    """TBox + alignment + the committed inferred hierarchy: the content of graph ``data:tbox``."""
+    """TBox + alignment + the committed inferred hierarchy: the content of graph ``data:tbox``.
+
+    Returns
+    -------
+    rdflib.Graph
+        A new graph; without the hierarchy when ``ontology/inferred/hierarchy.ttl`` is missing.
+    """
     g = tbox_sources()
     if INFERRED_FILE.exists():
         g.parse(INFERRED_FILE, format="turtle")
@@ -201,6 +316,12 @@ def tbox_graph() -> Graph:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m ontology.reasoning [--write | --check | --soma DIR]``; returns the exit status.
+
+    ``--check`` exits 1 when the committed hierarchy is stale, ``--write`` regenerates it, and
+    without either the TBox (+ DUL and SOMA with ``--soma``) is classified and its consistency
+    reported (exit 1 when inconsistent).
+    """
     ap = argparse.ArgumentParser(prog="python -m ontology.reasoning", description=__doc__.splitlines()[0])
     ap.add_argument("--write", action="store_true", help=f"classify and write {INFERRED_FILE.relative_to(HERE.parent)}")
     ap.add_argument("--check", action="store_true", help="exit 1 if the committed hierarchy is stale")
