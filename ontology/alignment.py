@@ -45,7 +45,24 @@ def _external(term: object) -> bool:
 
 
 def load_upper(soma_dir: Path, home: bool = False) -> Graph:
-    """DUL + SOMA (+ SOMA-HOME) parsed by rdflib."""
+    """DUL + SOMA (+ SOMA-HOME) parsed by rdflib.
+
+    Parameters
+    ----------
+    soma_dir : Path
+        A directory with ``DUL.owl`` and ``SOMA.owl`` (RDF/XML), and ``SOMA-HOME.owl`` if ``home``.
+    home : bool
+        Also parse ``SOMA-HOME.owl``.
+
+    Returns
+    -------
+    rdflib.Graph
+
+    Raises
+    ------
+    OSError
+        If a file is missing.
+    """
     g = Graph()
     names = ["DUL.owl", "SOMA.owl"] + (["SOMA-HOME.owl"] if home else [])
     for name in names:
@@ -54,7 +71,45 @@ def load_upper(soma_dir: Path, home: bool = False) -> Graph:
 
 
 def build_alignment(tbox: Graph, upper: Graph) -> Graph:
-    """The SOMA/DUL axioms above the external IRIs ``tbox`` uses as super-classes/properties."""
+    """The SOMA/DUL axioms above the external IRIs ``tbox`` uses as super-classes/properties.
+
+    A worklist closure: starting from the DUL/SOMA objects of the TBox's ``rdfs:subClassOf`` and
+    ``rdfs:subPropertyOf``, it collects, in ``upper``, the named super-class and super-property
+    chains, the properties' domains, ranges and inverses, and the classes of the universal
+    restrictions along properties of the closure, until nothing new is reached; then the
+    restrictions and the disjointness axioms restricted to the closure (see the module docstring).
+
+    Parameters
+    ----------
+    tbox : rdflib.Graph
+        The taskkb TBox (``taskkb.ttl``).
+    upper : rdflib.Graph
+        DUL + SOMA (:func:`load_upper`).
+
+    Returns
+    -------
+    rdflib.Graph
+        The alignment, with an ``owl:Ontology`` header (``ALIGNMENT_IRI``); every axiom in it is an
+        axiom of ``upper`` or entailed by one.
+
+    Notes
+    -----
+    Linear in the triples of ``upper`` about the closure's IRIs (each IRI is expanded once), plus a
+    pass over ``upper``'s ``owl:AllDisjointClasses`` axioms.
+
+    Examples
+    --------
+    >>> from rdflib import Graph, URIRef
+    >>> from rdflib.namespace import RDFS
+    >>> upper = Graph()
+    >>> _ = upper.add((DUL.Action, RDFS.subClassOf, DUL.Event))
+    >>> _ = upper.add((DUL.Event, RDFS.subClassOf, DUL.Entity))
+    >>> tbox = Graph()
+    >>> _ = tbox.add((URIRef("https://taskkb.org/ont/taskkb#Grasp"), RDFS.subClassOf, DUL.Action))
+    >>> out = build_alignment(tbox, upper)
+    >>> sorted((s.split("#")[-1], o.split("#")[-1]) for s, o in out.subject_objects(RDFS.subClassOf))
+    [('Action', 'Event'), ('Event', 'Entity')]
+    """
     classes: set[URIRef] = set()
     props: set[URIRef] = set()
     todo_c = [o for o in tbox.objects(None, RDFS.subClassOf) if _external(o)]
@@ -135,6 +190,7 @@ def build_alignment(tbox: Graph, upper: Graph) -> Graph:
 
 
 def main(argv: list[str]) -> int:
+    """``python -m ontology.alignment [SOMA_DIR]``: rewrite ``ontology/alignment.ttl``; returns 0."""
     soma_dir = Path(argv[0]) if argv else DEFAULT_SOMA
     tbox = Graph().parse(TBOX)
     out = build_alignment(tbox, load_upper(soma_dir))
