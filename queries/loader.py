@@ -23,7 +23,27 @@ QUERY_DIR = Path(__file__).resolve().parent
 
 @functools.cache
 def load(name: str) -> str:
-    """The text of ``queries/<name>.rq``."""
+    """The text of ``queries/<name>.rq`` (read once, then cached).
+
+    Parameters
+    ----------
+    name : str
+        The query's file stem, ``[a-z0-9_]+`` (so no path can be given).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    KeyError
+        If ``name`` is not a valid name or there is no such query.
+
+    Examples
+    --------
+    >>> load("tasks").splitlines()[0]
+    '# Every task with its number of demonstrations and primitives.'
+    """
     if not re.fullmatch(r"[a-z0-9_]+", name):
         raise KeyError(f"bad query name {name!r}")
     path = QUERY_DIR / f"{name}.rq"
@@ -33,12 +53,31 @@ def load(name: str) -> str:
 
 
 def names() -> list[str]:
-    """Every canned query."""
+    """The names of every canned query, sorted.
+
+    Examples
+    --------
+    >>> "tasks" in names()
+    True
+    """
     return sorted(p.stem for p in QUERY_DIR.glob("*.rq"))
 
 
 def term(value: Identifier | str | int | float | bool) -> Identifier:
-    """A Python value as an rdflib term (str -> xsd:string, int -> xsd:integer, float -> xsd:double)."""
+    """A Python value as an rdflib term (str -> xsd:string, int -> xsd:integer, float -> xsd:double).
+
+    An rdflib term (IRI, literal, blank node) is returned as is; bool -> xsd:boolean.
+
+    Raises
+    ------
+    TypeError
+        For any other type.
+
+    Examples
+    --------
+    >>> term(3).n3(), term("leg").n3(), term(True).n3()
+    ('"3"^^<http://www.w3.org/2001/XMLSchema#integer>', '"leg"^^<http://www.w3.org/2001/XMLSchema#string>', '"true"^^<http://www.w3.org/2001/XMLSchema#boolean>')
+    """
     if isinstance(value, Identifier):
         return value
     if isinstance(value, bool):
@@ -53,7 +92,29 @@ def term(value: Identifier | str | int | float | bool) -> Identifier:
 
 
 def run(store: Store, name: str, **params: Identifier | str | int | float | None) -> QueryResult:
-    """Run ``queries/<name>.rq`` with ``params`` bound (None leaves a variable free)."""
+    """Run ``queries/<name>.rq`` with ``params`` bound (None leaves a variable free).
+
+    Parameters
+    ----------
+    store : ontology.store.Store
+        Queried over the union of its named graphs.
+    name : str
+        The query (:func:`load`).
+    **params
+        Variable name (without ``?``) -> value, converted by :func:`term`.
+
+    Returns
+    -------
+    ontology.store.QueryResult
+
+    Raises
+    ------
+    KeyError
+        If there is no such query, or the query does not mention ``?<param>`` (a typo must not
+        silently widen a query).
+    TypeError
+        If a value cannot be converted to a term.
+    """
     text = load(name)
     bindings = {}
     for key, value in params.items():
