@@ -15,6 +15,9 @@ from ingest.export.interchange import dot as _dot
 from ingest.export.interchange import graphml as _graphml
 from ingest.export.planning import hddl as _hddl
 
+__all__ = ["FORMATS", "as_json", "graphml", "dot", "svg", "png", "hddl", "render"]
+
+#: Export format -> media type.
 FORMATS: dict[str, str] = {
     "json": "application/json",
     "graphml": "application/graphml+xml",
@@ -26,36 +29,95 @@ FORMATS: dict[str, str] = {
 
 
 def _as_json(model: Any) -> dict[str, Any]:
+    """A model JSON as it is, a TaskModel as ``to_json()``."""
     return model if isinstance(model, dict) else model.to_json()
 
 
 def as_json(model: Any) -> str:
+    """The model JSON as text (indent 1, key order kept, trailing newline).
+
+    Parameters
+    ----------
+    model : TaskModel or dict
+        A model or its ``to_json()``.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> from ingest.taskgraph.model import learn_sequences
+    >>> import json
+    >>> json.loads(as_json(learn_sequences([["a", "b"]])))["prm"]
+    {'labels': ['a', 'b'], 'matrix': [[0, -1], [1, 0]]}
+    """
     return _json.dumps(_as_json(model), indent=1, sort_keys=False) + "\n"
 
 
 def graphml(model: Any) -> str:
+    """GraphML of a TaskModel or its JSON (:func:`ingest.export.interchange.graphml`)."""
     return _graphml(_as_json(model))
 
 
 def dot(model: Any) -> str:
+    """Graphviz DOT of a TaskModel or its JSON (:func:`ingest.export.interchange.dot`)."""
     return _dot(_as_json(model))
 
 
 def svg(model: Any, what: str = "both") -> str:
+    """SVG drawing of a TaskModel or its JSON (:func:`ingest.export.drawing.svg`)."""
     return _svg(_as_json(model), what)
 
 
 def png(model: Any, what: str = "both") -> bytes:
+    """PNG drawing of a TaskModel or its JSON (:func:`ingest.export.drawing.png`, default dpi)."""
     return _png(_as_json(model), what)
 
 
 def hddl(model: Any) -> tuple[str, str]:
-    """(domain.hddl, problem.hddl)."""
+    """(domain.hddl, problem.hddl) of a TaskModel or its JSON (:func:`ingest.export.planning.hddl`)."""
     return _hddl(_as_json(model))
 
 
 def render(model: Any, fmt: str) -> tuple[bytes, str]:
-    """The model in format ``fmt`` (one of FORMATS) as bytes, with its media type."""
+    """The model in one export format, as bytes, with its media type.
+
+    Parameters
+    ----------
+    model : TaskModel or dict
+        A model or its ``to_json()``.
+    fmt : str
+        One of :data:`FORMATS`. For ``hddl`` the domain and the problem are joined, each after a
+        ``;; domain.hddl`` / ``;; problem.hddl`` comment line; use :func:`hddl` for both apart.
+
+    Returns
+    -------
+    body : bytes
+        UTF-8 for the text formats.
+    media_type : str
+        ``FORMATS[fmt]``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``fmt``.
+
+    Notes
+    -----
+    The one entry point of the CLI (``taskkb graph``) and the HTTP API.
+
+    Examples
+    --------
+    >>> from ingest.taskgraph.model import learn_sequences
+    >>> body, media_type = render(learn_sequences([["a", "b"]]), "dot")
+    >>> media_type, body.splitlines()[0]
+    ('text/vnd.graphviz', b'digraph "task" {')
+    >>> render({}, "pdf")
+    Traceback (most recent call last):
+    ...
+    ValueError: unknown format 'pdf'; known: json, graphml, dot, svg, png, hddl
+    """
     if fmt not in FORMATS:
         raise ValueError(f"unknown format {fmt!r}; known: {', '.join(FORMATS)}")
     if fmt == "json":
