@@ -17,7 +17,7 @@ PACKAGES = ["ingest.parser", "ingest.semantic", "ingest.taskgraph", "ingest.expo
 
 
 def _modules() -> list[str]:
-    out = []
+    out = list(PACKAGES)  # the packages themselves too: ingest.export's __init__ holds render()
     for name in PACKAGES:
         pkg = importlib.import_module(name)
         out += [m.name for m in pkgutil.walk_packages(pkg.__path__, prefix=name + ".")]
