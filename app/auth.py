@@ -12,6 +12,9 @@ import secrets
 
 from fastapi import HTTPException, Request
 
+from app.deps import SettingsDep
+from ontology.settings import DataDir
+
 
 def generate_token() -> str:
     """A fresh random token (32 url-safe bytes of entropy)."""
@@ -23,7 +26,7 @@ def stored_token(data_dir: str | None) -> str:
     working across restarts; a fresh one when there is no data directory."""
     if not data_dir:
         return generate_token()
-    path = os.path.join(data_dir, "token")
+    path = DataDir(data_dir).token
     try:
         with open(path) as f:
             token = f.read().strip()
@@ -48,9 +51,9 @@ def token_matches(expected: str, header: str | None) -> bool:
     return hmac.compare_digest(given.strip().encode(), expected.encode())
 
 
-def require_token(request: Request) -> None:
+def require_token(request: Request, settings: SettingsDep) -> None:
     """FastAPI dependency: 401 unless the request carries the server's token (when it has one)."""
-    expected: str | None = request.app.state.settings.token
+    expected = settings.token
     if expected is None:
         return
     if not token_matches(expected, request.headers.get("authorization")):

@@ -1,6 +1,6 @@
 """The ``taskkb`` command line. Each subcommand lives in ``app/commands/<name>.py`` and exposes
 ``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``. Errors go to stderr with
-exit code 2 (bad input) via :class:`CliError`.
+exit code 2 (bad input) via :class:`app.commands.CliError`.
 """
 
 from __future__ import annotations
@@ -9,26 +9,15 @@ import argparse
 import importlib
 import sys
 
-from ingest.formats import Demonstration, FormatError, parse_file
+from pydantic import ValidationError
+
+from app.commands import CliError
 
 COMMANDS = ["serve", "ingest", "query", "export", "simulate", "segment", "evaluate", "timeline", "graph", "schemas"]
 
 
-class CliError(Exception):
-    """A user error: printed to stderr, exit code 2."""
-
-
-def read_demonstration(path: str) -> Demonstration:
-    """A tracks/1 or segments/1 file, or a CliError naming the file, the field and the reason."""
-    try:
-        return parse_file(path)
-    except FormatError as exc:
-        raise CliError(f"{path}: {exc}") from None
-    except OSError as exc:
-        raise CliError(f"{path}: {exc.strerror or exc}") from None
-
-
 def build_parser() -> argparse.ArgumentParser:
+    """The ``taskkb`` parser with one subparser per command module."""
     parser = argparse.ArgumentParser(prog="taskkb", description="Assembly task knowledge from human-human demonstrations.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
@@ -45,6 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; its exit code (2 for a user error, 130 when interrupted)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -52,12 +42,12 @@ def main(argv: list[str] | None = None) -> int:
     except CliError as exc:
         print(f"taskkb {args.command}: {exc}", file=sys.stderr)
         return 2
+    except ValidationError as exc:  # a bad TASKKB_* variable, met where a module reads the settings
+        print(f"taskkb {args.command}: {exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         return 130
 
 
 if __name__ == "__main__":
-    # Re-import so commands and this entry point share one CliError class (python -m app.cli).
-    from app.cli import main as _main
-
-    sys.exit(_main())
+    sys.exit(main())

@@ -14,12 +14,12 @@ from fastapi import Depends, Request
 
 from app.cache import ResponseCache
 from app.observability import Metrics
-from app.settings import Settings
-from app.sparql.guards import QueryGuard
+from app.protocol.guards import QueryGuard
 from ingest.jobs import JobQueue
 from ingest.pipeline import Ingestor
 from ingest.worker import WorkerPool
 from ontology.arrays import ArrayStore
+from ontology.settings import DataDir, Settings
 from ontology.store import Store
 
 
@@ -28,6 +28,7 @@ class Runtime:
     """Everything a running app holds open: one per ``create_app``."""
 
     settings: Settings
+    data: DataDir  #: the data directory (a throwaway one when the settings name none)
     store: Store
     arrays: ArrayStore
     jobs: JobQueue
@@ -44,34 +45,42 @@ def get_runtime(request: Request) -> Runtime:
 
 
 def get_settings(request: Request) -> Settings:
+    """The app's :class:`Settings`."""
     return get_runtime(request).settings
 
 
 def get_store(request: Request) -> Store:
+    """The knowledge store."""
     return get_runtime(request).store
 
 
 def get_arrays(request: Request) -> ArrayStore:
+    """The trajectory array store."""
     return get_runtime(request).arrays
 
 
 def get_jobs(request: Request) -> JobQueue:
+    """The durable ingest job queue."""
     return get_runtime(request).jobs
 
 
 def get_workers(request: Request) -> WorkerPool:
+    """The ingest worker pool."""
     return get_runtime(request).workers
 
 
 def get_guard(request: Request) -> QueryGuard:
+    """The researcher-query guard (timeout, workers, result cap)."""
     return get_runtime(request).guard
 
 
 def get_cache(request: Request) -> ResponseCache:
+    """The cache of canned answers."""
     return get_runtime(request).cache
 
 
 def get_metrics(request: Request) -> Metrics:
+    """The request metrics."""
     return get_runtime(request).metrics
 
 

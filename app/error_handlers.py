@@ -1,17 +1,24 @@
-"""One JSON error shape (``app.models.api.ErrorBody``) for every failure the service reports."""
+"""One JSON error shape (``app.models.errors.ErrorBody``) for every failure the service reports: the
+answer itself, its OpenAPI entries, and the app's exception handlers."""
 
 from __future__ import annotations
 
+import logging
 from typing import Any
 
-from fastapi import Request
+from fastapi import FastAPI, HTTPException, Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
-from app.models.api import ErrorBody
+from app.models.errors import ErrorBody
+from ontology.store import StoreError
+
+log = logging.getLogger("taskkb.app")
 
 
 def error_response(request: Request, status: int, message: str, *, where: str | None = None,
                    reason: str | None = None, headers: dict[str, str] | None = None) -> JSONResponse:
+    """An :class:`ErrorBody` answer with ``status``, carrying the request id."""
     rid = getattr(request.state, "request_id", None)
     body = ErrorBody(error=message, status=status, where=where, reason=reason, request_id=rid)
     return JSONResponse(body.model_dump(exclude_none=True), status_code=status, headers=headers)
@@ -24,3 +31,29 @@ def responses(*codes: int) -> dict[int | str, dict[str, Any]]:
             415: "unsupported media type", 422: "invalid input (field and reason named)",
             503: "timed out, busy, or the store is unreachable"}
     return {c: {"model": ErrorBody, "description": text.get(c, "error")} for c in codes}
+
+
+def add_error_handlers(app: FastAPI) -> None:
+    """Answer HTTP errors, invalid input (422, field and reason), an unreachable store (503) and
+    anything unexpected (500, logged) with an :class:`ErrorBody`."""
+
+    @app.exception_handler(HTTPException)
+    async def http_error(request: Request, exc: HTTPException) -> JSONResponse:
+        detail = exc.detail if isinstance(exc.detail, str) else str(exc.detail)
+        return error_response(request, exc.status_code, detail, headers=getattr(exc, "headers", None))
+
+    @app.exception_handler(RequestValidationError)
+    async def validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
+        first = exc.errors()[0] if exc.errors() else {}
+        where = ".".join(str(p) for p in first.get("loc", ()))
+        reason = first.get("msg", "invalid")
+        return error_response(request, 422, f"{where}: {reason}", where=where, reason=reason)
+
+    @app.exception_handler(StoreError)
+    async def store_error(request: Request, exc: StoreError) -> JSONResponse:
+        return error_response(request, 503, f"the store did not answer: {exc}")
+
+    @app.exception_handler(Exception)
+    async def unexpected(request: Request, exc: Exception) -> JSONResponse:
+        log.exception("unhandled error", extra={"fields": {"path": request.url.path}})
+        return error_response(request, 500, f"internal error ({type(exc).__name__}); see the server log")

@@ -19,13 +19,23 @@ DEFAULT_BASE = "https://taskkb.org/data/"
 DEFAULT_MAX_BODY = 200 * 1024 * 1024
 
 
-class Settings(BaseSettings):
-    """What a taskkb process needs; every field has a safe default for tests and local use."""
+class VocabularySettings(BaseSettings):
+    """The part of :class:`Settings` the vocabulary reads when it is imported (``TASKKB_BASE``).
+
+    On its own so that importing ``ontology.vocab`` never fails on another variable's bad value: that
+    is reported where the process reads its :class:`Settings` (``taskkb serve``: exit code 2).
+    """
 
     # populate_by_name: code passes field names (data_dir=...), the environment the aliases only; an
     # empty variable counts as unset (TASKKB_TOKEN= is no token, as before).
     model_config = SettingsConfigDict(env_prefix="TASKKB_", extra="ignore", validate_assignment=True,
                                       populate_by_name=True, env_ignore_empty=True)
+
+    base: str = Field(DEFAULT_BASE, description="IRI base of this deployment's individuals and graphs")
+
+
+class Settings(VocabularySettings):
+    """What a taskkb process needs; every field has a safe default for tests and local use."""
 
     data_dir: str | None = Field(None, validation_alias="TASKKB_DATA",
                                  description="persistent data directory (store, arrays, jobs, token)")
@@ -33,7 +43,6 @@ class Settings(BaseSettings):
     store_update: str | None = Field(None, description="a remote store's Update URL, when not derived from `store`")
     store_gsp: str | None = Field(None, description="a remote store's Graph Store URL; `none` = through SPARQL")
     store_timeout: float = Field(60.0, gt=0, description="seconds per request to a remote store")
-    base: str = Field(DEFAULT_BASE, description="IRI base of this deployment's individuals and graphs")
     token: str | None = Field(None, description="bearer token required for writes; None = writes open")
     load_bundled: bool = Field(False, description="ingest the bundled LACK demonstrations into an empty store")
     sparql_timeout: float = Field(10.0, gt=0, description="seconds before a /sparql query answers 503")

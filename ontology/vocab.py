@@ -7,14 +7,14 @@ from urllib.parse import quote
 
 from rdflib import Namespace
 
-from ontology.settings import Settings
+from ontology.settings import VocabularySettings
 
 TKB = Namespace("https://taskkb.org/ont/taskkb#")  # the TBox (ontology/taskkb.ttl)
 DUL = Namespace("http://www.ontologydesignpatterns.org/ont/dul/DUL.owl#")
 SOMA = Namespace("http://www.ease-crc.org/ont/SOMA.owl#")
 
 #: Individuals of this deployment: ``Settings.base`` (TASKKB_BASE), read once, when the vocabulary is imported.
-BASE = Settings().base
+BASE = VocabularySettings().base
 DATA = Namespace(BASE)
 
 PREFIXES = {"tkb": str(TKB), "dul": str(DUL), "soma": str(SOMA), "data": BASE,

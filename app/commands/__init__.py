@@ -1,0 +1,73 @@
+"""The subcommands of ``taskkb``, one module each (``HELP``, ``add_arguments(parser)``, ``run(args)``),
+and what several of them share: the user-error exception, reading a demonstration file, and the
+data-directory / store arguments of the commands that read the knowledge base.
+
+Defaults come from :class:`ontology.settings.Settings` (``TASKKB_*``); the offline commands use
+``./data`` when neither ``--data`` nor ``TASKKB_DATA`` names a data directory.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+from ingest.formats import Demonstration, FormatError, parse_file
+from ontology.settings import DataDir, Settings
+from ontology.store import Store, StoreError, open_store
+
+#: The data directory of the offline commands (ingest, query, export) when none is given.
+DEFAULT_DATA = "./data"
+
+
+class CliError(Exception):
+    """A user error: printed to stderr, exit code 2."""
+
+
+def read_demonstration(path: str) -> Demonstration:
+    """A tracks/1 or segments/1 file, or a CliError naming the file, the field and the reason."""
+    try:
+        return parse_file(path)
+    except FormatError as exc:
+        raise CliError(f"{path}: {exc}") from None
+    except OSError as exc:
+        raise CliError(f"{path}: {exc.strerror or exc}") from None
+
+
+def settings(**flags: object) -> Settings:
+    """The settings: the flags given (those not None) over ``TASKKB_*`` over the defaults; a bad
+    value is a CliError."""
+    try:
+        return Settings.from_env(**flags)
+    except ValueError as exc:  # pydantic's ValidationError
+        raise CliError(str(exc)) from exc
+
+
+def data_dir(flag: str | None) -> str:
+    """The offline commands' data directory: ``--data``, else ``TASKKB_DATA``, else ``./data``."""
+    return settings(data_dir=flag).data_dir or DEFAULT_DATA
+
+
+def add_data_argument(p: argparse.ArgumentParser, what: str) -> None:
+    """``--data DIR`` of an offline command; ``what`` says what it holds."""
+    p.add_argument("--data", default=None, help=f"data directory ({what}); default $TASKKB_DATA or {DEFAULT_DATA}")
+
+
+def add_store_arguments(p: argparse.ArgumentParser) -> None:
+    """``--data`` and ``--store`` of the commands that read the knowledge base (query, export)."""
+    add_data_argument(p, "whose store/ is read")
+    p.add_argument("--store", default=None,
+                   help="a SPARQL endpoint URL (remote store), `memory` or a store directory; default $TASKKB_STORE, else DATA/store")
+
+
+def open_for_reading(args: argparse.Namespace) -> Store:
+    """The store named by the arguments, opened read-only where that applies (the server may be running)."""
+    given = settings(data_dir=args.data, store=args.store)
+    data = given.data_dir or DEFAULT_DATA
+    if given.store is None:
+        path = DataDir(data).store
+        if not os.path.isdir(path):
+            raise CliError(f"no knowledge base at {path} (ingest something first, or set --data / TASKKB_STORE)")
+    try:
+        return open_store(given.store, data, read_only=True)
+    except StoreError as exc:
+        raise CliError(str(exc)) from exc

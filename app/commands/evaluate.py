@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from app.cli import CliError, read_demonstration
+from app.commands import CliError, read_demonstration
 from ingest.formats import Segments, Tracks
 from ingest.parser.metrics import evaluate
 from ingest.parser.segmentation import segment
@@ -15,11 +15,13 @@ HELP = "compare predicted segments (or tracks, segmented first) with ground-trut
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The predicted and the ground-truth files."""
     p.add_argument("pred", help="predicted segments/1, or a tracks/1 file to segment")
     p.add_argument("truth", nargs="+", help="ground truth segments/1 (the one with the same demo_id is used)")
 
 
 def run(args: argparse.Namespace) -> int:
+    """Print the segmentation scores of the prediction against its ground truth."""
     pred = read_demonstration(args.pred)
     times = None
     if isinstance(pred, Tracks):

@@ -7,21 +7,21 @@ import argparse
 import os
 import sys
 
-from app.commands._store import add_store_arguments, open_for_reading
+from app.commands import CliError, add_store_arguments, open_for_reading
 from ontology.store import StoreError
 
 HELP = "export the whole knowledge base as TriG or N-Quads (named graphs kept)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The output format and file, and the store to read."""
     p.add_argument("--format", choices=["trig", "nquads"], default="trig", help="trig (default) or nquads")
     p.add_argument("-o", "--output", help="write to this file (atomically) instead of stdout")
     add_store_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
-    from app.cli import CliError
-
+    """Write the whole knowledge base as TriG or N-Quads."""
     store = open_for_reading(args)
     try:
         data = store.dump(args.format)

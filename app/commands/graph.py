@@ -6,7 +6,7 @@ import argparse
 import os
 import sys
 
-from app.cli import CliError, read_demonstration
+from app.commands import CliError, read_demonstration
 from ingest.formats import Segments, Tracks
 
 HELP = "learn the task graph and hierarchical task model from demonstrations (segments/1 or tracks/1)"
@@ -14,6 +14,7 @@ FORMATS = ("json", "graphml", "dot", "svg", "png", "hddl")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The demonstrations, the threshold, the method and the output."""
     p.add_argument("files", nargs="+", metavar="FILE", help="demonstrations of one task: segments/1 or tracks/1 (JSON or .npz)")
     p.add_argument("--min-support", type=float, default=1.0, metavar="S",
                    help="a before b when a starts first in at least this fraction of the demonstrations with both (0.5 < S <= 1; default 1: all)")
@@ -35,6 +36,7 @@ def _load(path: str) -> Segments:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Learn the task model of the demonstrations and write it in the chosen format."""
     from ingest import export
     from ingest.taskgraph.model import learn
 

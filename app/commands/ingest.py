@@ -15,6 +15,7 @@ import time
 
 from tqdm import tqdm
 
+from app.commands import add_data_argument, data_dir
 from ingest.formats import DEFAULT_MAX_BYTES, FormatError
 from ingest.jobs import Conflict
 
@@ -22,9 +23,9 @@ HELP = "ingest tracks/1 or segments/1 demonstrations (.json, .npz) into the stor
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The files, the data directory, replacement and the parser processes."""
     p.add_argument("files", nargs="+", metavar="FILE", help="demonstration files")
-    p.add_argument("--data", default=os.environ.get("TASKKB_DATA", "./data"),
-                   help="data directory (store, arrays, jobs); default $TASKKB_DATA or ./data")
+    add_data_argument(p, "store, arrays, jobs")
     p.add_argument("--replace", action="store_true", help="overwrite a demonstration id that has different content")
     p.add_argument("--processes", type=int, default=max(1, min(4, (os.cpu_count() or 2) - 1)),
                    help="parser processes")
@@ -32,8 +33,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Queue every file as a durable job, run the workers until all are done; 2 if any file was bad or failed."""
     from ingest.worker import open_pool
 
+    args.data = data_dir(args.data)
     pool = open_pool(args.data, processes=args.processes if len(args.files) > 1 else 0)
     bad: list[str] = []
     jobs: dict[str, str] = {}

@@ -11,7 +11,7 @@ import sys
 from rdflib import BNode, Literal, URIRef
 from rdflib.term import Node
 
-from app.commands._store import add_store_arguments, open_for_reading
+from app.commands import CliError, add_store_arguments, open_for_reading
 from ontology.store import QueryResult, QuerySyntaxError, StoreError
 from ontology.vocab import PREFIXES
 
@@ -19,6 +19,7 @@ HELP = "run a SPARQL query (SELECT, ASK, CONSTRUCT, DESCRIBE) and print the resu
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The query, the output format and the store to read."""
     p.add_argument("sparql", help="the query text, @FILE to read it from a file, or - for stdin")
     p.add_argument("--format", choices=["table", "json", "csv", "turtle"], default="table",
                    help="table (default), SPARQL JSON results, SPARQL CSV, or Turtle for CONSTRUCT/DESCRIBE")
@@ -28,8 +29,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _text(args: argparse.Namespace) -> str:
-    from app.cli import CliError
-
     if args.sparql == "-":
         return sys.stdin.read()
     if args.sparql.startswith("@"):
@@ -107,8 +106,7 @@ def render(res: QueryResult, fmt: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from app.cli import CliError
-
+    """Run the query on the store and print its results."""
     text = _text(args)
     store = open_for_reading(args)
     try:

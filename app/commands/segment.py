@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from app.cli import CliError
+from app.commands import CliError
 from ingest.formats import FormatError, Tracks, parse_file
 from ingest.parser.rules import load_rules
 from ingest.parser.segmentation import segment, segment_online
@@ -15,12 +15,14 @@ HELP = "segment a tracks/1 recording into per-hand actions (segments/1 JSON on s
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The recording and the parser to run."""
     p.add_argument("file", help="tracks/1 file (.json or .npz)")
     p.add_argument("--online", action="store_true", help="run the frame-by-frame parser (same result)")
     p.add_argument("--rules", help="rule table (rules/1 JSON); default: the LACK table")
 
 
 def run(args: argparse.Namespace) -> int:
+    """Segment a tracks/1 recording and print its segments/1 document."""
     try:
         doc = parse_file(args.file)
         rules = load_rules(args.rules) if args.rules else None

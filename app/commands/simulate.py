@@ -10,13 +10,14 @@ import argparse
 import json
 import os
 
-from app.cli import CliError
+from app.commands import CliError
 from ingest.parser.simulate import simulate
 
 HELP = "write simulated LACK demonstrations (tracks/1) with their ground truth (segments/1)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The output directory, how many, the seed and the noise."""
     p.add_argument("outdir", help="directory for <id>.tracks.json and <id>.truth.json")
     p.add_argument("--count", type=int, default=1, help="number of demonstrations (default 1)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first demonstration; the next ones count up")
@@ -28,6 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Write simulated LACK recordings with their ground truth."""
     if args.count < 1:
         raise CliError("--count must be at least 1")
     if args.noise < 0:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from app.cli import CliError, read_demonstration
+from app.commands import CliError, read_demonstration
 from ingest.export.timeline import timeline_png, timeline_svg
 from ingest.formats import Segments, Tracks
 from ingest.parser.segmentation import segment
@@ -13,12 +13,14 @@ HELP = "draw per-hand action timelines (SVG or PNG), truth beside prediction whe
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The demonstration, its ground truth and the output file."""
     p.add_argument("file", help="segments/1, or tracks/1 (segmented first)")
     p.add_argument("--truth", help="ground truth segments/1 to draw beside the prediction")
     p.add_argument("-o", "--output", required=True, help="output file, .svg or .png")
 
 
 def run(args: argparse.Namespace) -> int:
+    """Draw a demonstration's segments per hand over time (SVG or PNG)."""
     if not args.output.endswith((".svg", ".png")):
         raise CliError("--output must end in .svg or .png")
     pred = read_demonstration(args.file)

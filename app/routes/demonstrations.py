@@ -13,12 +13,12 @@ from fastapi.responses import JSONResponse
 
 from app.auth import require_token
 from app.cache import cached_json
-from app.errors import error_response, responses
-from app.models.api import Deleted, JobAccepted
-from app.models.knowledge import DemoDetail, DemoPage
-from app.services import knowledge
+from app.deps import CacheDep, JobsDep, SettingsDep, StoreDep, WorkersDep
+from app.error_handlers import error_response, responses
+from app.models.demonstrations import Deleted, DemoDetail, DemoPage, JobAccepted
+from app.services import demonstrations as service
 from ingest.export.timeline import timeline_svg
-from ingest.formats import FormatError, Segments
+from ingest.formats import FormatError
 from ingest.jobs import Conflict, Job
 
 router = APIRouter(tags=["demonstrations"])
@@ -61,31 +61,29 @@ async def _payload(request: Request) -> tuple[bytes, str] | Response:
              responses={201: {"model": Job, "description": "processed (with `?wait=true`)"},
                         **responses(401, 409, 413, 415, 422, 503)})
 async def upload(
-    request: Request,
+    request: Request, settings: SettingsDep, jobs: JobsDep, workers: WorkersDep, cache: CacheDep,
     wait: bool = Query(False, description="answer 201 once processed instead of 202 at once"),
     replace: bool = Query(False, description="replace a stored demonstration with the same id"),
     timeout: float = Query(120.0, gt=0, le=600, description="with wait: seconds to wait before answering 202"),
 ) -> Response:
     """A tracks/1 or segments/1 document (JSON body, multipart `file`, or `.npz`). Validated before the
     answer: 422 names the field and reason; 409 when the id is taken by other content."""
-    state = request.app.state
     got = await _payload(request)
     if isinstance(got, Response):
         return got
     payload, filename = got
     try:
-        job = await run_in_threadpool(state.jobs.submit, payload, filename, replace,
-                                      state.settings.max_body_bytes)
+        job = await run_in_threadpool(jobs.submit, payload, filename, replace, settings.max_body_bytes)
     except FormatError as exc:
         return error_response(request, 422, f"invalid demonstration: {exc}", where=exc.where, reason=exc.reason)
     except Conflict as exc:
         return error_response(request, 409, str(exc), where="demo_id", reason="exists with different content")
     location = {"Location": f"/jobs/{job.job}"}
-    state.workers.notify()
+    workers.notify()
     if wait:
-        job = await run_in_threadpool(state.workers.wait, job.job, timeout)
+        job = await run_in_threadpool(workers.wait, job.job, timeout)
         if job.state == "done":
-            state.cache.invalidate()
+            cache.invalidate()
             return JSONResponse(jsonable_encoder(job), status_code=201, headers=location)
         if job.state == "failed":
             return error_response(request, 422, f"the demonstration could not be ingested: {job.error}",
@@ -95,9 +93,10 @@ async def upload(
 
 
 @router.get("/jobs/{job_id}", response_model=Job, summary="an ingest job's state", responses=responses(404))
-async def job(request: Request, job_id: str = Path(..., description="the id POST /demonstrations answered")) -> Response:
-    state = request.app.state
-    found = await run_in_threadpool(state.jobs.get, job_id)
+async def job(request: Request, jobs: JobsDep,
+              job_id: str = Path(..., description="the id POST /demonstrations answered")) -> Response:
+    """The job's state (queued, running, done, failed), and why a failed one failed."""
+    found = await run_in_threadpool(jobs.get, job_id)
     if found is None:
         return error_response(request, 404, f"unknown job {job_id!r}")
     return JSONResponse(jsonable_encoder(found))
@@ -106,41 +105,41 @@ async def job(request: Request, job_id: str = Path(..., description="the id POST
 @router.get("/demonstrations", response_model=DemoPage, summary="the stored demonstrations, paginated",
             responses=responses(422))
 async def demonstrations(
-    request: Request,
+    request: Request, store: StoreDep, cache: CacheDep,
     offset: int = Query(0, ge=0, le=10**9), limit: int = Query(50, ge=1, le=1000),
     task: str | None = Query(None, description="only this task", examples=["ikea_lack"]),
 ) -> Response:
-    return await cached_json(request, lambda: knowledge.list_demonstrations(request.app.state.store, offset, limit, task))
+    """The stored demonstrations (of one task, or of all) in id order, `limit` from `offset`."""
+    return await cached_json(cache, request, lambda: service.list_demonstrations(store, offset, limit, task))
 
 
 @router.get("/demonstrations/{demo_id}", response_model=DemoDetail, summary="a demonstration: segments and occurrences",
             responses=responses(404))
-async def demonstration(request: Request, demo_id: str = _DEMO) -> Response:
-    out = await cached_json(request, lambda: knowledge.get_demonstration(request.app.state.store, demo_id))
+async def demonstration(request: Request, store: StoreDep, cache: CacheDep, demo_id: str = _DEMO) -> Response:
+    """The demonstration's header, its segments and its per-agent action occurrences."""
+    out = await cached_json(cache, request, lambda: service.get_demonstration(store, demo_id))
     return error_response(request, 404, f"unknown demonstration {demo_id!r}") if out is None else out
 
 
 @router.get("/demonstrations/{demo_id}/timeline.svg", summary="a demonstration's timeline (SVG)",
             responses={200: {"content": {"image/svg+xml": {}}}, **responses(404)})
-async def timeline(request: Request, demo_id: str = _DEMO) -> Response:
-    d = await run_in_threadpool(knowledge.get_demonstration, request.app.state.store, demo_id)
-    if d is None:
+async def timeline(request: Request, store: StoreDep, demo_id: str = _DEMO) -> Response:
+    """The segments per hand over time, as drawn by ``taskkb timeline``."""
+    seg = await run_in_threadpool(service.demonstration_segments, store, demo_id)
+    if seg is None:
         return error_response(request, 404, f"unknown demonstration {demo_id!r}")
-    seg = Segments.model_validate({"format": "segments/1", "demo_id": d.demo_id, "task": d.task,
-                                   "agents": d.agents, "segments": d.segments})
     svg = await run_in_threadpool(timeline_svg, seg)
     return Response(svg, media_type="image/svg+xml")
 
 
 @router.delete("/demonstrations/{demo_id}", response_model=Deleted, dependencies=[Depends(require_token)],
                summary="delete a demonstration and recompute its task (token)", responses=responses(401, 404))
-async def delete(request: Request, demo_id: str = _DEMO) -> Response:
-    state = request.app.state
-
+async def delete(request: Request, workers: WorkersDep, cache: CacheDep, demo_id: str = _DEMO) -> Response:
+    """The demonstration's graph and arrays go; its task is recomputed from the others."""
     try:
-        found = await run_in_threadpool(state.workers.delete, demo_id)
+        found = await run_in_threadpool(workers.delete, demo_id)
     finally:
-        state.cache.invalidate()
+        cache.invalidate()
     if not found:
         return error_response(request, 404, f"unknown demonstration {demo_id!r}")
     return JSONResponse(Deleted(deleted=demo_id).model_dump())

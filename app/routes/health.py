@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse, PlainTextResponse
 
-from app.models.api import Health
+from app.deps import GuardDep, JobsDep, MetricsDep, StoreDep
+from app.models.health import Health
 from ingest.jobs import JobQueue
 
 router = APIRouter(tags=["operations"])
@@ -18,28 +19,28 @@ def _job_counts(jobs: JobQueue) -> tuple[int, dict[str, int]]:
 
 @router.get("/health", response_model=Health, summary="liveness: store reachable, ingest queue depth",
             responses={503: {"model": Health, "description": "the store does not answer"}})
-def health(request: Request) -> JSONResponse:
-    state = request.app.state
-    ok = state.store.ping()
-    depth, counts = _job_counts(state.jobs)
+def health(store: StoreDep, jobs: JobsDep) -> JSONResponse:
+    """200 when the store answers, 503 (`degraded`) when not; the ingest queue's depth and jobs by state."""
+    ok = store.ping()
+    depth, counts = _job_counts(jobs)
     body = Health(status="ok" if ok else "degraded", store="reachable" if ok else "unreachable",
-                  backend=type(state.store).__name__, queue_depth=depth, jobs=counts)
+                  backend=type(store).__name__, queue_depth=depth, jobs=counts)
     return JSONResponse(body.model_dump(), status_code=200 if ok else 503)
 
 
 @router.get("/metrics", summary="Prometheus metrics: requests, latencies, jobs, SPARQL guards",
             response_class=PlainTextResponse,
             responses={200: {"content": {"text/plain": {"example": 'taskkb_http_requests_total{method="GET",route="/health",status="200"} 3\n'}}}})
-async def metrics(request: Request) -> PlainTextResponse:
-    state = request.app.state
-    depth, counts = await run_in_threadpool(_job_counts, state.jobs)
-    up = await run_in_threadpool(state.store.ping)
+async def metrics(store: StoreDep, jobs: JobsDep, guard: GuardDep, recorded: MetricsDep) -> PlainTextResponse:
+    """Requests and latencies by route, the store's liveness, the ingest queue and the SPARQL guards."""
+    depth, counts = await run_in_threadpool(_job_counts, jobs)
+    up = await run_in_threadpool(store.ping)
     gauges = {
         "taskkb_store_up": ("1 when the store answers.", {(): 1 if up else 0}),
         "taskkb_ingest_queue_depth": ("Ingest jobs waiting or running.", {(): depth}),
         "taskkb_ingest_jobs": ("Ingest jobs by state.", {(("state", k),): v for k, v in counts.items()}),
-        "taskkb_sparql_timeouts_total": ("Researcher queries answered 503 after the timeout.", {(): state.guard.timeouts}),
+        "taskkb_sparql_timeouts_total": ("Researcher queries answered 503 after the timeout.", {(): guard.timeouts}),
         "taskkb_sparql_rejected_total": ("Researcher queries refused because every worker was busy.",
-                                         {(): state.guard.rejected}),
+                                         {(): guard.rejected}),
     }
-    return PlainTextResponse(state.metrics.render(gauges), media_type="text/plain; version=0.0.4")
+    return PlainTextResponse(recorded.render(gauges), media_type="text/plain; version=0.0.4")

@@ -1,5 +1,5 @@
 """What a robot planner asks (paper section IV.C-D): primitives by motion and object, a main action's
-assistive actions, trajectories. Thin: the answers come from ``app.services.knowledge`` (canned SPARQL
+assistive actions, trajectories. Thin: the answers come from ``app.services.skills`` (canned SPARQL
 in ``queries/*.rq`` with bound parameters), cached until the next write."""
 
 from __future__ import annotations
@@ -13,9 +13,10 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse
 
 from app.cache import cached_json
-from app.errors import error_response, responses
-from app.models.knowledge import AssistiveOut, PrimitiveOut
-from app.services import knowledge
+from app.deps import ArraysDep, CacheDep, StoreDep
+from app.error_handlers import error_response, responses
+from app.models.skills import AssistiveOut, PrimitiveOut
+from app.services import skills
 
 router = APIRouter(tags=["planner"])
 
@@ -26,7 +27,7 @@ _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_\-]{0,99}$")
 @router.get("/primitives", response_model=list[PrimitiveOut], summary="action primitives by motion and object",
             responses=responses(422, 503))
 async def primitives(
-    request: Request,
+    request: Request, store: StoreDep, cache: CacheDep,
     motion: str = Query(..., description="a motion: idle, grasp, move, handover, screw, hold", examples=["hold"]),
     object: str = Query(..., description="the object acted on", examples=["table_top"]),  # noqa: A002
     task: str | None = Query(None, description="only this task", examples=["ikea_lack"]),
@@ -35,19 +36,19 @@ async def primitives(
     count, durations, task and IRI. A list: several roles can match. Unknown names give `[]`."""
     if not _NAME.match(motion):
         return JSONResponse([])
-    return await cached_json(request, lambda: knowledge.find_primitives(request.app.state.store, motion, object, task))
+    return await cached_json(cache, request, lambda: skills.find_primitives(store, motion, object, task))
 
 
 @router.get("/actions/{name}/assistive", response_model=AssistiveOut, summary="a main action's assistive actions",
             responses=responses(404, 503))
 async def assistive(
-    request: Request,
+    request: Request, store: StoreDep, cache: CacheDep,
     name: str = Path(..., description="a main action's primitive name", examples=["screw_table_leg1"]),
     task: str | None = Query(None, description="only this task", examples=["ikea_lack"]),
 ) -> Response:
     """The action, its headline assistive action and constraint (`assistiveType`: prior | meantime), and
     every observed pair with its constraint, Allen relation and support."""
-    out = await cached_json(request, lambda: knowledge.assistive_for(request.app.state.store, name, task))
+    out = await cached_json(cache, request, lambda: skills.assistive_for(store, name, task))
     if out is None:
         return error_response(request, 404, f"unknown action {name!r}" + (f" in task {task!r}" if task else "")
                               + ": GET /tasks and /tasks/{task}/graph list the actions")
@@ -60,11 +61,10 @@ async def assistive(
                              "content": {"application/json": {"example": {"id": "task/ikea_lack/hold_table_top/trajectory",
                                                                           "shape": [2, 50, 3], "meta": {}, "data": []}},
                                          "application/octet-stream": {}}}, **responses(404)})
-async def trajectory(request: Request, traj_id: str) -> Response:
+async def trajectory(request: Request, store: StoreDep, arrays: ArraysDep, traj_id: str) -> Response:
     """Occurrence trajectories: frames x (t, x, y, z) in the reference object's frame. Primitive
     trajectories: [mean, std] x samples x (x, y, z)."""
-    state = request.app.state
-    found = await run_in_threadpool(knowledge.trajectory, state.store, state.arrays, traj_id)
+    found = await run_in_threadpool(skills.trajectory, store, arrays, traj_id)
     if found is None:
         return error_response(request, 404, f"unknown trajectory {traj_id!r}")
     arr, meta = found

@@ -9,9 +9,11 @@ from fastapi import APIRouter, Path, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 
 from app.cache import cached_json
-from app.errors import error_response, responses
-from app.models.knowledge import NextNode, TaskSummary
-from app.services import knowledge
+from app.deps import CacheDep, StoreDep
+from app.error_handlers import error_response, responses
+from app.models.tasks import NextNode, TaskSummary
+from app.services import tasks as service
+from ingest.export import render
 
 router = APIRouter(tags=["tasks"])
 
@@ -24,23 +26,9 @@ def _unknown(request: Request, task: str) -> Response:
 
 
 @router.get("/tasks", response_model=list[TaskSummary], summary="the learned tasks")
-async def tasks(request: Request) -> Response:
-    return await cached_json(request, lambda: knowledge.list_tasks(request.app.state.store))
-
-
-def _relearn(store, task: str, min_support: float) -> dict | None:
-    """The task model recomputed from the stored demonstrations' segments with another min_support."""
-    from ingest.formats import Segments
-    from ingest.taskgraph.model import learn
-
-    page = knowledge.list_demonstrations(store, 0, 10**9, task=task)
-    demos = []
-    for item in page.items:
-        d = knowledge.get_demonstration(store, item.demo_id)
-        if d is not None:
-            demos.append(Segments.model_validate({"format": "segments/1", "demo_id": d.demo_id, "task": d.task,
-                                                  "agents": d.agents, "segments": d.segments}))
-    return learn(demos, min_support=min_support).to_json() if demos else None
+async def tasks(request: Request, store: StoreDep, cache: CacheDep) -> Response:
+    """Every learned task with its numbers of demonstrations, primitives and cooperative pairs."""
+    return await cached_json(cache, request, lambda: service.list_tasks(store))
 
 
 @router.get("/tasks/{task}/graph", summary="the task graph and model (json, graphml, dot, svg, png, hddl)",
@@ -48,23 +36,19 @@ def _relearn(store, task: str, min_support: float) -> dict | None:
                                          "image/svg+xml": {}, "image/png": {}, "text/plain": {}}},
                        **responses(404, 422)})
 async def task_graph(
-    request: Request, task: str = _TASK,
+    request: Request, store: StoreDep, cache: CacheDep, task: str = _TASK,
     format: GraphFormat = Query("json", description="output format"),  # noqa: A002, B008
     min_support: float | None = Query(None, gt=0.5, le=1.0,
                                       description="recompute with this precedence support threshold (0.5, 1]"),
 ) -> Response:
     """The learned task graph (nodes, Hasse edges with support), its HTN and PRM. With `min_support`
     the graph is relearned from the stored demonstrations (not stored)."""
-    state = request.app.state
-    cache = state.cache
     key, stamp = ("graph", task, format, min_support), cache.stamp()
     hit = cache.get(key, stamp)
     if hit is None:
         def build() -> tuple[bytes, str] | None:
-            from ingest.export import render
-
-            model = (knowledge.task_model(state.store, task) if min_support is None
-                     else _relearn(state.store, task, min_support))
+            model = (service.task_model(store, task) if min_support is None
+                     else service.relearn(store, task, min_support))
             return None if model is None else render(model, format)
 
         hit = await run_in_threadpool(build)
@@ -77,35 +61,37 @@ async def task_graph(
 
 @router.get("/tasks/{task}/htn", summary="the task model (HTN: sequential / parallel / partial nodes)",
             responses=responses(404))
-async def task_htn(request: Request, task: str = _TASK) -> Response:
-    out = await cached_json(request, lambda: (m := knowledge.task_model(request.app.state.store, task)) and m.get("htn"))
+async def task_htn(request: Request, store: StoreDep, cache: CacheDep, task: str = _TASK) -> Response:
+    """The hierarchical task model: sequential, parallel and partial nodes over the primitives."""
+    out = await cached_json(cache, request, lambda: (m := service.task_model(store, task)) and m.get("htn"))
     return _unknown(request, task) if out is None else out
 
 
 @router.get("/tasks/{task}/prm", summary="the primitive relationship matrix (section III.B)", responses=responses(404))
-async def task_prm(request: Request, task: str = _TASK) -> Response:
-    out = await cached_json(request, lambda: (m := knowledge.task_model(request.app.state.store, task)) and m.get("prm"))
+async def task_prm(request: Request, store: StoreDep, cache: CacheDep, task: str = _TASK) -> Response:
+    """The primitive relationship matrix of the task's nodes (paper section III.B)."""
+    out = await cached_json(cache, request, lambda: (m := service.task_model(store, task)) and m.get("prm"))
     return _unknown(request, task) if out is None else out
 
 
 @router.get("/tasks/{task}/next", response_model=list[NextNode], summary="what can be done next, and the assistive actions",
             responses=responses(404, 422))
 async def task_next(
-    request: Request, task: str = _TASK,
+    request: Request, store: StoreDep, cache: CacheDep, task: str = _TASK,
     done: str = Query("", description="comma-separated node ids already done", examples=["grasp_table_leg1,move_table_leg1"]),
 ) -> Response:
     """The nodes not done whose predecessors are all done, each with its assistive actions: an online
     planner asks this after every step ("what now, and what should the robot do meanwhile")."""
     ids = [d.strip() for d in done.split(",") if d.strip()]
 
-    def compute():
+    def compute() -> list[NextNode] | None:
         try:
-            return knowledge.next_nodes(request.app.state.store, task, ids)
+            return service.next_nodes(store, task, ids)
         except KeyError:
             return None
 
     try:
-        out = await cached_json(request, compute)
+        out = await cached_json(cache, request, compute)
     except ValueError as exc:  # node ids the task graph does not have
         return error_response(request, 422, str(exc), where="done", reason=str(exc))
     return _unknown(request, task) if out is None else out

@@ -12,7 +12,7 @@ import uvicorn
 from fastapi import FastAPI
 
 from app.main import create_app
-from app.settings import Settings
+from ontology.settings import Settings
 
 TOKEN = "test-token-0123456789"
 

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from testdata import load
 
-from app.services import knowledge as k
+from app.services.skills import assistive_for
+from app.services.tasks import list_tasks
 from ingest.formats import Segments
 from ingest.jobs import Conflict, JobQueue
 from ingest.pipeline import Ingestor, IngestResult, Prepared, prepare
@@ -82,7 +83,7 @@ def test_batch_equals_one_by_one(tmp_path: Path, truth_doc, tracks_files):
         ing = Ingestor(store, arrays)
         assert _one_by_one(ing, first) == [("ok", "batch-a", "ikea_lack", True)]
         got = _one_by_one(ing, batch) if mode == "single" else [_outcome(r) for r in ing.ingest_batch(batch)]
-        runs[mode] = (got, _quads(store), _arrays(arrays), k.assistive_for(store, "screw_table_leg1").model_dump())
+        runs[mode] = (got, _quads(store), _arrays(arrays), assistive_for(store, "screw_table_leg1").model_dump())
         store.close()
     single, batched = runs["single"], runs["batch"]
     assert batched[0] == single[0]
@@ -94,7 +95,7 @@ def test_batch_equals_one_by_one(tmp_path: Path, truth_doc, tracks_files):
     assert batched[3] == single[3]
     store = open_store(str(tmp_path / "batch" / "store"))
     try:
-        tasks = {t.task: t.demonstrations for t in k.list_tasks(store)}
+        tasks = {t.task: t.demonstrations for t in list_tasks(store)}
         assert tasks == {"ikea_lack": 3, "other_task": 1}  # a, b, the tracks demo; c moved
         assert demo_graph("batch-c") in store.graphs() and task_graph("other_task") in store.graphs()
     finally:
@@ -124,7 +125,7 @@ def test_a_failed_store_write_writes_nothing_of_the_batch(tmp_path: Path, truth_
     try:
         out = Ingestor(store, arrays).ingest_batch(items)
         assert [_outcome(r) for r in out] == [("ok", "atom-b", "ikea_lack", True), ("ok", "atom-a", "ikea_lack", True)]
-        assert k.list_tasks(store)[0].demonstrations == 2
+        assert list_tasks(store)[0].demonstrations == 2
     finally:
         store.close()
 
@@ -144,7 +145,7 @@ def test_fresh_process_recomputes_many_demos_from_the_store(tmp_path: Path, trut
     assert ref.isomorphic(store.get_graph(task_graph("ikea_lack")))
     # the fresh ingestor's cache now serves the next write: one more demo changes the count by one
     assert fresh.ingest(_doc(truth_doc, "many-new", 1.2)).created
-    assert k.list_tasks(store)[0].demonstrations == 25
+    assert list_tasks(store)[0].demonstrations == 25
     store.close()
 
 
@@ -165,7 +166,7 @@ def test_pool_coalesces_queued_jobs(tmp_path: Path, ingestor, store, truth_doc):
     assert [j.completions for j in final] == [1] * len(jobs)
     assert [j.attempts for j in final] == [1] * len(jobs)
     assert ingestor.record("pool-03")["hash"] == final[-1].content_hash  # the replace, applied after the first
-    assert k.list_tasks(store)[0].demonstrations == 20
+    assert list_tasks(store)[0].demonstrations == 20
 
 
 def test_a_failed_replace_keeps_the_old_arrays(tmp_path: Path, tracks_files):

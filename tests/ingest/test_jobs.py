@@ -8,7 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from app.services import knowledge as k
+from app.services.demonstrations import get_demonstration
+from app.services.skills import find_primitives
+from app.services.tasks import list_tasks
 from ingest.formats import Segments
 from ingest.jobs import Conflict, JobQueue
 from ingest.worker import WorkerPool
@@ -62,7 +64,7 @@ def test_pool_ingests_in_order_and_answers_identical_uploads_with_the_done_job(t
     assert [j.state for j in done] == ["done"] * 3
     assert [j.updated for j in done] == sorted(j.updated for j in done)  # taken in submission order
     assert all(j.completions == 1 and j.attempts == 1 for j in done)
-    assert k.list_tasks(store)[0].demonstrations == 3
+    assert list_tasks(store)[0].demonstrations == 3
     again = q.submit(_bytes(_variant(segments_doc, "demo-1")))
     assert again.job == jobs[1].job and again.state == "done"
     assert q.counts()["done"] == 3
@@ -77,7 +79,7 @@ def test_pool_with_a_process(tmp_path, ingestor, store, example_pairs):
     finally:
         pool.stop()
     assert states == ["done"] * len(jobs)
-    (hold,) = k.find_primitives(store, "hold", "table_top")
+    (hold,) = find_primitives(store, "hold", "table_top")
     assert len(hold.trajectory) == 50
 
 
@@ -110,7 +112,7 @@ def test_delete_through_the_pool_forgets_the_demo(tmp_path, ingestor, store, seg
         assert pool.wait(second.job, 60).state == "done"
     finally:
         pool.stop()
-    assert k.get_demonstration(store, segments_doc["demo_id"]) is not None
+    assert get_demonstration(store, segments_doc["demo_id"]) is not None
 
 
 def test_start_requeues_jobs_a_crash_left_running(tmp_path, ingestor, store, segments_doc):

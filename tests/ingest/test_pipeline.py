@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 from testdata import load
 
-from app.services import knowledge as k
+from app.services.demonstrations import get_demonstration, list_demonstrations
+from app.services.skills import assistive_for, find_primitives, trajectory
+from app.services.tasks import list_tasks, next_nodes, task_model
 from ingest.formats import Segments
 from ingest.jobs import Conflict
 from ingest.pipeline import Ingestor
@@ -21,7 +23,7 @@ from ontology.vocab import demo_graph, task_graph
 def test_paper_answers_from_segments(ingestor, store, truth_files):
     for p in truth_files:
         assert ingestor.ingest(load(p)).created
-    prims = k.find_primitives(store, "hold", "table_top")
+    prims = find_primitives(store, "hold", "table_top")
     assert len(prims) == 1
     got = prims[0].model_dump()
     # action: (name: 'hold_table_top', type: 'assistive action'), motion: [name: 'hold'], object: [name: 'table_top']
@@ -32,7 +34,7 @@ def test_paper_answers_from_segments(ingestor, store, truth_files):
     assert got["count"] == holds and got["role"] == "assistant" and got["task"] == "ikea_lack"
     assert got["duration"]["min"] <= got["duration"]["mean"] <= got["duration"]["max"]
 
-    ans = k.assistive_for(store, "screw_table_leg1").model_dump()
+    ans = assistive_for(store, "screw_table_leg1").model_dump()
     assert ans["action"] == {"name": "screw_table_leg1", "type": "main action"}
     assert ans["motion"] == {"name": "screw"} and ans["object"] == {"name": "table_leg1"}
     assert ans["assistiveType"] == {"type": "meantime"}
@@ -42,10 +44,10 @@ def test_paper_answers_from_segments(ingestor, store, truth_files):
     assert pairs[fetch]["constraint"] == "prior" and pairs[fetch]["actions"] == fetch.split(",")
     assert pairs["hold_table_top"]["support"] == len(truth_files)
     assert pairs["hold_table_top"]["demonstrations"] == sorted(load(p).demo_id for p in truth_files)
-    move = k.assistive_for(store, "move_table_leg1")
+    move = assistive_for(store, "move_table_leg1")
     assert move.assistiveType.type == "prior" and move.assistiveAction.action == fetch
-    assert k.assistive_for(store, "screw_table_leg9") is None
-    assert k.find_primitives(store, "hold", "table_top", task="other") == []
+    assert assistive_for(store, "screw_table_leg9") is None
+    assert find_primitives(store, "hold", "table_top", task="other") == []
 
 
 def test_store_contents_and_services(ingestor, store, truth_files):
@@ -53,43 +55,43 @@ def test_store_contents_and_services(ingestor, store, truth_files):
     for d in demos:
         ingestor.ingest(d)
     assert set(store.graphs()) == {demo_graph(d.demo_id) for d in demos} | {task_graph("ikea_lack")}
-    (task,) = k.list_tasks(store)
+    (task,) = list_tasks(store)
     assert task.task == "ikea_lack" and task.demonstrations == len(demos) and task.primitives == 11
-    model = k.task_model(store, "ikea_lack")
+    model = task_model(store, "ikea_lack")
     assert model["task"] == "ikea_lack" and model["demonstrations"] == len(demos) and model["nodes"]
-    page = k.list_demonstrations(store, offset=1, limit=1)
+    page = list_demonstrations(store, offset=1, limit=1)
     assert page.total == len(demos) and len(page.items) == 1 and page.items[0].demo_id == sorted(d.demo_id for d in demos)[1]
-    detail = k.get_demonstration(store, demos[0].demo_id)
+    detail = get_demonstration(store, demos[0].demo_id)
     assert len(detail.segments) == len(demos[0].segments)
     assert [o.id for o in detail.occurrences][:1] == ["o0"] and all(o.primitive for o in detail.occurrences)
     assert {o.motion for o in detail.occurrences} == {s.motion for s in demos[0].segments} - {"idle"}
-    assert k.get_demonstration(store, "nope") is None
+    assert get_demonstration(store, "nope") is None
 
 
 def test_next_nodes(ingestor, store, truth_files):
     for p in truth_files:
         ingestor.ingest(load(p))
-    model = k.task_model(store, "ikea_lack")
+    model = task_model(store, "ikea_lack")
     preds = {n["id"]: set() for n in model["nodes"]}
     for e in model["edges"]:
         preds[e["target"]].add(e["source"])
-    first = k.next_nodes(store, "ikea_lack", [])
+    first = next_nodes(store, "ikea_lack", [])
     assert {n.node for n in first} == {v for v, p in preds.items() if not p}
     done: list[str] = []
     seen = 0
     while True:  # walking the graph, every node comes up exactly once
-        nxt = k.next_nodes(store, "ikea_lack", done)
+        nxt = next_nodes(store, "ikea_lack", done)
         if not nxt:
             break
         assert not {n.node for n in nxt} & set(done)
         done.append(nxt[0].node)
         seen += 1
     assert seen == len(preds)
-    screw = next(n for n in k.next_nodes(store, "ikea_lack", done[: done.index("screw_table_leg1")])
+    screw = next(n for n in next_nodes(store, "ikea_lack", done[: done.index("screw_table_leg1")])
                  if n.node == "screw_table_leg1")
     assert any(a.action == "hold_table_top" and a.constraint == "meantime" for a in screw.assistive)
     with pytest.raises(ValueError, match="bogus"):
-        k.next_nodes(store, "ikea_lack", ["bogus"])
+        next_nodes(store, "ikea_lack", ["bogus"])
 
 
 def test_idempotent_conflict_replace(ingestor, store, truth_doc):
@@ -116,14 +118,14 @@ def test_delete_recomputes_the_task(ingestor, store, truth_files):
     ingestor.ingest(a)
     only_a = store.get_graph(task_graph("ikea_lack"))
     ingestor.ingest(b)
-    assert k.list_tasks(store)[0].demonstrations == 2
+    assert list_tasks(store)[0].demonstrations == 2
     assert ingestor.delete(b.demo_id)
     assert not ingestor.delete(b.demo_id)
     assert demo_graph(b.demo_id) not in store.graphs()
-    assert k.list_tasks(store)[0].demonstrations == 1
+    assert list_tasks(store)[0].demonstrations == 1
     assert only_a.isomorphic(store.get_graph(task_graph("ikea_lack")))
     assert ingestor.delete(a.demo_id)
-    assert store.graphs() == [] and k.list_tasks(store) == []
+    assert store.graphs() == [] and list_tasks(store) == []
 
 
 def test_recompute_from_the_store_alone(tmp_path, example_pairs):
@@ -149,21 +151,21 @@ def test_recompute_from_the_store_alone(tmp_path, example_pairs):
 def test_tracks_give_trajectories(ingestor, store, arrays, tracks_files):
     for p in tracks_files:
         ingestor.ingest(load(p))
-    (hold,) = k.find_primitives(store, "hold", "table_top")
+    (hold,) = find_primitives(store, "hold", "table_top")
     assert len(hold.trajectory) == 50 and all(len(p) == 3 for p in hold.trajectory)
-    arr, meta = k.trajectory(store, arrays, hold.trajectory_id)
+    arr, meta = trajectory(store, arrays, hold.trajectory_id)
     assert arr.shape == (2, 50, 3) and meta["frame"] == "table_top" and meta["owner"] == "hold_table_top"
     assert np.allclose(arr[0], hold.trajectory, atol=1e-6)
     assert np.all(arr[1] >= 0)
-    detail = k.get_demonstration(store, load(tracks_files[0]).demo_id)
+    detail = get_demonstration(store, load(tracks_files[0]).demo_id)
     assert detail.format == "tracks/1"
     occ = next(o for o in detail.occurrences if o.trajectory_id)
-    raw, meta = k.trajectory(store, arrays, occ.trajectory_id)
+    raw, meta = trajectory(store, arrays, occ.trajectory_id)
     assert raw.shape[1] == 4 and meta["frames"] == raw.shape[0] and meta["rate"] > 0
     assert np.all(raw[:, 0] >= occ.start) and np.all(raw[:, 0] < occ.end)
-    assert k.trajectory(store, arrays, "task/ikea_lack/nothing/trajectory") is None
+    assert trajectory(store, arrays, "task/ikea_lack/nothing/trajectory") is None
     # the paper's second answer holds on the parser's segments too
-    ans = k.assistive_for(store, "screw_table_leg1")
+    ans = assistive_for(store, "screw_table_leg1")
     assert ans.assistiveType.type == "meantime" and ans.assistiveAction.action == "hold_table_top"
     assert len(ans.trajectory) == 50
     # deleting removes the demonstration's arrays
@@ -173,16 +175,16 @@ def test_tracks_give_trajectories(ingestor, store, arrays, tracks_files):
 
 def test_services_return_json_serialisable_models(ingestor, store, truth_files):
     ingestor.ingest(load(truth_files[0]))
-    json.dumps(k.assistive_for(store, "screw_table_leg1").model_dump(mode="json"))
-    json.dumps([n.model_dump(mode="json") for n in k.next_nodes(store, "ikea_lack", [])])
+    json.dumps(assistive_for(store, "screw_table_leg1").model_dump(mode="json"))
+    json.dumps([n.model_dump(mode="json") for n in next_nodes(store, "ikea_lack", [])])
 
 
 def test_odd_names_find_nothing(store):
     for motion in ("ho ld", "<x>", 'a"b', ""):
-        assert k.find_primitives(store, motion, "table_top") == []
-    assert k.assistive_for(store, 'a"b <x>') is None
-    assert k.get_demonstration(store, "x y") is None
-    assert k.trajectory(store, None, "../../etc/passwd") is None
+        assert find_primitives(store, motion, "table_top") == []
+    assert assistive_for(store, 'a"b <x>') is None
+    assert get_demonstration(store, "x y") is None
+    assert trajectory(store, None, "../../etc/passwd") is None
 
 
 def test_replace_into_another_task_recomputes_both(ingestor, store, truth_files):
@@ -191,8 +193,8 @@ def test_replace_into_another_task_recomputes_both(ingestor, store, truth_files)
     ingestor.ingest(b)
     moved = b.model_copy(update={"task": "other_task"})
     assert ingestor.ingest(moved, replace=True).created
-    tasks = {t.task: t.demonstrations for t in k.list_tasks(store)}
+    tasks = {t.task: t.demonstrations for t in list_tasks(store)}
     assert tasks == {"ikea_lack": 1, "other_task": 1}
     assert ingestor.delete(a.demo_id)
-    assert [t.task for t in k.list_tasks(store)] == ["other_task"]
+    assert [t.task for t in list_tasks(store)] == ["other_task"]
     assert task_graph("ikea_lack") not in store.graphs()

@@ -1,0 +1,19 @@
+"""Response models of the operations endpoints (``/health``)."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class Health(BaseModel):
+    """What ``/health`` answers: the store's reachability and the ingest queue."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"status": "ok", "store": "reachable", "backend": "oxigraph", "queue_depth": 0,
+         "jobs": {"done": 3}}]})
+
+    status: str = Field(description="`ok`, or `degraded` when the store does not answer")
+    store: str = Field(description="`reachable` or `unreachable`")
+    backend: str = Field(description="the store backend class")
+    queue_depth: int = Field(description="ingest jobs waiting or running")
+    jobs: dict[str, int] = Field(default_factory=dict, description="jobs by state")

@@ -1,0 +1,94 @@
+"""The stored demonstrations: the list, one demonstration with its occurrences, its segments (what
+the timeline and relearning are drawn from), and the bundled LACK demonstrations a first start loads.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import logging
+import os
+
+from app.models.demonstrations import DemoDetail, DemoPage, DemoSummary, OccurrenceOut
+from app.services import integer, local_name, number, role_name, text
+from ingest.formats import Segments
+from ingest.jobs import JobQueue
+from ingest.worker import WorkerPool
+from ontology.store import Store
+from ontology.vocab import demo_graph
+from queries import loader
+
+log = logging.getLogger("taskkb.demonstrations")
+
+
+def list_demonstrations(store: Store, offset: int = 0, limit: int = 50, task: str | None = None) -> DemoPage:
+    """A page of the stored demonstrations (of one task, or of all), in id order."""
+    if offset < 0 or limit < 0:
+        raise ValueError("offset and limit must be >= 0")
+    rows = loader.run(store, "demonstrations", task=task).rows
+    items = [DemoSummary(demo_id=str(r["demo_id"]), task=str(r["task"]), format=str(r["format"]),
+                         content_hash=str(r["hash"]), duration=number(r, "duration"),
+                         occurrences=integer(r, "occurrences"))
+             for r in rows[offset:offset + limit]]
+    return DemoPage(total=len(rows), offset=offset, limit=limit, items=items)
+
+
+def get_demonstration(store: Store, demo_id: str) -> DemoDetail | None:
+    """A stored demonstration with its segments and occurrences; None if unknown."""
+    rows = loader.run(store, "demonstration", demo_id=demo_id).rows
+    if not rows:
+        return None
+    r = rows[0]
+    seg = json.loads(str(r["segments"]))
+    occs = [OccurrenceOut(
+        id=str(o["id"]), primitive=text(o, "primitive"), role=role_name(o["role"]),
+        motion=local_name(o["motion"]) or "", object=str(o["object"]), target=text(o, "target"),
+        start=number(o, "start"), end=number(o, "end"),
+        agents=sorted(filter(None, str(o.get("agents", "")).split(","))),
+        hands=sorted(filter(None, str(o.get("hands", "")).split(","))),
+        trajectory_id=text(o, "array_id"),
+    ) for o in loader.run(store, "demo_occurrences", demo_id=demo_id).rows]
+    return DemoDetail(demo_id=demo_id, task=str(r["task"]), format=str(r["format"]), content_hash=str(r["hash"]),
+                      duration=number(r, "duration"), agents=seg.get("agents", {}), segments=seg.get("segments", []),
+                      occurrences=occs)
+
+
+def stored_segments(demo_id: str, task: str, segments_json: str) -> Segments:
+    """A demonstration's stored segments (its ``tkb:segmentsJson``) as a segments/1 document: its
+    agents and segments, under its id and task."""
+    seg = json.loads(segments_json)
+    return Segments.model_validate({"format": "segments/1", "demo_id": demo_id, "task": task,
+                                    "agents": seg.get("agents", {}), "segments": seg.get("segments", [])})
+
+
+def demonstration_segments(store: Store, demo_id: str) -> Segments | None:
+    """A stored demonstration as a segments/1 document (what its timeline is drawn from); None if unknown."""
+    rows = loader.run(store, "demonstration", demo_id=demo_id).rows
+    if not rows:
+        return None
+    r = rows[0]
+    return stored_segments(demo_id, str(r["task"]), str(r["segments"]))
+
+
+def bundled_files() -> list[str]:
+    """The bundled LACK demonstrations (``ingest/bundled/*.tracks.json``), in name order."""
+    import ingest
+
+    return sorted(glob.glob(os.path.join(os.path.dirname(ingest.__file__), "bundled", "*.tracks.json")))
+
+
+def load_bundled(store: Store, jobs: JobQueue, workers: WorkerPool | None) -> int:
+    """Queue the bundled demonstrations when the store holds none, and wait for them (when there are
+    workers); returns how many were queued."""
+    if any(g.startswith(demo_graph("")) for g in store.graphs()):
+        return 0
+    queued = []
+    for path in bundled_files():
+        with open(path, "rb") as f:
+            queued.append(jobs.submit(f.read(), filename=os.path.basename(path)))
+    if workers is not None:
+        workers.notify()
+        for job in queued:
+            workers.wait(job.job, timeout=600)
+    log.info("bundled demonstrations loaded", extra={"fields": {"count": len(queued)}})
+    return len(queued)
