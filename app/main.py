@@ -19,9 +19,9 @@ from app.cache import ResponseCache
 from app.deps import Runtime
 from app.error_handlers import add_error_handlers
 from app.observability import Metrics, ObservabilityMiddleware, configure_logging
+from app.protocol.guards import QueryGuard
 from app.routes import demonstrations, graph_store, health, skills, sparql, tasks
 from app.services.demonstrations import load_bundled
-from app.protocol.guards import QueryGuard
 from ingest.jobs import JobQueue
 from ingest.pipeline import Ingestor
 from ingest.worker import WorkerPool
@@ -86,10 +86,7 @@ def create_app(settings: Settings | None = None, store: Store | None = None) -> 
             runtime.store.close()
 
     app = FastAPI(title="taskkb", version="0.1.0", description=DESCRIPTION, openapi_tags=TAGS, lifespan=lifespan)
-    app.state.runtime = runtime
-    # the untyped names, until every route takes its dependencies from app.deps
-    for name in ("settings", "store", "arrays", "jobs", "ingestor", "workers", "guard", "cache", "metrics"):
-        setattr(app.state, name, getattr(runtime, name))
+    app.state.runtime = runtime  # read by app.deps only
     add_error_handlers(app)
     for module in (skills, tasks, demonstrations, sparql, graph_store, health):
         app.include_router(module.router)
