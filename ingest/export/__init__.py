@@ -56,27 +56,102 @@ def as_json(model: Any) -> str:
 
 
 def graphml(model: Any) -> str:
-    """GraphML of a TaskModel or its JSON (:func:`ingest.export.interchange.graphml`)."""
+    """GraphML of a TaskModel or its JSON.
+
+    Parameters
+    ----------
+    model : TaskModel or dict
+        A model or its ``to_json()``.
+
+    Returns
+    -------
+    str
+
+    See Also
+    --------
+    ingest.export.interchange.graphml : the implementation, with an example.
+    """
     return _graphml(_as_json(model))
 
 
 def dot(model: Any) -> str:
-    """Graphviz DOT of a TaskModel or its JSON (:func:`ingest.export.interchange.dot`)."""
+    """Graphviz DOT of a TaskModel or its JSON.
+
+    Parameters
+    ----------
+    model : TaskModel or dict
+        A model or its ``to_json()``.
+
+    Returns
+    -------
+    str
+
+    See Also
+    --------
+    ingest.export.interchange.dot : the implementation, with an example.
+    """
     return _dot(_as_json(model))
 
 
 def svg(model: Any, what: str = "both") -> str:
-    """SVG drawing of a TaskModel or its JSON (:func:`ingest.export.drawing.svg`)."""
+    """SVG drawing of a TaskModel or its JSON.
+
+    Parameters
+    ----------
+    model : TaskModel or dict
+        A model or its ``to_json()``.
+    what : {"both", "graph", "tree"}, default "both"
+        What to draw.
+
+    Returns
+    -------
+    str
+
+    See Also
+    --------
+    ingest.export.drawing.svg : the implementation, with an example.
+    """
     return _svg(_as_json(model), what)
 
 
 def png(model: Any, what: str = "both") -> bytes:
-    """PNG drawing of a TaskModel or its JSON (:func:`ingest.export.drawing.png`, default dpi)."""
+    """PNG drawing of a TaskModel or its JSON, at the default dpi.
+
+    Parameters
+    ----------
+    model : TaskModel or dict
+        A model or its ``to_json()``.
+    what : {"both", "graph", "tree"}, default "both"
+        What to draw.
+
+    Returns
+    -------
+    bytes
+
+    See Also
+    --------
+    ingest.export.drawing.png : the implementation, with an example.
+    """
     return _png(_as_json(model), what)
 
 
 def hddl(model: Any) -> tuple[str, str]:
-    """(domain.hddl, problem.hddl) of a TaskModel or its JSON (:func:`ingest.export.planning.hddl`)."""
+    """The HDDL domain and problem of a TaskModel or its JSON.
+
+    Parameters
+    ----------
+    model : TaskModel or dict
+        A model or its ``to_json()``.
+
+    Returns
+    -------
+    domain, problem : str
+        The texts of ``domain.hddl`` and ``problem.hddl``.
+
+    See Also
+    --------
+    ingest.export.planning.hddl : the implementation, with an example.
+    """
     return _hddl(_as_json(model))
 
 
