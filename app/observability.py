@@ -23,7 +23,10 @@ BUCKETS = (0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.
 
 
 class JsonFormatter(logging.Formatter):
+    """One JSON object a line: time, level, logger, message, and the record's ``fields``."""
+
     def format(self, record: logging.LogRecord) -> str:
+        """The record as one JSON line."""
         entry = {"ts": round(record.created, 3), "level": record.levelname.lower(), "logger": record.name,
                  "msg": record.getMessage()}
         entry.update(getattr(record, "fields", {}))
@@ -52,6 +55,7 @@ class Metrics:
         self.sums: dict[str, float] = defaultdict(float)
 
     def observe(self, method: str, route: str, status: int, seconds: float) -> None:
+        """Count one request and its latency under its route template."""
         self.requests[(method, route, status)] += 1
         self.buckets[route][bisect_left(BUCKETS, seconds)] += 1
         self.sums[route] += seconds
