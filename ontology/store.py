@@ -8,17 +8,33 @@ Each demonstration lives in its own named graph and each task's skill library in
 replacing or deleting one is one graph operation. ``put_graphs`` replaces several graphs in one
 transaction: after a crash the store holds the old state or the new, never half.
 
+The design follows rdflib's ``Store`` plugins: a backend states what it can do in capability flags
+(``default_graph_aware``, ``graph_aware``, ``transaction_aware``) and implements a small set of
+methods, the rest is derived here. Everything the SPARQL Protocol and the Graph Store Protocol need
+is in the interface (``stream`` a query with a dataset and a base IRI, ``update`` with a base IRI,
+the default graph, ``create_graph``, ``merge_graph``), so no route or service touches a backend.
+
 Parameters are bound (``bindings``), never pasted into query text.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
+from types import TracebackType
+from typing import TYPE_CHECKING
 
+import pyoxigraph as ox
 from rdflib import Graph
 from rdflib.term import Identifier, Node
+
+from ontology.sparql_text import iri
+from ontology.terms import OxTerm, from_ox, graph_of
+
+if TYPE_CHECKING:
+    from ontology.settings import Settings
 
 
 class StoreError(RuntimeError):
@@ -40,13 +56,124 @@ class QueryResult:
     graph: Graph | None = None
 
     def values(self, var: str) -> list[Node]:
+        """The values ``var`` takes, in row order (rows that leave it unbound skipped)."""
         return [r[var] for r in self.rows if var in r]
 
 
+Row = tuple[OxTerm | None, ...]
+
+
+class ResultStream:
+    """A query result read lazily, in pyoxigraph terms: what :meth:`Store.stream` returns.
+
+    ``kind`` is select | ask | graph. A SELECT yields one tuple per solution (the terms of
+    ``variables`` in order, None where unbound); CONSTRUCT/DESCRIBE yield ``pyoxigraph.Triple``; ASK
+    has ``boolean`` and yields nothing. The consumer decides how far to read (the SPARQL endpoint
+    checks its deadline and row cap between items).
+
+    Use it as a context manager on the thread that made it: pyoxigraph's results must be dropped
+    on their own thread, and :meth:`close` (run on leaving the ``with``) drops them. No other
+    reference to the native result is handed out, so frames kept alive by an exception's traceback
+    do not keep it either. Errors while reading are translated by the backend's ``errors``.
+    """
+
+    def __init__(self, native: object, errors: Callable[[], AbstractContextManager[None]],
+                 on_close: Callable[[], None] | None = None):
+        self._native: object | None = native
+        self._errors = errors
+        self._on_close = on_close
+        self.variables: list[str] = []
+        self.boolean: bool | None = None
+        if isinstance(native, ox.QueryBoolean):
+            self.kind = "ask"
+            self.boolean = bool(native)
+        elif isinstance(native, ox.QuerySolutions):
+            self.kind = "select"
+            self.variables = [v.value for v in native.variables]
+        else:
+            self.kind = "graph"
+
+    def __iter__(self) -> ResultStream:
+        return self
+
+    def __next__(self) -> Row | ox.Triple:
+        if self._native is None or self.kind == "ask":
+            raise StopIteration
+        try:
+            item = next(self._native)  # type: ignore[call-overload]
+        except StopIteration:
+            raise
+        except Exception:
+            with self._errors():  # translate (only on the error path: this is the per-row loop)
+                raise
+        if self.kind == "select":
+            return tuple(item)
+        return item.triple if isinstance(item, ox.Quad) else item
+
+    def collect(self) -> QueryResult:
+        """The whole result in rdflib terms (reads to the end)."""
+        if self.kind == "ask":
+            return QueryResult("ask", boolean=self.boolean)
+        if self.kind == "select":
+            names = self.variables
+            rows = [{n: from_ox(t) for n, t in zip(names, row, strict=True) if t is not None} for row in self]
+            return QueryResult("select", vars=list(names), rows=rows)  # type: ignore[arg-type]
+        return QueryResult("graph", graph=graph_of(self))  # type: ignore[arg-type]
+
+    def close(self) -> None:
+        """Drop the native result (and close the response it reads from); idempotent."""
+        self._native = None
+        if self._on_close is not None:
+            on_close, self._on_close = self._on_close, None
+            on_close()
+
+    def __enter__(self) -> ResultStream:
+        return self
+
+    def __exit__(self, typ: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
+        self.close()
+
+
 class Store(ABC):
-    """What the rest of taskkb needs from a quad store."""
+    """What the rest of taskkb needs from a quad store.
+
+    Capability flags (class attributes, as rdflib's ``Store``), so callers ask instead of testing
+    the backend's type:
+
+    - ``default_graph_aware``: the store has a default graph of its own, apart from its named graphs,
+      that ``get_graph(None)`` / ``put_graph(None, ...)`` read and write (the Graph Store Protocol's
+      ``?default``).
+    - ``graph_aware``: empty named graphs exist: after ``create_graph(g)``, ``graphs()`` lists ``g``
+      (rdflib's ``graph_aware``; SPARQL 1.1 Update lets a store forget empty graphs).
+    - ``transaction_aware``: one ``update`` call, so one ``put_graphs``, is applied all or nothing.
+
+    A backend implements ``stream``, ``update``, ``put_graphs``, ``get_graph``, ``graphs`` and
+    ``dump``; everything else has a default here, in terms of those.
+    """
+
+    default_graph_aware: bool = True
+    graph_aware: bool = False
+    transaction_aware: bool = False
 
     @abstractmethod
+    def stream(
+        self,
+        sparql: str,
+        bindings: Mapping[str, Identifier] | None = None,
+        *,
+        default_graph: Iterable[str] | None = None,
+        named_graphs: Iterable[str] | None = None,
+        union_default_graph: bool = False,
+        base_iri: str | None = None,
+    ) -> ResultStream:
+        """Evaluate a query and return its result unread (see :class:`ResultStream`).
+
+        The dataset follows the SPARQL Protocol: with ``default_graph`` or ``named_graphs`` it is
+        exactly those graphs (a side not given is empty); without either, the store's default graph
+        (the union of every graph with ``union_default_graph``) and every named graph. ``base_iri``
+        resolves the query's relative IRIs. Raises QuerySyntaxError or StoreError.
+        """
+
     def query(
         self,
         sparql: str,
@@ -55,35 +182,67 @@ class Store(ABC):
         default_graph: Iterable[str] | None = None,
         named_graphs: Iterable[str] | None = None,
         union_default_graph: bool = False,
-    ) -> QueryResult: ...
+        base_iri: str | None = None,
+    ) -> QueryResult:
+        """The whole result of a query in rdflib terms (the arguments are those of :meth:`stream`)."""
+        with self.stream(sparql, bindings, default_graph=default_graph, named_graphs=named_graphs,
+                         union_default_graph=union_default_graph, base_iri=base_iri) as res:
+            return res.collect()
 
     @abstractmethod
-    def update(self, sparql: str) -> None: ...
+    def update(self, sparql: str, *, base_iri: str | None = None) -> None:
+        """Apply a SPARQL Update (``base_iri`` resolves its relative IRIs); QuerySyntaxError or StoreError."""
 
     @abstractmethod
     def put_graphs(self, graphs: Mapping[str, Graph], delete: Iterable[str] = ()) -> None:
         """Replace the named graphs in ``graphs`` and drop those in ``delete``, atomically."""
 
     @abstractmethod
-    def get_graph(self, graph: str) -> Graph: ...
+    def get_graph(self, graph: str | None) -> Graph:
+        """The triples of a named graph (empty if there is none), or of the default graph for None."""
 
     @abstractmethod
-    def graphs(self) -> list[str]: ...
+    def graphs(self) -> list[str]:
+        """The IRIs of the named graphs, sorted."""
 
     @abstractmethod
     def dump(self, fmt: str = "trig") -> bytes:
         """The whole dataset as TriG or N-Quads."""
 
-    def put_graph(self, graph: str, data: Graph) -> None:
-        self.put_graphs({graph: data})
+    def put_graph(self, graph: str | None, data: Graph) -> None:
+        """Replace one named graph (None: the default graph) with ``data``, in one update."""
+        if graph is None:
+            self.update(graph_update(None, data, replace=True))
+        else:
+            self.put_graphs({graph: data})
 
-    def delete_graph(self, graph: str) -> None:
-        self.put_graphs({}, delete=[graph])
+    def merge_graph(self, graph: str | None, data: Graph) -> None:
+        """Add ``data`` to a named graph (None: the default graph), creating it if needed; one update.
+
+        Blank nodes of ``data`` are new nodes (the Graph Store Protocol's POST): they never merge with
+        the graph's own.
+        """
+        text = graph_update(graph, data, replace=False)
+        if text:
+            self.update(text)
+
+    def create_graph(self, graph: str) -> None:
+        """Make an empty named graph if there is none (kept only by ``graph_aware`` stores)."""
+        self.update(f"CREATE SILENT GRAPH {iri(graph)}")
+
+    def delete_graph(self, graph: str | None) -> None:
+        """Drop a named graph (missing: no error), or empty the default graph for None."""
+        if graph is None:
+            self.update("CLEAR SILENT DEFAULT")
+        else:
+            self.put_graphs({}, delete=[graph])
 
     def has_graph(self, graph: str) -> bool:
+        """Whether the named graph exists."""
         return graph in set(self.graphs())
 
     def ping(self) -> bool:
+        """Whether the store answers a trivial query."""
         try:
             self.query("ASK { }")
             return True
@@ -91,7 +250,20 @@ class Store(ABC):
             return False
 
     def close(self) -> None:  # noqa: B027 - optional hook
-        pass
+        """Release the store (flush an on-disk one)."""
+
+
+def _ntriples(graph: str | None, data: Graph) -> str:
+    try:
+        return data.serialize(format="nt", encoding="utf-8").decode("utf-8")
+    except Exception as exc:  # noqa: BLE001 - rdflib raises a bare Exception for bad IRIs
+        raise ValueError(f"graph {graph or 'default'}: {exc}") from exc
+
+
+def _insert_data(graph: str | None, nt: str) -> str:
+    if graph is None:
+        return f"INSERT DATA {{\n{nt}\n}}"
+    return f"INSERT DATA {{ GRAPH {iri(graph)} {{\n{nt}\n}} }}"
 
 
 def replace_graphs_update(graphs: Mapping[str, Graph], delete: Iterable[str] = ()) -> str:
@@ -100,37 +272,48 @@ def replace_graphs_update(graphs: Mapping[str, Graph], delete: Iterable[str] = (
     One request, so one transaction on Oxigraph (embedded and server), Fuseki, GraphDB and Neptune.
     Graph IRIs are checked (they are pasted as ``<iri>``); the data goes in as N-Triples.
     """
-    from ontology.bindings import iri
-
     parts = [f"DROP SILENT GRAPH {iri(g)}" for g in dict.fromkeys([*delete, *graphs])]
     for g, data in graphs.items():
         if len(data):
-            try:
-                nt = data.serialize(format="nt", encoding="utf-8").decode("utf-8")
-            except Exception as exc:  # noqa: BLE001 - rdflib raises a bare Exception for bad IRIs
-                raise ValueError(f"graph {g}: {exc}") from exc
-            parts.append(f"INSERT DATA {{ GRAPH {iri(g)} {{\n{nt}\n}} }}")
+            parts.append(_insert_data(g, _ntriples(g, data)))
     return " ;\n".join(parts)
 
 
-def open_store(spec: str | None, data_dir: str | None = None, *, read_only: bool = False) -> Store:
+def graph_update(graph: str | None, data: Graph, *, replace: bool) -> str:
+    """One SPARQL Update that replaces (``replace``) or adds to one graph; None is the default graph.
+
+    "" when there is nothing to do (adding nothing). Adding to a missing named graph creates it.
+    """
+    parts = []
+    if replace:
+        parts.append("CLEAR SILENT DEFAULT" if graph is None else f"DROP SILENT GRAPH {iri(graph)}")
+    if len(data):
+        parts.append(_insert_data(graph, _ntriples(graph, data)))
+    elif graph is not None:
+        iri(graph)
+    return " ;\n".join(parts)
+
+
+def open_store(spec: str | None, data_dir: str | None = None, *, read_only: bool = False,
+               settings: Settings | None = None) -> Store:
     """``memory``, a directory (oxigraph on disk), or an ``http(s)://`` SPARQL endpoint URL.
 
     With ``spec`` None: oxigraph under ``<data_dir>/store`` (or memory without a data dir). A URL may
     be a server's base URL or its query endpoint; update and Graph Store URLs are derived from it and
-    can be overridden with ``TASKKB_STORE_UPDATE`` / ``TASKKB_STORE_GSP``
-    (``ontology.backends.remote.endpoints``). ``read_only`` opens an on-disk store without taking
-    the write lock (a CLI reading while the server runs).
+    can be overridden by ``settings.store_update`` / ``settings.store_gsp``, with
+    ``settings.store_timeout`` seconds per request (``ontology.backends.remote``); without
+    ``settings``, a ``Settings()`` read from the environment (``TASKKB_STORE_*``). ``read_only``
+    opens an on-disk store without taking the write lock (a CLI reading while the server runs).
     """
     if spec and spec.startswith(("http://", "https://")):
         from ontology.backends.remote import RemoteStore
 
-        return RemoteStore.from_url(spec)
+        return RemoteStore.from_url(spec, settings=settings)
     from ontology.backends.oxigraph import OxigraphStore
 
     if spec == "memory" or (spec is None and data_dir is None):
         return OxigraphStore(None)
-    import os
+    from ontology.settings import DataDir
 
-    path = spec or os.path.join(data_dir or ".", "store")
+    path = spec or DataDir(data_dir or ".").store
     return OxigraphStore(path, read_only=read_only)

@@ -1,64 +1,67 @@
-"""Apply the Protocol's ``using-graph-uri`` / ``using-named-graph-uri`` to a SPARQL Update.
+"""The SPARQL 1.1 Protocol's RDF dataset: ``default-graph-uri`` / ``named-graph-uri`` for a query,
+``using-graph-uri`` / ``using-named-graph-uri`` for an update.
 
-pyoxigraph takes no dataset for updates, so the protocol dataset becomes ``USING`` / ``USING NAMED``
-clauses in front of the ``WHERE`` of every DELETE/INSERT operation (SPARQL 1.1 Protocol 2.2.3: the
-same meaning). The IRIs were validated as IRIs by the protocol parser and are written as IRIREFs,
-so nothing but an IRI can enter the text. An update that already has USING or WITH conflicts with the
-parameters: 400, as the protocol requires. One linear scan over the text.
+A query: with dataset parameters the dataset is exactly those graphs (a missing side is empty);
+with neither, the query's own FROM / FROM NAMED apply, and without those the default graph is the
+union of every graph in the store (data lives in named graphs) while GRAPH ranges over all named
+graphs (:func:`query_dataset`).
+
+An update: the store takes no dataset for updates, so the protocol dataset becomes ``USING`` /
+``USING NAMED`` clauses in front of the ``WHERE`` of every DELETE/INSERT operation (SPARQL 1.1
+Protocol 2.2.3: the same meaning). The IRIs were validated as IRIs by the protocol parser and are
+written as IRIREFs, so nothing but an IRI can enter the text. An update that already has USING or
+WITH conflicts with the parameters: 400, as the protocol requires. Both read the text with the one
+SPARQL scanner, ``ontology.sparql_text``.
 """
 
 from __future__ import annotations
 
-import re
-
-from app.sparql.protocol import ProtocolError
-
-_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+from app.protocol.request import Operation, ProtocolError
+from ontology.sparql_text import iri, top_level_words
 
 
-def top_level_words(text: str) -> list[tuple[int, str]]:
-    """(offset, upper-cased keyword) of the words outside braces, strings, IRIs and comments."""
-    words: list[tuple[int, str]] = []
-    depth, i, n = 0, 0, len(text)
-    while i < n:
-        c = text[i]
-        if c == "#":
-            j = text.find("\n", i)
-            i = n if j < 0 else j + 1
-        elif c in "\"'":
-            quote = c * 3 if text.startswith(c * 3, i) else c
-            j = i + len(quote)
-            while j < n and not text.startswith(quote, j):
-                j += 2 if text[j] == "\\" else 1
-            i = j + len(quote)
-        elif c == "<" and (m := re.match(r"<[^<>\"{}|^`\\\s]*>", text[i:])):
-            i += m.end()
-        elif c == "{":
-            depth += 1
-            i += 1
-        elif c == "}":
-            depth -= 1
-            i += 1
-        elif c in "?$":  # a variable: never a keyword
-            m = _WORD.match(text, i + 1)
-            i += 1 + (m.end() - m.start() if m else 0)
-        elif (m := _WORD.match(text, i)) and (i == 0 or not (text[i - 1].isalnum() or text[i - 1] in ":_")):
-            if depth == 0:
-                words.append((i, m.group().upper()))
-            i = m.end()
-        else:
-            i += 1
-    return words
+def declares_from(text: str) -> bool:
+    """Whether a query names its own dataset (a top-level ``FROM`` or ``FROM NAMED``).
+
+    False for text the scanner cannot read (an unterminated string): the store then reports the
+    syntax error. O(len(text)).
+
+    >>> declares_from("SELECT * FROM <urn:g> { ?s ?p ?o }"), declares_from("SELECT * { ?s <urn:FROM> ?o }")
+    (True, False)
+    """
+    try:
+        return any(w == "FROM" for _, w in top_level_words(text))
+    except ValueError:
+        return False
+
+
+def query_dataset(op: Operation) -> dict[str, object]:
+    """The ``Store.stream`` dataset arguments for a query operation (the rule in the module docstring)."""
+    if op.default_graphs is not None or op.named_graphs is not None:
+        return {"default_graph": op.default_graphs or [], "named_graphs": op.named_graphs or []}
+    if declares_from(op.text):
+        return {}  # the union would override FROM, so only without one
+    return {"union_default_graph": True}
 
 
 def apply_using(update: str, using: list[str] | None, using_named: list[str] | None) -> str:
-    """The update with the protocol dataset inserted; unchanged when both lists are empty."""
+    """The update with the protocol dataset inserted; unchanged when both lists are empty.
+
+    Raises :class:`ProtocolError` (400) when the update has its own USING or WITH. Text the scanner
+    cannot read is returned unchanged, for the store to report. O(len(update)).
+
+    >>> apply_using("DELETE { ?s ?p ?o } WHERE { ?s ?p ?o }", ["urn:g"], None)
+    'DELETE { ?s ?p ?o } USING <urn:g> WHERE { ?s ?p ?o }'
+    """
     if not using and not using_named:
         return update
-    words = top_level_words(update)
+    try:
+        words = top_level_words(update)
+    except ValueError:
+        return update
     if any(w in ("USING", "WITH") for _, w in words):
         raise ProtocolError(400, "the update has USING or WITH clauses: do not also send using-graph-uri / using-named-graph-uri")
-    clause = " ".join([f"USING <{g}>" for g in using or []] + [f"USING NAMED <{g}>" for g in using_named or []])
+    clause = " ".join([f"USING {iri(g)}" for g in using or []] + [f"USING NAMED {iri(g)}" for g in using_named or []])
     out, last = [], 0
     prev = ""
     for pos, w in words:

@@ -35,10 +35,13 @@ class Busy(RuntimeError):
 
 @dataclass
 class Deadline:
+    """When a researcher query must stop (``at``, monotonic seconds) and how many rows it may yield."""
+
     at: float
     max_rows: int
 
     def check(self, rows: int) -> None:
+        """Raise QueryTooLarge past ``max_rows`` rows, QueryTimeout past ``at``."""
         if rows > self.max_rows:
             raise QueryTooLarge(f"the result has more than {self.max_rows} rows/triples: add a LIMIT or narrow the query")
         if time.monotonic() > self.at:
@@ -59,6 +62,7 @@ class QueryGuard:
         self.rejected = 0
 
     def deadline(self) -> Deadline:
+        """A deadline ``timeout`` seconds from now, with the guard's row cap."""
         return Deadline(time.monotonic() + self.timeout, self.max_rows)
 
     async def run(self, fn: Callable[[Deadline], T]) -> T:
@@ -77,9 +81,11 @@ class QueryGuard:
         fut = asyncio.get_running_loop().run_in_executor(self._pool, job)
         try:
             return await asyncio.wait_for(asyncio.shield(fut), self.timeout)
-        except TimeoutError:
+        except (TimeoutError, QueryTimeout):
+            # the event loop's timer or the worker's own deadline check, whichever noticed first: one answer
             self.timeouts += 1
             raise QueryTimeout(f"the query took longer than {self.timeout:g} s: add a LIMIT or narrow the query") from None
 
     def shutdown(self) -> None:
+        """Stop taking queries; running ones finish in the background."""
         self._pool.shutdown(wait=False, cancel_futures=True)

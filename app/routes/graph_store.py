@@ -1,7 +1,12 @@
 """SPARQL 1.1 Graph Store HTTP Protocol over the store's named graphs (a demonstration's graph is
 ``data:demo/<id>``): direct naming ``/rdf-graphs/<path>`` = the graph ``<BASE><path>``, indirect
-``/rdf-graphs?graph=<IRI>`` (or ``?default`` for the store's own default graph). Reads are open;
-PUT/POST/DELETE need the token. Edits bypass the ingest pipeline (task models are not recomputed).
+``/rdf-graphs?graph=<IRI>`` (or ``?default`` for the store's own default graph); a POST to
+``/rdf-graphs`` itself creates a new graph and answers its IRI in ``Location``. A POST body may also
+be ``multipart/form-data`` with one RDF document per part. Reads are open; PUT/POST/DELETE need the
+token. Edits bypass the ingest pipeline (task models are not recomputed).
+
+Thin: the operations and their statuses are the graph store service's (``app/services/graph_store.py``);
+the store and the cache come from ``app/deps.py``.
 """
 
 from __future__ import annotations
@@ -10,29 +15,41 @@ import pyoxigraph as ox
 from fastapi import APIRouter, Depends, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from rdflib import Graph
+from starlette.datastructures import UploadFile
 
 from app.auth import require_token
-from app.errors import error_response, responses
-from app.sparql.results import graph_bytes, negotiate, rdf_format_of
+from app.cache import ResponseCache
+from app.deps import CacheDep, StoreDep
+from app.error_handlers import error_response, responses
+from app.protocol.results import graph_bytes, negotiate, rdf_format_of
+from app.services import graph_store as service
 from ontology import vocab
-from ontology.backends.oxigraph import OxigraphStore, from_ox, to_ox
-from ontology.store import StoreError
+from ontology.store import QuerySyntaxError, Store, StoreError
+from ontology.terms import graph_of
 
 router = APIRouter(tags=["graph store"])
 
-_RDF_BODY = {"requestBody": {"required": True, "content": {
+_RDF_TYPES = {
     "text/turtle": {"schema": {"type": "string", "example": "<https://example.org/s> <https://example.org/p> 1 ."}},
     "application/n-triples": {"schema": {"type": "string"}},
     "application/rdf+xml": {"schema": {"type": "string"}},
-    "application/ld+json": {"schema": {"type": "string"}}}}}
+    "application/ld+json": {"schema": {"type": "string"}}}
+_RDF_BODY = {"requestBody": {"required": True, "content": _RDF_TYPES}}
+_POST_BODY = {"requestBody": {"required": True, "content": {
+    **_RDF_TYPES, "multipart/form-data": {"schema": {"type": "object", "additionalProperties": {
+        "type": "string", "format": "binary"}}}}}}
 _GRAPH_OUT = {200: {"description": "the graph, in the negotiated RDF format",
                     "content": {"text/turtle": {}, "application/n-triples": {}, "application/rdf+xml": {},
                                 "application/ld+json": {}}}, **responses(400, 404, 503)}
 _WRITE_OUT = {201: {"description": "created"}, 204: {"description": "replaced / merged / deleted"},
               **responses(400, 401, 404, 413, 415, 503)}
+_UNSUPPORTED = ("use text/turtle, application/n-triples, application/rdf+xml or application/ld+json"
+                " (and multipart/form-data of those for POST)")
 
 
 class _Target:
+    """The graph a request names: an IRI, or None for the default graph."""
+
     def __init__(self, iri: str | None):
         self.iri = iri  # None = the default graph
 
@@ -41,7 +58,11 @@ class _Target:
         return self.iri is None
 
 
-def _target(request: Request, path: str | None, graph: str | None) -> _Target | Response:
+class _NewGraph:
+    """The request names the graph store itself: a POST there creates a graph."""
+
+
+def _target(request: Request, path: str | None, graph: str | None, *, store_ok: bool = False) -> _Target | _NewGraph | Response:
     default = "default" in request.query_params
     if path is not None:
         if graph is not None or default:
@@ -52,6 +73,8 @@ def _target(request: Request, path: str | None, graph: str | None) -> _Target | 
     elif default:
         return _Target(None)
     elif graph is None:
+        if store_ok:
+            return _NewGraph()
         return error_response(request, 400, "name the graph: /rdf-graphs/<path>, ?graph=<IRI> or ?default")
     else:
         iri = graph
@@ -62,81 +85,63 @@ def _target(request: Request, path: str | None, graph: str | None) -> _Target | 
     return _Target(iri)
 
 
-def _triples(store, t: _Target) -> list[ox.Triple]:
-    if t.is_default:
-        if not isinstance(store, OxigraphStore):
-            return []
-        return [q.triple for q in store.native.quads_for_pattern(None, None, None, ox.DefaultGraph())]
-    return [ox.Triple(to_ox(s), to_ox(p), to_ox(o)) for s, p, o in store.get_graph(t.iri)]
-
-
-def _exists(store, t: _Target) -> bool:
-    return True if t.is_default else store.has_graph(t.iri)
-
-
-async def _read(request: Request, t: _Target, head: bool) -> Response:
-    store = request.app.state.store
+async def _read(request: Request, store: Store, t: _Target, head: bool) -> Response:
     try:
-        if not await run_in_threadpool(_exists, store, t):
-            return error_response(request, 404, f"no graph <{t.iri}>")
-        triples = await run_in_threadpool(_triples, store, t)
+        triples = await run_in_threadpool(service.read, store, t.iri)
     except StoreError as exc:
         return error_response(request, 503, f"the store did not answer: {exc}")
+    if triples is None:
+        return error_response(request, 404, f"no graph <{t.iri}>")
     fmt, mime = negotiate("graph", request.headers.get("accept"), request.query_params.get("format"))
     body = await run_in_threadpool(graph_bytes, fmt, triples)
     return Response(b"" if head else body, media_type=mime, headers={"Vary": "Accept"})
 
 
-async def _write(request: Request, t: _Target, mode: str) -> Response:
-    state = request.app.state
-    store = state.store
-    parsed: list[ox.Triple] = []
-    if mode != "delete":
-        ctype = request.headers.get("content-type")
-        fmt = rdf_format_of(ctype)
+async def _payload(request: Request, base_iri: str, multipart: bool) -> Graph | Response:
+    """The request body's triples (each part of a multipart/form-data body), or the error answer."""
+    ctype = request.headers.get("content-type")
+    if multipart and (ctype or "").split(";")[0].strip().lower() == "multipart/form-data":
+        form = await request.form()
+        parts = [(p.content_type, await p.read()) for p in form.values() if isinstance(p, UploadFile)]
+        if not parts:
+            return error_response(request, 400, "the multipart/form-data body has no RDF document part")
+    else:
+        parts = [(ctype, await request.body())]
+    data = Graph()
+    for part_type, body in parts:
+        fmt = rdf_format_of(part_type)
         if fmt is None:
-            return error_response(request, 415, f"unsupported RDF media type {ctype!r}: use text/turtle, "
-                                  "application/n-triples, application/rdf+xml or application/ld+json")
-        body = await request.body()
+            return error_response(request, 415, f"unsupported RDF media type {part_type!r}: {_UNSUPPORTED}")
         try:
-            parsed = [q.triple for q in ox.parse(body, format=fmt, base_iri=t.iri or str(request.url),
-                                                 without_named_graphs=True)]
+            data += graph_of(q.triple for q in ox.parse(body, format=fmt, base_iri=base_iri, without_named_graphs=True))
         except (SyntaxError, ValueError) as exc:
             return error_response(request, 400, f"the body does not parse as {fmt}: {exc}")
+    return data
 
-    def apply() -> int:
-        existed = _exists(store, t)
-        if mode == "delete" and not existed:
-            return 404
-        if t.is_default:
-            if not isinstance(store, OxigraphStore):
-                raise StoreError("this backend exposes no default graph through the Graph Store Protocol")
-            if mode in ("put", "delete"):
-                store.native.clear_graph(ox.DefaultGraph())
-            store.native.extend([ox.Quad(tr.subject, tr.predicate, tr.object, ox.DefaultGraph()) for tr in parsed])
-            return 204
-        if mode == "delete":
-            store.delete_graph(t.iri)
-            return 204
-        g = store.get_graph(t.iri) if (mode == "post" and existed) else Graph()
-        for tr in parsed:
-            g.add((from_ox(tr.subject), from_ox(tr.predicate), from_ox(tr.object)))
-        if not len(g) and not existed:
-            if isinstance(store, OxigraphStore):
-                store.native.add_graph(ox.NamedNode(t.iri))  # an empty PUT still creates the graph
-            return 201
-        store.put_graph(t.iri, g)
-        return 204 if existed else 201
 
+async def _write(request: Request, store: Store, cache: ResponseCache, t: _Target | _NewGraph, mode: str) -> Response:
+    data = Graph()
+    location: str | None = None
+    if isinstance(t, _NewGraph):
+        location = service.new_graph_iri()
+    if mode != "delete":
+        base = location or (t.iri if isinstance(t, _Target) else None) or str(request.url)
+        parsed = await _payload(request, base, multipart=mode == "post")
+        if isinstance(parsed, Response):
+            return parsed
+        data = parsed
+    target = location if location is not None else t.iri  # type: ignore[union-attr]
     try:
-        status = await run_in_threadpool(apply)
+        status = await run_in_threadpool(service.write, store, target, mode, data)
+    except QuerySyntaxError as exc:
+        return error_response(request, 400, f"the store refused the data: {exc}")
     except StoreError as exc:
         return error_response(request, 503, f"the store did not apply the write: {exc}")
     finally:
-        state.cache.invalidate()
+        cache.invalidate()
     if status == 404:
-        return error_response(request, 404, f"no graph <{t.iri}>")
-    return Response(status_code=status)
+        return error_response(request, 404, f"no graph <{target}>")
+    return Response(status_code=status, headers={"Location": location} if location else None)
 
 
 _GRAPH_Q = Query(None, description="the graph IRI (indirect identification)", examples=["https://taskkb.org/data/demo/lack-101-00"])
@@ -144,66 +149,81 @@ _DEFAULT_Q = Query(None, description="present (`?default`) to address the store'
 
 
 @router.get("/rdf-graphs", summary="read a graph (indirect: ?graph= or ?default)", responses=_GRAPH_OUT)
-async def gsp_get(request: Request, graph: str | None = _GRAPH_Q, default: str | None = _DEFAULT_Q) -> Response:
+async def gsp_get(request: Request, store: StoreDep, graph: str | None = _GRAPH_Q,
+                  default: str | None = _DEFAULT_Q) -> Response:
+    """Read the graph `?graph=<IRI>` (or the default graph, `?default`), in the negotiated RDF format."""
     t = _target(request, None, graph)
-    return t if isinstance(t, Response) else await _read(request, t, head=False)
+    return t if isinstance(t, Response) else await _read(request, store, t, head=False)
 
 
 @router.head("/rdf-graphs", include_in_schema=False)
-async def gsp_head(request: Request, graph: str | None = None) -> Response:
+async def gsp_head(request: Request, store: StoreDep, graph: str | None = None) -> Response:
+    """GET's headers without the body."""
     t = _target(request, None, graph)
-    return t if isinstance(t, Response) else await _read(request, t, head=True)
+    return t if isinstance(t, Response) else await _read(request, store, t, head=True)
 
 
 @router.put("/rdf-graphs", summary="replace a graph (token)", responses=_WRITE_OUT, openapi_extra=_RDF_BODY,
             dependencies=[Depends(require_token)])
-async def gsp_put(request: Request, graph: str | None = _GRAPH_Q, default: str | None = _DEFAULT_Q) -> Response:
+async def gsp_put(request: Request, store: StoreDep, cache: CacheDep, graph: str | None = _GRAPH_Q,
+                  default: str | None = _DEFAULT_Q) -> Response:
+    """Replace the graph with the body (201 when it is new)."""
     t = _target(request, None, graph)
-    return t if isinstance(t, Response) else await _write(request, t, "put")
+    return t if isinstance(t, Response) else await _write(request, store, cache, t, "put")
 
 
-@router.post("/rdf-graphs", summary="merge triples into a graph (token)", responses=_WRITE_OUT,
-             openapi_extra=_RDF_BODY, dependencies=[Depends(require_token)])
-async def gsp_post(request: Request, graph: str | None = _GRAPH_Q, default: str | None = _DEFAULT_Q) -> Response:
-    t = _target(request, None, graph)
-    return t if isinstance(t, Response) else await _write(request, t, "post")
+@router.post("/rdf-graphs", summary="merge triples into a graph, or create a graph (token)", responses=_WRITE_OUT,
+             openapi_extra=_POST_BODY, dependencies=[Depends(require_token)])
+async def gsp_post(request: Request, store: StoreDep, cache: CacheDep, graph: str | None = _GRAPH_Q,
+                   default: str | None = _DEFAULT_Q) -> Response:
+    """Merge the body into the graph (201 when it is new); with neither `graph` nor `default`, create a
+    new graph of the body and answer 201 with its IRI in `Location`."""
+    t = _target(request, None, graph, store_ok=True)
+    return t if isinstance(t, Response) else await _write(request, store, cache, t, "post")
 
 
 @router.delete("/rdf-graphs", summary="delete a graph (token)", responses=_WRITE_OUT,
                dependencies=[Depends(require_token)])
-async def gsp_delete(request: Request, graph: str | None = _GRAPH_Q, default: str | None = _DEFAULT_Q) -> Response:
+async def gsp_delete(request: Request, store: StoreDep, cache: CacheDep, graph: str | None = _GRAPH_Q,
+                     default: str | None = _DEFAULT_Q) -> Response:
+    """Delete the graph (404 when there is none); `?default` empties the default graph."""
     t = _target(request, None, graph)
-    return t if isinstance(t, Response) else await _write(request, t, "delete")
+    return t if isinstance(t, Response) else await _write(request, store, cache, t, "delete")
 
 
 @router.get("/rdf-graphs/{path:path}", summary="read a graph (direct: <BASE><path>)", responses=_GRAPH_OUT)
-async def gsp_get_direct(request: Request, path: str) -> Response:
+async def gsp_get_direct(request: Request, store: StoreDep, path: str) -> Response:
+    """Read the graph `<BASE><path>`."""
     t = _target(request, path, None)
-    return t if isinstance(t, Response) else await _read(request, t, head=False)
+    return t if isinstance(t, Response) else await _read(request, store, t, head=False)
 
 
 @router.head("/rdf-graphs/{path:path}", include_in_schema=False)
-async def gsp_head_direct(request: Request, path: str) -> Response:
+async def gsp_head_direct(request: Request, store: StoreDep, path: str) -> Response:
+    """GET's headers without the body."""
     t = _target(request, path, None)
-    return t if isinstance(t, Response) else await _read(request, t, head=True)
+    return t if isinstance(t, Response) else await _read(request, store, t, head=True)
 
 
 @router.put("/rdf-graphs/{path:path}", summary="replace a graph (direct, token)", responses=_WRITE_OUT,
             openapi_extra=_RDF_BODY, dependencies=[Depends(require_token)])
-async def gsp_put_direct(request: Request, path: str) -> Response:
+async def gsp_put_direct(request: Request, store: StoreDep, cache: CacheDep, path: str) -> Response:
+    """Replace the graph `<BASE><path>` with the body."""
     t = _target(request, path, None)
-    return t if isinstance(t, Response) else await _write(request, t, "put")
+    return t if isinstance(t, Response) else await _write(request, store, cache, t, "put")
 
 
 @router.post("/rdf-graphs/{path:path}", summary="merge into a graph (direct, token)", responses=_WRITE_OUT,
-             openapi_extra=_RDF_BODY, dependencies=[Depends(require_token)])
-async def gsp_post_direct(request: Request, path: str) -> Response:
+             openapi_extra=_POST_BODY, dependencies=[Depends(require_token)])
+async def gsp_post_direct(request: Request, store: StoreDep, cache: CacheDep, path: str) -> Response:
+    """Merge the body into the graph `<BASE><path>`."""
     t = _target(request, path, None)
-    return t if isinstance(t, Response) else await _write(request, t, "post")
+    return t if isinstance(t, Response) else await _write(request, store, cache, t, "post")
 
 
 @router.delete("/rdf-graphs/{path:path}", summary="delete a graph (direct, token)", responses=_WRITE_OUT,
                dependencies=[Depends(require_token)])
-async def gsp_delete_direct(request: Request, path: str) -> Response:
+async def gsp_delete_direct(request: Request, store: StoreDep, cache: CacheDep, path: str) -> Response:
+    """Delete the graph `<BASE><path>`."""
     t = _target(request, path, None)
-    return t if isinstance(t, Response) else await _write(request, t, "delete")
+    return t if isinstance(t, Response) else await _write(request, store, cache, t, "delete")

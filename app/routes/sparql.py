@@ -1,21 +1,25 @@
 """``/sparql`` (SPARQL 1.1 Protocol queries, and updates by POST) and ``/sparql/update``.
 
-Thin: the protocol parser, the guard and the serialisers live in ``app/sparql``.
+Thin: the protocol parser, the guard and the serialisers live in ``app/protocol``, evaluation in the
+sparql service (``app/services/sparql.py``); the store, guard and cache come from ``app/deps.py``.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 from fastapi import APIRouter, Request, Response
 from fastapi.concurrency import run_in_threadpool
 
 from app.auth import require_token
-from app.errors import error_response, responses
-from app.sparql.evaluate import evaluate
-from app.sparql.guards import Busy, QueryTimeout, QueryTooLarge
-from app.sparql.protocol import Operation, ProtocolError, parse_request
-from app.sparql.using import apply_using
-from ontology.backends.oxigraph import OxigraphStore
-from ontology.store import QuerySyntaxError, StoreError
+from app.cache import ResponseCache
+from app.deps import CacheDep, GuardDep, SettingsDep, StoreDep
+from app.error_handlers import error_response, responses
+from app.protocol.guards import Busy, QueryGuard, QueryTimeout, QueryTooLarge
+from app.protocol.request import Operation, ProtocolError, parse_request
+from app.services import sparql as service
+from ontology.settings import Settings
+from ontology.store import QuerySyntaxError, Store, StoreError
 
 router = APIRouter(tags=["sparql"])
 
@@ -63,10 +67,21 @@ _UPDATE_DOC = {
 
 
 def _base_iri(request: Request) -> str:
+    """The request URL without its query string: the base IRI of the operation's relative IRIs."""
     return str(request.url.replace(query=""))
 
 
-async def _dispatch(request: Request, allow_update: bool, only_update: bool = False) -> Response:
+@dataclass
+class _Deps:
+    """What a Protocol request uses, from ``app/deps.py``."""
+
+    store: Store
+    guard: QueryGuard
+    cache: ResponseCache
+    settings: Settings
+
+
+async def _dispatch(request: Request, deps: _Deps, allow_update: bool, only_update: bool = False) -> Response:
     body = await request.body() if request.method == "POST" else b""
     try:
         op = parse_request(request.method, request.query_params.multi_items(), request.headers.get("content-type"),
@@ -76,17 +91,16 @@ async def _dispatch(request: Request, allow_update: bool, only_update: bool = Fa
     except ProtocolError as exc:
         return error_response(request, exc.status, str(exc))
     if op.kind == "update":
-        return await _update(request, op)
-    return await _query(request, op)
+        return await _update(request, deps, op)
+    return await _query(request, deps, op)
 
 
-async def _query(request: Request, op: Operation) -> Response:
-    state = request.app.state
+async def _query(request: Request, deps: _Deps, op: Operation) -> Response:
     accept = request.headers.get("accept")
     fmt = op.params.get("format", op.params.get("output", [None]))[0]
     base = _base_iri(request)
     try:
-        body, mime = await state.guard.run(lambda d: evaluate(state.store, op, d, accept, fmt, base))
+        body, mime = await deps.guard.run(lambda d: service.evaluate(deps.store, op, d, accept, fmt, base))
     except QuerySyntaxError as exc:
         return error_response(request, 400, f"malformed query: {exc}")
     except (QueryTimeout, Busy) as exc:
@@ -98,59 +112,45 @@ async def _query(request: Request, op: Operation) -> Response:
     return Response(body, media_type=mime, headers={"Vary": "Accept"})
 
 
-async def _update(request: Request, op: Operation) -> Response:
+async def _update(request: Request, deps: _Deps, op: Operation) -> Response:
     try:
-        require_token(request)
+        require_token(request, deps.settings)
     except Exception as exc:  # the HTTPException from require_token, as our error shape
         return error_response(request, 401, getattr(exc, "detail", "unauthorised"),
                               headers={"WWW-Authenticate": 'Bearer realm="taskkb"'})
-    state = request.app.state
     try:
-        text = apply_using(op.text, op.default_graphs, op.named_graphs)
+        await run_in_threadpool(service.update, deps.store, op, _base_iri(request))
     except ProtocolError as exc:
         return error_response(request, exc.status, str(exc))
-    store = state.store
-    base = _base_iri(request)
-
-    def run() -> None:
-        if isinstance(store, OxigraphStore):
-            try:
-                store.native.update(text, base_iri=base)
-            except SyntaxError as exc:
-                raise QuerySyntaxError(str(exc)) from exc
-            except OSError as exc:
-                raise StoreError(str(exc)) from exc
-        else:
-            store.update(text)
-
-    try:
-        await run_in_threadpool(run)
     except QuerySyntaxError as exc:
         return error_response(request, 400, f"malformed update: {exc}")
     except StoreError as exc:
         return error_response(request, 503, f"the store did not apply the update: {exc}")
     finally:
-        state.cache.invalidate()
+        deps.cache.invalidate()
     return Response(status_code=204)
 
 
 @router.get("/sparql", summary="SPARQL 1.1 query (GET)", openapi_extra=_GET_DOC, responses=_RESULTS)
-async def sparql_get(request: Request) -> Response:
+async def sparql_get(request: Request, store: StoreDep, guard: GuardDep, cache: CacheDep,
+                     settings: SettingsDep) -> Response:
     """A SPARQL query in `query=`. Without `default-graph-uri`, the default graph is the union of all graphs."""
-    return await _dispatch(request, allow_update=False)
+    return await _dispatch(request, _Deps(store, guard, cache, settings), allow_update=False)
 
 
 @router.post("/sparql", summary="SPARQL 1.1 query (POST form or direct), or an update", openapi_extra=_POST_DOC,
              responses=_RESULTS)
-async def sparql_post(request: Request) -> Response:
+async def sparql_post(request: Request, store: StoreDep, guard: GuardDep, cache: CacheDep,
+                      settings: SettingsDep) -> Response:
     """Form-encoded `query=` (or `update=`, token required), or a direct `application/sparql-query` body
     (or `application/sparql-update`, token required)."""
-    return await _dispatch(request, allow_update=True)
+    return await _dispatch(request, _Deps(store, guard, cache, settings), allow_update=True)
 
 
 @router.post("/sparql/update", summary="SPARQL 1.1 Update (token required)", status_code=204,
              openapi_extra=_UPDATE_DOC, responses={204: {"description": "applied"}, **responses(400, 401, 415, 503)})
-async def sparql_update(request: Request) -> Response:
+async def sparql_update(request: Request, store: StoreDep, guard: GuardDep, cache: CacheDep,
+                        settings: SettingsDep) -> Response:
     """SPARQL Update, applied in one transaction; needs `Authorization: Bearer <token>` when the server has one.
     Edits here bypass the ingest pipeline: task models are not recomputed."""
-    return await _dispatch(request, allow_update=True, only_update=True)
+    return await _dispatch(request, _Deps(store, guard, cache, settings), allow_update=True, only_update=True)

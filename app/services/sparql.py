@@ -1,38 +1,34 @@
-"""Evaluate one researcher query against the store and serialise it, under a :class:`Deadline`.
+"""The sparql resource's service: evaluate a researcher's query (serialised, under a
+:class:`Deadline`) and apply a researcher's update, through the store interface only.
 
-Dataset semantics of the endpoint: with ``default-graph-uri`` / ``named-graph-uri`` the dataset is
-exactly those graphs (a missing side is empty); with neither, the query's own FROM / FROM NAMED apply,
-and without those the default graph is the union of every graph in the store (the store's own
-default graph is empty: data lives in named graphs) while GRAPH ranges over all named graphs.
+The same on every backend: the store streams the result (``Store.stream``) and this module drains
+it, checking the deadline and the row cap as it goes, on the worker thread that made it.
+The dataset rule is the Protocol's (``app.protocol.dataset``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import TypeVar
 
-import pyoxigraph as ox
-
-from app.sparql.guards import Deadline
-from app.sparql.protocol import Operation
-from app.sparql.results import boolean_bytes, graph_bytes, negotiate, select_bytes
-from app.sparql.using import top_level_words
-from ontology.backends.oxigraph import OxigraphStore, to_ox
-from ontology.store import QuerySyntaxError, Store, StoreError
+from app.protocol.dataset import apply_using, query_dataset
+from app.protocol.guards import Deadline
+from app.protocol.request import Operation
+from app.protocol.results import boolean_bytes, graph_bytes, negotiate, select_bytes
+from ontology.store import Store
 
 _CHECK_EVERY = 256
+T = TypeVar("T")
 
 
-def _dataset_kwargs(op: Operation) -> dict[str, object]:
-    if op.default_graphs is None and op.named_graphs is None:
-        return {}
-    return {"default_graph": [ox.NamedNode(g) for g in op.default_graphs or []],
-            "named_graphs": [ox.NamedNode(g) for g in op.named_graphs or []]}
+def drain(items: Iterable[T], deadline: Deadline) -> list[T]:
+    """The items, read until the end, the deadline or the cap (both raise: QueryTimeout, QueryTooLarge).
 
-
-def _drain(items: Iterable, deadline: Deadline) -> list:
-    """The items, stopping at the deadline or the cap (raising). pyoxigraph results must be dropped on
-    the thread that made them: see :func:`evaluate`."""
-    out: list = []
+    The deadline is checked every ``_CHECK_EVERY`` items and as soon as the cap is passed, so a
+    query stops within one check interval of its deadline once it yields solutions. Linear in the
+    items read.
+    """
+    out: list[T] = []
     for i, item in enumerate(items):
         out.append(item)
         if i % _CHECK_EVERY == 0 or len(out) > deadline.max_rows:
@@ -41,71 +37,30 @@ def _drain(items: Iterable, deadline: Deadline) -> list:
     return out
 
 
-def _native(store: OxigraphStore, op: Operation, base_iri: str | None):
-    kw = _dataset_kwargs(op)
-    if not kw and not _declares_from(op.text):
-        kw["use_default_graph_as_union"] = True  # it would override FROM, so only without one
-    try:
-        return store.native.query(op.text, base_iri=base_iri, **kw)
-    except SyntaxError as exc:
-        raise QuerySyntaxError(str(exc)) from exc
-    except OSError as exc:
-        raise StoreError(str(exc)) from exc
-
-
-def _declares_from(text: str) -> bool:
-    return any(w == "FROM" for _, w in top_level_words(text))
-
-
 def evaluate(store: Store, op: Operation, deadline: Deadline, accept: str | None,
              fmt_param: str | None = None, base_iri: str | None = None) -> tuple[bytes, str]:
-    """(body, media type) of ``op`` (a query) on ``store``; raises QuerySyntaxError, StoreError,
-    QueryTimeout, QueryTooLarge. Cost: the query's, plus linear serialisation of at most max_rows rows."""
-    if isinstance(store, OxigraphStore):
-        res = _native(store, op, base_iri)
-        error: Exception | None = None
-        try:
-            return _serialise_native(res, deadline, accept, fmt_param)
-        except Exception as exc:  # noqa: BLE001 - re-raised below
-            error = exc
-            error.__traceback__ = None  # the traceback's frames would keep ``res`` alive
-        del res  # pyoxigraph results must be dropped on the thread that made them
-        raise error
-    return _evaluate_generic(store, op, deadline, accept, fmt_param)
+    """(body, media type) of ``op`` (a query) on ``store``, in the format negotiated from ``accept``
+    (or ``fmt_param``, the ``format=`` parameter).
 
-
-def _serialise_native(res, deadline: Deadline, accept: str | None, fmt_param: str | None) -> tuple[bytes, str]:
-    if isinstance(res, ox.QueryBoolean):
-        fmt, mime = negotiate("ask", accept, fmt_param)
-        return boolean_bytes(fmt, bool(res)), mime
-    if isinstance(res, ox.QuerySolutions):
-        variables = [v.value for v in res.variables]
-        rows = _drain(res, deadline)
-        rows = [tuple(sol[v] for v in variables) for sol in rows]
+    Raises QuerySyntaxError, StoreError, QueryTimeout, QueryTooLarge. Runs on one thread from start
+    to end (the guard's worker): the streamed result is made, drained and dropped there. Cost: the
+    query's, plus linear serialisation of at most ``deadline.max_rows`` rows.
+    """
+    with store.stream(op.text, base_iri=base_iri, **query_dataset(op)) as res:  # type: ignore[arg-type]
+        if res.kind == "ask":
+            fmt, mime = negotiate("ask", accept, fmt_param)
+            return boolean_bytes(fmt, bool(res.boolean)), mime
+        items = drain(res, deadline)
+    if res.kind == "select":
         fmt, mime = negotiate("select", accept, fmt_param)
-        return select_bytes(fmt, variables, rows), mime
-    triples = _drain(res, deadline)
+        return select_bytes(fmt, res.variables, items), mime  # type: ignore[arg-type]
     fmt, mime = negotiate("graph", accept, fmt_param)
-    return graph_bytes(fmt, triples), mime
+    return graph_bytes(fmt, items), mime  # type: ignore[arg-type]
 
 
-def _evaluate_generic(store: Store, op: Operation, deadline: Deadline, accept: str | None,
-                      fmt_param: str | None) -> tuple[bytes, str]:
-    """Another backend (remote SPARQL): through the Store interface, converted to pyoxigraph terms."""
-    kw: dict[str, object] = {}
-    if op.default_graphs is not None or op.named_graphs is not None:
-        kw = {"default_graph": op.default_graphs or [], "named_graphs": op.named_graphs or []}
-    elif not _declares_from(op.text):
-        kw = {"union_default_graph": True}
-    result = store.query(op.text, **kw)
-    deadline.check(len(result.rows) if result.kind == "select" else len(result.graph or ()))
-    if result.kind == "ask":
-        fmt, mime = negotiate("ask", accept, fmt_param)
-        return boolean_bytes(fmt, bool(result.boolean)), mime
-    if result.kind == "select":
-        fmt, mime = negotiate("select", accept, fmt_param)
-        rows = [tuple(to_ox(r[v]) if v in r else None for v in result.vars) for r in result.rows]
-        return select_bytes(fmt, result.vars, rows), mime
-    fmt, mime = negotiate("graph", accept, fmt_param)
-    triples = [ox.Triple(to_ox(s), to_ox(p), to_ox(o)) for s, p, o in result.graph or ()]
-    return graph_bytes(fmt, triples), mime
+def update(store: Store, op: Operation, base_iri: str | None = None) -> None:
+    """Apply ``op`` (an update) with its Protocol dataset as USING clauses, in one store update.
+
+    Raises ProtocolError (400: the update has its own USING / WITH), QuerySyntaxError, StoreError.
+    """
+    store.update(apply_using(op.text, op.default_graphs, op.named_graphs), base_iri=base_iri)

@@ -1,142 +1,131 @@
-"""pyoxigraph backend: on disk (RocksDB) when given a path, in memory otherwise."""
+"""pyoxigraph backend: on disk (RocksDB) when given a path, in memory otherwise.
+
+Every call into pyoxigraph goes through :func:`translated`, the one place its exceptions become the
+store interface's (``QuerySyntaxError``, ``StoreError``).
+"""
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
+from contextlib import contextmanager
 
 import pyoxigraph as ox
-from rdflib import BNode, Graph, Literal, URIRef
-from rdflib.term import Identifier, Node
+from rdflib import Graph
 
 from ontology.bindings import bind_values
-from ontology.store import QueryResult, QuerySyntaxError, Store, StoreError, replace_graphs_update
+from ontology.store import QuerySyntaxError, ResultStream, Store, StoreError, replace_graphs_update
+from ontology.terms import graph_of, to_ox
 
 
-def to_ox(term: Identifier) -> ox.NamedNode | ox.BlankNode | ox.Literal:
-    if isinstance(term, URIRef):
-        return ox.NamedNode(str(term))
-    if isinstance(term, BNode):
-        return ox.BlankNode(str(term))
-    if isinstance(term, Literal):
-        if term.language:
-            return ox.Literal(str(term), language=term.language)
-        if term.datatype:
-            return ox.Literal(str(term), datatype=ox.NamedNode(str(term.datatype)))
-        return ox.Literal(str(term))
-    raise TypeError(f"cannot bind {term!r}")
+@contextmanager
+def translated(what: str | None = None) -> Iterator[None]:
+    """pyoxigraph's exceptions as the store interface's, for every call into pyoxigraph.
+
+    ``SyntaxError`` and ``ValueError`` (a malformed query, update, IRI or base IRI) become
+    :class:`QuerySyntaxError`; ``OSError`` (RocksDB, I/O) and ``RuntimeError`` (evaluation, a
+    closed or locked store) become :class:`StoreError`, prefixed with ``what`` when given. The
+    interface's own errors pass through unchanged.
+    """
+    try:
+        yield
+    except (QuerySyntaxError, StoreError):
+        raise
+    except (SyntaxError, ValueError) as exc:
+        raise QuerySyntaxError(str(exc)) from exc
+    except (OSError, RuntimeError) as exc:
+        raise StoreError(f"{what}: {exc}" if what else str(exc)) from exc
 
 
-def from_ox(term: object) -> Node:
-    if isinstance(term, ox.NamedNode):
-        return URIRef(term.value)
-    if isinstance(term, ox.BlankNode):
-        return BNode(term.value)
-    if isinstance(term, ox.Literal):
-        if term.language:
-            return Literal(term.value, lang=term.language)
-        dt = term.datatype.value
-        if dt == "http://www.w3.org/2001/XMLSchema#string":
-            return Literal(term.value)
-        return Literal(term.value, datatype=URIRef(dt))
-    raise TypeError(f"unsupported term {term!r}")
-
-
-def _graph_of(triples: Iterable[ox.Triple]) -> Graph:
-    g = Graph()
-    for t in triples:
-        g.add((from_ox(t.subject), from_ox(t.predicate), from_ox(t.object)))
-    return g
+def _dataset(default_graph: Iterable[str] | None, named_graphs: Iterable[str] | None,
+             union_default_graph: bool) -> dict[str, object]:
+    """pyoxigraph's dataset arguments for the interface's (Protocol) dataset rule."""
+    if default_graph is not None or named_graphs is not None:
+        return {"default_graph": [ox.NamedNode(g) for g in default_graph or []],
+                "named_graphs": [ox.NamedNode(g) for g in named_graphs or []]}
+    if union_default_graph:
+        return {"use_default_graph_as_union": True}
+    return {}
 
 
 class OxigraphStore(Store):
+    """The embedded store: pyoxigraph on disk at ``path``, or in memory for None."""
+
+    default_graph_aware = True
+    graph_aware = True
+    transaction_aware = True  # one SPARQL update is one transaction in Oxigraph
+
     def __init__(self, path: str | None, read_only: bool = False):
         self.path = path
         self.read_only = read_only
-        try:
+        with translated(f"cannot open the store at {path}"):
             if path and read_only:
                 self._s = ox.Store.read_only(path)
             else:
                 self._s = ox.Store(path) if path else ox.Store()
-        except OSError as exc:
-            raise StoreError(f"cannot open the store at {path}: {exc}") from exc
 
-    @property
-    def native(self) -> ox.Store:
-        """The pyoxigraph store, for code that streams results without conversion (the SPARQL endpoint)."""
-        return self._s
-
-    def native_query(self, sparql: str, bindings: Mapping[str, Identifier] | None = None, **kw: object):
+    def stream(self, sparql, bindings=None, *, default_graph=None, named_graphs=None, union_default_graph=False,
+               base_iri=None) -> ResultStream:
+        """See :meth:`Store.stream`; bindings are pyoxigraph substitutions where it can, VALUES otherwise."""
         subs = {ox.Variable(k): to_ox(v) for k, v in (bindings or {}).items()}
-        try:
+        with translated():
+            kw = _dataset(default_graph, named_graphs, union_default_graph)
+            if base_iri:
+                kw["base_iri"] = base_iri
             try:
-                return self._s.query(sparql, substitutions=subs or None, **kw)
+                res = self._s.query(sparql, substitutions=subs or None, **kw)
             except RuntimeError as exc:
                 # pyoxigraph substitutes only projected variables; bind the others by VALUES injection.
                 if not subs or "projection" not in str(exc):
-                    raise StoreError(str(exc)) from exc
-                return self._s.query(bind_values(sparql, bindings), **kw)
-        except SyntaxError as exc:
-            raise QuerySyntaxError(str(exc)) from exc
-        except ValueError as exc:
-            raise QuerySyntaxError(str(exc)) from exc
-        except OSError as exc:
-            raise StoreError(str(exc)) from exc
+                    raise
+                res = self._s.query(bind_values(sparql, bindings), **kw)
+        return ResultStream(res, translated)
 
-    def query(self, sparql, bindings=None, *, default_graph=None, named_graphs=None, union_default_graph=False):
-        kw: dict[str, object] = {}
-        if default_graph is not None:
-            kw["default_graph"] = [ox.NamedNode(g) for g in default_graph]
-        if named_graphs is not None:
-            kw["named_graphs"] = [ox.NamedNode(g) for g in named_graphs]
-        if union_default_graph:
-            kw["use_default_graph_as_union"] = True
-        res = self.native_query(sparql, bindings, **kw)
-        if isinstance(res, ox.QueryBoolean):
-            return QueryResult("ask", boolean=bool(res))
-        if isinstance(res, ox.QuerySolutions):
-            names = [v.value for v in res.variables]
-            rows = []
-            for sol in res:
-                row = {}
-                for n in names:
-                    v = sol[n]
-                    if v is not None:
-                        row[n] = from_ox(v)
-                rows.append(row)
-            return QueryResult("select", vars=names, rows=rows)
-        return QueryResult("graph", graph=_graph_of(res))
+    def update(self, sparql: str, *, base_iri: str | None = None) -> None:
+        """See :meth:`Store.update`: one transaction."""
+        self._writable()
+        with translated():
+            self._s.update(sparql, base_iri=base_iri)
 
-    def update(self, sparql: str) -> None:
+    def _writable(self) -> None:
         if self.read_only:
             raise StoreError(f"the store at {self.path} is open read-only")
-        try:
-            self._s.update(sparql)
-        except SyntaxError as exc:
-            raise QuerySyntaxError(str(exc)) from exc
-        except (OSError, RuntimeError) as exc:
-            raise StoreError(str(exc)) from exc
 
     def put_graphs(self, graphs: Mapping[str, Graph], delete: Iterable[str] = ()) -> None:
-        # One SPARQL update is one transaction in Oxigraph: all graphs change or none.
+        """See :meth:`Store.put_graphs`: one SPARQL update, so all graphs change or none."""
         text = replace_graphs_update(graphs, delete)
         if text:
             self.update(text)
 
-    def get_graph(self, graph: str) -> Graph:
-        return _graph_of(q.triple for q in self._s.quads_for_pattern(None, None, None, ox.NamedNode(graph)))
+    def get_graph(self, graph: str | None) -> Graph:
+        """See :meth:`Store.get_graph`."""
+        with translated():
+            name = ox.DefaultGraph() if graph is None else ox.NamedNode(graph)
+            return graph_of(q.triple for q in self._s.quads_for_pattern(None, None, None, name))
+
+    def create_graph(self, graph: str) -> None:
+        """See :meth:`Store.create_graph`: the empty graph is kept."""
+        self._writable()
+        with translated():
+            self._s.add_graph(ox.NamedNode(graph))
 
     def graphs(self) -> list[str]:
-        return sorted(g.value for g in self._s.named_graphs() if isinstance(g, ox.NamedNode))
+        """See :meth:`Store.graphs`."""
+        with translated():
+            return sorted(g.value for g in self._s.named_graphs() if isinstance(g, ox.NamedNode))
 
     def dump(self, fmt: str = "trig") -> bytes:
+        """See :meth:`Store.dump`."""
         if fmt not in ("trig", "nquads"):
             raise ValueError(f"unknown dump format {fmt!r}: trig or nquads")
         rdf_format = {"trig": ox.RdfFormat.TRIG, "nquads": ox.RdfFormat.N_QUADS}[fmt]
-        return self._s.dump(format=rdf_format)
+        with translated():
+            return self._s.dump(format=rdf_format)
 
     def close(self) -> None:
+        """Flush an on-disk store and release it."""
         if not hasattr(self, "_s"):
             return
         if self.path and not self.read_only:
-            self._s.flush()
+            with translated():
+                self._s.flush()
         del self._s
