@@ -68,6 +68,6 @@ def open_for_reading(args: argparse.Namespace) -> Store:
         if not os.path.isdir(path):
             raise CliError(f"no knowledge base at {path} (ingest something first, or set --data / TASKKB_STORE)")
     try:
-        return open_store(given.store, data, read_only=True)
+        return open_store(given.store, data, read_only=True, settings=given)
     except StoreError as exc:
         raise CliError(str(exc)) from exc
