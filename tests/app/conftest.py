@@ -17,6 +17,14 @@ def sparql_server() -> Iterator[Live]:
 
 
 @pytest.fixture(scope="module")
+def remote_sparql_server(oxigraph_server) -> Iterator[Live]:
+    """The same over the remote backend: a server whose store is a real ``oxigraph serve``."""
+    live = start_server(settings(store=oxigraph_server.url, sparql_timeout=5.0, sparql_max_rows=1000))
+    yield live
+    live.stop()
+
+
+@pytest.fixture(scope="module")
 def lack_server(examples_dir) -> Iterator[Live]:
     """A server that learned the LACK task from the example truth files, uploaded over HTTP with wait=true."""
     live = start_server(settings())

@@ -18,6 +18,7 @@ from xml.etree import ElementTree
 import httpx
 from rdflib import RDF, RDFS, Graph, Namespace
 from rdflib.collection import Collection
+from rdflib.term import Node
 
 MF = Namespace("http://www.w3.org/2001/sw/DataAccess/tests/test-manifest#")
 HT = Namespace("http://www.w3.org/2011/http#")
@@ -50,6 +51,25 @@ class ProtocolTest:
     requests: list[Request] = field(default_factory=list)
 
 
+def headers_of(g: Graph, node: Node) -> dict[str, str]:
+    """The ``ht:headers`` of a request or response node, as a dict."""
+    headers: dict[str, str] = {}
+    hl = g.value(node, HT.headers)
+    if hl is not None:
+        for h in Collection(g, hl):
+            headers[str(g.value(h, HT.fieldName))] = str(g.value(h, HT.fieldValue))
+    return headers
+
+
+def body_of(g: Graph, node: Node) -> bytes | None:
+    """The ``ht:body`` (``cnt:chars`` in its ``cnt:characterEncoding``) of a request or response node."""
+    b = g.value(node, HT.body)
+    if b is None:
+        return None
+    enc = str(g.value(b, CNT.characterEncoding) or "UTF-8")
+    return str(g.value(b, CNT.chars)).encode(enc)
+
+
 def load_manifest(path: Path) -> list[ProtocolTest]:
     g = Graph().parse(path, format="turtle")
     manifest = next(g.subjects(RDF.type, MF.Manifest))
@@ -60,16 +80,8 @@ def load_manifest(path: Path) -> list[ProtocolTest]:
             t.graph_data.append((Path(str(g.value(gd, UT.graph)).removeprefix("file://")), str(g.value(gd, RDFS.label))))
         action = g.value(entry, MF.action)
         for req in Collection(g, g.value(action, HT.requests)):
-            headers = {}
-            hl = g.value(req, HT.headers)
-            if hl is not None:
-                for h in Collection(g, hl):
-                    headers[str(g.value(h, HT.fieldName))] = str(g.value(h, HT.fieldValue))
-            body = None
-            b = g.value(req, HT.body)
-            if b is not None:
-                enc = str(g.value(b, CNT.characterEncoding) or "UTF-8")
-                body = str(g.value(b, CNT.chars)).encode(enc)
+            headers = headers_of(g, req)
+            body = body_of(g, req)
             resp = g.value(req, HT.resp)
             classes = {int(str(s).removeprefix(HTS)[0]) for s in g.objects(resp, MF.expectedStatus)}
             fmt = g.value(resp, MF.expectedFormat)
