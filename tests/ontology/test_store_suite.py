@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import sys
+import threading
+
+import pyoxigraph as ox
 import pytest
 from abox import demo_abox
-from rdflib import Dataset, Graph, Literal, URIRef
+from rdflib import BNode, Dataset, Graph, Literal, URIRef
 from rdflib.compare import isomorphic
-from rdflib.namespace import RDF
+from rdflib.namespace import RDF, XSD
 
 from ontology.store import QuerySyntaxError, Store
 from ontology.vocab import TKB, demo_graph
@@ -177,3 +181,149 @@ def test_canned_queries_agree_across_backends(store: Store) -> None:
     res = store.query(text, {"motion": TKB.screw, "object": Literal("table_leg1")}, union_default_graph=True)
     assert [str(r["name"]) for r in res.rows] == ["screw_table_leg1"]
     assert all(r["motion"] == TKB.screw for r in res.rows)
+
+
+# -- the interface the SPARQL Protocol and the Graph Store Protocol use (stream, base IRI, default graph, ...)
+
+EX = "http://example.org/"
+
+
+def test_capability_flags(backend) -> None:
+    s = backend.store
+    assert all(isinstance(getattr(s, f), bool) for f in ("default_graph_aware", "graph_aware", "transaction_aware"))
+    assert s.default_graph_aware
+    if backend.name in ("memory", "oxigraph"):
+        assert s.graph_aware and s.transaction_aware
+
+
+def test_stream_select_rows_in_variable_order(store: Store) -> None:
+    store.put_graphs(two_demos())
+    q = PREFIX + "SELECT ?start ?o ?none WHERE { GRAPH ?g { ?o tkb:startTime ?start } } ORDER BY ?start"
+    with store.stream(q) as res:
+        assert res.kind == "select" and res.variables == ["start", "o", "none"]
+        first = next(res)
+        assert isinstance(first, tuple) and len(first) == 3
+        assert first[0].datatype == ox.NamedNode(str(XSD.double)) and float(first[0].value) == 1.0
+        assert first[1] == ox.NamedNode(f"{G1}#o1") and first[2] is None
+        rest = list(res)
+    assert len(rest) == 2
+    assert list(res) == []  # closed: nothing more
+
+
+def test_stream_with_bindings_ask_and_graph(store: Store) -> None:
+    store.put_graphs(two_demos())
+    q = PREFIX + "SELECT ?o WHERE { GRAPH ?g { ?o tkb:motion ?m } }"
+    with store.stream(q, {"m": TKB.screw}) as res:
+        assert sorted(row[0].value for row in res) == [f"{G1}#o2", f"{G2}#o1"]
+    with store.stream(PREFIX + "ASK { GRAPH ?g { ?o tkb:motion tkb:hold } }") as res:
+        assert res.kind == "ask" and res.boolean is True and list(res) == []
+    with store.stream(PREFIX + "CONSTRUCT { ?o a tkb:Screwing } WHERE { GRAPH ?g { ?o tkb:motion tkb:screw } }") as res:
+        triples = list(res)
+    assert res.kind == "graph" and all(isinstance(t, ox.Triple) for t in triples)
+    assert {t.subject.value for t in triples} == {f"{G1}#o2", f"{G2}#o1"}
+
+
+def test_stream_dataset_follows_the_protocol(store: Store) -> None:
+    store.put_graphs(two_demos())
+    names = PREFIX + "SELECT ?n WHERE { ?o tkb:name ?n }"
+    in_graphs = PREFIX + "SELECT ?g ?n WHERE { GRAPH ?g { ?o tkb:name ?n } }"
+
+    def run(q: str, **kw) -> list[tuple]:
+        with store.stream(q, **kw) as res:
+            return sorted(tuple(t.value if t is not None else None for t in row) for row in res)
+
+    assert run(names) == []  # the store's own default graph is empty
+    assert run(names, default_graph=[G2]) == [("screw_1",)]
+    assert run(in_graphs, default_graph=[G2]) == []  # a side not given is empty
+    assert run(in_graphs, named_graphs=[G2]) == [(G2, "screw_1")]
+    assert run(names, default_graph=[], named_graphs=[G1]) == []
+    assert run(names, union_default_graph=True) == [("hold_1",), ("screw_1",), ("screw_2",)]
+    # with the union default graph, GRAPH still ranges over every named graph
+    assert [g for g, _ in run(in_graphs, union_default_graph=True)] == [G1, G1, G2]
+
+
+def test_stream_and_update_resolve_against_the_base_iri(store: Store) -> None:
+    with store.stream("SELECT ?x WHERE { BIND(<rel> AS ?x) }", base_iri=EX + "base/") as res:
+        assert [row[0].value for row in res] == [EX + "base/rel"]
+    assert store.query("SELECT ?x WHERE { BIND(<a> AS ?x) }", base_iri=EX).values("x") == [URIRef(EX + "a")]
+    store.update("INSERT DATA { GRAPH <g> { <s> <p> <o> } }", base_iri=EX)
+    assert store.graphs() == [EX + "g"]
+    assert set(store.get_graph(EX + "g")) == {(URIRef(EX + "s"), URIRef(EX + "p"), URIRef(EX + "o"))}
+
+
+@pytest.mark.parametrize("bad", ["SELECT ?x WHERE { ?x ", "ASK { ?s ?p }"])
+def test_stream_syntax_error(store: Store, bad: str) -> None:
+    with pytest.raises(QuerySyntaxError):
+        store.stream(bad)
+    with pytest.raises(QuerySyntaxError):
+        store.update("INSERT DATA { <a> <b> }", base_iri=EX)
+
+
+def test_stream_is_dropped_on_its_own_thread(store: Store) -> None:
+    """A result abandoned by an exception inside ``with`` (a deadline) is dropped there, so handing the
+    exception and the stream to another thread (as the guard's future does) drops nothing native."""
+    store.put_graphs(two_demos())
+    handed: dict[str, object] = {}
+
+    def worker() -> None:
+        try:
+            with store.stream("SELECT * WHERE { GRAPH ?g { ?s ?p ?o } }") as res:
+                handed["res"] = res
+                next(res)
+                raise TimeoutError("past the deadline")
+        except TimeoutError as exc:
+            handed["exc"] = exc
+
+    t = threading.Thread(target=worker)
+    t.start()
+    t.join()
+    assert isinstance(handed["exc"], TimeoutError)
+    dropped_wrongly: list[BaseException | None] = []
+    hook, sys.unraisablehook = sys.unraisablehook, lambda u: dropped_wrongly.append(u.exc_value)
+    try:
+        handed.clear()  # the last references go here, on another thread (pyoxigraph reports it as unraisable)
+    finally:
+        sys.unraisablehook = hook
+    assert dropped_wrongly == []
+
+
+def test_default_graph_read_write(store: Store) -> None:
+    store.put_graphs(two_demos())
+    data = occ("dflt", 1, TKB.hold, 0.5)
+    store.put_graph(None, data)
+    assert isomorphic(store.get_graph(None), data)
+    assert store.graphs() == sorted([G1, G2])  # no named graph appeared
+    more = occ("dflt", 2, TKB.move, 0.7)
+    store.merge_graph(None, more)
+    assert isomorphic(store.get_graph(None), data + more)
+    store.put_graph(None, more)  # replace
+    assert isomorphic(store.get_graph(None), more)
+    store.delete_graph(None)
+    assert len(store.get_graph(None)) == 0
+    assert len(store.get_graph(G1)) == 8 and len(store.get_graph(G2)) == 4  # untouched
+
+
+def test_create_graph(store: Store) -> None:
+    g = EX + "empty"
+    store.create_graph(g)
+    store.create_graph(g)  # again: no error
+    assert len(store.get_graph(g)) == 0
+    if store.graph_aware:
+        assert store.has_graph(g)
+    store.merge_graph(g, occ("e", 1, TKB.hold, 1.0))
+    assert store.has_graph(g) and len(store.get_graph(g)) == 4
+
+
+def test_merge_graph_adds_and_keeps_blank_nodes_apart(store: Store) -> None:
+    store.put_graphs(two_demos())
+    store.merge_graph(G2, occ("d2", 9, TKB.grasp, 5.0))
+    assert len(store.get_graph(G2)) == 8 and len(store.get_graph(G1)) == 8
+    g3 = EX + "new"
+    b = Graph()
+    b.add((BNode(), TKB.name, Literal("anon")))
+    store.merge_graph(g3, b)  # creates the graph
+    store.merge_graph(g3, b)  # the same blank node label again: a new node
+    assert store.has_graph(g3)
+    assert len(set(store.get_graph(g3).subjects(TKB.name, Literal("anon")))) == 2
+    with pytest.raises(ValueError):
+        store.merge_graph("urn:bad iri", b)
