@@ -28,8 +28,23 @@ from ingest.worker import BATCH, open_pool  # noqa: E402
 
 
 def run(payloads: list[bytes], processes: int, batch: int) -> tuple[float, float, list[float]]:
-    """Seconds to accept (validate + record) and to finish all jobs, and each job's finish time
-    (seconds from the first submit), on a fresh data directory."""
+    """Ingest ``payloads`` through a fresh pool on a fresh data directory.
+
+    Parameters
+    ----------
+    payloads : list of bytes
+        The uploads, submitted before the pool starts.
+    processes : int
+        Parser processes of the pool.
+    batch : int
+        Most jobs per write batch (and claimed ahead of the writer).
+
+    Returns
+    -------
+    tuple of (float, float, list of float)
+        Seconds to accept (validate + record) all jobs, seconds until all are done, and each job's
+        finish time (seconds from the first submit), sorted.
+    """
     with tempfile.TemporaryDirectory(prefix="taskkb-bench-") as data:
         pool = open_pool(data, processes=processes)
         pool.batch = pool.claim_ahead = batch
@@ -50,7 +65,20 @@ def run(payloads: list[bytes], processes: int, batch: int) -> tuple[float, float
 
 
 def jittered(truths: list[dict], n: int) -> list[bytes]:
-    """``n`` segments/1 documents: the simulated truths under new ids with durations scaled by 0.9-1.1."""
+    """``n`` segments/1 documents: the simulated truths under new ids with durations scaled by 0.9-1.1.
+
+    Parameters
+    ----------
+    truths : list of dict
+        ``segments/1`` documents to cycle through.
+    n : int
+        How many documents.
+
+    Returns
+    -------
+    list of bytes
+        Their JSON, ids ``many-00000`` ... (seeded: the same every run).
+    """
     import numpy as np
 
     rng = np.random.default_rng(0)
@@ -66,6 +94,13 @@ def jittered(truths: list[dict], n: int) -> list[bytes]:
 
 
 def main() -> int:
+    """Run the configurations the command line asks for and print their rates.
+
+    Returns
+    -------
+    int
+        The exit status (0).
+    """
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--segments", type=int, default=30, help="segments/1 demonstrations")
     ap.add_argument("--tracks", type=int, default=12, help="tracks/1 demonstrations")

@@ -568,7 +568,18 @@ def drop_stale_primitive_arrays(arrays: ArrayStore, task: str, keep: Collection[
 # -- step 6: write graphs ----------------------------------------------------------------------
 
 def new_demo_graph(new: NewDemo) -> Graph:
-    """The named graph of a demonstration a batch writes (``ingest.rdf.demo_triples``)."""
+    """The named graph of a demonstration a batch writes (``ingest.rdf.demo_triples``).
+
+    Parameters
+    ----------
+    new : NewDemo
+        The prepared upload and its version (occurrences, pairs).
+
+    Returns
+    -------
+    Graph
+        Its demonstration graph, referencing the array keys :func:`write_demo_arrays` writes.
+    """
     p, facts = new.prepared, new.version.facts
     return demo_triples(p.segments, p.source_format, p.content_hash, facts.occurrences, facts.pairs,
                         p.trajectories, p.rate)
