@@ -28,3 +28,23 @@ def ingestor(store, arrays):
     from ingest.pipeline import Ingestor
 
     return Ingestor(store, arrays)
+
+
+@pytest.fixture
+def variant(truth_doc):
+    """A factory of segments/1 demonstrations: the example truth under another id (and task), its
+    times scaled by ``stretch`` (so its content, and content hash, differ)."""
+    import copy
+
+    from ingest.formats import Segments
+
+    def make(demo_id: str, stretch: float = 1.0, task: str | None = None) -> Segments:
+        d = copy.deepcopy(truth_doc)
+        d["demo_id"] = demo_id
+        if task is not None:
+            d["task"] = task
+        for s in d["segments"]:
+            s["start"], s["end"] = round(s["start"] * stretch, 4), round(s["end"] * stretch, 4)
+        return Segments.model_validate(d)
+
+    return make

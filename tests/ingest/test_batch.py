@@ -12,23 +12,12 @@ from testdata import load
 
 from app.services.skills import assistive_for
 from app.services.tasks import list_tasks
-from ingest.formats import Segments
 from ingest.jobs import Conflict, JobQueue
 from ingest.pipeline import Ingestor, IngestResult, Prepared, prepare
 from ingest.worker import WorkerPool
 from ontology.arrays import ArrayStore
 from ontology.store import StoreError, open_store
 from ontology.vocab import demo_graph, task_graph
-
-
-def _doc(truth_doc: dict, demo_id: str, stretch: float = 1.0, task: str | None = None) -> Segments:
-    d = copy.deepcopy(truth_doc)
-    d["demo_id"] = demo_id
-    if task is not None:
-        d["task"] = task
-    for s in d["segments"]:
-        s["start"], s["end"] = round(s["start"] * stretch, 4), round(s["end"] * stretch, 4)
-    return Segments.model_validate(d)
 
 
 def _outcome(r: IngestResult | Exception) -> tuple:
@@ -57,10 +46,10 @@ def _arrays(arrays: ArrayStore) -> dict[str, np.ndarray]:
     return {key: arrays.get(key)[0] for key in arrays.keys("demo") + arrays.keys("task")}
 
 
-def test_batch_equals_one_by_one(tmp_path: Path, truth_doc, tracks_files):
-    a, b, c = (_doc(truth_doc, f"batch-{x}", s) for x, s in (("a", 1.0), ("b", 1.05), ("c", 0.95)))
-    a2, b2 = _doc(truth_doc, "batch-a", 1.1), _doc(truth_doc, "batch-b", 0.9)
-    moved = _doc(truth_doc, "batch-c", 0.95, task="other_task")
+def test_batch_equals_one_by_one(tmp_path: Path, variant, tracks_files):
+    a, b, c = (variant(f"batch-{x}", s) for x, s in (("a", 1.0), ("b", 1.05), ("c", 0.95)))
+    a2, b2 = variant("batch-a", 1.1), variant("batch-b", 0.9)
+    moved = variant("batch-c", 0.95, task="other_task")
     tracks = prepare(load(tracks_files[0]))
     first = [(prepare(a), False)]  # in the store before the batch
     batch = [
@@ -102,14 +91,14 @@ def test_batch_equals_one_by_one(tmp_path: Path, truth_doc, tracks_files):
         store.close()
 
 
-def test_a_failed_store_write_writes_nothing_of_the_batch(tmp_path: Path, truth_doc):
+def test_a_failed_store_write_writes_nothing_of_the_batch(tmp_path: Path, variant):
     path = str(tmp_path / "store")
     arrays = ArrayStore(str(tmp_path / "arrays"))
     store = open_store(path)
-    Ingestor(store, arrays).ingest(_doc(truth_doc, "atom-a"))
+    Ingestor(store, arrays).ingest(variant("atom-a"))
     before = _quads(store)
     store.close()
-    items = [(prepare(_doc(truth_doc, "atom-b", 1.05)), False), (prepare(_doc(truth_doc, "atom-a", 1.1)), True)]
+    items = [(prepare(variant("atom-b", 1.05)), False), (prepare(variant("atom-a", 1.1)), True)]
     ro = open_store(path, read_only=True)  # every write fails, after the batch is built
     try:
         ing = Ingestor(ro, arrays)
@@ -130,12 +119,12 @@ def test_a_failed_store_write_writes_nothing_of_the_batch(tmp_path: Path, truth_
         store.close()
 
 
-def test_fresh_process_recomputes_many_demos_from_the_store(tmp_path: Path, truth_doc):
+def test_fresh_process_recomputes_many_demos_from_the_store(tmp_path: Path, variant):
     """More cache misses than are read one by one: the segments come from one task query."""
     path = str(tmp_path / "store")
     arrays = ArrayStore(str(tmp_path / "arrays"))
     store = open_store(path)
-    docs = [_doc(truth_doc, f"many-{i:02d}", 0.9 + 0.01 * i) for i in range(24)]
+    docs = [variant(f"many-{i:02d}", 0.9 + 0.01 * i) for i in range(24)]
     out = Ingestor(store, arrays).ingest_batch([(prepare(d), False) for d in docs])
     assert all(isinstance(r, IngestResult) and r.created for r in out)
     ref = store.get_graph(task_graph("ikea_lack"))
@@ -144,14 +133,14 @@ def test_fresh_process_recomputes_many_demos_from_the_store(tmp_path: Path, trut
     fresh.recompute_task("ikea_lack")
     assert ref.isomorphic(store.get_graph(task_graph("ikea_lack")))
     # the fresh ingestor's cache now serves the next write: one more demo changes the count by one
-    assert fresh.ingest(_doc(truth_doc, "many-new", 1.2)).created
+    assert fresh.ingest(variant("many-new", 1.2)).created
     assert list_tasks(store)[0].demonstrations == 25
     store.close()
 
 
-def test_pool_coalesces_queued_jobs(tmp_path: Path, ingestor, store, truth_doc):
+def test_pool_coalesces_queued_jobs(tmp_path: Path, ingestor, store, variant):
     q = JobQueue(str(tmp_path / "jobs.sqlite"))
-    docs = [json.loads(_doc(truth_doc, f"pool-{i:02d}", 0.9 + 0.01 * i).model_dump_json()) for i in range(20)]
+    docs = [json.loads(variant(f"pool-{i:02d}", 0.9 + 0.01 * i).model_dump_json()) for i in range(20)]
     jobs = [q.submit(json.dumps(d).encode()) for d in docs]
     changed = copy.deepcopy(docs[3])
     changed["segments"][2]["end"] += 0.01

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from testdata import load
 
-from ingest.formats import Segments
 from ingest.jobs import Conflict
 from ingest.pipeline import (
     IngestResult,
@@ -33,23 +32,13 @@ from ingest.rdf import demo_array_prefix, primitive_array_key, task_array_prefix
 from ontology.vocab import TKB, task_graph
 
 
-def _doc(truth_doc: dict, demo_id: str, stretch: float = 1.0, task: str | None = None) -> Segments:
-    d = copy.deepcopy(truth_doc)
-    d["demo_id"] = demo_id
-    if task is not None:
-        d["task"] = task
-    for s in d["segments"]:
-        s["start"], s["end"] = round(s["start"] * stretch, 4), round(s["end"] * stretch, 4)
-    return Segments.model_validate(d)
-
-
 def _record(p, task: str | None = None) -> dict[str, str]:
     return {"hash": p.content_hash, "task": task or p.task, "format": p.source_format}
 
 
-def test_plan_batch_applies_items_in_order_and_writes_nothing(truth_doc):
-    a, a2, b = (prepare(_doc(truth_doc, did, s)) for did, s in (("a", 1.0), ("a", 1.1), ("b", 1.0)))
-    c, moved = prepare(_doc(truth_doc, "c", 0.95)), prepare(_doc(truth_doc, "c", 0.95, task="other_task"))
+def test_plan_batch_applies_items_in_order_and_writes_nothing(variant):
+    a, a2, b = (prepare(variant(did, s)) for did, s in (("a", 1.0), ("a", 1.1), ("b", 1.0)))
+    c, moved = prepare(variant("c", 0.95)), prepare(variant("c", 0.95, task="other_task"))
     stored = {"a": _record(a), "b": None, "c": _record(c)}
     before = copy.deepcopy(stored)
     plan = plan_batch([(a, False), (a2, False), (b, False), (b, False), (moved, True)], stored)
@@ -66,10 +55,10 @@ def test_plan_batch_applies_items_in_order_and_writes_nothing(truth_doc):
     assert plan_batch([(a2, True)], {"a": _record(a)}).written["a"].version.hash == a2.content_hash
 
 
-def test_plan_batch_puts_a_facts_failure_in_its_slot(truth_doc, monkeypatch):
+def test_plan_batch_puts_a_facts_failure_in_its_slot(variant, monkeypatch):
     import ingest.pipeline as pipeline
 
-    good, bad = prepare(_doc(truth_doc, "good")), prepare(_doc(truth_doc, "bad"))
+    good, bad = prepare(variant("good")), prepare(variant("bad"))
     real = pipeline.new_demo_version
 
     def derive(p, tol):
