@@ -17,7 +17,7 @@ SPARQL scanner, ``ontology.sparql_text``.
 from __future__ import annotations
 
 from app.protocol.request import Operation, ProtocolError
-from ontology.sparql_text import iri, top_level_words
+from ontology.sparql_text import iri, tokens, top_level_words
 
 
 def declares_from(text: str) -> bool:
@@ -56,19 +56,20 @@ def apply_using(update: str, using: list[str] | None, using_named: list[str] | N
     if not using and not using_named:
         return update
     try:
-        words = top_level_words(update)
+        top = [t for t in tokens(update) if t.depth == 0]
     except ValueError:
         return update
-    if any(w in ("USING", "WITH") for _, w in words):
+    if any(t.text in ("USING", "WITH") for t in top):
         raise ProtocolError(400, "the update has USING or WITH clauses: do not also send using-graph-uri / using-named-graph-uri")
     clause = " ".join([f"USING {iri(g)}" for g in using or []] + [f"USING NAMED {iri(g)}" for g in using_named or []])
     out, last = [], 0
     prev = ""
-    for pos, w in words:
-        if w == "WHERE" and prev != "DELETE":  # DELETE WHERE { } takes no USING
-            out.append(update[last:pos])
+    for t in top:
+        # DELETE WHERE { } (DELETE right before WHERE, no template between) takes no USING
+        if t.text == "WHERE" and prev != "DELETE":
+            out.append(update[last:t.pos])
             out.append(clause + " ")
-            last = pos
-        prev = w
+            last = t.pos
+        prev = t.text
     out.append(update[last:])
     return "".join(out)

@@ -1,0 +1,88 @@
+"""The one SPARQL scanner (``ontology.sparql_text``) and what is built on it: keywords are found only
+outside comments, strings, IRIs, variables and prefixed names; the WHERE group is found past a
+CONSTRUCT template; the scan is linear. The modules' docstring examples run too."""
+
+from __future__ import annotations
+
+import doctest
+import importlib
+import time
+
+import pytest
+from rdflib import Literal, URIRef
+
+from ontology.bindings import bind_values
+from ontology.sparql_text import iri, term, tokens, top_level_words, where_brace
+
+MODULES = ["ontology.sparql_text", "ontology.bindings", "ontology.terms", "ontology.backends.remote"]
+
+
+@pytest.mark.parametrize("module", MODULES)
+def test_docstring_examples_run(module: str) -> None:
+    result = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.failed == 0 and result.attempted > 0
+
+
+@pytest.mark.parametrize("hidden", [
+    '"WHERE"', "'WHERE'", '"""a\n WHERE "b" """', "'''WHERE'''", r'"say \"WHERE\""', "<urn:WHERE>",
+    "?WHERE", "$WHERE", "ex:WHERE", ":WHERE", "_:WHERE", "ex:a.WHERE", "1e5",
+])
+def test_keywords_hidden_in_other_tokens_are_not_keywords(hidden: str) -> None:
+    text = f"SELECT * {{ ?s ?p {hidden} }} # WHERE in a comment\n"
+    assert [w for _, w in top_level_words(text)] == ["SELECT"]
+    assert [t.text for t in tokens(text) if t.kind == "word"] == ["SELECT"]
+
+
+def test_depth_and_positions() -> None:
+    text = "ASK { { ?s ?p ?o } UNION { FILTER(?o < 3) } }"
+    toks = list(tokens(text))
+    assert [(t.text, t.depth) for t in toks] == [
+        ("ASK", 0), ("{", 0), ("{", 1), ("}", 1), ("UNION", 1), ("{", 1), ("FILTER", 2), ("}", 1), ("}", 0)]
+    assert all(text.startswith(t.text, t.pos) or text[t.pos:].upper().startswith(t.text) for t in toks)
+
+
+@pytest.mark.parametrize(("query", "group"), [
+    ("SELECT ?s WHERE { ?s ?p ?o }", "{ ?s ?p ?o }"),
+    ("SELECT * FROM <urn:g> { ?s ?p ?o }", "{ ?s ?p ?o }"),
+    ("PREFIX x: <urn:x#> SELECT (COUNT(*) AS ?n) { ?s x:p '}' }", "{ ?s x:p '}' }"),
+    ("CONSTRUCT { ?s a <urn:C> } WHERE { ?s ?p ?o }", "{ ?s ?p ?o }"),
+    ("CONSTRUCT { ?s <urn:WHERE> 'WHERE' } { ?s ?p ?o }", "{ ?s ?p ?o }"),
+    ("ASK { ?s ?p ?o }", "{ ?s ?p ?o }"),
+    ("DESCRIBE ?s WHERE { ?s ?p ?o }", "{ ?s ?p ?o }"),
+])
+def test_where_brace(query: str, group: str) -> None:
+    assert query[where_brace(query):] == group
+
+
+def test_where_brace_without_a_group_and_the_construct_short_form() -> None:
+    assert where_brace("DESCRIBE <urn:x>") == -1
+    with pytest.raises(ValueError, match="short form"):
+        where_brace("CONSTRUCT WHERE { ?s ?p ?o }")
+    with pytest.raises(ValueError, match="unterminated"):
+        where_brace('SELECT "open { ?s ?p ?o }')
+
+
+def test_binding_lands_in_the_where_group_not_a_string_or_the_template() -> None:
+    q = "CONSTRUCT { ?s <urn:says> \"{ WHERE }\" } WHERE { ?s ?p ?o }"
+    out = bind_values(q, {"o": Literal("x")})
+    assert out.endswith('WHERE { VALUES (?o) { ("x") }  ?s ?p ?o }')
+
+
+def test_the_scan_is_linear() -> None:
+    """200 000 words and prefixed names: a quadratic scan (copying the rest at each word) takes minutes."""
+    text = "SELECT * WHERE { " + "?s ex:p a , b ; " * 50_000 + "}"
+    start = time.perf_counter()
+    assert where_brace(text) == len("SELECT * WHERE ")
+    assert top_level_words(text) == [(0, "SELECT"), (9, "WHERE")]
+    assert time.perf_counter() - start < 5.0
+
+
+def test_term_writers_refuse_what_could_escape() -> None:
+    assert iri("urn:a") == "<urn:a>"
+    for bad in ("urn:a> } ; DROP ALL ; <urn:b", "urn:a b", "urn:{x}"):
+        with pytest.raises(ValueError):
+            iri(bad)
+    assert term(Literal('x" } ; DROP ALL ; #')) == r'"x\" } ; DROP ALL ; #"'
+    with pytest.raises(ValueError):
+        term(Literal("x", lang="en } ;"))
+    assert term(URIRef("urn:a")) == "<urn:a>"
