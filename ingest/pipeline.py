@@ -609,7 +609,7 @@ def task_graph_writes(updates: Iterable[TaskUpdate]) -> tuple[dict[str, Graph], 
     return graphs, delete
 
 
-_FEW_MISSES = 16  # cache misses read one by one up to this many, else with one task query
+_ONE_BY_ONE_UP_TO = 16  # demonstrations read with a query each up to this many, else with one query for all
 
 
 def _record(row: Mapping[str, Any]) -> DemoRecord:
@@ -675,7 +675,7 @@ class Ingestor:
         dict of str to DemoRecord or None
             Every id of ``demo_ids`` -> its record (None: not stored).
         """
-        if len(demo_ids) <= _FEW_MISSES:
+        if len(demo_ids) <= _ONE_BY_ONE_UP_TO:
             return {did: self.record(did) for did in demo_ids}
         out: dict[str, DemoRecord | None] = dict.fromkeys(demo_ids)
         for r in loader.run(self.store, "demo_records").rows:
@@ -695,7 +695,7 @@ class Ingestor:
         missing = [did for did, digest in rows if (c := self._cache.get(did)) is None or c.hash != digest]
         if missing:
             segments: dict[str, tuple[str, str]] = {}  # demo id -> (hash, segments JSON)
-            if len(missing) > _FEW_MISSES:
+            if len(missing) > _ONE_BY_ONE_UP_TO:
                 for r in loader.run(self.store, "task_segments", t=task_iri(task)).rows:
                     segments[str(r["demo_id"])] = (str(r["hash"]), str(r["segments"]))
             else:
@@ -723,7 +723,8 @@ class Ingestor:
 
         Puts the graphs of ``written`` and the task graphs of ``updates``, deletes the graphs of the
         ``deleted`` demo ids and of the tasks left empty. A store failure raises before anything else
-        changes: the cache and every array the old graphs reference are as they were.
+        changes: the cache and the demonstrations' arrays are as they were (the primitive arrays
+        :func:`rebuild_task` wrote under the task's keys hold the new values, as they always have).
         """
         graphs = {demo_graph(w.demo_id): new_demo_graph(w) for w in written}
         task_graphs, empty_tasks = task_graph_writes(updates)
