@@ -16,10 +16,12 @@ def sparql_server() -> Iterator[Live]:
     live.stop()
 
 
-@pytest.fixture(scope="module")
-def remote_sparql_server(oxigraph_server) -> Iterator[Live]:
-    """The same over the remote backend: a server whose store is a real ``oxigraph serve``."""
-    live = start_server(settings(store=oxigraph_server.url, sparql_timeout=5.0, sparql_max_rows=1000))
+@pytest.fixture(scope="module", params=["memory", "disk", "remote"])
+def protocol_server(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
+    """The same over each backend: in memory, on disk, and a real ``oxigraph serve`` (the remote store)."""
+    store = {"memory": lambda: "memory", "disk": lambda: str(tmp_path_factory.mktemp("store") / "store"),
+             "remote": lambda: request.getfixturevalue("oxigraph_server").url}[request.param]()
+    live = start_server(settings(store=store, sparql_timeout=5.0, sparql_max_rows=1000))
     yield live
     live.stop()
 

@@ -4,6 +4,7 @@ a large result answers 413, a full worker pool answers 503 at once. Ordering, no
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Iterator
 
 import httpx
@@ -68,11 +69,15 @@ def test_busy_workers_answer_503_at_once(guarded: Live):
     assert any("busy" in e for _, e in statuses), statuses
 
 
-def test_result_cap_413():
-    live = start_server(settings(sparql_max_rows=50))
+@pytest.mark.parametrize("backend", ["memory", "remote"])
+def test_result_cap_413(backend: str, request: pytest.FixtureRequest):
+    """The cap holds while the result streams, from the embedded store and from a remote one."""
+    store = "memory" if backend == "memory" else request.getfixturevalue("oxigraph_server").url
+    live = start_server(settings(store=store, sparql_max_rows=50))
     try:
         data = "".join(f"<http://x/s{i}> <http://x/p> {i} .\n" for i in range(100)).encode()
         with live.client() as c:
+            c.post("/sparql/update", content="DROP ALL", headers={**live.auth, "content-type": "application/sparql-update"})
             c.put("/rdf-graphs", params={"graph": "http://x/g"}, content=data,
                   headers={**live.auth, "content-type": "text/turtle"})
             r = c.get("/sparql", params={"query": "SELECT * { ?s ?p ?o }"})
@@ -81,5 +86,27 @@ def test_result_cap_413():
             assert r.status_code == 413
             r = c.get("/sparql", params={"query": "SELECT * { ?s ?p ?o } LIMIT 50"})
             assert r.status_code == 200 and len(r.json()["results"]["bindings"]) == 50
+    finally:
+        live.stop()
+
+
+def test_slow_query_on_a_remote_store_stops_at_the_deadline(oxigraph_server):
+    """The remote store streams too: the guard stops reading the server's answer at the deadline
+    (read whole, the 64-million-row answer would hold the worker for minutes) and frees the worker."""
+    live = start_server(settings(store=oxigraph_server.url, sparql_timeout=2.0, sparql_max_rows=10**9,
+                                 sparql_workers=1))
+    try:
+        data = "".join(f"<http://x/s{i}> <http://x/p> {i} .\n" for i in range(400)).encode()
+        with live.client() as c:
+            c.post("/sparql/update", content="DROP ALL", headers={**live.auth, "content-type": "application/sparql-update"})
+            assert c.put("/rdf-graphs", params={"graph": "http://x/g"}, content=data,
+                         headers={**live.auth, "content-type": "text/turtle"}).status_code == 201
+            r = c.get("/sparql", params={"query": SLOW})
+            assert r.status_code == 503 and "longer than 2 s" in r.json()["error"]
+            deadline = time.monotonic() + 30
+            while (r := c.get("/sparql", params={"query": "ASK { ?s ?p 3 }"})).status_code == 503:
+                assert time.monotonic() < deadline, "the worker was never freed"
+                time.sleep(0.2)
+            assert r.json()["boolean"] is True
     finally:
         live.stop()

@@ -1,6 +1,6 @@
 """The W3C SPARQL 1.1 Protocol test suite against the live server (every manifest entry: the query
-tests the issue requires, and the update tests too, sent to /sparql with a token), over the embedded
-store and over the remote backend."""
+tests the issue requires, and the update tests too, sent to /sparql with a token), over each
+backend (memory, disk, remote)."""
 
 from __future__ import annotations
 
@@ -13,18 +13,12 @@ MANIFEST = W3C / "protocol" / "manifest.ttl"
 TESTS = load_manifest(MANIFEST)
 
 
-@pytest.fixture(scope="module", params=["embedded", "remote"])
-def server(request: pytest.FixtureRequest) -> Live:
-    """The server under test: over the embedded store, or over ``oxigraph serve``."""
-    return request.getfixturevalue("sparql_server" if request.param == "embedded" else "remote_sparql_server")
-
-
 def test_manifest_is_there():
     assert len(TESTS) == 34
     assert sum(len(t.requests) for t in TESTS) >= 34
 
 
 @pytest.mark.parametrize("case", TESTS, ids=[t.name for t in TESTS])
-def test_w3c_protocol(server: Live, case):
-    with server.client() as client:
+def test_w3c_protocol(protocol_server: Live, case):
+    with protocol_server.client() as client:
         run_test(client, case, MANIFEST.parent, TOKEN)
