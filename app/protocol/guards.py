@@ -73,6 +73,7 @@ class QueryGuard:
         deadline = self.deadline()
 
         def job() -> T:
+            """Run ``fn`` and free its admission slot, whatever happens."""
             try:
                 return fn(deadline)
             finally:

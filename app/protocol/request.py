@@ -29,6 +29,8 @@ class ProtocolError(ValueError):
 
 @dataclass
 class Operation:
+    """One Protocol operation: a query or an update, its text, its dataset and every request parameter."""
+
     kind: str  # "query" | "update"
     text: str
     default_graphs: list[str] | None = None  # query: default-graph-uri; update: using-graph-uri

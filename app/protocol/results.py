@@ -15,7 +15,8 @@ from xml.sax.saxutils import escape, quoteattr
 
 import pyoxigraph as ox
 
-XSD_STRING = "http://www.w3.org/2001/XMLSchema#string"
+from ontology.terms import XSD_STRING
+
 RDF_LANG_STRING = "http://www.w3.org/1999/02/22-rdf-syntax-ns#langString"
 
 #: media type -> format key, in order of preference (the first is the default).
@@ -151,6 +152,7 @@ def select_bytes(fmt: str, variables: Sequence[str], rows: Sequence[Sequence[obj
 
 
 def boolean_bytes(fmt: str, value: bool) -> bytes:
+    """An ASK result in ``fmt`` (json | xml)."""
     if fmt == "xml":
         return (f'<?xml version="1.0"?>\n<sparql xmlns="http://www.w3.org/2005/sparql-results#"><head/>'
                 f"<boolean>{'true' if value else 'false'}</boolean></sparql>\n").encode()

@@ -53,10 +53,6 @@ class _Target:
     def __init__(self, iri: str | None):
         self.iri = iri  # None = the default graph
 
-    @property
-    def is_default(self) -> bool:
-        return self.iri is None
-
 
 class _NewGraph:
     """The request names the graph store itself: a POST there creates a graph."""
