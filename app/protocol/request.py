@@ -20,7 +20,8 @@ UPDATE_TYPE = "application/sparql-update"
 
 
 class ProtocolError(ValueError):
-    """A request the protocol rejects: ``status`` (400, 405, 415) and a message naming the problem."""
+    """A request the protocol rejects or could not serve: ``status`` (400, 405, 415; 503 when the
+    store did not answer) and a message naming the problem."""
 
     def __init__(self, status: int, message: str):
         self.status = status

@@ -18,14 +18,11 @@ from rdflib import Graph
 from starlette.datastructures import UploadFile
 
 from app.auth import require_token
-from app.cache import ResponseCache
 from app.deps import CacheDep, StoreDep
 from app.error_handlers import error_response, responses
-from app.protocol.results import graph_bytes, negotiate, rdf_format_of
+from app.protocol.request import ProtocolError
+from app.protocol.results import graph_bytes, negotiate
 from app.services import graph_store as service
-from ontology import vocab
-from ontology.store import QuerySyntaxError, Store, StoreError
-from ontology.terms import graph_of
 
 router = APIRouter(tags=["graph store"])
 
@@ -43,8 +40,6 @@ _GRAPH_OUT = {200: {"description": "the graph, in the negotiated RDF format",
                                 "application/ld+json": {}}}, **responses(400, 404, 503)}
 _WRITE_OUT = {201: {"description": "created"}, 204: {"description": "replaced / merged / deleted"},
               **responses(400, 401, 404, 413, 415, 503)}
-_UNSUPPORTED = ("use text/turtle, application/n-triples, application/rdf+xml or application/ld+json"
-                " (and multipart/form-data of those for POST)")
 
 
 class _Target:
@@ -63,7 +58,7 @@ def _target(request: Request, path: str | None, graph: str | None, *, store_ok: 
     if path is not None:
         if graph is not None or default:
             return error_response(request, 400, "direct graph URLs take neither `graph` nor `default`")
-        iri = vocab.BASE + path
+        iri = service.direct_graph(path)
     elif graph is not None and default:
         return error_response(request, 400, "give either `graph=<IRI>` or `default`, not both")
     elif default:
@@ -81,11 +76,11 @@ def _target(request: Request, path: str | None, graph: str | None, *, store_ok: 
     return _Target(iri)
 
 
-async def _read(request: Request, store: Store, t: _Target, head: bool) -> Response:
+async def _read(request: Request, store: StoreDep, t: _Target, head: bool) -> Response:
     try:
         triples = await run_in_threadpool(service.read, store, t.iri)
-    except StoreError as exc:
-        return error_response(request, 503, f"the store did not answer: {exc}")
+    except ProtocolError as exc:
+        return error_response(request, exc.status, str(exc))
     if triples is None:
         return error_response(request, 404, f"no graph <{t.iri}>")
     fmt, mime = negotiate("graph", request.headers.get("accept"), request.query_params.get("format"))
@@ -93,46 +88,32 @@ async def _read(request: Request, store: Store, t: _Target, head: bool) -> Respo
     return Response(b"" if head else body, media_type=mime, headers={"Vary": "Accept"})
 
 
-async def _payload(request: Request, base_iri: str, multipart: bool) -> Graph | Response:
-    """The request body's triples (each part of a multipart/form-data body), or the error answer."""
+async def _payload(request: Request, base_iri: str, multipart: bool) -> Graph:
+    """The request body's triples (each part of a multipart/form-data body); ProtocolError 400 / 415."""
     ctype = request.headers.get("content-type")
     if multipart and (ctype or "").split(";")[0].strip().lower() == "multipart/form-data":
         form = await request.form()
         parts = [(p.content_type, await p.read()) for p in form.values() if isinstance(p, UploadFile)]
         if not parts:
-            return error_response(request, 400, "the multipart/form-data body has no RDF document part")
+            raise ProtocolError(400, "the multipart/form-data body has no RDF document part")
     else:
         parts = [(ctype, await request.body())]
-    data = Graph()
-    for part_type, body in parts:
-        fmt = rdf_format_of(part_type)
-        if fmt is None:
-            return error_response(request, 415, f"unsupported RDF media type {part_type!r}: {_UNSUPPORTED}")
-        try:
-            data += graph_of(q.triple for q in ox.parse(body, format=fmt, base_iri=base_iri, without_named_graphs=True))
-        except (SyntaxError, ValueError) as exc:
-            return error_response(request, 400, f"the body does not parse as {fmt}: {exc}")
-    return data
+    return await run_in_threadpool(service.parse, parts, base_iri)
 
 
-async def _write(request: Request, store: Store, cache: ResponseCache, t: _Target | _NewGraph, mode: str) -> Response:
-    data = Graph()
-    location: str | None = None
-    if isinstance(t, _NewGraph):
-        location = service.new_graph_iri()
-    if mode != "delete":
-        base = location or (t.iri if isinstance(t, _Target) else None) or str(request.url)
-        parsed = await _payload(request, base, multipart=mode == "post")
-        if isinstance(parsed, Response):
-            return parsed
-        data = parsed
+async def _write(request: Request, store: StoreDep, cache: CacheDep, t: _Target | _NewGraph, mode: str) -> Response:
+    location = service.new_graph_iri() if isinstance(t, _NewGraph) else None
     target = location if location is not None else t.iri  # type: ignore[union-attr]
+    data = Graph()
+    try:
+        if mode != "delete":
+            data = await _payload(request, target or str(request.url), multipart=mode == "post")
+    except ProtocolError as exc:
+        return error_response(request, exc.status, str(exc))
     try:
         status = await run_in_threadpool(service.write, store, target, mode, data)
-    except QuerySyntaxError as exc:
-        return error_response(request, 400, f"the store refused the data: {exc}")
-    except StoreError as exc:
-        return error_response(request, 503, f"the store did not apply the write: {exc}")
+    except ProtocolError as exc:
+        return error_response(request, exc.status, str(exc))
     finally:
         cache.invalidate()
     if status == 404:

@@ -12,14 +12,11 @@ from fastapi import APIRouter, Request, Response
 from fastapi.concurrency import run_in_threadpool
 
 from app.auth import require_token
-from app.cache import ResponseCache
 from app.deps import CacheDep, GuardDep, SettingsDep, StoreDep
 from app.error_handlers import error_response, responses
-from app.protocol.guards import Busy, QueryGuard, QueryTimeout, QueryTooLarge
+from app.protocol.guards import Busy, QueryTimeout, QueryTooLarge
 from app.protocol.request import Operation, ProtocolError, parse_request
 from app.services import sparql as service
-from ontology.settings import Settings
-from ontology.store import QuerySyntaxError, Store, StoreError
 
 router = APIRouter(tags=["sparql"])
 
@@ -73,12 +70,12 @@ def _base_iri(request: Request) -> str:
 
 @dataclass
 class _Deps:
-    """What a Protocol request uses, from ``app/deps.py``."""
+    """What a Protocol request uses (from ``app/deps.py``)."""
 
-    store: Store
-    guard: QueryGuard
-    cache: ResponseCache
-    settings: Settings
+    store: StoreDep
+    guard: GuardDep
+    cache: CacheDep
+    settings: SettingsDep
 
 
 async def _dispatch(request: Request, deps: _Deps, allow_update: bool, only_update: bool = False) -> Response:
@@ -101,14 +98,12 @@ async def _query(request: Request, deps: _Deps, op: Operation) -> Response:
     base = _base_iri(request)
     try:
         body, mime = await deps.guard.run(lambda d: service.evaluate(deps.store, op, d, accept, fmt, base))
-    except QuerySyntaxError as exc:
-        return error_response(request, 400, f"malformed query: {exc}")
+    except ProtocolError as exc:  # malformed (400), or the store did not answer (503)
+        return error_response(request, exc.status, str(exc))
     except (QueryTimeout, Busy) as exc:
         return error_response(request, 503, str(exc), headers={"Retry-After": "5"})
     except QueryTooLarge as exc:
         return error_response(request, 413, str(exc))
-    except StoreError as exc:
-        return error_response(request, 503, f"the store did not answer: {exc}")
     return Response(body, media_type=mime, headers={"Vary": "Accept"})
 
 
@@ -120,12 +115,8 @@ async def _update(request: Request, deps: _Deps, op: Operation) -> Response:
                               headers={"WWW-Authenticate": 'Bearer realm="taskkb"'})
     try:
         await run_in_threadpool(service.update, deps.store, op, _base_iri(request))
-    except ProtocolError as exc:
+    except ProtocolError as exc:  # malformed or conflicting dataset (400), or not applied (503)
         return error_response(request, exc.status, str(exc))
-    except QuerySyntaxError as exc:
-        return error_response(request, 400, f"malformed update: {exc}")
-    except StoreError as exc:
-        return error_response(request, 503, f"the store did not apply the update: {exc}")
     finally:
         deps.cache.invalidate()
     return Response(status_code=204)

@@ -3,19 +3,49 @@ replace, merge, delete, create) over the store interface, with the status each o
 
 A target graph is a named graph's IRI, or None for the store's own default graph. Each write is one
 store update (``Store.put_graph``, ``merge_graph``, ``delete_graph``), so one transaction on a
-``transaction_aware`` store.
+``transaction_aware`` store. The store's errors leave as the Protocol's answers
+(:class:`ProtocolError`): data the store refuses 400, a store that did not answer 503.
 """
 
 from __future__ import annotations
 
 import uuid
+from collections.abc import Iterable
 
 import pyoxigraph as ox
 from rdflib import Graph
 
+from app.protocol.request import ProtocolError
+from app.protocol.results import rdf_format_of
 from ontology import vocab
-from ontology.store import Store, StoreError
-from ontology.terms import triples_to_ox
+from ontology.store import QuerySyntaxError, Store, StoreError
+from ontology.terms import graph_of, triples_to_ox
+
+UNSUPPORTED = ("use text/turtle, application/n-triples, application/rdf+xml or application/ld+json"
+               " (and multipart/form-data of those for POST)")
+
+
+def direct_graph(path: str) -> str:
+    """The graph a direct URL ``/rdf-graphs/<path>`` names: ``<BASE><path>``."""
+    return vocab.BASE + path
+
+
+def parse(parts: Iterable[tuple[str | None, bytes]], base_iri: str) -> Graph:
+    """The triples of RDF documents given as (media type, body), merged; relative IRIs against ``base_iri``.
+
+    Raises ProtocolError: 415 for a media type that is not RDF, 400 for a body that does not parse.
+    Linear in the bodies' size.
+    """
+    data = Graph()
+    for media_type, body in parts:
+        fmt = rdf_format_of(media_type)
+        if fmt is None:
+            raise ProtocolError(415, f"unsupported RDF media type {media_type!r}: {UNSUPPORTED}")
+        try:
+            data += graph_of(q.triple for q in ox.parse(body, format=fmt, base_iri=base_iri, without_named_graphs=True))
+        except (SyntaxError, ValueError) as exc:
+            raise ProtocolError(400, f"the body does not parse as {fmt}: {exc}") from exc
+    return data
 
 
 def exists(store: Store, graph: str | None) -> bool:
@@ -26,13 +56,17 @@ def exists(store: Store, graph: str | None) -> bool:
 def read(store: Store, graph: str | None) -> list[ox.Triple] | None:
     """The target graph's triples (for the serialisers), or None when there is no such graph.
 
-    A store that is not ``default_graph_aware`` has an empty default graph.
+    A store that is not ``default_graph_aware`` has an empty default graph. Raises ProtocolError
+    (503) when the store did not answer.
     """
-    if not exists(store, graph):
-        return None
-    if graph is None and not store.default_graph_aware:
-        return []
-    return triples_to_ox(store.get_graph(graph))
+    try:
+        if not exists(store, graph):
+            return None
+        if graph is None and not store.default_graph_aware:
+            return []
+        return triples_to_ox(store.get_graph(graph))
+    except StoreError as exc:
+        raise ProtocolError(503, f"the store did not answer: {exc}") from exc
 
 
 def write(store: Store, graph: str | None, mode: str, data: Graph) -> int:
@@ -40,9 +74,18 @@ def write(store: Store, graph: str | None, mode: str, data: Graph) -> int:
 
     ``mode`` is ``put`` (replace the graph with ``data``), ``post`` (merge ``data`` into it, its blank
     nodes new) or ``delete``. A PUT or POST creates a missing named graph, even with no triples
-    (kept by ``graph_aware`` stores). Raises StoreError, and StoreError for the default graph of a
-    store that has none of its own.
+    (kept by ``graph_aware`` stores). Raises ProtocolError: 400 when the store refuses the data, 503
+    when it did not apply the write (or has no default graph of its own to write).
     """
+    try:
+        return _write(store, graph, mode, data)
+    except QuerySyntaxError as exc:
+        raise ProtocolError(400, f"the store refused the data: {exc}") from exc
+    except StoreError as exc:
+        raise ProtocolError(503, f"the store did not apply the write: {exc}") from exc
+
+
+def _write(store: Store, graph: str | None, mode: str, data: Graph) -> int:
     existed = exists(store, graph)
     if graph is None and not store.default_graph_aware:
         raise StoreError("this store has no default graph of its own to write")
@@ -65,10 +108,3 @@ def write(store: Store, graph: str | None, mode: str, data: Graph) -> int:
 def new_graph_iri() -> str:
     """A fresh graph IRI of this deployment, for a POST to the graph store itself."""
     return f"{vocab.BASE}graphs/{uuid.uuid4().hex}"
-
-
-def create(store: Store, data: Graph) -> str:
-    """A new named graph holding ``data`` (the Graph Store Protocol's POST to the store); its IRI."""
-    graph = new_graph_iri()
-    write(store, graph, "post", data)
-    return graph

@@ -3,7 +3,8 @@
 
 The same on every backend: the store streams the result (``Store.stream``) and this module drains
 it, checking the deadline and the row cap as it goes, on the worker thread that made it.
-The dataset rule is the Protocol's (``app.protocol.dataset``).
+The dataset rule is the Protocol's (``app.protocol.dataset``). The store's errors leave as the
+Protocol's answers (:class:`ProtocolError`): a malformed operation 400, a store that did not answer 503.
 """
 
 from __future__ import annotations
@@ -13,9 +14,9 @@ from typing import TypeVar
 
 from app.protocol.dataset import apply_using, query_dataset
 from app.protocol.guards import Deadline
-from app.protocol.request import Operation
+from app.protocol.request import Operation, ProtocolError
 from app.protocol.results import boolean_bytes, graph_bytes, negotiate, select_bytes
-from ontology.store import Store
+from ontology.store import QuerySyntaxError, Store, StoreError
 
 _CHECK_EVERY = 256
 T = TypeVar("T")
@@ -42,10 +43,20 @@ def evaluate(store: Store, op: Operation, deadline: Deadline, accept: str | None
     """(body, media type) of ``op`` (a query) on ``store``, in the format negotiated from ``accept``
     (or ``fmt_param``, the ``format=`` parameter).
 
-    Raises QuerySyntaxError, StoreError, QueryTimeout, QueryTooLarge. Runs on one thread from start
-    to end (the guard's worker): the streamed result is made, drained and dropped there. Cost: the
-    query's, plus linear serialisation of at most ``deadline.max_rows`` rows.
+    Raises ProtocolError (400 malformed, 503 the store did not answer), QueryTimeout, QueryTooLarge.
+    Runs on one thread from start to end (the guard's worker): the streamed result is made, drained
+    and dropped there. Cost: the query's, plus linear serialisation of at most ``deadline.max_rows`` rows.
     """
+    try:
+        return _evaluate(store, op, deadline, accept, fmt_param, base_iri)
+    except QuerySyntaxError as exc:
+        raise ProtocolError(400, f"malformed query: {exc}") from exc
+    except StoreError as exc:
+        raise ProtocolError(503, f"the store did not answer: {exc}") from exc
+
+
+def _evaluate(store: Store, op: Operation, deadline: Deadline, accept: str | None, fmt_param: str | None,
+              base_iri: str | None) -> tuple[bytes, str]:
     with store.stream(op.text, base_iri=base_iri, **query_dataset(op)) as res:  # type: ignore[arg-type]
         if res.kind == "ask":
             fmt, mime = negotiate("ask", accept, fmt_param)
@@ -61,6 +72,12 @@ def evaluate(store: Store, op: Operation, deadline: Deadline, accept: str | None
 def update(store: Store, op: Operation, base_iri: str | None = None) -> None:
     """Apply ``op`` (an update) with its Protocol dataset as USING clauses, in one store update.
 
-    Raises ProtocolError (400: the update has its own USING / WITH), QuerySyntaxError, StoreError.
+    Raises ProtocolError: 400 when the update is malformed or has its own USING / WITH, 503 when the
+    store did not apply it.
     """
-    store.update(apply_using(op.text, op.default_graphs, op.named_graphs), base_iri=base_iri)
+    try:
+        store.update(apply_using(op.text, op.default_graphs, op.named_graphs), base_iri=base_iri)
+    except QuerySyntaxError as exc:
+        raise ProtocolError(400, f"malformed update: {exc}") from exc
+    except StoreError as exc:
+        raise ProtocolError(503, f"the store did not apply the update: {exc}") from exc
