@@ -35,9 +35,28 @@ def test_no_module_name_appears_twice() -> None:
     assert twice == {}
 
 
+def _mapped_paths(block: str) -> set[str]:
+    """The module paths the map names. A path that starts at a source folder is taken as it is and
+    sets the folder that the relative names after it (``geometry.py``, ``backends/remote.py``) are in:
+    a folder (``ingest/parser/``) itself, a module (``ontology/store.py``) its folder."""
+    named: set[str] = set()
+    folder = ""
+    for token in re.findall(r"[\w./*]+", block):
+        rooted = token.split("/")[0] in SOURCES and "/" in token
+        if token.endswith("/") and rooted:
+            folder = token
+        elif token.endswith(".py"):
+            named.add(token if rooted else folder + token)
+            if rooted:
+                folder = token.rsplit("/", 1)[0] + "/"
+    return named
+
+
 def test_readme_map_names_every_module() -> None:
     text = (ROOT / "README.md").read_text()
     section = text.split("## Architecture", 1)[1].split("\n## ", 1)[0]
-    named = set(re.findall(r"[\w/]+\.py", section))
-    missing = [p.as_posix() for p in _modules() if p.name != "__init__.py" and p.as_posix() not in named]
-    assert missing == []
+    block = section.split("```", 2)[1]
+    named = _mapped_paths(block)
+    modules = {p.as_posix() for p in _modules() if p.name != "__init__.py"}
+    assert sorted(modules - named) == [], "modules the README's map does not name"
+    assert sorted(named - modules - {p.as_posix() for p in _modules()}) == [], "the map names modules that do not exist"

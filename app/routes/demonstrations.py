@@ -17,7 +17,6 @@ from app.deps import CacheDep, JobsDep, SettingsDep, StoreDep, WorkersDep
 from app.error_handlers import error_response, responses
 from app.models.demonstrations import Deleted, DemoDetail, DemoPage, JobAccepted
 from app.services import demonstrations as service
-from ingest.export.timeline import timeline_svg
 from ingest.formats import FormatError
 from ingest.jobs import Conflict, Job
 
@@ -125,10 +124,9 @@ async def demonstration(request: Request, store: StoreDep, cache: CacheDep, demo
             responses={200: {"content": {"image/svg+xml": {}}}, **responses(404)})
 async def timeline(request: Request, store: StoreDep, demo_id: str = _DEMO) -> Response:
     """The segments per hand over time, as drawn by ``taskkb timeline``."""
-    seg = await run_in_threadpool(service.demonstration_segments, store, demo_id)
-    if seg is None:
+    svg = await run_in_threadpool(service.demonstration_timeline, store, demo_id)
+    if svg is None:
         return error_response(request, 404, f"unknown demonstration {demo_id!r}")
-    svg = await run_in_threadpool(timeline_svg, seg)
     return Response(svg, media_type="image/svg+xml")
 
 

@@ -13,7 +13,6 @@ from app.deps import CacheDep, StoreDep
 from app.error_handlers import error_response, responses
 from app.models.tasks import NextNode, TaskSummary
 from app.services import tasks as service
-from ingest.export import render
 
 router = APIRouter(tags=["tasks"])
 
@@ -46,12 +45,7 @@ async def task_graph(
     key, stamp = ("graph", task, format, min_support), cache.stamp()
     hit = cache.get(key, stamp)
     if hit is None:
-        def build() -> tuple[bytes, str] | None:
-            model = (service.task_model(store, task) if min_support is None
-                     else service.relearn(store, task, min_support))
-            return None if model is None else render(model, format)
-
-        hit = await run_in_threadpool(build)
+        hit = await run_in_threadpool(service.task_graph_document, store, task, format, min_support)
         if hit is None:
             return _unknown(request, task)
         cache.put(key, stamp, hit)

@@ -11,6 +11,7 @@ import os
 
 from app.models.demonstrations import DemoDetail, DemoPage, DemoSummary, OccurrenceOut
 from app.services import integer, local_name, number, role_name, text
+from ingest.export.timeline import timeline_svg
 from ingest.formats import Segments
 from ingest.jobs import JobQueue
 from ingest.worker import WorkerPool
@@ -68,6 +69,12 @@ def demonstration_segments(store: Store, demo_id: str) -> Segments | None:
         return None
     r = rows[0]
     return stored_segments(demo_id, str(r["task"]), str(r["segments"]))
+
+
+def demonstration_timeline(store: Store, demo_id: str) -> bytes | None:
+    """A stored demonstration's timeline (the Gantt chart of Figure 4) as SVG; None if unknown."""
+    seg = demonstration_segments(store, demo_id)
+    return None if seg is None else timeline_svg(seg)
 
 
 def bundled_files() -> list[str]:

@@ -12,6 +12,7 @@ from app.models.tasks import AssistiveBrief, NextNode, TaskSummary
 from app.services import integer
 from app.services.demonstrations import stored_segments
 from app.services.skills import assistive_pairs
+from ingest.export import render
 from ingest.rdf import task_iri
 from ingest.taskgraph.model import learn
 from ontology.store import Store
@@ -37,6 +38,13 @@ def relearn(store: Store, task: str, min_support: float) -> dict | None:
     rows = loader.run(store, "task_segments", t=task_iri(task)).rows
     demos = [stored_segments(str(r["demo_id"]), task, str(r["segments"])) for r in rows]
     return learn(demos, min_support=min_support).to_json() if demos else None
+
+
+def task_graph_document(store: Store, task: str, fmt: str, min_support: float | None = None) -> tuple[bytes, str] | None:
+    """A task's graph and model as one export format (``ingest.export.render``: json, graphml, dot, svg,
+    png, hddl), as stored or relearned with ``min_support``; (body, media type), or None if unknown."""
+    model = task_model(store, task) if min_support is None else relearn(store, task, min_support)
+    return None if model is None else render(model, fmt)
 
 
 def next_nodes(store: Store, task: str, done: Iterable[str]) -> list[NextNode]:
