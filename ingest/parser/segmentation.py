@@ -184,6 +184,7 @@ class _HandStream:
         self.cur, self.cur_start = code, start
 
     def feed(self, times: np.ndarray, codes: np.ndarray) -> list[tuple[int, float, float]]:
+        """Take the next chunk of frames (their times and label codes); return the runs now final."""
         if times.size == 0:
             return []
         labels = self._fill(np.asarray(codes))
@@ -241,6 +242,7 @@ class _HandStream:
         return out
 
     def finish(self, end: float) -> list[tuple[int, float, float]]:
+        """Close the open run at ``end`` (the recording is over); return every run still held."""
         if self.cur is None:
             return []
         self._check_pending(end)

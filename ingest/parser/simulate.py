@@ -60,16 +60,19 @@ class _Path:
         self.points: list[np.ndarray] = [np.asarray(start, float)]
 
     def to(self, t: float, p: np.ndarray) -> None:
+        """Reach position ``p`` at time ``t`` (keyframes in time order)."""
         if t < self.times[-1]:
             raise ValueError("keyframes must be in time order")
         self.times.append(t)
         self.points.append(np.asarray(p, float))
 
     def stay(self, t: float) -> None:
+        """Stay where the last keyframe is until time ``t``."""
         self.to(t, self.points[-1])
 
     @property
     def end(self) -> float:
+        """The time of the last keyframe."""
         return self.times[-1]
 
     def __call__(self, t: np.ndarray) -> np.ndarray:
