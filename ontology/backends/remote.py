@@ -104,22 +104,13 @@ class RemoteStore(Store):
         self.headers = dict(headers or {})
 
     @classmethod
-    def from_url(cls, url: str, env: Mapping[str, str] | None = None, *,
-                 settings: Settings | None = None) -> RemoteStore:
+    def from_url(cls, url: str, *, settings: Settings | None = None) -> RemoteStore:
         """A store for a base or endpoint URL (see :func:`endpoints`).
 
         The endpoint overrides and the timeout come from ``settings`` (``store_update``,
-        ``store_gsp``, ``store_timeout``); without it, from ``env`` when given (a mapping of
-        ``TASKKB_STORE_*`` variables, e.g. ``{}`` for none), else from ``Settings()`` (the process
-        environment, read by the settings class).
+        ``store_gsp``, ``store_timeout``; default ``Settings()``, which reads ``TASKKB_STORE_*``).
         """
-        if settings is None:
-            if env is None:
-                settings = Settings()
-            else:
-                settings = Settings(store_update=env.get("TASKKB_STORE_UPDATE") or None,
-                                    store_gsp=env.get("TASKKB_STORE_GSP") or None,
-                                    store_timeout=float(env.get("TASKKB_STORE_TIMEOUT") or 60.0))
+        settings = settings or Settings()
         q, u, g = endpoints(url, settings.store_update, settings.store_gsp)
         return cls(q, u, g, timeout=settings.store_timeout)
 

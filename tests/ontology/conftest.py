@@ -41,9 +41,9 @@ def backend(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Backend]
         b = Backend(kind, holder["s"], reopen)
     else:
         server: OxigraphServer = request.getfixturevalue("oxigraph_server")
-        s = RemoteStore.from_url(server.url, env={})
+        s = RemoteStore.from_url(server.url)
         s.update("DROP ALL")
-        b = Backend(kind, s, lambda: RemoteStore.from_url(server.url, env={}))
+        b = Backend(kind, s, lambda: RemoteStore.from_url(server.url))
     yield b
     b.store.close()
 

@@ -87,7 +87,7 @@ def test_remote_server_killed_mid_update(tmp_path: Path) -> None:
     server = OxigraphServer(tmp_path / "served")
     server.start()
     try:
-        store = RemoteStore.from_url(server.url, env={})
+        store = RemoteStore.from_url(server.url)
         store.put_graphs(versions[0])
         errors: list[Exception] = []
 
@@ -110,7 +110,7 @@ def test_remote_server_killed_mid_update(tmp_path: Path) -> None:
         restarted = OxigraphServer(server.location)
         restarted.start()
         try:
-            assert check_old_or_new(RemoteStore.from_url(restarted.url, env={})) in ("A", "B")
+            assert check_old_or_new(RemoteStore.from_url(restarted.url)) in ("A", "B")
         finally:
             restarted.stop()
     finally:

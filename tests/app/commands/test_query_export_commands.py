@@ -88,7 +88,7 @@ def test_export_to_file_and_help(data_dir: Path, tmp_path: Path, capsys: pytest.
 
 
 def test_query_remote_store_via_env(oxigraph_server, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
-    remote = RemoteStore.from_url(oxigraph_server.url, env={})
+    remote = RemoteStore.from_url(oxigraph_server.url)
     remote.update("DROP ALL")
     remote.put_graphs(demo_abox())
     monkeypatch.setenv("TASKKB_STORE", oxigraph_server.url)
