@@ -59,11 +59,15 @@ class _Model(BaseModel):
 
 
 class AgentInfo(_Model):
+    """An agent of the demonstration: its role in the task (the paper's main operator or assistant)."""
+
     role: Literal["main", "assistant"] = Field(description="main operator or assistant")
     kind: Literal["human", "robot"] = Field("human", description="what the agent is")
 
 
 class HandTrack(_Model):
+    """One tracked hand of ``tracks/1``: whose it is, its keypoints and their positions per frame."""
+
     agent: Id
     side: Literal["left", "right"]
     keypoints: list[Annotated[str, Field(min_length=1)]] = Field(
@@ -75,6 +79,8 @@ class HandTrack(_Model):
 
 
 class ObjectTrack(_Model):
+    """One tracked object of ``tracks/1``: its type, its role in the rule table, its shape and pose per frame."""
+
     type: Id = Field(description="object type, e.g. table_leg")
     role: Literal["part", "base", "support"]
     shape: Literal["segment", "rectangle"]
@@ -83,11 +89,15 @@ class ObjectTrack(_Model):
 
 
 class ObjectInfo(_Model):
+    """An object a ``segments/1`` document refers to: its type and role."""
+
     type: Id
     role: Literal["part", "base", "support"]
 
 
 class HandInfo(_Model):
+    """A hand a ``segments/1`` document refers to: whose it is and which side."""
+
     agent: Id
     side: Literal["left", "right"]
 
@@ -195,6 +205,8 @@ def _build_arrays(doc: Tracks) -> TrackArrays:
 
 
 class Segment(_Model):
+    """One segment of ``segments/1``: one hand doing one motion on one object from start to end."""
+
     agent: Id
     hand: Id
     motion: Id = Field(description="a motion of the rule table: idle, grasp, move, handover, screw, hold")
