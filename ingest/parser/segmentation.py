@@ -292,6 +292,28 @@ def _build(header: dict, segments: list[Segment], motions: list[str] | None = No
                                    context={"motions": motions} if motions else None)
 
 
+def _example_tracks() -> Tracks:
+    """The recording of the docstring examples: 4 s at 30 fps, one hand reaches for a leg lying on
+    the platform (from 0.3 m away, 1-1.5 s), stops on it and lifts it off (2.5-3.5 s)."""
+    from ingest.formats import parse_document
+
+    t = np.arange(120) / 30
+    x = 0.6 * np.clip(1.5 - t, 0, 0.5)
+    z = 0.3 * np.clip(t - 2.5, 0, 1)
+    hand = [[[xi, 0.0, zi + 0.02]] for xi, zi in zip(x, z, strict=True)]
+    leg = [[[-0.2, 0.0, zi], [0.2, 0.0, zi]] for zi in z]
+    platform = [[-1, -1, -0.01], [1, -1, -0.01], [1, 1, -0.01], [-1, 1, -0.01]]
+    doc = parse_document({
+        "format": "tracks/1", "demo_id": "d1", "task": "lack", "fps": 30,
+        "agents": {"a": {"role": "main"}}, "time": t.tolist(),
+        "hands": {"a.right": {"agent": "a", "side": "right", "keypoints": ["wrist"], "positions": hand}},
+        "objects": {"leg": {"type": "table_leg", "role": "part", "shape": "segment", "positions": leg},
+                    "platform": {"type": "platform", "role": "support", "shape": "rectangle", "static": True,
+                                 "positions": platform}}})
+    assert isinstance(doc, Tracks)
+    return doc
+
+
 def segment(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable | None = None) -> Segments:
     """Offline segmentation of a whole recording into per-hand action segments (steps 1-6).
 
@@ -323,19 +345,7 @@ def segment(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable
     --------
     One hand reaches for a leg (idle), stops on it (grasp) and lifts it (move):
 
-    >>> import numpy as np
-    >>> from ingest.formats import parse_document
-    >>> t = np.arange(120) / 30  # 4 s at 30 fps
-    >>> x = 0.6 * np.clip(1.5 - t, 0, 0.5)  # the hand reaches from 0.3 m away (1-1.5 s) ...
-    >>> z = 0.3 * np.clip(t - 2.5, 0, 1)  # ... and lifts the leg off the platform (2.5-3.5 s)
-    >>> hand = [[[xi, 0.0, zi + 0.02]] for xi, zi in zip(x, z)]
-    >>> leg = [[[-0.2, 0.0, zi], [0.2, 0.0, zi]] for zi in z]
-    >>> tracks = parse_document({"format": "tracks/1", "demo_id": "d1", "task": "lack", "fps": 30,
-    ...     "agents": {"a": {"role": "main"}}, "time": t.tolist(),
-    ...     "hands": {"a.right": {"agent": "a", "side": "right", "keypoints": ["wrist"], "positions": hand}},
-    ...     "objects": {"leg": {"type": "table_leg", "role": "part", "shape": "segment", "positions": leg},
-    ...                 "platform": {"type": "platform", "role": "support", "shape": "rectangle", "static": True,
-    ...                              "positions": [[-1, -1, -0.01], [1, -1, -0.01], [1, 1, -0.01], [-1, 1, -0.01]]}}})
+    >>> tracks = _example_tracks()  # one hand reaches for a leg, grasps it, lifts it (4 s)
     >>> [(s.motion, s.object, round(s.start, 2), round(s.end, 2)) for s in segment(tracks).segments]
     [('idle', None, 0.0, 1.57), ('grasp', 'leg', 1.57, 2.57), ('move', 'leg', 2.57, 3.97)]
     """
@@ -381,19 +391,7 @@ class OnlineParser:
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from ingest.formats import parse_document
-    >>> t = np.arange(120) / 30  # 4 s at 30 fps
-    >>> x = 0.6 * np.clip(1.5 - t, 0, 0.5)  # the hand reaches from 0.3 m away (1-1.5 s) ...
-    >>> z = 0.3 * np.clip(t - 2.5, 0, 1)  # ... and lifts the leg off the platform (2.5-3.5 s)
-    >>> hand = [[[xi, 0.0, zi + 0.02]] for xi, zi in zip(x, z)]
-    >>> leg = [[[-0.2, 0.0, zi], [0.2, 0.0, zi]] for zi in z]
-    >>> tracks = parse_document({"format": "tracks/1", "demo_id": "d1", "task": "lack", "fps": 30,
-    ...     "agents": {"a": {"role": "main"}}, "time": t.tolist(),
-    ...     "hands": {"a.right": {"agent": "a", "side": "right", "keypoints": ["wrist"], "positions": hand}},
-    ...     "objects": {"leg": {"type": "table_leg", "role": "part", "shape": "segment", "positions": leg},
-    ...                 "platform": {"type": "platform", "role": "support", "shape": "rectangle", "static": True,
-    ...                              "positions": [[-1, -1, -0.01], [1, -1, -0.01], [1, 1, -0.01], [-1, 1, -0.01]]}}})
+    >>> tracks = _example_tracks()  # one hand reaches for a leg, grasps it, lifts it (4 s)
     >>> parser = OnlineParser(tracks)
     >>> a = tracks.arrays
     >>> done = []
@@ -592,19 +590,7 @@ def segment_online(tracks: Tracks, config: ParserConfig | None = None, rules: Ru
 
     Examples
     --------
-    >>> import numpy as np
-    >>> from ingest.formats import parse_document
-    >>> t = np.arange(120) / 30  # 4 s at 30 fps
-    >>> x = 0.6 * np.clip(1.5 - t, 0, 0.5)  # the hand reaches from 0.3 m away (1-1.5 s) ...
-    >>> z = 0.3 * np.clip(t - 2.5, 0, 1)  # ... and lifts the leg off the platform (2.5-3.5 s)
-    >>> hand = [[[xi, 0.0, zi + 0.02]] for xi, zi in zip(x, z)]
-    >>> leg = [[[-0.2, 0.0, zi], [0.2, 0.0, zi]] for zi in z]
-    >>> tracks = parse_document({"format": "tracks/1", "demo_id": "d1", "task": "lack", "fps": 30,
-    ...     "agents": {"a": {"role": "main"}}, "time": t.tolist(),
-    ...     "hands": {"a.right": {"agent": "a", "side": "right", "keypoints": ["wrist"], "positions": hand}},
-    ...     "objects": {"leg": {"type": "table_leg", "role": "part", "shape": "segment", "positions": leg},
-    ...                 "platform": {"type": "platform", "role": "support", "shape": "rectangle", "static": True,
-    ...                              "positions": [[-1, -1, -0.01], [1, -1, -0.01], [1, 1, -0.01], [-1, 1, -0.01]]}}})
+    >>> tracks = _example_tracks()  # one hand reaches for a leg, grasps it, lifts it (4 s)
     >>> online, latency = segment_online(tracks)
     >>> online.segments == segment(tracks).segments, [round(x, 2) for x in latency]
     (True, [0.37, 0.3, 0.0])

@@ -1,5 +1,5 @@
 """A runner for the W3C SPARQL 1.1 Protocol test manifest (w3c/rdf-tests,
-``sparql/sparql11/protocol/manifest.ttl``; a copy in ``../shared/w3c/protocol``).
+``sparql/sparql11/protocol/manifest.ttl``; a copy in ``tests/data/w3c/protocol``).
 
 The manifest has no runner of its own. Each ``mf:ProtocolTest`` lists ``ut:graphData`` (N-Triples files
 to load into named graphs, the graph IRI in ``rdfs:label``) and ``ht:Request``s to send in order, each

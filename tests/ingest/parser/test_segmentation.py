@@ -1,4 +1,4 @@
-"""The parser on recordings it did not make (../shared/examples), on its simulator, online vs offline,
+"""The parser on recordings it did not make (tests/data/examples), on its simulator, online vs offline,
 and on the real KTH handover."""
 
 from __future__ import annotations
