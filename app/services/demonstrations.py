@@ -54,12 +54,10 @@ def get_demonstration(store: Store, demo_id: str) -> DemoDetail | None:
                       occurrences=occs)
 
 
-def stored_segments(demo_id: str, task: str, segments_json: str) -> Segments:
-    """A demonstration's stored segments (its ``tkb:segmentsJson``) as a segments/1 document: its
-    agents and segments, under its id and task."""
-    seg = json.loads(segments_json)
-    return Segments.model_validate({"format": "segments/1", "demo_id": demo_id, "task": task,
-                                    "agents": seg.get("agents", {}), "segments": seg.get("segments", [])})
+def stored_segments(segments_json: str) -> Segments:
+    """A demonstration's stored segments document (its ``tkb:segmentsJson``, the whole segments/1
+    document the writer kept, as ``ingest.pipeline`` reads it back too)."""
+    return Segments.model_validate_json(segments_json)
 
 
 def demonstration_segments(store: Store, demo_id: str) -> Segments | None:
@@ -68,7 +66,7 @@ def demonstration_segments(store: Store, demo_id: str) -> Segments | None:
     if not rows:
         return None
     r = rows[0]
-    return stored_segments(demo_id, str(r["task"]), str(r["segments"]))
+    return stored_segments(str(r["segments"]))
 
 
 def demonstration_timeline(store: Store, demo_id: str) -> bytes | None:

@@ -36,7 +36,7 @@ def relearn(store: Store, task: str, min_support: float) -> dict | None:
     """The task model recomputed from the stored demonstrations' segments with another ``min_support``
     (not stored); None if the task has no demonstrations. One query reads every demonstration."""
     rows = loader.run(store, "task_segments", t=task_iri(task)).rows
-    demos = [stored_segments(str(r["demo_id"]), task, str(r["segments"])) for r in rows]
+    demos = [stored_segments(str(r["segments"])) for r in rows]
     return learn(demos, min_support=min_support).to_json() if demos else None
 
 
