@@ -9,8 +9,6 @@ import argparse
 import importlib
 import sys
 
-from pydantic import ValidationError
-
 from app.commands import CliError
 
 COMMANDS = ["serve", "ingest", "query", "export", "simulate", "segment", "evaluate", "timeline", "graph", "schemas"]
@@ -42,11 +40,21 @@ def main(argv: list[str] | None = None) -> int:
     except CliError as exc:
         print(f"taskkb {args.command}: {exc}", file=sys.stderr)
         return 2
-    except ValidationError as exc:  # a bad TASKKB_* variable, met where a module reads the settings
-        print(f"taskkb {args.command}: {exc}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         return 130
+    except Exception as exc:
+        if not _is_validation_error(exc):
+            raise
+        # a bad TASKKB_* variable, met where a module reads the settings
+        print(f"taskkb {args.command}: {exc}", file=sys.stderr)
+        return 2
+
+
+def _is_validation_error(exc: BaseException) -> bool:
+    """Whether ``exc`` is pydantic's ValidationError, without importing pydantic to ask (a command
+    that never imported it cannot have raised it)."""
+    core = sys.modules.get("pydantic_core")
+    return core is not None and isinstance(exc, core.ValidationError)
 
 
 if __name__ == "__main__":

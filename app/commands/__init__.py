@@ -10,10 +10,14 @@ from __future__ import annotations
 
 import argparse
 import os
+from typing import TYPE_CHECKING
 
-from ingest.formats import Demonstration, FormatError, parse_file
-from ontology.settings import DataDir, Settings
-from ontology.store import Store, StoreError, open_store
+# Nothing heavy at import time: ``taskkb --help`` imports every command module, and each command
+# imports what it uses inside ``run`` (pydantic, numpy, the RDF stack, matplotlib, FastAPI).
+if TYPE_CHECKING:
+    from ingest.formats import Demonstration
+    from ontology.settings import Settings
+    from ontology.store import Store
 
 #: The data directory of the offline commands (ingest, query, export) when none is given.
 DEFAULT_DATA = "./data"
@@ -25,6 +29,8 @@ class CliError(Exception):
 
 def read_demonstration(path: str) -> Demonstration:
     """A tracks/1 or segments/1 file, or a CliError naming the file, the field and the reason."""
+    from ingest.formats import FormatError, parse_file
+
     try:
         return parse_file(path)
     except FormatError as exc:
@@ -36,6 +42,8 @@ def read_demonstration(path: str) -> Demonstration:
 def settings(**flags: object) -> Settings:
     """The settings: the flags given (those not None) over ``TASKKB_*`` over the defaults; a bad
     value is a CliError."""
+    from ontology.settings import Settings
+
     try:
         return Settings.from_env(**flags)
     except ValueError as exc:  # pydantic's ValidationError
@@ -61,6 +69,9 @@ def add_store_arguments(p: argparse.ArgumentParser) -> None:
 
 def open_for_reading(args: argparse.Namespace) -> Store:
     """The store named by the arguments, opened read-only where that applies (the server may be running)."""
+    from ontology.settings import DataDir
+    from ontology.store import StoreError, open_store
+
     given = settings(data_dir=args.data, store=args.store)
     data = given.data_dir or DEFAULT_DATA
     if given.store is None:

@@ -7,9 +7,6 @@ import json
 import sys
 
 from app.commands import CliError, read_demonstration
-from ingest.formats import Segments, Tracks
-from ingest.parser.metrics import evaluate
-from ingest.parser.segmentation import segment
 
 HELP = "compare predicted segments (or tracks, segmented first) with ground-truth segments"
 
@@ -22,6 +19,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the segmentation scores of the prediction against its ground truth."""
+    from ingest.formats import Segments, Tracks
+    from ingest.parser.metrics import evaluate
+    from ingest.parser.segmentation import segment
+
     pred = read_demonstration(args.pred)
     times = None
     if isinstance(pred, Tracks):

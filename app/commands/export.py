@@ -8,7 +8,6 @@ import os
 import sys
 
 from app.commands import CliError, add_store_arguments, open_for_reading
-from ontology.store import StoreError
 
 HELP = "export the whole knowledge base as TriG or N-Quads (named graphs kept)"
 
@@ -22,6 +21,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Write the whole knowledge base as TriG or N-Quads."""
+    from ontology.store import StoreError
+
     store = open_for_reading(args)
     try:
         data = store.dump(args.format)

@@ -5,9 +5,12 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from typing import TYPE_CHECKING
 
 from app.commands import CliError, read_demonstration
-from ingest.formats import Segments, Tracks
+
+if TYPE_CHECKING:
+    from ingest.formats import Segments
 
 HELP = "learn the task graph and hierarchical task model from demonstrations (segments/1 or tracks/1)"
 FORMATS = ("json", "graphml", "dot", "svg", "png", "hddl")
@@ -27,6 +30,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _load(path: str) -> Segments:
+    from ingest.formats import Tracks
+
     doc = read_demonstration(path)
     if isinstance(doc, Tracks):
         from ingest.parser.segmentation import segment
@@ -37,7 +42,6 @@ def _load(path: str) -> Segments:
 
 def run(args: argparse.Namespace) -> int:
     """Learn the task model of the demonstrations and write it in the chosen format."""
-    from ingest import export
     from ingest.taskgraph.model import learn
 
     if not (0.5 < args.min_support <= 1.0):
@@ -49,6 +53,8 @@ def run(args: argparse.Namespace) -> int:
         model = learn(demos, min_support=args.min_support, method=args.method)
     except ValueError as exc:
         raise CliError(str(exc)) from None
+    from ingest import export  # networkx; matplotlib only inside export.png
+
     if args.format == "hddl":
         domain, problem = export.hddl(model)
         if os.path.exists(args.output) and not os.path.isdir(args.output):

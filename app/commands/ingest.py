@@ -13,11 +13,7 @@ import os
 import sys
 import time
 
-from tqdm import tqdm
-
 from app.commands import add_data_argument, data_dir
-from ingest.formats import DEFAULT_MAX_BYTES, FormatError
-from ingest.jobs import Conflict
 
 HELP = "ingest tracks/1 or segments/1 demonstrations (.json, .npz) into the store"
 
@@ -29,13 +25,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--replace", action="store_true", help="overwrite a demonstration id that has different content")
     p.add_argument("--processes", type=int, default=max(1, min(4, (os.cpu_count() or 2) - 1)),
                    help="parser processes")
-    p.add_argument("--max-bytes", type=int, default=DEFAULT_MAX_BYTES, help="size limit of one demonstration")
+    p.add_argument("--max-bytes", type=int, default=None,
+                   help="size limit of one demonstration (default: ingest.formats.DEFAULT_MAX_BYTES)")
 
 
 def run(args: argparse.Namespace) -> int:
     """Queue every file as a durable job, run the workers until all are done; 2 if any file was bad or failed."""
+    from tqdm import tqdm
+
+    from ingest.formats import DEFAULT_MAX_BYTES, FormatError
+    from ingest.jobs import Conflict
     from ingest.worker import open_pool
 
+    if args.max_bytes is None:
+        args.max_bytes = DEFAULT_MAX_BYTES
     args.data = data_dir(args.data)
     pool = open_pool(args.data, processes=args.processes if len(args.files) > 1 else 0)
     bad: list[str] = []

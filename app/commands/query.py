@@ -7,13 +7,14 @@ import csv
 import io
 import json
 import sys
-
-from rdflib import BNode, Literal, URIRef
-from rdflib.term import Node
+from typing import TYPE_CHECKING
 
 from app.commands import CliError, add_store_arguments, open_for_reading
-from ontology.store import QueryResult, QuerySyntaxError, StoreError
-from ontology.vocab import PREFIXES
+
+if TYPE_CHECKING:  # the RDF stack is imported by run(), not by ``taskkb --help``
+    from rdflib.term import Node
+
+    from ontology.store import QueryResult
 
 HELP = "run a SPARQL query (SELECT, ASK, CONSTRUCT, DESCRIBE) and print the results"
 
@@ -41,6 +42,10 @@ def _text(args: argparse.Namespace) -> str:
 
 
 def _short(t: Node) -> str:
+    from rdflib import BNode, Literal, URIRef
+
+    from ontology.vocab import PREFIXES
+
     if isinstance(t, URIRef):
         s = str(t)
         for prefix, ns in sorted(PREFIXES.items(), key=lambda kv: -len(kv[1])):
@@ -55,6 +60,8 @@ def _short(t: Node) -> str:
 
 
 def _json_term(t: Node) -> dict[str, str]:
+    from rdflib import BNode, Literal, URIRef
+
     if isinstance(t, URIRef):
         return {"type": "uri", "value": str(t)}
     if isinstance(t, BNode):
@@ -70,6 +77,8 @@ def _json_term(t: Node) -> dict[str, str]:
 
 def render(res: QueryResult, fmt: str) -> str:
     """The result as text in ``fmt``; ValueError when the format does not fit the result kind."""
+    from ontology.vocab import PREFIXES
+
     if res.kind == "graph":
         assert res.graph is not None
         if fmt in ("table", "turtle"):
@@ -107,6 +116,8 @@ def render(res: QueryResult, fmt: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run the query on the store and print its results."""
+    from ontology.store import QuerySyntaxError, StoreError
+
     text = _text(args)
     store = open_for_reading(args)
     try:

@@ -6,8 +6,6 @@ import argparse
 import json
 import os
 
-from ingest.formats import json_schemas
-
 HELP = "write the JSON Schema files of tracks/1 and segments/1"
 
 
@@ -18,6 +16,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Write ``<name>.schema.json`` of each input format."""
+    from ingest.formats import json_schemas
+
     os.makedirs(args.outdir, exist_ok=True)
     for name, schema in json_schemas().items():
         with open(os.path.join(args.outdir, f"{name}.schema.json"), "w") as f:

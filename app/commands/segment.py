@@ -7,9 +7,6 @@ import json
 import sys
 
 from app.commands import CliError
-from ingest.formats import FormatError, Tracks, parse_file
-from ingest.parser.rules import load_rules
-from ingest.parser.segmentation import segment, segment_online
 
 HELP = "segment a tracks/1 recording into per-hand actions (segments/1 JSON on stdout)"
 
@@ -23,6 +20,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Segment a tracks/1 recording and print its segments/1 document."""
+    from ingest.formats import FormatError, Tracks, parse_file
+    from ingest.parser.rules import load_rules
+    from ingest.parser.segmentation import segment, segment_online
+
     try:
         doc = parse_file(args.file)
         rules = load_rules(args.rules) if args.rules else None

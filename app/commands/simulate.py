@@ -11,7 +11,6 @@ import json
 import os
 
 from app.commands import CliError
-from ingest.parser.simulate import simulate
 
 HELP = "write simulated LACK demonstrations (tracks/1) with their ground truth (segments/1)"
 
@@ -30,6 +29,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Write simulated LACK recordings with their ground truth."""
+    from ingest.parser.simulate import simulate
+
     if args.count < 1:
         raise CliError("--count must be at least 1")
     if args.noise < 0:

@@ -5,9 +5,6 @@ from __future__ import annotations
 import argparse
 
 from app.commands import CliError, read_demonstration
-from ingest.export.timeline import timeline_png, timeline_svg
-from ingest.formats import Segments, Tracks
-from ingest.parser.segmentation import segment
 
 HELP = "draw per-hand action timelines (SVG or PNG), truth beside prediction when given"
 
@@ -21,6 +18,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Draw a demonstration's segments per hand over time (SVG or PNG)."""
+    from ingest.export.timeline import timeline_png, timeline_svg  # matplotlib
+    from ingest.formats import Segments, Tracks
+    from ingest.parser.segmentation import segment
+
     if not args.output.endswith((".svg", ".png")):
         raise CliError("--output must end in .svg or .png")
     pred = read_demonstration(args.file)
