@@ -19,6 +19,8 @@ from rdflib import BNode, Literal, URIRef
 from rdflib.term import Identifier
 
 _WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_VARNAME = re.compile(r"[A-Za-z0-9_]+")
+_STAR = re.compile(r"\s*(?:(?:DISTINCT|REDUCED)\s*)?\*", re.IGNORECASE)
 _LOCAL = re.compile(r"[A-Za-z0-9_\-.:%\\]*")  # the local part of a prefixed name (PN_LOCAL, loosely)
 _IRIREF_AT = re.compile(r'<[^<>"{}|^`\\\x00-\x20]*>')
 _IRI = re.compile(r'^[^<>"{}|^`\\\x00-\x20]*$')
@@ -54,7 +56,7 @@ def _skip_string(text: str, i: int) -> int:
     raise ValueError("unterminated string in query")
 
 
-def tokens(text: str) -> Iterator[Token]:
+def tokens(text: str, variables: bool = False) -> Iterator[Token]:
     """The keywords and braces of SPARQL ``text``, in order, with their brace depth.
 
     Skipped, so that nothing inside them is taken for a keyword or a brace: ``#`` comments, string
@@ -67,6 +69,8 @@ def tokens(text: str) -> Iterator[Token]:
     ----------
     text : str
         A SPARQL query or update (need not be valid: the scanner only looks at its lexical shape).
+    variables : bool
+        Also yield each variable (``kind`` "var", ``text`` its name without ``?`` / ``$``).
 
     Yields
     ------
@@ -109,7 +113,9 @@ def tokens(text: str) -> Iterator[Token]:
             yield Token(i, "}", "}", depth)
             i += 1
         elif c in "?$":  # a variable: never a keyword
-            m = _WORD.match(text, i + 1)
+            m = _VARNAME.match(text, i + 1)
+            if m and variables:
+                yield Token(i, "var", m.group(), depth)
             i = m.end() if m else i + 1
         elif c == ":":  # a prefixed name with the empty prefix, or the rest of one
             i = _local_end(text, i + 1)
@@ -140,6 +146,52 @@ def top_level_words(text: str) -> list[tuple[int, str]]:
     [(0, 'SELECT'), (9, 'FROM'), (22, 'WHERE')]
     """
     return [(t.pos, t.text) for t in tokens(text) if t.kind == "word" and t.depth == 0]
+
+
+def projection_order(text: str, variables: list[str]) -> list[str]:
+    """``variables`` (a SELECT result's) in the order the query projects them.
+
+    For ``SELECT *`` that is the order in which the variables first appear in the query text (what
+    SPARQL clients such as Jena print; pyoxigraph sorts them by name); variables the text does not
+    show keep their place at the end. Any other query, and text the scanner cannot read, returns
+    ``variables`` unchanged (an explicit projection is already in order).
+
+    Parameters
+    ----------
+    text : str
+        The query.
+    variables : list of str
+        The result's variable names, as the store reports them.
+
+    Returns
+    -------
+    list of str
+        The same names, reordered.
+
+    Notes
+    -----
+    One pass of :func:`tokens`, O(len(text) + len(variables)).
+
+    Examples
+    --------
+    >>> projection_order("SELECT * { ?s ?p ?o }", ["o", "p", "s"])
+    ['s', 'p', 'o']
+    >>> projection_order("SELECT ?o ?s { ?s ?p ?o }", ["o", "s"])
+    ['o', 's']
+    """
+    try:
+        toks = list(tokens(text, variables=True))
+    except ValueError:
+        return list(variables)
+    select = next((t for t in toks if t.kind == "word" and t.depth == 0 and t.text == "SELECT"), None)
+    if select is None or not _STAR.match(text, select.pos + len("SELECT")):
+        return list(variables)
+    first: dict[str, int] = {}
+    for t in toks:
+        if t.kind == "var" and t.pos > select.pos:
+            first.setdefault(t.text, t.pos)
+    end = len(text)
+    return sorted(variables, key=lambda v: first.get(v, end))  # stable: unseen names keep their order
 
 
 def where_brace(text: str) -> int:

@@ -30,7 +30,7 @@ import pyoxigraph as ox
 from rdflib import Graph
 from rdflib.term import Identifier, Node
 
-from ontology.sparql_text import iri
+from ontology.sparql_text import iri, projection_order
 from ontology.terms import OxTerm, from_ox, graph_of
 
 if TYPE_CHECKING:
@@ -67,7 +67,8 @@ class ResultStream:
     """A query result read lazily, in pyoxigraph terms: what :meth:`Store.stream` returns.
 
     ``kind`` is select | ask | graph. A SELECT yields one tuple per solution (the terms of
-    ``variables`` in order, None where unbound); CONSTRUCT/DESCRIBE yield ``pyoxigraph.Triple``; ASK
+    ``variables`` in order, None where unbound; ``SELECT *`` in the order the variables appear in
+    ``query``); CONSTRUCT/DESCRIBE yield ``pyoxigraph.Triple``; ASK
     has ``boolean`` and yields nothing. The consumer decides how far to read (the SPARQL endpoint
     checks its deadline and row cap between items).
 
@@ -78,18 +79,24 @@ class ResultStream:
     """
 
     def __init__(self, native: object, errors: Callable[[], AbstractContextManager[None]],
-                 on_close: Callable[[], None] | None = None):
+                 on_close: Callable[[], None] | None = None, query: str | None = None):
         self._native: object | None = native
         self._errors = errors
         self._on_close = on_close
         self.variables: list[str] = []
         self.boolean: bool | None = None
+        self._order: list[int] | None = None  # row permutation into ``variables`` order
         if isinstance(native, ox.QueryBoolean):
             self.kind = "ask"
             self.boolean = bool(native)
         elif isinstance(native, ox.QuerySolutions):
             self.kind = "select"
-            self.variables = [v.value for v in native.variables]
+            names = [v.value for v in native.variables]
+            # SELECT * in the order of appearance, whatever order the backend reports
+            self.variables = projection_order(query, names) if query else names
+            self._order = [names.index(v) for v in self.variables]
+            if self._order == list(range(len(names))):
+                self._order = None
         else:
             self.kind = "graph"
 
@@ -107,7 +114,8 @@ class ResultStream:
             with self._errors():  # translate (only on the error path: this is the per-row loop)
                 raise
         if self.kind == "select":
-            return tuple(item)
+            row = tuple(item)
+            return row if self._order is None else tuple(row[i] for i in self._order)
         return item.triple if isinstance(item, ox.Quad) else item
 
     def collect(self) -> QueryResult:

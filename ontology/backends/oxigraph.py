@@ -78,7 +78,7 @@ class OxigraphStore(Store):
                 if not subs or "projection" not in str(exc):
                     raise
                 res = self._s.query(bind_values(sparql, bindings), **kw)
-        return ResultStream(res, translated)
+        return ResultStream(res, translated, query=sparql)
 
     def update(self, sparql: str, *, base_iri: str | None = None) -> None:
         """See :meth:`Store.update`: one transaction."""

@@ -194,7 +194,7 @@ class RemoteStore(Store):
         except BaseException:
             resp.close()
             raise
-        return ResultStream(native, _response_errors, on_close=resp.close)
+        return ResultStream(native, _response_errors, on_close=resp.close, query=sparql)
 
     def update(self, sparql: str, *, base_iri: str | None = None) -> None:
         """See :meth:`Store.update`."""

@@ -120,6 +120,20 @@ def test_select_content_negotiation(loaded: Live, accept: str, ctype: str):
         assert "<literal xml:lang=\"en\">two</literal>" in r.text
 
 
+@pytest.mark.parametrize("accept", ["text/csv", "text/tab-separated-values"])
+def test_tabular_columns_in_projection_order(loaded: Live, accept: str):
+    star = "SELECT * { ?s <http://example.org/p> ?o } ORDER BY ?o"
+    explicit = "SELECT ?o ?s { ?s <http://example.org/p> ?o } ORDER BY ?o"
+    sep = "," if accept == "text/csv" else "\t"
+    with loaded.client() as c:
+        heads = [c.get("/sparql", params={"query": q}, headers={"accept": accept}).text.splitlines()[0]
+                 for q in (star, explicit)]
+    names = [h.split(sep) for h in heads]
+    if accept != "text/csv":
+        names = [[v.lstrip("?") for v in n] for n in names]
+    assert names == [["s", "o"], ["o", "s"]]
+
+
 @pytest.mark.parametrize("accept,fmt", [("text/turtle", "turtle"), ("application/n-triples", "nt"),
                                         ("application/rdf+xml", "xml"), ("application/ld+json", "json-ld")])
 def test_construct_content_negotiation(loaded: Live, accept: str, fmt: str):

@@ -12,7 +12,7 @@ import pytest
 from rdflib import Literal, URIRef
 
 from ontology.bindings import bind_values
-from ontology.sparql_text import iri, term, tokens, top_level_words, where_brace
+from ontology.sparql_text import iri, projection_order, term, tokens, top_level_words, where_brace
 
 MODULES = ["ontology.sparql_text", "ontology.bindings", "ontology.terms", "ontology.backends.remote"]
 
@@ -86,3 +86,18 @@ def test_term_writers_refuse_what_could_escape() -> None:
     with pytest.raises(ValueError):
         term(Literal("x", lang="en } ;"))
     assert term(URIRef("urn:a")) == "<urn:a>"
+
+
+@pytest.mark.parametrize("query, names, expected", [
+    ("SELECT * WHERE { ?s ?p ?o }", ["o", "p", "s"], ["s", "p", "o"]),
+    ("select distinct * { ?z <urn:p> ?a . BIND(1 AS ?b) }", ["a", "b", "z"], ["z", "a", "b"]),
+    ("PREFIX ex: <urn:x#> SELECT * # ?c first in a comment\n { ?b ex:p '?a' ; ex:q ?c }", ["b", "c"], ["b", "c"]),
+    ("SELECT * { { SELECT ?y ?x { ?x ?p ?y } } ?z ?q ?x }", ["p", "q", "x", "y", "z"], ["y", "x", "p", "z", "q"]),
+    ("SELECT ?o ?s { ?s ?p ?o }", ["o", "s"], ["o", "s"]),  # an explicit projection stays as written
+    ("SELECT (COUNT(?x) AS ?n) ?g { ?x ?p ?g } GROUP BY ?g", ["n", "g"], ["n", "g"]),
+    ("ASK { ?s ?p ?o }", [], []),
+    ("SELECT * { ?s ?p 'unterminated }", ["o", "p", "s"], ["o", "p", "s"]),
+])
+def test_projection_order_is_the_order_of_appearance_for_select_star(query: str, names: list[str],
+                                                                     expected: list[str]) -> None:
+    assert projection_order(query, names) == expected

@@ -210,6 +210,18 @@ def test_stream_select_rows_in_variable_order(store: Store) -> None:
     assert list(res) == []  # closed: nothing more
 
 
+def test_select_star_columns_in_order_of_appearance(store: Store) -> None:
+    store.put_graphs(two_demos())
+    q = PREFIX + "SELECT * WHERE { GRAPH ?g { ?o tkb:startTime ?start ; tkb:motion ?m } } ORDER BY ?start"
+    with store.stream(q) as res:
+        assert res.variables == ["g", "o", "start", "m"]
+        first = next(res)
+    assert first[0] == ox.NamedNode(G1) and first[1] == ox.NamedNode(f"{G1}#o1")
+    assert float(first[2].value) == 1.0 and first[3] == ox.NamedNode(str(TKB.hold))
+    res2 = store.query(q)
+    assert res2.vars == ["g", "o", "start", "m"] and res2.rows[0]["m"] == TKB.hold
+
+
 def test_stream_with_bindings_ask_and_graph(store: Store) -> None:
     store.put_graphs(two_demos())
     q = PREFIX + "SELECT ?o WHERE { GRAPH ?g { ?o tkb:motion ?m } }"

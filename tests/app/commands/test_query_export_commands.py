@@ -41,6 +41,15 @@ def test_query_table_json_csv(data_dir: Path, capsys: pytest.CaptureFixture[str]
     assert rows[0] == ["o", "m", "s"] and [float(r[2]) for r in rows[1:]] == [2.0, 5.0, 6.0]
 
 
+def test_query_select_star_columns_in_order_of_appearance(data_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    star = "PREFIX tkb: <https://taskkb.org/ont/taskkb#> SELECT * WHERE { ?o tkb:startTime ?s ; tkb:motion ?m }"
+    for fmt in ("csv", "json", "table"):
+        assert cli(["query", star, "--data", str(data_dir), "--format", fmt]) == 0
+        out = capsys.readouterr().out
+        head = json.loads(out)["head"]["vars"] if fmt == "json" else out.splitlines()[0].replace(",", " ").split()
+        assert head == ["o", "s", "m"], fmt
+
+
 def test_query_construct_as_turtle_and_ask(data_dir: Path, capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     f = tmp_path / "q.rq"
     f.write_text("PREFIX tkb: <https://taskkb.org/ont/taskkb#> CONSTRUCT { ?o a tkb:Screwing } WHERE { ?o tkb:motion tkb:screw ; tkb:startTime ?s }")
