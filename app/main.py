@@ -8,6 +8,7 @@ handlers; routes take what they need from the runtime through the typed dependen
 
 from __future__ import annotations
 
+import logging
 import tempfile
 from collections.abc import AsyncIterator, Hashable
 from contextlib import asynccontextmanager
@@ -27,7 +28,10 @@ from ingest.pipeline import Ingestor
 from ingest.worker import WorkerPool
 from ontology.arrays import ArrayStore
 from ontology.settings import DataDir, Settings
-from ontology.store import Store, open_store
+from ontology.store import Store, StoreError, open_store
+from ontology.tbox import ensure_tbox
+
+log = logging.getLogger("taskkb")
 
 DESCRIPTION = """Task knowledge learned from human-human demonstrations of assembling an IKEA LACK table
 (You, Ji, Yang, Liu): action primitives, cooperative pairs, task graphs and task models, for robot
@@ -76,6 +80,10 @@ def create_app(settings: Settings | None = None, store: Store | None = None) -> 
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        try:
+            ensure_tbox(runtime.store)  # class questions over /sparql need the hierarchy in data:tbox
+        except StoreError as exc:  # a remote store that is down: serve anyway, /health says 503
+            log.warning("could not write the TBox graph: %s", exc)
         runtime.workers.start()
         if settings.load_bundled:
             load_bundled(runtime.store, runtime.jobs, runtime.workers)

@@ -37,3 +37,11 @@ def lack_server(examples_dir) -> Iterator[Live]:
             assert r.status_code == 201, r.text
     yield live
     live.stop()
+
+
+@pytest.fixture(scope="module")
+def bundled_server() -> Iterator[Live]:
+    """``make serve`` in miniature: a server that wrote its TBox graph and loaded the bundled demonstrations."""
+    live = start_server(settings(load_bundled=True))
+    yield live
+    live.stop()

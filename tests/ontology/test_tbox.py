@@ -6,7 +6,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from rdflib import BNode, Graph, URIRef
+from rdflib import BNode, Graph, Literal, URIRef
 from rdflib.namespace import OWL, RDF, RDFS
 from testdata import ROOT
 
@@ -97,3 +97,40 @@ def test_alignment_is_a_subset_of_soma_and_dul_and_up_to_date(soma_dir: Path) ->
     assert named == {(s, o) for s, o in regenerated.subject_objects(RDFS.subClassOf) if isinstance(o, URIRef)}
     assert len(al) == len(regenerated), "alignment.ttl is stale: run python -m ontology.alignment"
     assert set(al.subject_objects(RDFS.subPropertyOf)) == set(regenerated.subject_objects(RDFS.subPropertyOf))
+
+
+def _named_triples(g: Graph) -> set[tuple]:
+    return {t for t in g if not any(isinstance(x, BNode) for x in t)}
+
+
+def test_tbox_is_written_once_per_version_on_every_backend(backend) -> None:
+    from ontology.store import Store
+    from ontology.tbox import ensure_tbox, tbox_content, tbox_version
+    from ontology.vocab import TBOX_GRAPH
+
+    store: Store = backend.store
+    assert ensure_tbox(store) is True
+    want = tbox_content()
+    got = backend.reopen().get_graph(TBOX_GRAPH)
+    assert len(got) == len(want) and _named_triples(got) == _named_triples(want)
+    assert ensure_tbox(backend.store) is False  # current: not rewritten
+    # an older version in the store (or a researcher's edit that dropped the marker) is replaced whole
+    stale = Graph()
+    stale.add((URIRef(TBOX_GRAPH), OWL.versionInfo, Literal("tbox-sha256:old")))
+    stale.add((TKB.Gone, RDF.type, OWL.Class))
+    backend.store.put_graphs({TBOX_GRAPH: stale})
+    assert ensure_tbox(backend.store) is True
+    got = backend.store.get_graph(TBOX_GRAPH)
+    assert (TKB.Gone, RDF.type, OWL.Class) not in got and len(got) == len(want)
+    assert set(got.objects(URIRef(TBOX_GRAPH), OWL.versionInfo)) == {Literal(tbox_version())}
+
+
+def test_tbox_graph_answers_class_questions_without_a_reasoner(store) -> None:
+    from ontology.tbox import ensure_tbox
+
+    ensure_tbox(store)
+    q = ("PREFIX rdfs: <http://www.w3.org/2000/01/rdf-schema#> PREFIX dul: <" + str(DUL) + "> "
+         "SELECT DISTINCT ?c { ?c rdfs:subClassOf* dul:Action }")
+    classes = set(store.query(q, union_default_graph=True).values("c"))
+    assert {TKB.ActionOccurrence, TKB.Screwing, TKB.Holding, TKB.HandingOver, DUL.Action} <= classes
+    assert TKB.ActionPrimitive not in classes  # a dul:Task, not an action
