@@ -228,6 +228,9 @@ class Segments(_Model):
     segments: list[Segment] = Field(min_length=1)
     hands: dict[Id, HandInfo] | None = Field(None, description="optional; hand ids are checked against it")
     objects: dict[Id, ObjectInfo] | None = Field(None, description="optional; types and roles of objects")
+    parser: dict[str, Any] | None = Field(
+        None, description="set by the parser: its version, the settings and rule table used, and the per-hand "
+        "contact distances it calibrated from the recording")
 
     @model_validator(mode="after")
     def _check(self, info: ValidationInfo) -> Segments:

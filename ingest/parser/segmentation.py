@@ -43,9 +43,12 @@ from ingest.parser.state_variables import (
 )
 
 __all__ = ["ParserConfig", "RuleTable", "segment", "segment_online", "OnlineParser", "frame_codes", "LabelCodec",
-           "default_rules"]
+           "default_rules", "parser_record", "PARSER_VERSION"]
 
 _DEFAULT_RULES: RuleTable | None = None
+#: Recorded with every parse (``segments/1`` ``parser.version``); bumped when the same input and
+#: settings can give other segments.
+PARSER_VERSION = "taskkb-parser/2"
 
 
 def default_rules() -> RuleTable:
@@ -100,7 +103,7 @@ class LabelCodec:
 
 
 def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable, frames: slice | None = None,
-                carry: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                carry: np.ndarray | None = None, contact: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
     """Steps 1-2: the label code of every hand at every frame.
 
     The state variables (:func:`~ingest.parser.state_variables.compute` over the whole scene, so that
@@ -117,6 +120,9 @@ def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable, frames: sl
         The frames to label (all by default); the online parser passes the ready part of its window.
     carry : ndarray of int, shape (H,), optional
         The grip state before the first of ``frames`` (:func:`~ingest.parser.state_variables.grip`).
+    contact : ndarray, shape (H,), optional
+        Each hand's contact distance, m; calibrated on ``scene`` by default
+        (:func:`~ingest.parser.comotion.calibrate_contact`).
 
     Returns
     -------
@@ -124,6 +130,8 @@ def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable, frames: sl
         Label codes, or :data:`~ingest.parser.rules.NO_MATCH` / :data:`~ingest.parser.rules.UNKNOWN`.
     carry : ndarray of int, shape (H,)
         The grip state after the last frame, for the next chunk.
+    extra : dict
+        ``StateVariables.extra``: the contact distances used and their calibration report.
 
     Notes
     -----
@@ -141,17 +149,18 @@ def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable, frames: sl
     >>> platform = np.tile([[-1.0, -1, -0.01], [1, -1, -0.01], [1, 1, -0.01], [-1, 1, -0.01]], (n, 1, 1))
     >>> scene = Scene(np.arange(n) / 30, ["a.right"], ["a"], [wrist], ["leg", "platform"],
     ...               ["part", "support"], ["segment", "rectangle"], [leg, platform])
-    >>> codes, carry = frame_codes(scene, ParserConfig(), default_rules())
+    >>> codes, carry, _ = frame_codes(scene, ParserConfig(), default_rules())
     >>> LabelCodec(2).decode(int(codes[0, 0])), carry.tolist()
     ((2, 0, -1), [0])
     """
-    sv = compute(scene, config, touch_pairs(table, scene.object_roles))
+    sv = compute(scene, config, touch_pairs(table, scene.object_roles), contact)
+    extra = sv.extra
     if frames is not None:
         sv = sv.slice(frames.start, frames.stop)
-    inhand, carry = grip(sv.near, sv.handmoving, sv.known, carry)
+    inhand, carry = grip(sv.near, sv.handmoving, sv.known, carry, sv.carried)
     h2h = hand2hand(sv, inhand, scene.hand_agents, config)
     motion, obj, target = classify(scene, sv, inhand, h2h, table)
-    return LabelCodec(len(scene.object_ids)).encode(motion, obj, target), carry
+    return LabelCodec(len(scene.object_ids)).encode(motion, obj, target), carry, extra
 
 
 class _HandStream:
@@ -284,11 +293,48 @@ def _header(tracks: Tracks) -> dict:
     }
 
 
-def _build(header: dict, segments: list[Segment], motions: list[str] | None = None) -> Segments:
+def parser_record(config: ParserConfig, used: ParserConfig, table: RuleTable, calibration: dict) -> dict:
+    """What the parser records in ``segments/1`` (``parser``): how these segments were made.
+
+    Parameters
+    ----------
+    config : ParserConfig
+        The settings as given.
+    used : ParserConfig
+        The settings after :func:`~ingest.parser.state_variables.adapted` (the speed window).
+    table : RuleTable
+    calibration : dict
+        :func:`~ingest.parser.comotion.calibrate_contact`'s report, per hand.
+
+    Returns
+    -------
+    dict
+        ``version``, ``settings``, ``speed_half_window`` (as used), ``rules`` (name and the sha256 of
+        its canonical JSON) and ``contact`` (the calibration report).
+
+    Examples
+    --------
+    >>> r = parser_record(ParserConfig(), ParserConfig(), default_rules(), {})
+    >>> r["version"], r["rules"]["name"], r["settings"]["inhand_distance"]
+    ('taskkb-parser/2', 'lack', 0.05)
+    """
+    import hashlib
+    import json
+    from dataclasses import asdict
+
+    canon = json.dumps(table.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+    return {"version": PARSER_VERSION, "settings": asdict(config), "speed_half_window": used.speed_half_window,
+            "rules": {"name": table.name, "sha256": hashlib.sha256(canon.encode()).hexdigest()},
+            "contact": calibration}
+
+
+def _build(header: dict, segments: list[Segment], motions: list[str] | None = None,
+           record: dict | None = None) -> Segments:
     segs = sorted(segments, key=lambda s: (s.agent, s.hand, s.start))
     if not segs:
         raise ValueError("no segment: every hand was lost for the whole recording")
-    return Segments.model_validate({"format": "segments/1", "segments": segs, **header},
+    extra = {"parser": record} if record is not None else {}
+    return Segments.model_validate({"format": "segments/1", "segments": segs, **header, **extra},
                                    context={"motions": motions} if motions else None)
 
 
@@ -351,8 +397,9 @@ def segment(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable
     """
     table = rules or default_rules()
     scene = scene_from_tracks(tracks)
-    config = adapted(config or ParserConfig(), scene)
-    codes, _ = frame_codes(scene, config, table)
+    given = config or ParserConfig()
+    config = adapted(given, scene)
+    codes, _, extra = frame_codes(scene, config, table)
     codec = LabelCodec(len(scene.object_ids))
     t = scene.time
     segs: list[Segment] = []
@@ -360,7 +407,7 @@ def segment(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable
         stream = _HandStream(_idle_code(table, codec), config.min_duration)
         runs = stream.feed(t, codes[:, h]) + stream.finish(float(t[-1]))
         segs += _to_segments(runs, hid, scene.hand_agents[h], scene.object_ids, table, codec)
-    return _build(_header(tracks), segs, table.motions)
+    return _build(_header(tracks), segs, table.motions, parser_record(given, config, table, extra["calibration"]))
 
 
 class OnlineParser:
@@ -408,9 +455,13 @@ class OnlineParser:
                  batch: float = 0.1):
         base = scene_from_tracks(tracks_header)
         # The noise estimate comes from the recording given here (in a live setting, a calibration clip).
-        self.config = adapted(config or ParserConfig(), base)
+        self.given = config or ParserConfig()
+        self.config = adapted(self.given, base)
         self.batch = batch  # s: label ready frames once they span this long (fewer window passes)
         self.table = rules or default_rules()
+        # ... and so do the contact distances (co-motion calibration over the same frames).
+        extra = compute(base, self.config, set()).extra
+        self.contact, self.calibration = extra["contact"], extra["calibration"]
         self.header = _header(tracks_header)
         self.hand_ids, self.hand_agents = base.hand_ids, base.hand_agents
         self.object_ids, self.roles, self.shapes = base.object_ids, base.object_roles, base.object_shapes
@@ -506,7 +557,8 @@ class OnlineParser:
             hand_points=[h[w0:n] for h in self._hands], object_ids=self.object_ids,
             object_roles=self.roles, object_shapes=self.shapes, object_geoms=[o[w0:n] for o in self._objs],
         )
-        codes, self._carry = frame_codes(scene, self.config, self.table, slice(r0 - w0, r1 - w0), self._carry)
+        codes, self._carry, _ = frame_codes(scene, self.config, self.table, slice(r0 - w0, r1 - w0), self._carry,
+                                            self.contact)
         self._ready = r1
         self._compact(margin)
         out: list[Segment] = []
@@ -557,7 +609,8 @@ class OnlineParser:
         ValueError
             If ``segments`` is empty.
         """
-        return _build(self.header, segments, self.table.motions)
+        return _build(self.header, segments, self.table.motions,
+                      parser_record(self.given, self.config, self.table, self.calibration))
 
 
 def segment_online(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable | None = None) -> tuple[Segments, list[float]]:

@@ -46,6 +46,7 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 
 from ingest.parser import geometry
+from ingest.parser.comotion import calibrate_contact, comotion
 
 __all__ = [
     "ParserConfig",
@@ -100,7 +101,20 @@ class ParserConfig:
     release_speed : float
         m/s; a moving hand whose distance to the object grows faster than this lets go of it...
     release_fraction : float
-        ... once that distance is past this fraction of ``inhand_distance``.
+        ... once that distance is past this fraction of the hand's contact distance.
+    calibrate_contact : bool
+        Beyond the paper: each hand's contact distance is calibrated from its co-motion episodes
+        (:mod:`ingest.parser.comotion`), never below ``inhand_distance``; off, it is ``inhand_distance``.
+    contact_margin : float
+        m; added to the 90th percentile of the co-motion distances.
+    contact_max : float
+        m; the largest calibrated contact distance, and the farthest a hand may be from an object it
+        co-moves with.
+    comotion_tolerance : float
+        Co-motion: the hand's velocity differs from the object's by less than this fraction of the
+        object's speed ...
+    comotion_min_duration : float
+        s; ... for at least this long.
 
     Raises
     ------
@@ -132,6 +146,11 @@ class ParserConfig:
     min_duration: float = 0.2
     release_speed: float = 0.1
     release_fraction: float = 0.6
+    calibrate_contact: bool = True
+    contact_margin: float = 0.015
+    contact_max: float = 0.12
+    comotion_tolerance: float = 0.35
+    comotion_min_duration: float = 0.3
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -236,8 +255,13 @@ class StateVariables:
     intouch : ndarray of bool, shape (N, O, O)
         Table I ``intouch``: symmetric, False on the diagonal; computed only at frames where o1 or
         o2 is near a hand (False elsewhere), and only for the requested pairs.
+    carried : ndarray of bool, shape (N, H), optional
+        The hand moves rigidly with the object near it (:func:`ingest.parser.comotion.comotion`): it
+        carries it, which :func:`grip` takes as a grasp as much as a stop on it.
     extra : dict
-        Not used by the parser, and not carried over by :meth:`slice`.
+        ``contact`` (per hand, the contact distance used, m) and ``calibration`` (the report of
+        :func:`ingest.parser.comotion.calibrate_contact`, empty when the distances were given); not
+        used by the parser, and not carried over by :meth:`slice`.
     """
 
     known: np.ndarray
@@ -248,6 +272,7 @@ class StateVariables:
     hand_hand: np.ndarray
     object_moving: np.ndarray
     intouch: np.ndarray
+    carried: np.ndarray | None = None
     extra: dict = field(default_factory=dict)
 
     def slice(self, a: int, b: int) -> StateVariables:
@@ -263,7 +288,8 @@ class StateVariables:
         (3, 1)
         """
         return StateVariables(self.known[a:b], self.speed[a:b], self.handmoving[a:b], self.hand_object[a:b],
-                              self.near[a:b], self.hand_hand[a:b], self.object_moving[a:b], self.intouch[a:b])
+                              self.near[a:b], self.hand_hand[a:b], self.object_moving[a:b], self.intouch[a:b],
+                              None if self.carried is None else self.carried[a:b])
 
 
 def interpolate_gaps(t: np.ndarray, x: np.ndarray, max_gap: float) -> np.ndarray:
@@ -610,7 +636,8 @@ def adapted(config: ParserConfig, scene: Scene) -> ParserConfig:
     return replace(config, speed_half_window=h, adapt_to_noise=False)
 
 
-def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | None = None) -> StateVariables:
+def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | None = None,
+            contact: np.ndarray | None = None) -> StateVariables:
     """The state variables of Table I over all frames of a scene.
 
     Per hand: gaps interpolated (:func:`interpolate_gaps`), the wrist speed (:func:`regression_speed`)
@@ -664,7 +691,9 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
     n, nh, no = t.size, len(scene.hand_ids), len(scene.object_ids)
     points = [interpolate_gaps(t, hp, config.max_gap) for hp in scene.hand_points]
     known = np.stack([~np.isnan(hp[:, 0, :]).any(axis=1) for hp in points], axis=1) if nh else np.zeros((n, 0), bool)
-    speed = np.stack([regression_speed(t, hp[:, 0, :], config.speed_half_window) for hp in points], axis=1)
+    hand_v = (np.stack([regression_slope(t, hp[:, 0, :], config.speed_half_window) for hp in points], axis=1)
+              if nh else np.zeros((n, 0, 3)))
+    speed = np.linalg.norm(hand_v, axis=-1)
     handmoving = np.stack([hysteresis(t, s, config.moving_speed, config.moving_speed_low, config.onset_window)
                            for s in speed.T], axis=1) if nh else np.zeros((n, 0), bool)
 
@@ -686,10 +715,29 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
                 continue
             d = geometry.points_shape(points[h][rows], scene.object_shapes[o], geom[rows])
             hand_object[rows, h, o] = np.where(np.isnan(d), np.inf, d)
+    object_v = (np.stack([regression_slope(t, g.mean(axis=1), config.speed_half_window) for g in scene.object_geoms],
+                         axis=1) if no else np.zeros((n, 0, 3)))
+    object_moving = np.nan_to_num(np.linalg.norm(object_v, axis=-1), nan=0.0) > config.moving_speed
+
+    # Holding follows co-motion: a hand that moves rigidly with a moving object carries it; its
+    # distance to the object while it does calibrates the hand's contact distance (comotion.py).
+    if no and nh:
+        comoving = comotion(t, hand_object, hand_v, object_v, object_moving, config.contact_max,
+                            config.comotion_tolerance, config.comotion_min_duration)
+    else:
+        comoving = np.zeros((n, nh, no), bool)
+    calibration: dict = {}
+    if contact is None:
+        if config.calibrate_contact:
+            contact, calibration = calibrate_contact(hand_object, comoving, list(scene.hand_ids), config.inhand_distance,
+                                                     config.contact_margin, config.contact_max)
+        else:
+            contact = np.full(nh, config.inhand_distance)
+    contact = np.asarray(contact, dtype=float)
     if no:
         nearest = hand_object.argmin(axis=2)
         near_d = np.take_along_axis(hand_object, nearest[..., None], axis=2)[..., 0]
-        near = np.where(known & (near_d < config.inhand_distance), nearest, -1)
+        near = np.where(known & (near_d < contact[None, :]), nearest, -1)
     else:
         near = np.full((n, nh), -1)
 
@@ -703,7 +751,7 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
         for c, (h, o) in enumerate(cols):
             slope[:, h, o] = s[:, c]
     receding = ((np.nan_to_num(slope, nan=0.0) > config.release_speed) & handmoving[:, :, None]
-                & (hand_object > config.release_fraction * config.inhand_distance))
+                & (hand_object > config.release_fraction * contact[None, :, None]))
     if no:
         rec_near = np.take_along_axis(receding, np.clip(near, 0, None)[..., None], axis=2)[..., 0] & (near >= 0)
         near = np.where(rec_near, -2, near)
@@ -735,19 +783,20 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
                     continue
                 d = geometry.points_points(points[h1][rows], points[h2][rows])
                 hand_hand[rows, h1, h2] = hand_hand[rows, h2, h1] = np.where(np.isnan(d), np.inf, d)
-    object_moving = np.zeros((n, no), bool)
-    for o in range(no):
-        centre = scene.object_geoms[o].mean(axis=1)
-        object_moving[:, o] = np.nan_to_num(regression_speed(t, centre, config.speed_half_window), nan=0.0) > config.moving_speed
-    return StateVariables(known, speed, handmoving, hand_object, near, hand_hand, object_moving, intouch)
+    carried = np.zeros((n, nh), bool)  # the hand co-moves with the object near it
+    if no and nh:
+        carried = np.take_along_axis(comoving, np.clip(near, 0, None)[..., None], axis=2)[..., 0] & (near >= 0)
+    return StateVariables(known, speed, handmoving, hand_object, near, hand_hand, object_moving, intouch,
+                          carried=carried, extra={"contact": contact, "calibration": calibration})
 
 
 def grip(near: np.ndarray, handmoving: np.ndarray, known: np.ndarray,
-         carry: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Table I ``inhand`` from the object near each hand: a grip needs a stop.
+         carry: np.ndarray | None = None, carried: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Table I ``inhand`` from the object near each hand: a grip needs a stop, or co-motion.
 
     A hand takes hold of an object when it is near it *and stops* (a hand passing by an object does
-    not hold it), and keeps it while it stays near. While the hand is unknown (a long dropout) the
+    not hold it), or when it moves rigidly with it (``carried``: it carries it), and keeps it while it
+    stays near. While the hand is unknown (a long dropout) the
     grip is kept: a hand found near the same object after the dropout still holds it. A hand letting
     go (``near == -2``) holds nothing, and must stop again to hold.
 
@@ -760,6 +809,8 @@ def grip(near: np.ndarray, handmoving: np.ndarray, known: np.ndarray,
     carry : ndarray of int, shape (H,), optional
         The object held at the frame before the first (-1 for none, the default), so that the online
         parser can run this on consecutive chunks.
+    carried : ndarray of bool, shape (N, H), optional
+        ``StateVariables.carried``: the hand co-moves with the object near it.
 
     Returns
     -------
@@ -799,6 +850,8 @@ def grip(near: np.ndarray, handmoving: np.ndarray, known: np.ndarray,
     run_start = np.maximum.accumulate(np.where(change, idx, -1), axis=0)
     # near == -2 (moving away from the object): not holding, and the run is broken.
     stop = (near >= 0) & ~handmoving
+    if carried is not None:
+        stop |= (near >= 0) & carried
     last_stop = np.maximum.accumulate(np.where(stop, idx, -1), axis=0)
     # run_start == -1 only for a first run that continues the carried (held) object.
     held = (near >= 0) & (last_stop >= run_start)

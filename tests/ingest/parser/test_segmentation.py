@@ -116,21 +116,42 @@ def test_a_user_rule_table(example_pairs: list[tuple[Path, Path]]) -> None:
         RuleTable.model_validate({**base, "variables": ["speedy"]})
 
 
-def test_kth_handover_overlaps_the_grip_force_window() -> None:
-    directory = KTH_SAMPLE
-    tr = load_kth(directory)
-    forces = grip_forces(directory)
-    both = np.flatnonzero((forces["giver"] >= 1.0) & (forces["taker"] >= 1.0))
-    window = (tr.arrays.time[both.min()], tr.arrays.time[both.max()])
-    # One point per hand at the hand segment's origin (not the fingers): it sits 4-5 cm off the
-    # baton axis while holding, so the in-hand distance is set a centimetre above the paper's 5 cm.
-    out = segment(tr, ParserConfig(inhand_distance=0.06))
-    handovers = [s for s in out.segments if s.motion == "handover"]
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Inclusive (first, last) frame of each run of True."""
+    edges = np.diff(np.r_[0, mask.astype(int), 0])
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1, strict=True))
+
+
+def _iou(a: tuple[float, float], b: tuple[float, float]) -> float:
+    inter = max(0.0, min(a[1], b[1]) - max(a[0], b[0]))
+    return inter / (max(a[1], b[1]) - min(a[0], b[0]))
+
+
+def test_kth_handover_with_default_settings_matches_the_grip_forces() -> None:
+    """The real OptiTrack handover, default settings: the handover of giver and taker overlaps the
+    window where both grip forces are >= 1 N (IoU >= 0.3 each), and the giver holds the baton from
+    its grasp to the handover (no idle while it carries)."""
+    tr = load_kth(KTH_SAMPLE)
+    forces = grip_forces(KTH_SAMPLE)
+    t = tr.arrays.time
+    both = max(_runs((forces["giver"] >= 1.0) & (forces["taker"] >= 1.0)), key=lambda r: r[1] - r[0])
+    window = (float(t[both[0]]), float(t[both[1] + 1]))
+    out = segment(tr)
     for who in ("giver.right", "taker.right"):
-        mine = [s for s in handovers if s.hand == who]
+        mine = [s for s in out.segments if s.hand == who and s.motion == "handover"]
         assert mine, f"no handover for {who}"
-        assert any(s.start < window[1] and s.end > window[0] for s in mine)
-    assert all(s.start < window[1] + 0.1 and s.end > window[0] - 0.1 for s in handovers)
+        best = max(_iou((s.start, s.end), window) for s in mine)
+        assert best >= 0.3, (who, [(s.start, s.end) for s in mine], window)
+    # The giver's last grip before the handover (force >= 1 N) is one hold: no idle inside it.
+    giver_holds = [r for r in _runs(forces["giver"] >= 1.0) if t[r[0]] < window[0]]
+    onset = float(t[giver_holds[-1][0]])
+    handover = min(s.start for s in out.segments if s.hand == "giver.right" and s.motion == "handover")
+    inside = [s for s in out.segments if s.hand == "giver.right" and s.end > onset + 0.2 and s.start < handover]
+    assert inside and all(s.motion != "idle" and s.object == "baton" for s in inside), inside
+    # The calibrated contact distances are recorded with the segments, each from the hand's own carrying.
+    contact = (out.parser or {})["contact"]
+    for who in ("giver.right", "taker.right"):
+        assert contact[who]["source"] == "own" and 0.03 < contact[who]["offset"] < 0.07, contact[who]
 
 
 def test_online_memory_is_bounded_by_the_window_not_the_recording() -> None:

@@ -1,0 +1,179 @@
+"""Holding from what the data shows: rigid co-motion of a hand and an object, and the per-recording
+hand-object contact distance calibrated from it.
+
+The paper's fixed 5 cm in-hand distance (Table I) assumes fingertip keypoints on the object. Motion
+capture gives a hand segment's origin 4-6 cm off the object, a vision pipeline a noisy wrist. What
+does not depend on where the tracker puts the hand: while a hand carries an object, the two move
+together (the hand's velocity is the object's) and their distance stays what the grip makes it.
+
+- :func:`comotion` marks, per frame, hand and object, that rigid co-motion: the object moves
+  (``object_moving``), the hand is within ``contact_max`` of it and the hand's velocity differs from the
+  object's by less than ``comotion_tolerance`` of the object's speed, for at least
+  ``comotion_min_duration`` seconds in a row.
+- :func:`calibrate_contact` takes the hand-object distance over those episodes: its 90th percentile
+  plus ``contact_margin`` is the hand's contact distance (never below the paper's ``inhand_distance``,
+  never above ``contact_max``). A hand without episodes gets the recording's (all hands' episodes
+  pooled), a recording without any the paper's ``inhand_distance``.
+
+Examples
+--------
+A hand 4.5 cm off a rod carries it along x for a second: its contact distance becomes 6 cm.
+
+>>> import numpy as np
+>>> t = np.arange(60) / 30
+>>> x = 0.4 * np.clip(t - 0.5, 0, 1)
+>>> v_obj = np.gradient(np.stack([x, 0 * x, 0 * x], axis=1), t, axis=0)
+>>> dist = np.full((60, 1, 1), 0.045)
+>>> co = comotion(t, dist, v_obj[:, None, :], v_obj[:, None, :], np.linalg.norm(v_obj, axis=1)[:, None] > 0.15,
+...               contact_max=0.12, tolerance=0.35, min_duration=0.3)
+>>> int(co.sum())
+31
+>>> contact, report = calibrate_contact(dist, co, ["a.right"], inhand_distance=0.05, margin=0.015, contact_max=0.12)
+>>> contact.round(3).tolist(), report["a.right"]["source"]
+([0.06], 'own')
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["comotion", "calibrate_contact"]
+
+
+def _long_runs(t: np.ndarray, mask: np.ndarray, min_duration: float) -> np.ndarray:
+    """``mask`` (N, C) with the runs of True spanning less than ``min_duration`` seconds cleared."""
+    n = t.size
+    out = np.zeros_like(mask)
+    idx = np.arange(n)
+    for c in range(mask.shape[1]):
+        m = mask[:, c]
+        if not m.any():
+            continue
+        edges = np.diff(np.r_[0, m.astype(np.int8), 0])
+        starts, ends = idx[edges[:-1] == 1], np.flatnonzero(edges[1:] == -1)
+        keep = (t[ends] - t[starts]) >= min_duration - 1e-9
+        for s, e in zip(starts[keep], ends[keep], strict=True):
+            out[s : e + 1, c] = True
+    return out
+
+
+def comotion(t: np.ndarray, hand_object: np.ndarray, hand_velocity: np.ndarray, object_velocity: np.ndarray,
+             object_moving: np.ndarray, contact_max: float, tolerance: float, min_duration: float) -> np.ndarray:
+    """Frames where a hand moves rigidly with an object (it carries it).
+
+    Hand h co-moves with object o at frame i when o moves (``object_moving``), h is within
+    ``contact_max`` of o and ``|v_h - v_o| < tolerance * |v_o|``, in a run of such frames at least
+    ``min_duration`` seconds long.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Time stamps, seconds.
+    hand_object : ndarray, shape (N, H, O)
+        Hand-object distances, m (inf where far or unknown).
+    hand_velocity : ndarray, shape (N, H, 3)
+        Wrist velocities, m/s (NaN where unknown).
+    object_velocity : ndarray, shape (N, O, 3)
+        Object centre velocities, m/s.
+    object_moving : ndarray of bool, shape (N, O)
+    contact_max : float
+        m; farther hands never carry the object.
+    tolerance : float
+        Largest velocity difference, as a fraction of the object's speed.
+    min_duration : float
+        s; shorter runs are coincidences (a hand passing by).
+
+    Returns
+    -------
+    ndarray of bool, shape (N, H, O)
+
+    Notes
+    -----
+    O(N * H * O). Beyond the paper, whose in-hand test is a fixed distance (Table I): carrying is
+    rigid co-motion, whatever the offset of the tracked point from the object.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(4) / 10
+    >>> v = np.tile([0.5, 0, 0], (4, 1, 1))
+    >>> comotion(t, np.full((4, 2, 1), 0.04), np.concatenate([v, 0 * v], axis=1), v, np.ones((4, 1), bool),
+    ...          0.12, 0.35, 0.2)[:, :, 0].tolist()  # the second hand stays behind
+    [[True, False], [True, False], [True, False], [True, False]]
+    """
+    n, nh, no = hand_object.shape
+    if nh == 0 or no == 0:
+        return np.zeros((n, nh, no), bool)
+    diff = np.linalg.norm(hand_velocity[:, :, None, :] - object_velocity[:, None, :, :], axis=-1)
+    speed = np.linalg.norm(object_velocity, axis=-1)[:, None, :]
+    with np.errstate(invalid="ignore"):
+        raw = object_moving[:, None, :] & (hand_object < contact_max) & (diff < tolerance * speed)
+    return _long_runs(t, raw.reshape(n, nh * no), min_duration).reshape(n, nh, no)
+
+
+def calibrate_contact(hand_object: np.ndarray, comoving: np.ndarray, hand_ids: list[str], inhand_distance: float,
+                      margin: float, contact_max: float, min_frames: int = 10) -> tuple[np.ndarray, dict]:
+    """Each hand's contact distance from its co-motion episodes.
+
+    ``contact_h = clip(q90(d_h) + margin, inhand_distance, contact_max)`` with ``d_h`` the hand's
+    distance to the object it carries over its co-motion frames (:func:`comotion`); hands with fewer
+    than ``min_frames`` such frames use the episodes of all hands, and without any the contact
+    distance is ``inhand_distance``.
+
+    Parameters
+    ----------
+    hand_object : ndarray, shape (N, H, O)
+        Hand-object distances, m.
+    comoving : ndarray of bool, shape (N, H, O)
+    hand_ids : list of str
+        Names for the report.
+    inhand_distance : float
+        m; the floor (the paper's value, Table I).
+    margin : float
+        m; added to the percentile (the grip's play, the tracker's noise).
+    contact_max : float
+        m; the ceiling.
+    min_frames : int
+        Frames a hand needs for its own estimate.
+
+    Returns
+    -------
+    contact : ndarray, shape (H,)
+        m per hand.
+    report : dict
+        Hand id -> ``{"contact_distance", "offset", "frames", "source"}`` with ``source`` one of
+        ``own``, ``recording``, ``default`` (``offset`` null for ``default``).
+
+    Notes
+    -----
+    O(N * H * O). The 90th percentile rather than the maximum: a hand letting go at the end of an
+    episode is still counted a few frames.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> d = np.array([[[0.04], [0.2]], [[0.05], [0.2]]] * 6)  # (12, 2, 1)
+    >>> co = np.zeros_like(d, bool); co[:, 0] = True
+    >>> contact, report = calibrate_contact(d, co, ["a", "b"], 0.05, 0.015, 0.12)
+    >>> contact.round(3).tolist(), report["b"]["source"]
+    ([0.065, 0.065], 'recording')
+    """
+    nh = hand_object.shape[1]
+    sel = [hand_object[:, h][comoving[:, h]] for h in range(nh)]
+    sel = [d[np.isfinite(d)] for d in sel]
+    pooled = np.concatenate(sel) if sel else np.zeros(0)
+    contact = np.full(nh, float(inhand_distance))
+    report: dict[str, dict] = {}
+    for h in range(nh):
+        d, source = sel[h], "own"
+        if d.size < min_frames:
+            d, source = pooled, "recording"
+        if d.size < min_frames:
+            report[hand_ids[h]] = {"contact_distance": round(float(inhand_distance), 4), "offset": None,
+                                   "frames": 0, "source": "default"}
+            continue
+        offset = float(np.percentile(d, 90))
+        contact[h] = min(max(offset + margin, inhand_distance), max(contact_max, inhand_distance))
+        report[hand_ids[h]] = {"contact_distance": round(float(contact[h]), 4), "offset": round(offset, 4),
+                               "frames": int(d.size), "source": source}
+    return contact, report
