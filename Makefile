@@ -7,7 +7,7 @@ HOST   ?= 127.0.0.1
 DATA   ?= ./data
 TOKEN  ?=
 
-.PHONY: install serve test test-fast bench lint schemas clean
+.PHONY: install serve test test-fast bench lint schemas owl clean
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -34,6 +34,10 @@ lint: install
 
 schemas: install
 	$(BIN)/taskkb schemas schemas/
+
+# ontology/taskkb.owl (RDF/XML for owlready2 and Protégé) from ontology/taskkb.ttl + alignment.ttl
+owl: install
+	$(BIN)/python -m ontology.owl_document --write
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -189,8 +189,7 @@ def classify(abox: Graph | None = None, with_soma: Path | None = None, home: boo
     Notes
     -----
     Seconds for TBox + alignment + one demonstration; minutes with DUL + SOMA (module docstring).
-    With both ``tbox`` and ``abox`` given, the ABox's triples are added to ``tbox`` itself (``+=``
-    on the caller's graph); no caller does that today.
+    Neither ``tbox`` nor ``abox`` is changed (their union is a new graph).
     """
     import owlready2
 
@@ -198,7 +197,7 @@ def classify(abox: Graph | None = None, with_soma: Path | None = None, home: boo
     world = owlready2.World()
     sources = tbox if tbox is not None else tbox_sources()
     if abox is not None:
-        sources += abox
+        sources = sources + abox  # a new graph: the caller's tbox is left as it was
     with tempfile.TemporaryDirectory(prefix="taskkb-reason-") as tmp:
         nt = Path(tmp) / "taskkb.nt"
         nt.write_bytes(sources.serialize(format="nt", encoding="utf-8"))
@@ -234,6 +233,42 @@ def classify(abox: Graph | None = None, with_soma: Path | None = None, home: boo
                     out.add((URIRef(i), RDF.type, URIRef(a)))
     nothing = sorted(str(c.iri) for c in world.inconsistent_classes() if getattr(c, "iri", None))
     return ReasoningResult(True, out, time.perf_counter() - t0, unsatisfiable=nothing)
+
+
+def check_document(path: Path) -> ReasoningResult:
+    """Run HermiT on one ontology document as a tool opens it (RDF/XML, OWL/XML or N-Triples).
+
+    Parameters
+    ----------
+    path : Path
+        The document, e.g. ``taskkb export --format owl --tbox`` output or ``ontology/taskkb.owl``;
+        nothing else is loaded (an ``owl:imports``-free document must hold its whole closure).
+
+    Returns
+    -------
+    ReasoningResult
+        Consistency, wall time (JVM start included) and unsatisfiable classes; ``inferred`` empty.
+
+    Raises
+    ------
+    OSError
+        If the file or Java cannot be read / started.
+
+    Notes
+    -----
+    Seconds for the TBox + the bundled knowledge base (``bench/bench_tbox.py`` prints the time).
+    """
+    import owlready2
+
+    t0 = time.perf_counter()
+    world = owlready2.World()
+    world.get_ontology(Path(path).resolve().as_uri()).load()
+    try:
+        owlready2.sync_reasoner_hermit(world, infer_property_values=False, debug=0)
+    except owlready2.OwlReadyInconsistentOntologyError as exc:
+        return ReasoningResult(False, Graph(), time.perf_counter() - t0, str(exc).strip()[:500])
+    nothing = sorted(str(c.iri) for c in world.inconsistent_classes() if getattr(c, "iri", None))
+    return ReasoningResult(True, Graph(), time.perf_counter() - t0, unsatisfiable=nothing)
 
 
 def _property_closure(g: Graph) -> Graph:

@@ -139,3 +139,12 @@ def test_real_writer_abox_is_consistent(tmp_path) -> None:
     assert occurrences
     for o in occurrences:
         assert {TKB.Screwing, DUL.Action} <= set(res.inferred.objects(o, RDF.type))
+
+
+def test_classify_leaves_its_arguments_alone(abox: Graph) -> None:
+    from ontology.reasoning import terminology
+
+    tbox = terminology()
+    before_t, before_a = set(tbox), set(abox)
+    classify(abox, tbox=tbox)
+    assert set(tbox) == before_t and set(abox) == before_a
