@@ -9,12 +9,14 @@ from pathlib import Path
 
 import pytest
 from abox import demo_abox
-from rdflib import Dataset, Graph
+from rdflib import BNode, Dataset, Graph, URIRef
+from rdflib.graph import DATASET_DEFAULT_GRAPH_ID
+from rdflib.namespace import OWL, RDF
 
 from app.cli import main as cli
 from ontology.backends.remote import RemoteStore
 from ontology.store import open_store
-from ontology.vocab import TKB, demo_graph, task_graph
+from ontology.vocab import BASE, TBOX_GRAPH, TKB, demo_graph, task_graph
 
 Q = "PREFIX tkb: <https://taskkb.org/ont/taskkb#> SELECT ?o ?m ?s WHERE { ?o tkb:motion ?m ; tkb:startTime ?s } ORDER BY ?s"
 
@@ -79,21 +81,63 @@ def test_missing_store_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str
 @pytest.mark.parametrize("fmt", ["trig", "nquads"])
 def test_export(data_dir: Path, capsysbinary: pytest.CaptureFixture[bytes], fmt: str) -> None:
     assert cli(["export", "--data", str(data_dir), "--format", fmt]) == 0
+    out = capsysbinary.readouterr().out
     ds = Dataset()
-    ds.parse(data=capsysbinary.readouterr().out, format=fmt)
-    names = {str(g.identifier) for g in ds.graphs() if len(g)}
+    ds.parse(data=out, format=fmt)
+    names = {str(g.identifier) for g in ds.graphs() if len(g) and str(g.identifier) != str(DATASET_DEFAULT_GRAPH_ID)}
     assert names == {demo_graph("demo01"), task_graph("ikea_lack")}
+    for name, g in demo_abox().items():  # every graph whole
+        assert len(ds.graph(URIRef(name))) == len(g)
+    assert (URIRef(BASE), RDF.type, OWL.Ontology) in ds.default_graph  # the export's header
+    if fmt == "trig":
+        assert b"@prefix tkb: <https://taskkb.org/ont/taskkb#>" in out
 
 
 def test_export_to_file_and_help(data_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "kb.nq"
     assert cli(["export", "--data", str(data_dir), "--format", "nquads", "-o", str(out)]) == 0
-    assert out.read_text().count("\n") == sum(len(g) for g in demo_abox().values())
+    header = 4  # a owl:Ontology, label, comment, versionInfo in the default graph
+    assert out.read_text().count("\n") == sum(len(g) for g in demo_abox().values()) + header
     for cmd in ("query", "export"):
         with pytest.raises(SystemExit) as exc:
             cli([cmd, "--help"])
         assert exc.value.code == 0
         assert "--data" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("fmt, parse_as", [("ttl", "turtle"), ("owl", "xml")])
+def test_export_as_one_ontology_with_or_without_the_tbox(data_dir: Path, tmp_path: Path, fmt: str, parse_as: str) -> None:
+    from ontology.tbox import tbox_content
+
+    plain, full = tmp_path / f"plain.{fmt}", tmp_path / f"full.{fmt}"
+    assert cli(["export", "--data", str(data_dir), "--format", fmt, "-o", str(plain)]) == 0
+    assert cli(["export", "--data", str(data_dir), "--format", fmt, "--tbox", "-o", str(full)]) == 0
+    g, f = Graph().parse(plain, format=parse_as), Graph().parse(full, format=parse_as)
+    for x in (g, f):
+        assert set(x.subjects(RDF.type, OWL.Ontology)) == {URIRef(BASE)}
+        assert not list(x.triples((None, OWL.imports, None)))
+    data = sum(len(x) for x in demo_abox().values())
+    assert len(g) == data + 4
+    assert (TKB.Screwing, RDF.type, OWL.Class) in f and (TKB.Screwing, RDF.type, OWL.Class) not in g
+    tbox = tbox_content()
+    headers = set(tbox.subjects(RDF.type, OWL.Ontology))
+    named = {t for t in tbox if t[0] not in headers and not any(isinstance(x, BNode) for x in t)}
+    assert named <= set(f)  # the whole TBox closure but its own headers
+
+
+def test_export_one_demonstration_or_task(data_dir: Path, capsysbinary: pytest.CaptureFixture[bytes]) -> None:
+    assert cli(["export", "--data", str(data_dir), "--demo", "demo01"]) == 0
+    ds = Dataset()
+    ds.parse(data=capsysbinary.readouterr().out, format="trig")
+    names = {str(g.identifier) for g in ds.graphs() if len(g) and str(g.identifier) != str(DATASET_DEFAULT_GRAPH_ID)}
+    assert names == {demo_graph("demo01")}
+    assert cli(["export", "--data", str(data_dir), "--task", "ikea_lack", "--tbox"]) == 0
+    ds = Dataset()
+    ds.parse(data=capsysbinary.readouterr().out, format="trig")
+    names = {str(g.identifier) for g in ds.graphs() if len(g) and str(g.identifier) != str(DATASET_DEFAULT_GRAPH_ID)}
+    assert names == {task_graph("ikea_lack"), TBOX_GRAPH}
+    assert cli(["export", "--data", str(data_dir), "--demo", "nope"]) == 2
+    assert b"not in the knowledge base" in capsysbinary.readouterr().err
 
 
 def test_query_remote_store_via_env(oxigraph_server, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
@@ -105,3 +149,25 @@ def test_query_remote_store_via_env(oxigraph_server, monkeypatch: pytest.MonkeyP
     doc = json.loads(capsys.readouterr().out)
     assert len(doc["results"]["bindings"]) == 3
     assert cli(["query", "SELECT ?x WHERE {"]) == 2
+
+
+@pytest.mark.slow
+def test_hermit_finds_the_export_of_the_bundled_knowledge_base_consistent(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``taskkb ingest`` the bundled demonstrations, ``taskkb export --format owl --tbox``, and open the
+    file as a tool would (owlready2, nothing else loaded): HermiT finds it consistent (about 20 s)."""
+    import owlready2
+
+    from app.services.demonstrations import bundled_files
+    from ontology.reasoning import check_document
+
+    monkeypatch.delenv("TASKKB_STORE", raising=False)
+    data, out = tmp_path / "kb", tmp_path / "kb.owl"
+    assert cli(["ingest", *bundled_files(), "--data", str(data), "--processes", "1"]) == 0
+    assert cli(["export", "--data", str(data), "--format", "owl", "--tbox", "-o", str(out)]) == 0
+    world = owlready2.World()
+    world.get_ontology(out.as_uri()).load()
+    screws = [x for x in world[str(TKB.ActionOccurrence)].instances() if x.motion == world[str(TKB.screw)]]
+    assert screws  # the instance data is in the document, typed by the writer
+    res = check_document(out)
+    assert res.consistent, res.message
+    assert res.unsatisfiable == []
