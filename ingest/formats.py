@@ -16,13 +16,23 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import math
 import re
 from dataclasses import dataclass, field
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PlainSerializer,
+    ValidationError,
+    ValidationInfo,
+    WrapValidator,
+    model_validator,
+)
+
+from ingest.numeric_json import nested_array
 
 #: The motions of the default (LACK) rule table; another rule table may add its own.
 MOTIONS: tuple[str, ...] = ("idle", "grasp", "move", "handover", "screw", "hold")
@@ -31,6 +41,26 @@ OBJECT_ROLES: tuple[str, ...] = ("part", "base", "support")
 DEFAULT_MAX_BYTES = 200 * 1024 * 1024
 
 Id = Annotated[str, Field(min_length=1, max_length=200, pattern=r"^[A-Za-z0-9_.:\-]+$")]
+
+
+def _keep_array(value: Any, handler: Any) -> Any:
+    # A numpy array (from the fast JSON path or an .npz) is checked by _build_arrays, shape and all;
+    # anything else goes through the list schema, whose errors name the element.
+    return value if isinstance(value, np.ndarray) else handler(value)
+
+
+def _nested(value: Any) -> Any:
+    """An array field as JSON: nested lists, null for NaN (the tracker lost the point)."""
+    if not isinstance(value, np.ndarray):
+        return value
+    if not np.isnan(value).any():
+        return value.tolist()
+    return np.where(np.isnan(value), None, value.astype(object)).tolist()
+
+
+#: A numeric array field: nested JSON lists in the schema, a numpy array or nested lists in Python.
+def _array_field(list_type: Any) -> Any:
+    return Annotated[list_type, WrapValidator(_keep_array), PlainSerializer(_nested, when_used="always")]
 
 
 class FormatError(ValueError):
@@ -73,7 +103,7 @@ class HandTrack(_Model):
     keypoints: list[Annotated[str, Field(min_length=1)]] = Field(
         min_length=1, description="keypoint names; the first is the wrist"
     )
-    positions: list[list[list[float | None] | None] | None] = Field(
+    positions: _array_field(list[list[list[float | None] | None] | None]) = Field(  # type: ignore[valid-type]
         description="N x K x 3 metres; null for a frame (or a keypoint) the tracker lost"
     )
 
@@ -85,7 +115,8 @@ class ObjectTrack(_Model):
     role: Literal["part", "base", "support"]
     shape: Literal["segment", "rectangle"]
     static: bool = Field(False, description="positions is one pose (P x 3) for all frames")
-    positions: list[Any] = Field(description="N x P x 3, or P x 3 when static; P = 2 or 4")
+    positions: _array_field(list[Any]) = Field(  # type: ignore[valid-type]
+        description="N x P x 3, or P x 3 when static; P = 2 or 4")
 
 
 class ObjectInfo(_Model):
@@ -125,7 +156,15 @@ def _shape_of(positions: Any, where: str, inner: int) -> np.ndarray:
     return arr
 
 
-def _hand_array(positions: list, n_kp: int, where: str) -> np.ndarray:
+def _hand_array(positions: Any, n_kp: int, where: str) -> np.ndarray:
+    if isinstance(positions, np.ndarray):  # decoded in one piece: only the shape is left to check
+        if positions.ndim != 3 or positions.shape[2] != 3:
+            raise FormatError(where, "each keypoint must be [x, y, z] or null")
+        if positions.shape[1] != n_kp:
+            raise FormatError(f"{where}[0]", f"{positions.shape[1]} points but {n_kp} keypoints are named")
+        if np.isinf(positions).any():
+            raise FormatError(where, "infinite coordinate")
+        return np.asarray(positions, dtype=float)
     # Whole-frame nulls are common (tracker lost the hand): fill them before the fast conversion.
     nan_frame = [[None, None, None]] * n_kp
     filled = [nan_frame if p is None else [nan_frame[0] if k is None else k for k in p] for p in positions]
@@ -149,7 +188,7 @@ class Tracks(_Model):
     fps: float = Field(gt=0, le=10000)
     units: Literal["m"] = "m"
     agents: dict[Id, AgentInfo] = Field(min_length=1)
-    time: list[float] = Field(min_length=2, description="seconds, strictly increasing")
+    time: _array_field(list[float]) = Field(min_length=2, description="seconds, strictly increasing")  # type: ignore[valid-type]
     hands: dict[Id, HandTrack] = Field(min_length=1)
     objects: dict[Id, ObjectTrack] = Field(min_length=1)
 
@@ -176,6 +215,10 @@ class Tracks(_Model):
 
 def _build_arrays(doc: Tracks) -> TrackArrays:
     t = np.asarray(doc.time, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        raise FormatError("time", "at least 2 frame times (seconds) are needed")
+    if not np.isfinite(t).all():
+        raise FormatError("time", "not a number JSON allows; times must be finite")
     bad = np.flatnonzero(np.diff(t) <= 0)
     if bad.size:
         i = int(bad[0]) + 1
@@ -385,13 +428,89 @@ def parse_bytes(data: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BY
         raise FormatError("", f"demonstration is {len(data)} bytes; the limit is {max_bytes}")
     if filename.endswith(".npz") or data[:4] == b"PK\x03\x04":
         return parse_npz(data)
+    return parse_document(decode_json(data))
+
+
+def _decode_slow(data: bytes) -> Any:
+    # The standard decoder: its messages say where the JSON is broken, and NaN/Infinity get ours.
     try:
-        doc = json.loads(data, parse_constant=_reject_constant)
+        return json.loads(data, parse_constant=_reject_constant)
     except FormatError:
         raise
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise FormatError("", f"malformed JSON: {exc}") from None
-    return parse_document(doc)
+
+
+#: The array fields of tracks/1 and their nesting depth (an object's static pose is one level less).
+_ARRAY_DEPTH = {"time": 1, "hands": 3, "objects": 3}
+
+
+def decode_json(data: bytes) -> Any:
+    """Decode an upload's JSON; tracks/1's numeric arrays straight into numpy.
+
+    The document is split by msgspec (compiled; every value checked to be JSON, the arrays kept as
+    raw text), the arrays of ``time`` and of each hand's and object's ``positions`` are decoded by
+    :func:`ingest.numeric_json.nested_array` (no Python float per number), everything else as usual.
+    An array that is not a plain numeric array of the expected depth is decoded as usual, so the
+    validation names what is wrong with it; a document msgspec refuses goes to the standard decoder
+    for its message.
+
+    Parameters
+    ----------
+    data : bytes
+        The JSON text.
+
+    Returns
+    -------
+    Any
+        The decoded document: dicts and lists, numpy arrays in place of tracks/1's numeric arrays.
+
+    Raises
+    ------
+    FormatError
+        Malformed JSON, or a number JSON does not allow (NaN, Infinity).
+
+    Examples
+    --------
+    >>> doc = decode_json(b'{"format": "tracks/1", "time": [0, 0.5]}')
+    >>> doc["time"]
+    array([0. , 0.5])
+    """
+    import msgspec
+
+    try:
+        top = msgspec.json.decode(data, type=dict[str, msgspec.Raw])
+    except (msgspec.DecodeError, msgspec.ValidationError):  # broken JSON, NaN, not an object: the exact message
+        return _decode_slow(data)
+    generic = msgspec.json.Decoder()
+    if bytes(top.get("format", b"")) != b'"tracks/1"':
+        return {k: generic.decode(v) for k, v in top.items()}
+    entries = msgspec.json.Decoder(dict[str, dict[str, msgspec.Raw]])
+    doc: dict[str, Any] = {}
+    for key, raw in top.items():
+        if key == "time":
+            doc[key] = _array_or_value(raw, 1, generic)
+        elif key in ("hands", "objects"):
+            try:
+                group = entries.decode(raw)
+            except msgspec.ValidationError:  # not a map of objects: the model says what it should be
+                doc[key] = generic.decode(raw)
+                continue
+            doc[key] = {}
+            for eid, fields in group.items():
+                entry = {k: generic.decode(v) for k, v in fields.items() if k != "positions"}
+                if "positions" in fields:
+                    depth = _ARRAY_DEPTH[key] - (1 if key == "objects" and entry.get("static") is True else 0)
+                    entry["positions"] = _array_or_value(fields["positions"], depth, generic)
+                doc[key][eid] = entry
+        else:
+            doc[key] = generic.decode(raw)
+    return doc
+
+
+def _array_or_value(raw: Any, depth: int, generic: Any) -> Any:
+    arr = nested_array(raw, depth)
+    return arr if arr is not None else generic.decode(raw)
 
 
 def parse_file(path: str, max_bytes: int = DEFAULT_MAX_BYTES) -> Demonstration:
@@ -452,7 +571,7 @@ def parse_npz(data: bytes) -> Tracks:
     if not isinstance(header, dict):
         raise FormatError("header", "the npz header must be a JSON object")
     doc = dict(header)
-    doc["time"] = arrays.get("time", np.zeros(0)).tolist()
+    doc["time"] = np.asarray(arrays.get("time", np.zeros(0)), dtype=float)
     for group in ("hands", "objects"):
         entries = doc.get(group)
         if not isinstance(entries, dict):
@@ -461,13 +580,10 @@ def parse_npz(data: bytes) -> Tracks:
             name = f"{group}/{key}"
             if name not in arrays:
                 raise FormatError(f"{group}.{key}.positions", f"array {name!r} is missing from the npz")
-            arr = np.asarray(arrays[name], dtype=float)
-            if group == "hands" and np.isinf(arr).any():
-                raise FormatError(f"{group}.{key}.positions", "infinite coordinate")
-            nested = arr.tolist()
-            if group == "hands":
-                nested = [[[None if math.isnan(c) else c for c in kp] for kp in fr] for fr in nested]
-            entry["positions"] = nested
+            try:
+                entry["positions"] = np.asarray(arrays[name], dtype=float)  # no copy when already float64
+            except (TypeError, ValueError):
+                raise FormatError(f"{group}.{key}.positions", f"array {name!r} is not numeric") from None
     result = parse_document(doc)
     if not isinstance(result, Tracks):
         raise FormatError("format", "an .npz upload must be tracks/1")
@@ -488,16 +604,8 @@ def to_npz(doc: Tracks) -> bytes:
         A compressed npz: ``header`` (JSON of everything but the arrays), ``time``, ``hands/<id>``,
         ``objects/<id>``.
     """
-    header = doc.model_dump(mode="json")
-    a = doc.arrays
-    out: dict[str, np.ndarray] = {"time": a.time}
-    for hid in header["hands"]:
-        header["hands"][hid].pop("positions")
-        out[f"hands/{hid}"] = a.hands[hid]
-    for oid, o in doc.objects.items():
-        header["objects"][oid].pop("positions")
-        out[f"objects/{oid}"] = np.asarray(o.positions, dtype=float)
-    header.pop("time")
+    header = _header(doc)
+    out = dict(_named_arrays(doc))
     buf = io.BytesIO()
     np.savez_compressed(buf, header=np.array(json.dumps(header)), **out)
     return buf.getvalue()
@@ -516,8 +624,32 @@ def content_hash(doc: Demonstration) -> str:
     str
         The sha256 hex digest of its JSON with sorted keys and no whitespace. O(size).
     """
-    canon = json.dumps(doc.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(canon.encode()).hexdigest()
+    if isinstance(doc, Segments):
+        canon = json.dumps(doc.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(canon.encode()).hexdigest()
+    # tracks/1: the header's canonical JSON, then each array's shape and float64 bytes (the same
+    # numbers from JSON or .npz hash the same; no Python float per number)
+    h = hashlib.sha256(json.dumps(_header(doc), sort_keys=True, separators=(",", ":")).encode())
+    for name, arr in _named_arrays(doc):
+        a = np.ascontiguousarray(arr, dtype="<f8")
+        h.update(f"\n{name}{list(a.shape)}\n".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+_ARRAYS_EXCLUDED = {"time": True, "hands": {"__all__": {"positions"}}, "objects": {"__all__": {"positions"}}}
+
+
+def _header(doc: Tracks) -> dict[str, Any]:
+    """Everything of a tracks/1 document but its arrays, as JSON."""
+    return doc.model_dump(mode="json", exclude=_ARRAYS_EXCLUDED)  # type: ignore[arg-type]
+
+
+def _named_arrays(doc: Tracks) -> list[tuple[str, np.ndarray]]:
+    """``time``, ``hands/<id>``, ``objects/<id>`` (an object's positions as given: P x 3 when static)."""
+    a = doc.arrays
+    return [("time", a.time), *((f"hands/{k}", a.hands[k]) for k in doc.hands),
+            *((f"objects/{k}", np.asarray(o.positions, dtype=float)) for k, o in doc.objects.items())]
 
 
 def json_schemas() -> dict[str, dict]:

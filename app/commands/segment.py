@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+from typing import TYPE_CHECKING
 
 from app.commands import CliError
+
+if TYPE_CHECKING:
+    from ingest.formats import Segments
 
 HELP = "segment a tracks/1 recording into per-hand actions (segments/1 JSON on stdout)"
 
@@ -37,6 +40,11 @@ def run(args: argparse.Namespace) -> int:
         result = segment_online(doc, rules=rules)[0] if args.online else segment(doc, rules=rules)
     except ValueError as exc:
         raise CliError(f"{args.file}: {exc}") from None
-    json.dump(result.model_dump(mode="json", exclude_none=True), sys.stdout, indent=1)
-    sys.stdout.write("\n")
+    sys.stdout.buffer.write(encode(result))
+    sys.stdout.flush()
     return 0
+
+
+def encode(result: Segments) -> bytes:
+    """The segments/1 document as JSON bytes (pydantic's compiled encoder; indent 1, newline-terminated)."""
+    return result.model_dump_json(exclude_none=True, indent=1).encode() + b"\n"
