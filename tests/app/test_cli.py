@@ -16,7 +16,7 @@ HEAVY = ("matplotlib", "fastapi", "uvicorn", "rdflib", "pyoxigraph", "networkx")
 PROBE = """
 import contextlib, io, json, sys
 from app.cli import main
-out = io.StringIO()
+out = io.TextIOWrapper(io.BytesIO())
 with contextlib.redirect_stdout(out):
     try:
         code = main(sys.argv[1:])
