@@ -13,7 +13,9 @@ if TYPE_CHECKING:
     from ingest.formats import Segments
 
 HELP = "learn the task graph and hierarchical task model from demonstrations (segments/1 or tracks/1)"
-FORMATS = ("json", "graphml", "dot", "svg", "png", "hddl")
+FORMATS = ("json", "graphml", "dot", "svg", "png", "hddl", "temporal", "pddl21")
+#: Formats written as DIR/domain.* and DIR/problem.*: export format of each (temporal = pddl21).
+_PLANNING = {"hddl": "hddl", "temporal": "pddl21", "pddl21": "pddl21"}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -26,7 +28,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--format", choices=FORMATS, default="json", help="output format (default json)")
     p.add_argument("--picture", choices=("both", "graph", "tree"), default="both",
                    help="for svg/png: the task graph, the tree, or both side by side (default)")
-    p.add_argument("-o", "--output", metavar="PATH", help="output file (default stdout); for hddl a directory")
+    p.add_argument("-o", "--output", metavar="PATH",
+                   help="output file (default stdout); for hddl and temporal (PDDL 2.1, alias pddl21) a directory")
 
 
 def _load(path: str) -> Segments:
@@ -46,8 +49,9 @@ def run(args: argparse.Namespace) -> int:
 
     if not (0.5 < args.min_support <= 1.0):
         raise CliError(f"--min-support must be in (0.5, 1], got {args.min_support}")
-    if args.format == "hddl" and not args.output:
-        raise CliError("--format hddl needs -o DIR (it writes DIR/domain.hddl and DIR/problem.hddl)")
+    if args.format in _PLANNING and not args.output:
+        ext = "hddl" if args.format == "hddl" else "pddl"
+        raise CliError(f"--format {args.format} needs -o DIR (it writes DIR/domain.{ext} and DIR/problem.{ext})")
     demos = [_load(p) for p in args.files]
     try:
         model = learn(demos, min_support=args.min_support, method=args.method)
@@ -55,12 +59,12 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     from ingest import export  # networkx; matplotlib only inside export.png
 
-    if args.format == "hddl":
-        domain, problem = export.hddl(model)
+    if args.format in _PLANNING:
+        files = export.planning_files(model, _PLANNING[args.format])
         if os.path.exists(args.output) and not os.path.isdir(args.output):
             raise CliError(f"-o {args.output}: exists and is not a directory")
         os.makedirs(args.output, exist_ok=True)
-        for name, text in (("domain.hddl", domain), ("problem.hddl", problem)):
+        for name, text in files.items():
             with open(os.path.join(args.output, name), "w") as f:
                 f.write(text)
         return 0

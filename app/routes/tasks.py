@@ -17,7 +17,8 @@ from app.services import tasks as service
 router = APIRouter(tags=["tasks"])
 
 _TASK = Path(..., description="the task name", examples=["ikea_lack"])
-GraphFormat = Literal["json", "graphml", "dot", "svg", "png", "hddl"]
+GraphFormat = Literal["json", "graphml", "dot", "svg", "png", "hddl", "pddl21"]
+PlanningPart = Literal["domain", "problem"]
 
 
 def _unknown(request: Request, task: str) -> Response:
@@ -30,27 +31,35 @@ async def tasks(request: Request, store: StoreDep, cache: CacheDep) -> Response:
     return await cached_json(cache, request, lambda: service.list_tasks(store))
 
 
-@router.get("/tasks/{task}/graph", summary="the task graph and model (json, graphml, dot, svg, png, hddl)",
+@router.get("/tasks/{task}/graph", summary="the task graph and model (json, graphml, dot, svg, png, hddl, pddl21)",
             responses={200: {"content": {"application/json": {}, "application/graphml+xml": {}, "text/vnd.graphviz": {},
-                                         "image/svg+xml": {}, "image/png": {}, "text/plain": {}}},
+                                         "image/svg+xml": {}, "image/png": {}, "application/zip": {}, "text/plain": {}}},
                        **responses(404, 422)})
 async def task_graph(
     request: Request, store: StoreDep, cache: CacheDep, task: str = _TASK,
-    format: GraphFormat = Query("json", description="output format"),  # noqa: A002, B008
+    format: GraphFormat = Query("json", description="output format; hddl and pddl21 (PDDL 2.1 durative actions, "  # noqa: A002, B008
+                                "durations in tenths of a second) are a zip of domain and problem"),
+    part: PlanningPart | None = Query(None, description="for hddl / pddl21: only this file, as text/plain"),
     min_support: float | None = Query(None, gt=0.5, le=1.0,
                                       description="recompute with this precedence support threshold (0.5, 1]"),
 ) -> Response:
-    """The learned task graph (nodes, Hasse edges with support), its HTN and PRM. With `min_support`
-    the graph is relearned from the stored demonstrations (not stored)."""
-    key, stamp = ("graph", task, format, min_support), cache.stamp()
+    """The learned task graph (nodes, Hasse edges with support), its HTN, PRM and temporal model. With
+    `min_support` the graph is relearned from the stored demonstrations (not stored)."""
+    if part is not None and format not in ("hddl", "pddl21"):
+        return error_response(request, 422, f"part={part} is for format=hddl or format=pddl21, not {format}",
+                              where="part", reason="only the planning formats have a domain and a problem")
+    key, stamp = ("graph", task, format, part, min_support), cache.stamp()
     hit = cache.get(key, stamp)
     if hit is None:
-        hit = await run_in_threadpool(service.task_graph_document, store, task, format, min_support)
+        hit = await run_in_threadpool(service.task_graph_document, store, task, format, min_support, part)
         if hit is None:
             return _unknown(request, task)
         cache.put(key, stamp, hit)
     body, media = hit
-    return Response(body, media_type=media)
+    headers = {}
+    if media == "application/zip":
+        headers["content-disposition"] = f'attachment; filename="{task}-{format}.zip"'
+    return Response(body, media_type=media, headers=headers)
 
 
 @router.get("/tasks/{task}/htn", summary="the task model (HTN: sequential / parallel / partial nodes)",

@@ -40,11 +40,13 @@ def relearn(store: Store, task: str, min_support: float) -> dict | None:
     return learn(demos, min_support=min_support).to_json() if demos else None
 
 
-def task_graph_document(store: Store, task: str, fmt: str, min_support: float | None = None) -> tuple[bytes, str] | None:
+def task_graph_document(store: Store, task: str, fmt: str, min_support: float | None = None,
+                        part: str | None = None) -> tuple[bytes, str] | None:
     """A task's graph and model as one export format (``ingest.export.render``: json, graphml, dot, svg,
-    png, hddl), as stored or relearned with ``min_support``; (body, media type), or None if unknown."""
+    png, hddl, pddl21; ``part`` one file of a planning format), as stored or relearned with
+    ``min_support``; (body, media type), or None if unknown."""
     model = task_model(store, task) if min_support is None else relearn(store, task, min_support)
-    return None if model is None else render(model, fmt)
+    return None if model is None else render(model, fmt, part)
 
 
 def next_nodes(store: Store, task: str, done: Iterable[str]) -> list[NextNode]:

@@ -13,7 +13,7 @@ from xml.sax.saxutils import escape, quoteattr
 from ingest.export.layout import ROW_H, DagLayout, TreeLayout, dag_layout, tree_layout
 
 ROLE_FILL = {"main": "#cfe2ff", "assistant": "#ffe5c2", "joint": "#d3f2d3"}
-KIND_FILL = {"sequential": "#4a7bd0", "parallel": "#d08a2a", "partial": "#b03a6a"}
+KIND_FILL = {"sequential": "#4a7bd0", "parallel": "#d08a2a", "partial": "#b03a6a", "meantime": "#2a9d6a"}
 BOX_H = 24.0
 GAP = 40.0
 TITLE_H = 28.0

@@ -195,7 +195,8 @@ class TreeLayout:
 
 
 #: The label of each inner node type.
-TREE_LABEL = {"sequential": "sequential \u2192", "parallel": "parallel \u2225", "partial": "partial \u25c7"}
+TREE_LABEL = {"sequential": "sequential \u2192", "parallel": "parallel \u2225", "partial": "partial \u25c7",
+              "meantime": "meantime \u2283"}
 
 
 def tree_layout(tree: dict[str, Any], labels: dict[str, str] | None = None) -> TreeLayout:

@@ -287,7 +287,9 @@ def leaves(tree: Tree) -> list[str]:
 def tree_order(tree: Tree, nodes: list[str]) -> np.ndarray:
     """The strict order a tree denotes.
 
-    Every leaf of an earlier child of a ``sequential`` node precedes every leaf of a later one;
+    Every leaf of an earlier child of a ``sequential`` node precedes every leaf of a later one
+    (also of a ``meantime`` node, :func:`~ingest.taskgraph.temporal.compound_tree`: its assistive
+    action starts first);
     the children of a ``partial`` node are ordered by the transitive closure of its ``ordering``
     pairs; the children of a ``parallel`` node are unordered.
 
@@ -324,7 +326,7 @@ def tree_order(tree: Tree, nodes: list[str]) -> np.ndarray:
 
     def rec(t: Tree) -> list[int]:
         kids = [rec(c) for c in t["children"]]
-        if t["type"] == "sequential":
+        if t["type"] in ("sequential", "meantime"):
             for a in range(len(kids)):
                 for b in range(a + 1, len(kids)):
                     out[np.ix_(kids[a], kids[b])] = True
@@ -511,7 +513,7 @@ def random_execution(tree: Tree, rng: np.random.Generator) -> list[str]:
         if t["type"] == "primitive":
             return [t["node"]]
         kids = [rec(c) for c in t["children"]]
-        if t["type"] == "sequential":
+        if t["type"] in ("sequential", "meantime"):
             return [v for k in kids for v in k]
         if t["type"] == "partial":
             g = nx.DiGraph(t["ordering"])

@@ -35,8 +35,8 @@ import networkx as nx
 import numpy as np
 
 from ingest.formats import Segments
-from ingest.semantic.occurrences import Occurrence
-from ingest.semantic.pairs import Pair
+from ingest.semantic.occurrences import Occurrence, extract_occurrences
+from ingest.semantic.pairs import Pair, find_pairs
 from ingest.taskgraph import htn
 from ingest.taskgraph.paper_algorithm import paper_algorithm1
 from ingest.taskgraph.precedence import (
@@ -52,6 +52,7 @@ from ingest.taskgraph.precedence import (
 )
 from ingest.taskgraph.sequences import Step, sequences
 from ingest.taskgraph.suggestion import grounded_relation, suggest_demonstration
+from ingest.taskgraph.temporal import compound_tree, temporal_model
 
 __all__ = ["METHODS", "TaskModel", "learn_sequences", "learn"]
 
@@ -100,6 +101,9 @@ class TaskModel:
         The grounded part of ``order`` (:func:`~ingest.taskgraph.suggestion.grounded_relation`).
     suggestion : dict or None
         The next demonstration to ask for (:func:`~ingest.taskgraph.suggestion.suggest_demonstration`).
+    temporal : dict or None
+        The temporal task model: node durations and kinded constraints
+        (:func:`~ingest.taskgraph.temporal.temporal_model`).
     """
 
     task: str
@@ -118,6 +122,7 @@ class TaskModel:
     conflicts: list[tuple[str, str]] = field(default_factory=list)
     grounded: np.ndarray | None = None
     suggestion: dict[str, Any] | None = None
+    temporal: dict[str, Any] | None = None
 
     def unconfirmed_edges(self) -> list[tuple[str, str]]:
         """Task-graph edges supported only by never having seen the reverse.
@@ -147,7 +152,7 @@ class TaskModel:
         -------
         dict
             ``task, method, min_support, demonstrations, demo_ids, nodes, edges, htn, prm,
-            immediate_successors, precedences, unconfirmed, suggestion, conflicts``; ``prm`` is
+            immediate_successors, precedences, unconfirmed, suggestion, conflicts, temporal``; ``prm`` is
             ``{"labels", "matrix"}``, edges are sorted by (source, target) position in ``nodes``.
 
         Examples
@@ -191,6 +196,8 @@ class TaskModel:
             },
             "suggestion": self.suggestion,
             "conflicts": [[a, b] for a, b in self.conflicts],
+            "temporal": self.temporal if self.temporal is not None else temporal_model(
+                self.nodes, self.order, {v: self.info.get(v, {}).get("role") for v in self.nodes}),
         }
 
 
@@ -382,6 +389,8 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
     tasks = sorted({d.task for d in demos})
     if len(tasks) > 1:
         raise ValueError(f"demonstrations of different tasks: {', '.join(tasks)}")
+    if facts is None:
+        facts = [(os, find_pairs(os)) for os in (extract_occurrences(d) for d in demos)]
     steps, _ = sequences(demos, facts)
     steps = _harmonise(steps)
     info: dict[str, dict[str, Any]] = {}
@@ -395,7 +404,25 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
         del c
         for k in range(1, max(s.count(v) for s in seqs) + 1):
             info[f"{v}#{k}"] = {**info[v], "paired_with": None}
-    return learn_sequences(
-        seqs, info, min_support, method, times=[[s.start for s in seq] for seq in steps],
-        task=tasks[0], demo_ids=[d.demo_id for d in demos],
-    )
+    times = [[s.start for s in seq] for seq in steps]
+    model = learn_sequences(seqs, info, min_support, method, times=times, task=tasks[0],
+                            demo_ids=[d.demo_id for d in demos])
+    _add_temporal(model, steps, facts, times)
+    return model
+
+
+def _add_temporal(model: TaskModel, steps: list[list[Step]], facts: list[tuple[list[Occurrence], list[Pair]]],
+                  times: list[list[float]]) -> None:
+    """Give a model learned from demonstrations its temporal model (intervals, pair kinds) and, for
+    the Hasse construction, the hierarchical model with meantime pairs as compound nodes."""
+    intervals, node_pairs = [], []
+    for seq, ids, (_, prs) in zip(steps, model.sequences, facts, strict=True):
+        node_of = {s.occurrence: v for s, v in zip(seq, ids, strict=True)}
+        intervals.append({v: (s.start, s.end) for s, v in zip(seq, ids, strict=True)})
+        node_pairs.append([(node_of[p.main.id], [node_of[a.id] for a in p.assistive if a.id in node_of], p.constraint)
+                           for p in prs if p.main.id in node_of])
+    roles = {v: model.info.get(v, {}).get("role") for v in model.nodes}
+    model.temporal = temporal_model(model.nodes, model.order, roles, intervals, node_pairs)
+    if model.temporal["meantime"] and model.method == "hasse":
+        model.htn = compound_tree(model.order, model.nodes, model.temporal["meantime"])
+        htn.mark_interleaving(model.htn, positions(model.sequences, model.nodes, times), model.nodes)

@@ -36,6 +36,8 @@ class Step:
         The node id of the occurrence it is paired with, if any.
     start, end : float
         Seconds.
+    occurrence : str
+        The occurrence's id in its demonstration (links the step to its cooperative pairs).
     """
 
     node: str
@@ -46,6 +48,7 @@ class Step:
     paired_with: str | None
     start: float
     end: float
+    occurrence: str = ""
 
 
 def _partners(occurrences: list[Occurrence], pairs: list[Pair]) -> dict[str, Occurrence | None]:
@@ -132,7 +135,7 @@ def demo_steps(occurrences: list[Occurrence], pairs: list[Pair], names: dict[Key
             base_id[oid] = f"{v}#1"
     steps = [
         Step(base_id[o.id], names[o.key], o.role, o.motion, o.object,
-             base_id[partner[o.id].id] if partner[o.id] is not None else None, o.start, o.end)
+             base_id[partner[o.id].id] if partner[o.id] is not None else None, o.start, o.end, o.id)
         for o in occurrences
     ]
     return sorted(steps, key=lambda s: (s.start, s.end, s.node))

@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import io
+import zipfile
+
 import networkx as nx
 from live_server import Live
+from plans import aries, check_hddl_plan, check_temporal_plan, schedule
 
 TASK = "ikea_lack"
 
@@ -95,16 +99,38 @@ def test_injection_through_a_lookup_parameter_is_an_unknown_motion(lack_server: 
         assert len(c.get("/primitives", params={"motion": "hold", "object": "table_top"}).json()) >= 1
 
 
+def test_planning_formats_are_zips_of_domain_and_problem_and_aries_solves_the_hddl(lack_server: Live, tmp_path):
+    with lack_server.client() as c:
+        model = c.get(f"/tasks/{TASK}/graph").json()
+        for fmt, ext in (("hddl", "hddl"), ("pddl21", "pddl")):
+            r = c.get(f"/tasks/{TASK}/graph", params={"format": fmt})
+            files = zipfile.ZipFile(io.BytesIO(r.content))
+            assert files.namelist() == [f"domain.{ext}", f"problem.{ext}"]
+            for part in ("domain", "problem"):
+                one = c.get(f"/tasks/{TASK}/graph", params={"format": fmt, "part": part})
+                assert one.headers["content-type"].startswith("text/plain")
+                assert one.text == files.read(f"{part}.{ext}").decode()
+            texts = {n: files.read(n).decode() for n in files.namelist()}
+            plan = aries(texts, tmp_path)
+            if fmt == "hddl":
+                check_hddl_plan(model, [a.action.name for a in plan.action_plan.actions])
+            else:
+                check_temporal_plan(model, schedule(model, plan))
+
+
 def test_task_graph_formats(lack_server: Live):
     with lack_server.client() as c:
         expect = {"json": "application/json", "graphml": "application/graphml+xml", "dot": "text/vnd.graphviz",
-                  "svg": "image/svg+xml", "png": "image/png", "hddl": "text/plain"}
+                  "svg": "image/svg+xml", "png": "image/png", "hddl": "application/zip", "pddl21": "application/zip"}
         for fmt, media in expect.items():
             r = c.get(f"/tasks/{TASK}/graph", params={"format": fmt})
             assert r.status_code == 200 and r.headers["content-type"].startswith(media), fmt
         assert c.get(f"/tasks/{TASK}/graph", params={"format": "png"}).content[:8] == b"\x89PNG\r\n\x1a\n"
         assert "<svg" in c.get(f"/tasks/{TASK}/graph", params={"format": "svg"}).text
         assert c.get(f"/tasks/{TASK}/graph", params={"format": "gif"}).status_code == 422
+        r = c.get(f"/tasks/{TASK}/graph", params={"format": "svg", "part": "domain"})
+        assert r.status_code == 422 and r.json()["where"] == "part"
+        assert c.get(f"/tasks/{TASK}/graph", params={"format": "hddl", "part": "goal"}).status_code == 422
         assert c.get(f"/tasks/{TASK}/graph", params={"min_support": 0.3}).status_code == 422
         relearned = c.get(f"/tasks/{TASK}/graph", params={"min_support": 0.9}).json()
         assert relearned["min_support"] == 0.9 and relearned["demonstrations"] == 2

@@ -51,3 +51,9 @@ def lack_demo(order: list[int], demo_id: str = "d0", flips: int = 0, swap_move_s
 
 def leg_chain(leg: int) -> list[str]:
     return [s.format(leg=f"table_leg{leg}") for s in LEG_CHAIN]
+
+
+def leg_tree(leg: int) -> list[object]:
+    """A leg's chain as the hierarchical model shows it: the hold and its screw as one meantime node."""
+    c = leg_chain(leg)
+    return [*c[:-2], ("meantime", c[-2:])]

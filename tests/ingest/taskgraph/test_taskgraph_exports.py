@@ -11,6 +11,7 @@ from pathlib import Path
 import networkx as nx
 import pytest
 from lackgen import lack_demo
+from plans import check_hddl_plan
 
 from ingest import export
 from ingest.export.planning import action_names
@@ -116,10 +117,13 @@ def test_hddl_parses_and_aries_plans_every_primitive_once_in_a_graph_order(make,
     j = m.to_json()
     domain, problem = export.hddl(m)
     plan = _solve(domain, problem, tmp_path)
+    check_hddl_plan(j, plan)
+    meantime = j["temporal"]["meantime"]
     back = action_names(j)
-    steps = [back[a] for a in plan]
-    assert sorted(steps) == sorted(m.nodes)
+    steps = [back[a] for a in plan if not (back[a] in meantime and a.endswith("_end"))]
     pos = {v: k for k, v in enumerate(steps)}
-    assert all(pos[a] < pos[b] for a, b in m.graph.edges)
+    assert all(pos[a] < pos[b] for a, b in m.graph.edges if a not in meantime and b not in meantime)
     if make is n_model:
         assert ":ordering" in domain
+    else:
+        assert len(meantime) == 5

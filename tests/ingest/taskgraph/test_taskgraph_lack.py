@@ -8,7 +8,7 @@ from pathlib import Path
 
 import networkx as nx
 import pytest
-from lackgen import lack_demo, leg_chain
+from lackgen import lack_demo, leg_chain, leg_tree
 
 from app.cli import main as cli
 from ingest.formats import Segments, parse_document, parse_file
@@ -40,7 +40,7 @@ def shape(t: dict) -> object:
 def test_paper_lack_case_two_legs_both_orders() -> None:
     m = learn(demos([[1, 2], [2, 1]]))
     assert set(m.graph.edges) == chain_edges(1) | chain_edges(2)
-    assert shape(m.htn) == par(("sequential", leg_chain(1)), ("sequential", leg_chain(2)))
+    assert shape(m.htn) == par(("sequential", leg_tree(1)), ("sequential", leg_tree(2)))
     assert m.htn["interleaved"] is False
     j = m.to_json()
     assert {n["id"] for n in j["nodes"]} == set(leg_chain(1) + leg_chain(2))
@@ -52,7 +52,7 @@ def test_paper_lack_case_two_legs_both_orders() -> None:
 
 def test_one_leg_order_only_learns_a_sequence_and_suggests_the_other() -> None:
     m = learn(demos([[1, 2], [1, 2]]))
-    assert shape(m.htn) == ("sequential", leg_chain(1) + leg_chain(2))
+    assert shape(m.htn) == ("sequential", leg_tree(1) + leg_tree(2))
     j = m.to_json()
     assert ["screw_table_leg1", "grasp_table_leg2"] in j["unconfirmed"]["edges"]
     # Physically grounded steps of one leg are confirmed: same object, different primitives.
@@ -68,7 +68,7 @@ def test_one_leg_order_only_learns_a_sequence_and_suggests_the_other() -> None:
 
 def test_four_legs_and_a_final_flip_is_a_join() -> None:
     m = learn(demos([[1, 2, 3, 4], [4, 3, 2, 1]], flips=1))
-    legs = [("sequential", leg_chain(k)) for k in (1, 2, 3, 4)]
+    legs = [("sequential", leg_tree(k)) for k in (1, 2, 3, 4)]
     assert shape(m.htn) == ("sequential", [par(*legs), "move_table_top"])
     assert set(m.graph.predecessors("move_table_top")) == {f"screw_table_leg{k}" for k in (1, 2, 3, 4)}
     # The paper's Algorithm 1 leaves the join orphaned.
@@ -98,7 +98,7 @@ def test_missing_action_keeps_support_and_the_others_relation() -> None:
     # grasp leg 1 was only seen in the leg-1-first demonstration, so it precedes leg 2 there;
     # the rest of leg 1 was seen in both orders and stays parallel to leg 2.
     assert shape(m.htn) == ("sequential", ["grasp_table_leg1", par(
-        ("sequential", leg_chain(1)[1:]), ("sequential", leg_chain(2)))])
+        ("sequential", leg_tree(1)[1:]), ("sequential", leg_tree(2)))])
     assert ("grasp_table_leg1", "move_table_leg1_by_assistant") in m.graph.edges
 
 

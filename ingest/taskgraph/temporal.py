@@ -1,0 +1,332 @@
+"""The temporal task model: every task-graph node an interval, every constraint with its kind
+(paper sections III.B and III.C.1).
+
+The task graph (``ingest.taskgraph.model``) orders nodes by their *start* times. A planner needs more:
+how long each action lasts and what each ordering means for the intervals. Three kinds, from the
+demonstrations and their cooperative pairs (``ingest.semantic.pairs``):
+
+- ``precedence``: the source ends before the target starts (the learned order, between actions that
+  are not a meantime pair's assistive side);
+- ``prior``: the same for an assistive action of a *prior* pair and its main action;
+- ``meantime``: the source (the assistive action of a *meantime* pair: the assistant holds the top)
+  starts before the target (the main action: the screw) starts and ends after it ends.
+
+A meantime assistive action is taken out of the precedence order: its start order against other
+actions is not an end-before-start relation (the hold starts while the leg is still being moved);
+its only constraint is to contain its main action. In the hierarchical model such a pair is one
+compound node of type ``meantime`` (:func:`compound_tree`), never "assistive, then main".
+
+Each node's duration (mean, min, max) comes from its occurrences in the demonstrations; each
+constraint carries ``observed`` (demonstrations with both actions) and ``held`` (those in which its
+interval relation held, within ``tol`` seconds).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any
+
+import numpy as np
+
+from ingest.taskgraph import htn
+from ingest.taskgraph.precedence import transitive_reduction
+
+__all__ = ["KINDS", "AGENTS", "pair_votes", "meantime_partners", "temporal_model", "compound_tree", "holds"]
+
+#: Constraint kinds, in the order the model lists them.
+KINDS = ("precedence", "prior", "meantime")
+
+#: The agents a role occupies: a joint action (a handover) takes both.
+AGENTS = {"main": ["main"], "assistant": ["assistant"], "joint": ["main", "assistant"]}
+
+#: A pair as node ids: (main node, assistive nodes in time order, constraint or None).
+NodePair = tuple[str, list[str], str | None]
+
+
+def pair_votes(pairs: list[list[NodePair]]) -> dict[tuple[str, str], Counter[str | None]]:
+    """Per (assistive node, main node), in how many demonstrations each constraint held.
+
+    A single assistive action votes for its pair's constraint. Each action of an assistive
+    *sequence* votes ``prior`` when the sequence is prior (the whole sequence ended before the main
+    action started) and None otherwise (a sequence's span containing the main action says nothing
+    about any one of its actions). A demonstration votes once per key.
+
+    Parameters
+    ----------
+    pairs : list of list of (str, list of str, str or None)
+        Per demonstration, its cooperative pairs as node ids.
+
+    Returns
+    -------
+    dict
+        ``(assistive, main)`` -> Counter of ``"prior"`` / ``"meantime"`` / None.
+
+    Notes
+    -----
+    O(total pair size).
+
+    Examples
+    --------
+    >>> v = pair_votes([[("s", ["h"], "meantime"), ("m", ["g", "c"], "prior")], [("s", ["h"], "prior")]])
+    >>> dict(v[("h", "s")]), dict(v[("g", "m")])
+    ({'meantime': 1, 'prior': 1}, {'prior': 1})
+    """
+    out: dict[tuple[str, str], Counter[str | None]] = {}
+    for demo in pairs:
+        seen: dict[tuple[str, str], str | None] = {}
+        for main, assistive, constraint in demo:
+            for a in assistive:
+                if a == main:
+                    continue
+                vote = constraint if len(assistive) == 1 else ("prior" if constraint == "prior" else None)
+                if seen.get((a, main)) != "meantime":  # a meantime observation wins within one demo
+                    seen[(a, main)] = vote
+        for key, vote in seen.items():
+            out.setdefault(key, Counter())[vote] += 1
+    return out
+
+
+def _majority(votes: Counter[str | None]) -> str | None:
+    """The constraint that held in most demonstrations; meantime wins a tie with prior (as
+    ``ingest.semantic.skill_library`` decides), None when neither held in most."""
+    m, p, none = votes.get("meantime", 0), votes.get("prior", 0), votes.get(None, 0)
+    if m >= p and m > none:
+        return "meantime"
+    if p > m and p > none:
+        return "prior"
+    return None
+
+
+def meantime_partners(votes: dict[tuple[str, str], Counter[str | None]], order: np.ndarray,
+                      nodes: list[str]) -> dict[str, str]:
+    """Each meantime assistive node -> its main node.
+
+    Parameters
+    ----------
+    votes : dict
+        :func:`pair_votes`.
+    order : numpy.ndarray
+        bool (n, n), the learned start order.
+    nodes : list of str
+        Its labels.
+
+    Returns
+    -------
+    dict of str to str
+        Assistive node -> main node, where the majority constraint is meantime and the assistive
+        action starts before the main one in the order; an assistive node meantime with several
+        main nodes keeps the one with most meantime votes (then the first in ``nodes``). A main
+        node keeps one meantime partner (the most voted).
+
+    Notes
+    -----
+    O(number of voted pairs).
+
+    Examples
+    --------
+    >>> order = np.array([[0, 1], [0, 0]], dtype=bool)
+    >>> meantime_partners({("h", "s"): Counter({"meantime": 2})}, order, ["h", "s"])
+    {'h': 's'}
+    """
+    col = {v: j for j, v in enumerate(nodes)}
+    best: dict[str, tuple[int, int, str]] = {}
+    for (a, m), v in votes.items():
+        if a not in col or m not in col or _majority(v) != "meantime" or not order[col[a], col[m]]:
+            continue
+        cand = (-v["meantime"], col[m], m)
+        if a not in best or cand < best[a]:
+            best[a] = cand
+    out: dict[str, str] = {}
+    by_main: dict[str, tuple[int, int, str]] = {}
+    for a, (neg, _, m) in best.items():
+        cand = (neg, col[a], a)
+        if m not in by_main or cand < by_main[m]:
+            by_main[m] = cand
+    for m, (_, _, a) in by_main.items():
+        out[a] = m
+    return dict(sorted(out.items(), key=lambda kv: col[kv[0]]))
+
+
+def holds(kind: str, a: tuple[float, float], b: tuple[float, float], tol: float = 0.25) -> bool:
+    """Whether the interval relation of a constraint kind holds between two intervals.
+
+    Parameters
+    ----------
+    kind : {"precedence", "prior", "meantime"}
+        See the module docstring.
+    a, b : (float, float)
+        Source and target (start, end).
+    tol : float, default 0.25
+        Seconds of slack on every comparison.
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> holds("meantime", (5.6, 10.3), (5.9, 10.1)), holds("precedence", (0, 2), (1.5, 3))
+    (True, False)
+    """
+    if kind == "meantime":
+        return a[0] <= b[0] + tol and b[1] <= a[1] + tol
+    return a[1] <= b[0] + tol
+
+
+def temporal_model(nodes: list[str], order: np.ndarray, roles: dict[str, str | None],
+                   intervals: list[dict[str, tuple[float, float]]] | None = None,
+                   pairs: list[list[NodePair]] | None = None, tol: float = 0.25) -> dict[str, Any]:
+    """The temporal task model: node intervals and kinded constraints (see the module docstring).
+
+    Parameters
+    ----------
+    nodes : list of str
+        The task graph's nodes.
+    order : numpy.ndarray
+        bool (n, n), the learned start order (``TaskModel.order``).
+    roles : dict of str to str or None
+        Per node: ``main``, ``assistant`` or ``joint`` (unknown: main).
+    intervals : list of dict, optional
+        Per demonstration, node -> (start, end) in seconds. Without it, durations are unknown
+        (``None``) and nothing is counted.
+    pairs : list of list of (str, list of str, str or None), optional
+        Per demonstration its cooperative pairs as node ids (:func:`pair_votes`). Without it every
+        constraint is a precedence.
+    tol : float, default 0.25
+        Slack (s) when counting where a constraint held (:func:`holds`).
+
+    Returns
+    -------
+    dict
+        ``unit`` ("s"), ``nodes`` (per node in ``nodes`` order: ``id``, ``role``, ``agents``,
+        ``duration`` {mean, min, max} or None, ``count``), ``constraints`` (``source``,
+        ``target``, ``kind``, ``observed``, ``held``; precedence and prior ones are the Hasse
+        edges of the order without the meantime assistive nodes, plus every prior pair of the
+        order; then one meantime constraint per pair), ``meantime`` (assistive -> main).
+
+    Notes
+    -----
+    O(n^3) for the reduction, plus O(m c) to count c constraints over m demonstrations. The paper
+    names the prior and meantime constraints (section III.C.1) but builds its task graph from
+    start order alone (section III.B); the kinds and durations are what a temporal planner needs
+    (``ingest.export.temporal``).
+
+    Examples
+    --------
+    Move a leg, then screw it while the top is held; the hold starts during the move:
+
+    >>> nodes = ["move", "hold", "screw"]
+    >>> order = np.array([[0, 1, 1], [0, 0, 1], [0, 0, 0]], dtype=bool)
+    >>> roles = {"move": "main", "hold": "assistant", "screw": "main"}
+    >>> demo = {"move": (0.0, 2.0), "hold": (1.5, 6.0), "screw": (2.0, 5.5)}
+    >>> t = temporal_model(nodes, order, roles, [demo], [[("screw", ["hold"], "meantime")]])
+    >>> [(c["source"], c["target"], c["kind"], c["held"]) for c in t["constraints"]]
+    [('move', 'screw', 'precedence', 1), ('hold', 'screw', 'meantime', 1)]
+    >>> t["nodes"][1]["duration"], t["nodes"][1]["agents"]
+    ({'mean': 4.5, 'min': 4.5, 'max': 4.5}, ['assistant'])
+    """
+    order = np.asarray(order, dtype=bool)
+    col = {v: j for j, v in enumerate(nodes)}
+    votes = pair_votes(pairs or [])
+    meantime = meantime_partners(votes, order, nodes)
+    keep = np.array([v not in meantime for v in nodes], dtype=bool)
+    idx = np.flatnonzero(keep)
+    cover = transitive_reduction(order[np.ix_(idx, idx)])
+    prior = {key for key, v in votes.items() if _majority(v) == "prior"}
+    pairs_out: list[tuple[str, str, str]] = []
+    for i, j in zip(*np.nonzero(cover), strict=True):
+        a, b = nodes[int(idx[i])], nodes[int(idx[j])]
+        pairs_out.append((a, b, "prior" if (a, b) in prior else "precedence"))
+    listed = {(a, b) for a, b, _ in pairs_out}
+    for a, b in sorted(prior, key=lambda k: (col.get(k[0], -1), col.get(k[1], -1))):
+        if (a, b) not in listed and a in col and b in col and keep[col[a]] and keep[col[b]] \
+                and order[col[a], col[b]]:
+            pairs_out.append((a, b, "prior"))
+    pairs_out.sort(key=lambda c: (col[c[1]], col[c[0]]))
+    pairs_out += [(a, m, "meantime") for a, m in meantime.items()]
+
+    demos = intervals or []
+    constraints = []
+    for a, b, kind in pairs_out:
+        both = [(d[a], d[b]) for d in demos if a in d and b in d]
+        constraints.append({"source": a, "target": b, "kind": kind, "observed": len(both),
+                            "held": sum(holds(kind, x, y, tol) for x, y in both)})
+    out_nodes = []
+    for v in nodes:
+        ds = [d[v][1] - d[v][0] for d in demos if v in d]
+        role = roles.get(v) or "main"
+        out_nodes.append({
+            "id": v, "role": role, "agents": AGENTS.get(role, ["main"]), "count": len(ds),
+            "duration": None if not ds else {"mean": round(float(np.mean(ds)), 4), "min": round(float(min(ds)), 4),
+                                             "max": round(float(max(ds)), 4)},
+        })
+    return {"unit": "s", "nodes": out_nodes, "constraints": constraints, "meantime": meantime}
+
+
+def compound_tree(order: np.ndarray, nodes: list[str], meantime: dict[str, str]) -> htn.Tree:
+    """The hierarchical task model with every meantime pair as one compound node.
+
+    Each meantime assistive node is made a twin of its main node (related to every other node as
+    the main node is, and just before it), the order is decomposed (:func:`~ingest.taskgraph.htn.decompose`)
+    and each pair becomes a node ``{"type": "meantime", "assistive": a, "main": m, "children":
+    [a, m]}``: the assistive action starts first and ends last.
+
+    Parameters
+    ----------
+    order : numpy.ndarray
+        bool (n, n), the learned order.
+    nodes : list of str
+        Its labels.
+    meantime : dict of str to str
+        Assistive node -> main node (:func:`meantime_partners`).
+
+    Returns
+    -------
+    Tree
+        The tree; without meantime pairs, the tree of ``order`` itself.
+
+    Notes
+    -----
+    O(n^3) as :func:`~ingest.taskgraph.htn.decompose`. A twin and its main node form a series
+    module, so they are adjacent children of a sequential node (or the only two).
+
+    Examples
+    --------
+    >>> order = np.array([[0, 1, 1], [0, 0, 1], [0, 0, 0]], dtype=bool)  # move < hold < screw
+    >>> t = compound_tree(order, ["move", "hold", "screw"], {"hold": "screw"})
+    >>> t["type"], [c["type"] for c in t["children"]], t["children"][1]["main"]
+    ('sequential', ['primitive', 'meantime'], 'screw')
+    """
+    col = {v: j for j, v in enumerate(nodes)}
+    twin = np.array(order, dtype=bool, copy=True)
+    for a, m in meantime.items():
+        i, j = col[a], col[m]
+        twin[i, :] = twin[j, :].copy()
+        twin[:, i] = twin[:, j].copy()
+        twin[i, j], twin[j, i], twin[i, i] = True, False, False
+    tree = htn.decompose(twin, nodes)
+
+    def rec(t: htn.Tree) -> htn.Tree:
+        if t["type"] == "primitive":
+            return t
+        kids = [rec(c) for c in t["children"]]
+        if t["type"] == "sequential":
+            grouped: list[htn.Tree] = []
+            k = 0
+            while k < len(kids):
+                c = kids[k]
+                nxt = kids[k + 1] if k + 1 < len(kids) else None
+                if (c["type"] == "primitive" and nxt is not None and nxt["type"] == "primitive"
+                        and meantime.get(c["node"]) == nxt["node"]):
+                    grouped.append({"type": "meantime", "assistive": c["node"], "main": nxt["node"],
+                                    "children": [c, nxt]})
+                    k += 2
+                else:
+                    grouped.append(c)
+                    k += 1
+            if len(grouped) == 1:
+                return grouped[0]
+            kids = grouped
+        return {**t, "children": kids}
+
+    return rec(tree)
