@@ -19,6 +19,8 @@ router = APIRouter(tags=["tasks"])
 _TASK = Path(..., description="the task name", examples=["ikea_lack"])
 GraphFormat = Literal["json", "graphml", "dot", "svg", "png", "hddl", "pddl21"]
 PlanningPart = Literal["domain", "problem"]
+_FORMAT_HELP = ("output format; hddl and pddl21 (PDDL 2.1 durative actions, durations in tenths of a second) "
+                "are a zip of domain and problem")
 
 
 def _unknown(request: Request, task: str) -> Response:
@@ -37,9 +39,8 @@ async def tasks(request: Request, store: StoreDep, cache: CacheDep) -> Response:
                        **responses(404, 422)})
 async def task_graph(
     request: Request, store: StoreDep, cache: CacheDep, task: str = _TASK,
-    format: GraphFormat = Query("json", description="output format; hddl and pddl21 (PDDL 2.1 durative actions, "  # noqa: A002, B008
-                                "durations in tenths of a second) are a zip of domain and problem"),
-    part: PlanningPart | None = Query(None, description="for hddl / pddl21: only this file, as text/plain"),
+    format: GraphFormat = Query("json", description=_FORMAT_HELP),  # noqa: A002, B008
+    part: PlanningPart | None = Query(None, description="for hddl / pddl21: only this file, as text/plain"),  # noqa: B008
     min_support: float | None = Query(None, gt=0.5, le=1.0,
                                       description="recompute with this precedence support threshold (0.5, 1]"),
 ) -> Response:
