@@ -19,26 +19,25 @@ class TaskSummary(BaseModel):
     iri: str
 
 
-class AssistiveBrief(BaseModel):
-    """An assistive action of a next node, with its constraint and support."""
-
-    action: str = Field(description="assistive action(s), joined by ','")
-    constraint: str | None
-    support: int
-
-
 class NextNode(BaseModel):
-    """A task-graph node whose predecessors are all done."""
+    """An action that can be done next (``GET /tasks/{task}/next``), with the robot's side of it."""
 
     model_config = ConfigDict(json_schema_extra={"examples": [
-        {"node": "screw_table_leg1", "primitive": "screw_table_leg1", "role": "main", "motion": "screw",
-         "object": "table_leg1", "paired_with": "hold_table_top@screw_table_leg1",
-         "assistive": [{"action": "hold_table_top", "constraint": "meantime", "support": 2}]}]})
+        {"id": "screw_table_leg1", "primitive": "screw_table_leg1", "role": "main", "agents": ["main"],
+         "motion": "screw", "object": "table_leg1", "paired_with": "hold_table_top@screw_table_leg1",
+         "duration": 4.1, "ready": False, "prepare": [], "sustain": ["hold_table_top@screw_table_leg1"],
+         "sustains": None}]})
 
-    node: str
+    id: str = Field(description="the task-graph node id (the same key as the nodes of /graph)")
     primitive: str | None
-    role: str | None
+    role: str | None = Field(description="who does it: main, assistant (the robot) or joint (both)")
+    agents: list[str] = Field(description="the agents it occupies while it runs")
     motion: str | None
     object: str | None
     paired_with: str | None
-    assistive: list[AssistiveBrief] = Field(default_factory=list)
+    duration: float | None = Field(description="its mean duration in the demonstrations, seconds")
+    ready: bool = Field(description="it may start now: nothing to prepare, and every sustain action is running")
+    prepare: list[str] = Field(description="prior assistive actions not yet done, in order: they end before it starts")
+    sustain: list[str] = Field(description="meantime actions that must be running while it runs (start them first)")
+    sustains: str | None = Field(description="for a meantime action: the main action it must run around; "
+                                             "it ends once that action is done")

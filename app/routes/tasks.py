@@ -78,24 +78,35 @@ async def task_prm(request: Request, store: StoreDep, cache: CacheDep, task: str
     return _unknown(request, task) if out is None else out
 
 
-@router.get("/tasks/{task}/next", response_model=list[NextNode], summary="what can be done next, and the assistive actions",
-            responses=responses(404, 422))
+@router.get("/tasks/{task}/next", response_model=list[NextNode],
+            summary="what can be done next, with the robot's side of it (prepare, sustain)",
+            responses=responses(404, 409, 422))
 async def task_next(
     request: Request, store: StoreDep, cache: CacheDep, task: str = _TASK,
     done: str = Query("", description="comma-separated node ids already done", examples=["grasp_table_leg1,move_table_leg1"]),
+    running: str = Query("", description="comma-separated node ids started and not yet done (a hold in progress)",
+                         examples=["hold_table_top@screw_table_leg1"]),
 ) -> Response:
-    """The nodes not done whose predecessors are all done, each with its assistive actions: an online
-    planner asks this after every step ("what now, and what should the robot do meanwhile")."""
+    """The actions that can be done next given what is done and what is running: each with its `id`
+    (the key of `/graph`), who does it, `prepare` (prior assistive actions not yet done, in order),
+    `sustain` (meantime actions that must run while it runs) and `ready` (it may start now). An online
+    planner asks this after every step. A state that breaks the learned order is a 409 naming the
+    missing predecessors."""
     ids = [d.strip() for d in done.split(",") if d.strip()]
+    run_ids = [d.strip() for d in running.split(",") if d.strip()]
 
     def compute() -> list[NextNode] | None:
         try:
-            return service.next_nodes(store, task, ids)
+            return service.next_nodes(store, task, ids, run_ids)
         except KeyError:
             return None
 
     try:
         out = await cached_json(cache, request, compute)
+    except service.OrderViolation as exc:
+        return error_response(request, 409, f"the done / running actions break the order of task {task!r}: {exc}",
+                              where="done", reason="; ".join(exc.problems))
     except ValueError as exc:  # node ids the task graph does not have
-        return error_response(request, 422, str(exc), where="done", reason=str(exc))
+        where = "running" if any(r in str(exc) for r in run_ids) and not any(d in str(exc) for d in ids) else "done"
+        return error_response(request, 422, str(exc), where=where, reason=str(exc))
     return _unknown(request, task) if out is None else out

@@ -6,15 +6,13 @@ from __future__ import annotations
 import json
 from collections.abc import Iterable
 
-import networkx as nx
-
-from app.models.tasks import AssistiveBrief, NextNode, TaskSummary
+from app.models.tasks import NextNode, TaskSummary
 from app.services import integer
 from app.services.demonstrations import stored_segments
-from app.services.skills import assistive_pairs
 from ingest.export import render
 from ingest.rdf import task_iri
 from ingest.taskgraph.model import learn
+from ingest.taskgraph.temporal import AGENTS, next_actions, order_violations
 from ontology.store import Store
 from queries import loader
 
@@ -49,34 +47,53 @@ def task_graph_document(store: Store, task: str, fmt: str, min_support: float | 
     return None if model is None else render(model, fmt, part)
 
 
-def next_nodes(store: Store, task: str, done: Iterable[str]) -> list[NextNode]:
-    """Nodes not done whose predecessors (transitively, in the task graph) are all done.
+class OrderViolation(Exception):  # noqa: N818 - it is the answer (409), not a failure
+    """A ``done`` / ``running`` state that breaks the task's temporal constraints (HTTP 409)."""
 
-    Raises ValueError naming node ids the task graph does not have, KeyError for an unknown task.
+    def __init__(self, problems: list[str]):
+        super().__init__("; ".join(problems))
+        self.problems = problems
+
+
+def temporal_of(model: dict) -> dict:
+    """The model's temporal model; for a model stored before it existed, its edges as precedences."""
+    if model.get("temporal") is not None:
+        return model["temporal"]
+    nodes = [{"id": n["id"], "role": n.get("role") or "main", "duration": None,
+              "agents": AGENTS.get(n.get("role") or "main", ["main"])} for n in model.get("nodes", [])]
+    return {"unit": "s", "nodes": nodes, "meantime": {},
+            "constraints": [{"source": e["source"], "target": e["target"], "kind": "precedence"}
+                            for e in model.get("edges", [])]}
+
+
+def next_nodes(store: Store, task: str, done: Iterable[str], running: Iterable[str] = ()) -> list[NextNode]:
+    """What can be done next given the actions done and running (``ingest.taskgraph.temporal.next_actions``).
+
+    Raises KeyError for an unknown task, ValueError naming node ids the task does not have (or an id
+    both done and running), :class:`OrderViolation` naming the missing predecessors.
     """
-    done = [d for d in done if d]
+    done_set, running_set = {d for d in done if d}, {r for r in running if r}
     model = task_model(store, task)
     if model is None:
         raise KeyError(f"unknown task {task!r}")
+    temporal = temporal_of(model)
     info = {n["id"]: n for n in model.get("nodes", [])}
-    g = nx.DiGraph()
-    g.add_nodes_from(str(r["id"]) for r in loader.run(store, "task_nodes", task=task).rows)
-    g.add_edges_from((str(r["source"]), str(r["target"])) for r in loader.run(store, "task_edges", task=task).rows)
-    unknown = sorted(set(done) - set(g.nodes))
+    unknown = sorted((done_set | running_set) - set(info))
     if unknown:
         raise ValueError(f"unknown node(s) of task {task!r}: {', '.join(unknown)}")
-    finished = set(done)
-    briefs: dict[str, list[AssistiveBrief]] = {}
+    both = sorted(done_set & running_set)
+    if both:
+        raise ValueError(f"node(s) both done and running: {', '.join(both)}")
+    problems = order_violations(temporal, done_set, running_set)
+    if problems:
+        raise OrderViolation(problems)
+    timing = {n["id"]: n for n in temporal["nodes"]}
     out = []
-    for v in sorted(g.nodes, key=lambda v: (list(info).index(v) if v in info else len(info), v)):
-        if v in finished or not nx.ancestors(g, v) <= finished:
-            continue
-        n = info.get(v, {})
-        prim = n.get("primitive")
-        if prim and n.get("role") == "main" and prim not in briefs:
-            briefs[prim] = [AssistiveBrief(action=p.action, constraint=p.constraint, support=p.support)
-                            for p in assistive_pairs(store, prim, task)]
-        out.append(NextNode(node=v, primitive=prim, role=n.get("role"), motion=n.get("motion"),
-                            object=n.get("object"), paired_with=n.get("paired_with"),
-                            assistive=briefs.get(prim, []) if prim else []))
+    for a in next_actions(temporal, done_set, running_set):
+        n, t = info.get(a["id"], {}), timing.get(a["id"], {})
+        out.append(NextNode(id=a["id"], primitive=n.get("primitive"), role=n.get("role"),
+                            agents=t.get("agents") or AGENTS.get(n.get("role") or "main", ["main"]),
+                            motion=n.get("motion"), object=n.get("object"), paired_with=n.get("paired_with"),
+                            duration=(t.get("duration") or {}).get("mean"), ready=a["ready"],
+                            prepare=a["prepare"], sustain=a["sustain"], sustains=a["sustains"]))
     return out

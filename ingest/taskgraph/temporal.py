@@ -31,7 +31,8 @@ import numpy as np
 from ingest.taskgraph import htn
 from ingest.taskgraph.precedence import transitive_reduction
 
-__all__ = ["KINDS", "AGENTS", "pair_votes", "meantime_partners", "temporal_model", "compound_tree", "holds"]
+__all__ = ["KINDS", "AGENTS", "pair_votes", "meantime_partners", "temporal_model", "compound_tree", "holds",
+           "order_violations", "next_actions"]
 
 #: Constraint kinds, in the order the model lists them.
 KINDS = ("precedence", "prior", "meantime")
@@ -330,3 +331,135 @@ def compound_tree(order: np.ndarray, nodes: list[str], meantime: dict[str, str])
         return {**t, "children": kids}
 
     return rec(tree)
+
+
+def _constraint_maps(temporal: dict[str, Any]) -> tuple[list[str], dict[str, list[str]], dict[str, list[str]],
+                                                        dict[str, str]]:
+    """Node order, start predecessors (precedence and prior), prior predecessors, meantime pairs."""
+    nodes = [n["id"] for n in temporal["nodes"]]
+    preds: dict[str, list[str]] = {v: [] for v in nodes}
+    prior: dict[str, list[str]] = {v: [] for v in nodes}
+    meantime: dict[str, str] = {}
+    for c in temporal["constraints"]:
+        if c["kind"] == "meantime":
+            meantime[c["source"]] = c["target"]
+            continue
+        preds[c["target"]].append(c["source"])
+        if c["kind"] == "prior":
+            prior[c["target"]].append(c["source"])
+    col = {v: j for j, v in enumerate(nodes)}
+    for d in (preds, prior):
+        for v in d:
+            d[v] = sorted(set(d[v]), key=col.__getitem__)
+    return nodes, preds, prior, meantime
+
+
+def order_violations(temporal: dict[str, Any], done: set[str], running: set[str]) -> list[str]:
+    """What a state (actions done, actions running) breaks of the temporal constraints.
+
+    Parameters
+    ----------
+    temporal : dict
+        :func:`temporal_model`.
+    done, running : set of str
+        Node ids; disjoint.
+
+    Returns
+    -------
+    list of str
+        One sentence per broken constraint, naming the missing action: an action done or running
+        whose precedence or prior predecessor is not done; a main action done or running whose
+        meantime action has not started; a meantime action done before its main action.
+
+    Notes
+    -----
+    O(c) for c constraints.
+
+    Examples
+    --------
+    >>> t = temporal_model(["m", "h", "s"], np.array([[0, 1, 1], [0, 0, 1], [0, 0, 0]], dtype=bool),
+    ...                    {"m": "main", "h": "assistant", "s": "main"}, pairs=[[("s", ["h"], "meantime")]])
+    >>> order_violations(t, {"s"}, set())
+    ['s needs m done first', 's needs h running while it runs']
+    >>> order_violations(t, {"m", "h"}, set())
+    ['h ended before s (it must run while s runs)']
+    """
+    nodes, preds, _, meantime = _constraint_maps(temporal)
+    holder = {m: h for h, m in meantime.items()}
+    out = []
+    for v in nodes:
+        if v not in done and v not in running:
+            continue
+        out += [f"{v} needs {p} done first" for p in preds[v] if p not in done]
+        h = holder.get(v)
+        if h is not None and h not in done and h not in running:
+            out.append(f"{v} needs {h} running while it runs")
+        if v in meantime and v in done and meantime[v] not in done:
+            out.append(f"{v} ended before {meantime[v]} (it must run while {meantime[v]} runs)")
+    return out
+
+
+def next_actions(temporal: dict[str, Any], done: set[str], running: set[str]) -> list[dict[str, Any]]:
+    """What can be done next: the online planner's question over the temporal model.
+
+    An action not done and not running is offered when its precedence predecessors are done; its
+    ``prepare`` lists its prior predecessors not yet done (the robot's preparation, in node order)
+    and its ``sustain`` its meantime action (the hold that must run while it runs). It is
+    ``ready`` (may start now) when ``prepare`` is empty and every ``sustain`` action is running.
+    A meantime action is offered, ready, once its main action's predecessors are all done: it
+    starts just before its main action and ends after it (the planner ends it once the main
+    action is done).
+
+    Parameters
+    ----------
+    temporal : dict
+        :func:`temporal_model`.
+    done, running : set of str
+        Node ids already done, and started but not done.
+
+    Returns
+    -------
+    list of dict
+        ``id``, ``ready``, ``prepare``, ``sustain``, ``sustains`` (for a meantime action: its main
+        action), in node order.
+
+    Notes
+    -----
+    O(n + c). The state is not checked here (:func:`order_violations`).
+
+    Examples
+    --------
+    >>> t = temporal_model(["g", "m", "h", "s"], np.triu(np.ones((4, 4), dtype=bool), 1),
+    ...                    {"g": "assistant", "m": "main", "h": "assistant", "s": "main"},
+    ...                    pairs=[[("m", ["g"], "prior"), ("s", ["h"], "meantime")]])
+    >>> [(a["id"], a["ready"], a["prepare"]) for a in next_actions(t, set(), set())]
+    [('g', True, []), ('m', False, ['g'])]
+    >>> [(a["id"], a["ready"], a["sustain"]) for a in next_actions(t, {"g", "m"}, set())]
+    [('h', True, []), ('s', False, ['h'])]
+    >>> [(a["id"], a["ready"], a["sustain"]) for a in next_actions(t, {"g", "m"}, {"h"})]
+    [('s', True, ['h'])]
+    """
+    nodes, preds, prior, meantime = _constraint_maps(temporal)
+    holder: dict[str, list[str]] = {}
+    for h, m in meantime.items():
+        holder.setdefault(m, []).append(h)
+    out = []
+    for v in nodes:
+        if v in done or v in running:
+            continue
+        if v in meantime:
+            main = meantime[v]
+            if main not in done and main not in running and all(p in done for p in preds[main]):
+                out.append({"id": v, "ready": True, "prepare": [], "sustain": [], "sustains": main})
+            continue
+        own = [p for p in preds[v] if p not in prior[v]]
+        if not all(p in done for p in own):
+            continue
+        prepare = [p for p in prior[v] if p not in done]
+        pending = set(prepare)
+        if not all(q in done or q in pending for p in prepare for q in preds[p]):
+            continue  # the preparation itself is not possible yet
+        sustain = holder.get(v, [])
+        out.append({"id": v, "ready": not prepare and all(h in running for h in sustain),
+                    "prepare": prepare, "sustain": sustain, "sustains": None})
+    return out

@@ -21,32 +21,38 @@ def _graph(c) -> nx.DiGraph:
 
 
 def test_planner_loop_walks_the_task_graph_in_order(lack_server: Live):
-    """An online planner: ask /next, check /assistive for main actions, do one node, repeat."""
+    """An online planner on the bundled LACK task: ask /next, check /assistive for main actions, start
+    one ready action (a hold runs until its screw is done), repeat."""
     with lack_server.client() as c:
         g = _graph(c)
         assert g.number_of_nodes() > 0 and g.number_of_edges() > 0
         info = {n["id"]: n for n in c.get(f"/tasks/{TASK}/graph").json()["nodes"]}
         done: list[str] = []
+        running: list[str] = []
         while len(done) < g.number_of_nodes():
-            r = c.get(f"/tasks/{TASK}/next", params={"done": ",".join(done)})
+            r = c.get(f"/tasks/{TASK}/next", params={"done": ",".join(done), "running": ",".join(running)})
             assert r.status_code == 200, r.text
-            offered = r.json()
-            assert offered, f"nothing offered after {done}"
-            for node in offered:
-                assert node["node"] not in done
-                assert nx.ancestors(g, node["node"]) <= set(done), f"{node['node']} offered before its predecessors"
+            offered = [o for o in r.json() if o["ready"]]
+            assert offered, f"nothing ready after {done}"
             step = offered[0]
+            assert step["id"] not in done and info[step["id"]]["primitive"] == step["primitive"]
             if step["role"] == "main":
                 a = c.get(f"/actions/{step['primitive']}/assistive", params={"task": TASK})
                 assert a.status_code == 200
                 body = a.json()
                 assert body["action"] == {"name": step["primitive"], "type": "main action"}
-                assert {p["action"] for p in body["assistive"]} == {b["action"] for b in step["assistive"]}
-            assert info[step["node"]]["primitive"] == step["primitive"]
-            done.append(step["node"])
+                known = {x for p in body["assistive"] for x in p["action"].split(",")}
+                assert {info[h]["primitive"] for h in step["sustain"]} <= known
+            if step["sustains"] is not None:
+                running.append(step["id"])
+                continue
+            done.append(step["id"])
+            for h in step["sustain"]:
+                running.remove(h)
+                done.append(h)
         assert c.get(f"/tasks/{TASK}/next", params={"done": ",".join(done)}).json() == []
     order = {v: i for i, v in enumerate(done)}
-    assert all(order[a] < order[b] for a, b in g.edges)
+    assert all(order[a] < order[b] for a, b in g.edges if not a.startswith("hold_table_top@"))
 
 
 def test_next_with_an_unknown_node_is_422_and_unknown_task_404(lack_server: Live):

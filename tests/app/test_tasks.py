@@ -1,0 +1,119 @@
+"""The online planner's endpoint, /tasks/{task}/next, over a real server: a model learned from simulated
+demonstrations with the legs in different orders (parallel branches), walked to the end, every step
+checked against the temporal constraints."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+from live_server import Live, settings, start_server
+
+from ingest.parser.simulate import simulate
+
+#: (task, legs, leg orders): the legs of each task are mounted in different orders.
+TASKS = {"lack_two": (2, [[0, 1], [1, 0], [0, 1]]), "lack_four": (4, [[0, 1, 2, 3], [3, 2, 1, 0], [2, 0, 3, 1]])}
+
+
+@pytest.fixture(scope="module")
+def sim_server() -> Iterator[Live]:
+    live = start_server(settings())
+    with live.client() as c:
+        for task, (legs, orders) in TASKS.items():
+            for k, order in enumerate(orders):
+                truth = simulate(seed=10 + k, legs=legs, leg_order=order, demo_id=f"{task}-{k}")[1]
+                truth["task"] = task
+                r = c.post("/demonstrations", params={"wait": "true"}, content=json.dumps(truth),
+                           headers={**live.auth, "content-type": "application/json"})
+                assert r.status_code == 201, r.text
+    yield live
+    live.stop()
+
+
+def _walk(c, task: str, rng: np.random.Generator) -> tuple[dict[str, tuple[int, int]], list[list[dict]]]:  # noqa: ANN001
+    """An online planner: ask /next, start one ready action (a hold stays running until its screw is
+    done), repeat. Returns each node's (start step, end step) and every answer."""
+    done: list[str] = []
+    running: list[str] = []
+    when: dict[str, list[int]] = {}
+    answers = []
+    step = 0
+    while True:
+        r = c.get(f"/tasks/{task}/next", params={"done": ",".join(done), "running": ",".join(running)})
+        assert r.status_code == 200, r.text
+        items = r.json()
+        answers.append(items)
+        if not items:
+            assert not running, f"nothing offered while {running} run"
+            break
+        ready = [i for i in items if i["ready"]]
+        assert ready, f"nothing ready after {done} with {running} running: {items}"
+        pick = ready[int(rng.integers(len(ready)))]
+        step += 1
+        if pick["sustains"] is not None:  # a hold: starts now, ends after its screw
+            running.append(pick["id"])
+            when[pick["id"]] = [step]
+            continue
+        when[pick["id"]] = [step, step]
+        done.append(pick["id"])
+        for h in [h for h in running if h in pick["sustain"]]:
+            step += 1
+            running.remove(h)
+            done.append(h)
+            when[h].append(step)
+    return {v: (s[0], s[-1]) for v, s in when.items()}, answers
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+def test_planner_loop_walks_next_to_the_end_keeping_every_temporal_constraint(sim_server: Live, task: str) -> None:
+    legs = TASKS[task][0]
+    with sim_server.client() as c:
+        model = c.get(f"/tasks/{task}/graph").json()
+        assert model["htn"]["type"] == "parallel" and len(model["htn"]["children"]) == legs  # not a chain
+        nodes = {n["id"] for n in model["nodes"]}
+        orders = []
+        for seed in range(5):
+            when, answers = _walk(c, task, np.random.default_rng(seed))
+            assert set(when) == nodes
+            for con in model["temporal"]["constraints"]:
+                (s1, e1), (s2, e2) = when[con["source"]], when[con["target"]]
+                if con["kind"] == "meantime":
+                    assert s1 < s2 and e2 < e1, con
+                else:
+                    assert e1 < s2, con
+            screws = [i for items in answers for i in items if i["motion"] == "screw"]
+            assert screws and all(i["sustain"] == [f"hold_table_top@{i['id']}"] for i in screws)
+            for items in answers:
+                for i in items:
+                    assert i["id"] in nodes and set(i) >= {"id", "role", "prepare", "sustain", "ready"}
+            orders.append([v for v, _ in sorted(when.items(), key=lambda kv: kv[1])
+                           if v.startswith("screw")])
+        assert len(set(map(tuple, orders))) > 1, "the walks mount the legs in different orders"
+
+
+def test_prepare_lists_the_prior_actions_not_yet_done_in_order(sim_server: Live) -> None:
+    with sim_server.client() as c:
+        items = {i["id"]: i for i in c.get("/tasks/lack_two/next").json()}
+        move = items["move_table_leg1"]
+        assert move["ready"] is False and move["role"] == "main"
+        assert move["prepare"] == ["grasp_table_leg1", "move_table_leg1_by_assistant", "handover_table_leg1"]
+        assert items["grasp_table_leg1"]["ready"] is True and items["grasp_table_leg1"]["role"] == "assistant"
+        items = {i["id"]: i for i in c.get("/tasks/lack_two/next", params={"done": "grasp_table_leg1"}).json()}
+        assert items["move_table_leg1"]["prepare"] == ["move_table_leg1_by_assistant", "handover_table_leg1"]
+
+
+def test_a_done_set_that_breaks_the_order_is_409_naming_the_missing_predecessors(sim_server: Live) -> None:
+    with sim_server.client() as c:
+        r = c.get("/tasks/lack_two/next", params={"done": "screw_table_leg1"})
+        assert r.status_code == 409
+        body = r.json()
+        assert "move_table_leg1" in body["error"] and "hold_table_top@screw_table_leg1" in body["error"]
+        r = c.get("/tasks/lack_two/next", params={"done": "grasp_table_leg1,move_table_leg1_by_assistant,"
+                                                  "handover_table_leg1,move_table_leg1,hold_table_top@screw_table_leg1"})
+        assert r.status_code == 409 and "ended before screw_table_leg1" in r.json()["error"]
+        r = c.get("/tasks/lack_two/next", params={"done": "grasp_table_leg1", "running": "grasp_table_leg1"})
+        assert r.status_code == 422 and "both done and running" in r.json()["error"]
+        r = c.get("/tasks/lack_two/next", params={"running": "fly_to_the_moon"})
+        assert r.status_code == 422 and r.json()["where"] == "running"
