@@ -9,7 +9,9 @@ silently widen a query. Queries run over the union of the named graphs.
 from __future__ import annotations
 
 import functools
+import json
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 from rdflib import Literal
@@ -19,6 +21,21 @@ from rdflib.term import Identifier
 from ontology.store import QueryResult, Store
 
 QUERY_DIR = Path(__file__).resolve().parent
+COOKBOOK_DIR = QUERY_DIR / "cookbook"
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """One research question of the cookbook (``queries/cookbook/<id>.rq``, listed in ``index.json``).
+
+    ``question`` is the query file's leading comment, ``text`` the whole file (runnable as is).
+    """
+
+    id: str
+    title: str
+    source: str
+    question: str
+    text: str
 
 
 @functools.cache
@@ -61,6 +78,38 @@ def names() -> list[str]:
     True
     """
     return sorted(p.stem for p in QUERY_DIR.glob("*.rq"))
+
+
+@functools.cache
+def cookbook() -> tuple[Recipe, ...]:
+    """The query cookbook (``docs/queries.md``), in the order of ``queries/cookbook/index.json``.
+
+    Each query runs as is over the union of the graphs (no parameters), e.g. in the SPARQL console.
+
+    Returns
+    -------
+    tuple of Recipe
+
+    Raises
+    ------
+    KeyError
+        If the index names a query file that is missing.
+
+    Examples
+    --------
+    >>> [r.id for r in cookbook()][:2]
+    ['skill_lookup', 'assistive_actions']
+    """
+    index = json.loads((COOKBOOK_DIR / "index.json").read_text())
+    out = []
+    for entry in index:
+        path = COOKBOOK_DIR / f"{entry['id']}.rq"
+        if not path.is_file():
+            raise KeyError(f"cookbook index names {entry['id']!r}, but there is no {path}")
+        text = path.read_text()
+        question = " ".join(line[1:].strip() for line in text.splitlines() if line.startswith("#"))
+        out.append(Recipe(entry["id"], entry["title"], entry.get("source", ""), question, text))
+    return tuple(out)
 
 
 def term(value: Identifier | str | int | float | bool) -> Identifier:
