@@ -56,7 +56,8 @@ from ingest.semantic.occurrences import extract_occurrences
 from ingest.semantic.pairs import DEFAULT_TOL, find_pairs
 from ingest.semantic.skill_library import DemoFacts, SkillLibrary, skill_library
 from ingest.semantic.trajectories import N_SAMPLES, RawTrajectory, occurrence_trajectories, resample
-from ingest.taskgraph.model import learn
+from ingest.taskgraph.model import DEFAULT_MIN_NODE_SUPPORT
+from ingest.taskgraph.variants import learn_variants
 from ontology.arrays import ArrayStore
 from ontology.store import Store
 from ontology.vocab import demo_graph, task_graph
@@ -412,7 +413,8 @@ def plan_batch(items: Iterable[tuple[Prepared, bool]], stored: Mapping[str, Demo
 # -- step 4: learn task ------------------------------------------------------------------------
 
 def learn_task(task: str, demos: Collection[DemoVersion], *, tol: float = DEFAULT_TOL,
-               min_support: float = 1.0) -> tuple[SkillLibrary, dict[str, Any]]:
+               min_support: float = 1.0, min_node_support: float = DEFAULT_MIN_NODE_SUPPORT,
+               ) -> tuple[SkillLibrary, dict[str, Any]]:
     """Learn a task's skill library and task model from all of its demonstrations.
 
     Parameters
@@ -426,11 +428,14 @@ def learn_task(task: str, demos: Collection[DemoVersion], *, tol: float = DEFAUL
         is the default one (``learn`` pairs with the default).
     min_support : float, optional
         Fraction of the demonstrations a precedence must hold in (``ingest.taskgraph.model.learn``).
+    min_node_support : float, optional
+        Nodes in fewer than this fraction of a variant's demonstrations are reported, not planned.
 
     Returns
     -------
     tuple of (SkillLibrary, dict)
-        The skill library, and the task model as JSON (``TaskModel.to_json()``).
+        The skill library, and the task model as JSON (``ingest.taskgraph.variants.learn_variants``:
+        the primary variant's ``TaskModel.to_json()`` with every variant listed).
 
     Raises
     ------
@@ -444,7 +449,8 @@ def learn_task(task: str, demos: Collection[DemoVersion], *, tol: float = DEFAUL
     ordered = sorted(demos, key=lambda v: v.segments.demo_id)
     library = skill_library(task, [v.facts for v in ordered])
     facts = [(v.facts.occurrences, v.facts.pairs) for v in ordered] if tol == DEFAULT_TOL else None
-    model = learn([v.segments for v in ordered], min_support=min_support, facts=facts).to_json()
+    model = learn_variants([v.segments for v in ordered], min_support=min_support, facts=facts,
+                           min_node_support=min_node_support)
     return library, model
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from pydantic import BaseModel, ConfigDict, Field
 
 
@@ -41,3 +43,18 @@ class NextNode(BaseModel):
     sustain: list[str] = Field(description="meantime actions that must be running while it runs (start them first)")
     sustains: str | None = Field(description="for a meantime action: the main action it must run around; "
                                              "it ends once that action is done")
+
+
+class TaskVariant(BaseModel):
+    """A variant of a task: its demonstrations with one part set, and the model learned from them."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"id": "table_leg1+table_leg2", "parts": ["table_leg1", "table_leg2"], "demonstrations": 4,
+         "demo_ids": ["d1", "d2", "d3", "d4"], "primary": True, "model": {"task": "ikea_lack", "nodes": []}}]})
+
+    id: str = Field(description="the variant id (its parts joined by '+'): ?variant= of /graph and /next")
+    parts: list[str] = Field(description="the objects of role part its demonstrations act on")
+    demonstrations: int
+    demo_ids: list[str]
+    primary: bool = Field(description="the task's model (most demonstrations; then more parts)")
+    model: dict[str, Any] = Field(description="its task model, as /graph?format=json&variant= answers it")

@@ -11,7 +11,7 @@ from fastapi.concurrency import run_in_threadpool
 from app.cache import cached_json
 from app.deps import CacheDep, StoreDep
 from app.error_handlers import error_response, responses
-from app.models.tasks import NextNode, TaskSummary
+from app.models.tasks import NextNode, TaskSummary, TaskVariant
 from app.services import tasks as service
 
 router = APIRouter(tags=["tasks"])
@@ -19,6 +19,8 @@ router = APIRouter(tags=["tasks"])
 _TASK = Path(..., description="the task name", examples=["ikea_lack"])
 GraphFormat = Literal["json", "graphml", "dot", "svg", "png", "hddl", "pddl21"]
 PlanningPart = Literal["domain", "problem"]
+_NODE_SUPPORT_HELP = ("recompute leaving out nodes in fewer than this fraction of the demonstrations "
+                      "(default 0.5; 0 keeps every node)")
 _FORMAT_HELP = ("output format; hddl and pddl21 (PDDL 2.1 durative actions, durations in tenths of a second) "
                 "are a zip of domain and problem")
 
@@ -43,16 +45,24 @@ async def task_graph(
     part: PlanningPart | None = Query(None, description="for hddl / pddl21: only this file, as text/plain"),  # noqa: B008
     min_support: float | None = Query(None, gt=0.5, le=1.0,
                                       description="recompute with this precedence support threshold (0.5, 1]"),
+    min_node_support: float | None = Query(None, ge=0.0, le=1.0, description=_NODE_SUPPORT_HELP),
+    variant: str | None = Query(None, description="a variant id of GET /tasks/{task}/variants (default: the primary)"),
 ) -> Response:
     """The learned task graph (nodes, Hasse edges with support), its HTN, PRM and temporal model. With
-    `min_support` the graph is relearned from the stored demonstrations (not stored)."""
+    `min_support` or `min_node_support` the graph is relearned from the stored demonstrations (not
+    stored); `variant` selects a variant's own model."""
     if part is not None and format not in ("hddl", "pddl21"):
         return error_response(request, 422, f"part={part} is for format=hddl or format=pddl21, not {format}",
                               where="part", reason="only the planning formats have a domain and a problem")
-    key, stamp = ("graph", task, format, part, min_support), cache.stamp()
+    key, stamp = ("graph", task, format, part, min_support, min_node_support, variant), cache.stamp()
     hit = cache.get(key, stamp)
     if hit is None:
-        hit = await run_in_threadpool(service.task_graph_document, store, task, format, min_support, part)
+        try:
+            hit = await run_in_threadpool(service.task_graph_document, store, task, format, min_support, part,
+                                          variant, min_node_support)
+        except KeyError as exc:  # an unknown variant
+            return error_response(request, 404, str(exc.args[0]), where="variant",
+                                  reason=f"GET /tasks/{task}/variants lists them")
         if hit is None:
             return _unknown(request, task)
         cache.put(key, stamp, hit)
@@ -61,6 +71,15 @@ async def task_graph(
     if media == "application/zip":
         headers["content-disposition"] = f'attachment; filename="{task}-{format}.zip"'
     return Response(body, media_type=media, headers=headers)
+
+
+@router.get("/tasks/{task}/variants", response_model=list[TaskVariant],
+            summary="the task's variants (demonstrations by part set), each with its own model", responses=responses(404))
+async def task_variants(request: Request, store: StoreDep, cache: CacheDep, task: str = _TASK) -> Response:
+    """Demonstrations of one task with different part sets (2 legs or 4) are variants, each learned on
+    its own; the primary one (most demonstrations) is the task's model in /graph and /next."""
+    out = await cached_json(cache, request, lambda: service.list_variants(store, task))
+    return _unknown(request, task) if out is None else out
 
 
 @router.get("/tasks/{task}/htn", summary="the task model (HTN: sequential / parallel / partial nodes)",
@@ -86,6 +105,7 @@ async def task_next(
     done: str = Query("", description="comma-separated node ids already done", examples=["grasp_table_leg1,move_table_leg1"]),
     running: str = Query("", description="comma-separated node ids started and not yet done (a hold in progress)",
                          examples=["hold_table_top@screw_table_leg1"]),
+    variant: str | None = Query(None, description="a variant id of GET /tasks/{task}/variants (default: the primary)"),
 ) -> Response:
     """The actions that can be done next given what is done and what is running: each with its `id`
     (the key of `/graph`), who does it, `prepare` (prior assistive actions not yet done, in order),
@@ -97,12 +117,14 @@ async def task_next(
 
     def compute() -> list[NextNode] | None:
         try:
-            return service.next_nodes(store, task, ids, run_ids)
+            return service.next_nodes(store, task, ids, run_ids, variant)
         except KeyError:
             return None
 
     try:
         out = await cached_json(cache, request, compute)
+    except service.UnknownVariant as exc:
+        return error_response(request, 404, str(exc), where="variant", reason=f"GET /tasks/{task}/variants lists them")
     except service.OrderViolation as exc:
         return error_response(request, 409, f"the done / running actions break the order of task {task!r}: {exc}",
                               where="done", reason="; ".join(exc.problems))

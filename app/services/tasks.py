@@ -6,13 +6,14 @@ from __future__ import annotations
 import json
 from collections.abc import Iterable
 
-from app.models.tasks import NextNode, TaskSummary
+from app.models.tasks import NextNode, TaskSummary, TaskVariant
 from app.services import integer
 from app.services.demonstrations import stored_segments
 from ingest.export import render
 from ingest.rdf import task_iri
-from ingest.taskgraph.model import learn
+from ingest.taskgraph.model import DEFAULT_MIN_NODE_SUPPORT
 from ingest.taskgraph.temporal import AGENTS, next_actions, order_violations
+from ingest.taskgraph.variants import learn_variants, variant_model
 from ontology.store import Store
 from queries import loader
 
@@ -30,21 +31,54 @@ def task_model(store: Store, task: str) -> dict | None:
     return json.loads(str(rows[0]["model"])) if rows else None
 
 
-def relearn(store: Store, task: str, min_support: float) -> dict | None:
+def relearn(store: Store, task: str, min_support: float | None = None,
+            min_node_support: float | None = None) -> dict | None:
     """The task model recomputed from the stored demonstrations' segments with another ``min_support``
-    (not stored); None if the task has no demonstrations. One query reads every demonstration."""
+    or ``min_node_support`` (not stored); None if the task has no demonstrations. One query reads every
+    demonstration."""
     rows = loader.run(store, "task_segments", t=task_iri(task)).rows
-    demos = [stored_segments(str(r["segments"])) for r in rows]
-    return learn(demos, min_support=min_support).to_json() if demos else None
+    demos = sorted((stored_segments(str(r["segments"])) for r in rows), key=lambda d: d.demo_id)
+    if not demos:
+        return None
+    return learn_variants(demos, min_support=1.0 if min_support is None else min_support,
+                          min_node_support=DEFAULT_MIN_NODE_SUPPORT if min_node_support is None else min_node_support)
+
+
+def model_of(store: Store, task: str, variant: str | None = None, min_support: float | None = None,
+             min_node_support: float | None = None) -> dict | None:
+    """A task's model (one variant's with ``variant``), as stored or relearned with the thresholds; None
+    if the task is unknown. Raises KeyError naming the variants for an unknown ``variant``."""
+    if min_support is None and min_node_support is None:
+        model = task_model(store, task)
+    else:
+        model = relearn(store, task, min_support, min_node_support)
+    return None if model is None else variant_model(model, variant)
+
+
+def list_variants(store: Store, task: str) -> list[TaskVariant] | None:
+    """The variants of a task (demonstrations grouped by part set), each with its own model; None if unknown."""
+    model = task_model(store, task)
+    if model is None:
+        return None
+    entries = model.get("variants") or [{"id": "all", "parts": [], "demonstrations": model.get("demonstrations", 0),
+                                         "demo_ids": model.get("demo_ids", []), "primary": True}]
+    own = {k: v for k, v in model.items() if k != "variants"}
+    return [TaskVariant(id=v["id"], parts=v["parts"], demonstrations=v["demonstrations"], demo_ids=v["demo_ids"],
+                        primary=v["primary"], model=own if v["primary"] else v["model"]) for v in entries]
 
 
 def task_graph_document(store: Store, task: str, fmt: str, min_support: float | None = None,
-                        part: str | None = None) -> tuple[bytes, str] | None:
+                        part: str | None = None, variant: str | None = None,
+                        min_node_support: float | None = None) -> tuple[bytes, str] | None:
     """A task's graph and model as one export format (``ingest.export.render``: json, graphml, dot, svg,
     png, hddl, pddl21; ``part`` one file of a planning format), as stored or relearned with
-    ``min_support``; (body, media type), or None if unknown."""
-    model = task_model(store, task) if min_support is None else relearn(store, task, min_support)
+    ``min_support`` / ``min_node_support``, of one ``variant``; (body, media type), or None if unknown."""
+    model = model_of(store, task, variant, min_support, min_node_support)
     return None if model is None else render(model, fmt, part)
+
+
+class UnknownVariant(Exception):  # noqa: N818 - a 404 answer
+    """A variant id the task does not have (the message lists those it has)."""
 
 
 class OrderViolation(Exception):  # noqa: N818 - it is the answer (409), not a failure
@@ -66,16 +100,22 @@ def temporal_of(model: dict) -> dict:
                             for e in model.get("edges", [])]}
 
 
-def next_nodes(store: Store, task: str, done: Iterable[str], running: Iterable[str] = ()) -> list[NextNode]:
+def next_nodes(store: Store, task: str, done: Iterable[str], running: Iterable[str] = (),
+               variant: str | None = None) -> list[NextNode]:
     """What can be done next given the actions done and running (``ingest.taskgraph.temporal.next_actions``).
 
-    Raises KeyError for an unknown task, ValueError naming node ids the task does not have (or an id
-    both done and running), :class:`OrderViolation` naming the missing predecessors.
+    Raises KeyError for an unknown task, :class:`UnknownVariant` for an unknown variant, ValueError
+    naming node ids the task does not have (or an id both done and running), :class:`OrderViolation`
+    naming the missing predecessors.
     """
     done_set, running_set = {d for d in done if d}, {r for r in running if r}
     model = task_model(store, task)
     if model is None:
         raise KeyError(f"unknown task {task!r}")
+    try:
+        model = variant_model(model, variant)
+    except KeyError as exc:
+        raise UnknownVariant(str(exc.args[0])) from None
     temporal = temporal_of(model)
     info = {n["id"]: n for n in model.get("nodes", [])}
     unknown = sorted((done_set | running_set) - set(info))

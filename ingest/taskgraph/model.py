@@ -54,10 +54,13 @@ from ingest.taskgraph.sequences import Step, sequences
 from ingest.taskgraph.suggestion import grounded_relation, suggest_demonstration
 from ingest.taskgraph.temporal import compound_tree, temporal_model
 
-__all__ = ["METHODS", "TaskModel", "learn_sequences", "learn"]
+__all__ = ["METHODS", "DEFAULT_MIN_NODE_SUPPORT", "TaskModel", "learn_sequences", "learn"]
 
 #: Task-graph constructions: the Hasse diagram of the order (default) or the paper's Algorithm 1.
 METHODS = ("hasse", "paper")
+
+#: Nodes seen in fewer than this fraction of the demonstrations are reported, not planned (:func:`learn`).
+DEFAULT_MIN_NODE_SUPPORT = 0.5
 
 
 @dataclass
@@ -104,6 +107,11 @@ class TaskModel:
     temporal : dict or None
         The temporal task model: node durations and kinded constraints
         (:func:`~ingest.taskgraph.temporal.temporal_model`).
+    rare_nodes : list of dict
+        Nodes left out for being in fewer than ``min_node_support`` of the demonstrations:
+        ``{"id", "support"}`` (demonstrations containing it).
+    min_node_support : float
+        See :func:`learn`.
     """
 
     task: str
@@ -123,6 +131,8 @@ class TaskModel:
     grounded: np.ndarray | None = None
     suggestion: dict[str, Any] | None = None
     temporal: dict[str, Any] | None = None
+    rare_nodes: list[dict[str, Any]] = field(default_factory=list)
+    min_node_support: float = 0.0
 
     def unconfirmed_edges(self) -> list[tuple[str, str]]:
         """Task-graph edges supported only by never having seen the reverse.
@@ -145,6 +155,16 @@ class TaskModel:
         col = {v: j for j, v in enumerate(self.nodes)}
         return [(a, b) for a, b in self.graph.edges if not self.grounded[col[a], col[b]]]
 
+    def _disagreements(self) -> list[dict[str, Any]]:
+        """Per demonstration, the pairs of the learned order it has the other way round. O(m n^2)."""
+        pos = positions(self.sequences, self.nodes)
+        out = []
+        for d, row in zip(self.demo_ids, pos, strict=False):
+            rev = self.order & (row[None, :] < row[:, None])  # i before j learned, j first here
+            if rev.any():
+                out.append({"demo_id": d, "pairs": [[self.nodes[i], self.nodes[j]] for i, j in zip(*np.nonzero(rev), strict=True)]})
+        return out
+
     def to_json(self) -> dict[str, Any]:
         """The model as JSON-ready data, the input of every export (:mod:`ingest.export`).
 
@@ -152,8 +172,11 @@ class TaskModel:
         -------
         dict
             ``task, method, min_support, demonstrations, demo_ids, nodes, edges, htn, prm,
-            immediate_successors, precedences, unconfirmed, suggestion, conflicts, temporal``; ``prm`` is
-            ``{"labels", "matrix"}``, edges are sorted by (source, target) position in ``nodes``.
+            immediate_successors, precedences, unconfirmed, suggestion, conflicts, disagreements,
+            rare_nodes, min_node_support, temporal``; ``prm`` is ``{"labels", "matrix"}``, edges are
+            sorted by (source, target) position in ``nodes``; ``disagreements`` lists the
+            demonstrations that reverse a pair of the learned order (``{"demo_id", "pairs"}``,
+            possible when ``min_support`` < 1).
 
         Examples
         --------
@@ -196,6 +219,9 @@ class TaskModel:
             },
             "suggestion": self.suggestion,
             "conflicts": [[a, b] for a, b in self.conflicts],
+            "disagreements": self._disagreements(),
+            "rare_nodes": self.rare_nodes,
+            "min_node_support": self.min_node_support,
             "temporal": self.temporal if self.temporal is not None else temporal_model(
                 self.nodes, self.order, {v: self.info.get(v, {}).get("role") for v in self.nodes}),
         }
@@ -332,8 +358,20 @@ def _harmonise(steps: list[list[Step]]) -> list[list[Step]]:
     return out
 
 
+def _drop_rare(steps: list[list[Step]], min_node_support: float) -> tuple[list[list[Step]], list[dict[str, Any]]]:
+    """The steps without the nodes in fewer than ``min_node_support`` of the demonstrations, and those nodes."""
+    counts = Counter(v for seq in steps for v in {s.node for s in seq})
+    need = min_node_support * len(steps) - 1e-9
+    rare = {v: c for v, c in counts.items() if c < need}
+    if not rare:
+        return steps, []
+    kept = [[s for s in seq if s.node not in rare] for seq in steps]
+    return kept, [{"id": v, "support": c} for v, c in sorted(rare.items(), key=lambda kv: (-kv[1], kv[0]))]
+
+
 def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse",
-          facts: list[tuple[list[Occurrence], list[Pair]]] | None = None) -> TaskModel:
+          facts: list[tuple[list[Occurrence], list[Pair]]] | None = None,
+          min_node_support: float = DEFAULT_MIN_NODE_SUPPORT) -> TaskModel:
     """Learn the task model of several ``segments/1`` demonstrations of one task (section III.B).
 
     Each demonstration becomes its step sequence (:func:`~ingest.taskgraph.sequences.sequences`),
@@ -351,6 +389,9 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
     facts : list of (occurrences, pairs), optional
         Their occurrences and pairs if already extracted (see
         :func:`~ingest.taskgraph.sequences.sequences`).
+    min_node_support : float, default 0.5
+        Nodes in fewer than this fraction of the demonstrations are left out (reported in
+        ``rare_nodes``): an odd demonstration does not reshape the task; 0 keeps every node.
 
     Returns
     -------
@@ -391,8 +432,10 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
         raise ValueError(f"demonstrations of different tasks: {', '.join(tasks)}")
     if facts is None:
         facts = [(os, find_pairs(os)) for os in (extract_occurrences(d) for d in demos)]
+    if not (0.0 <= min_node_support <= 1.0):
+        raise ValueError(f"min_node_support must be in [0, 1], got {min_node_support}")
     steps, _ = sequences(demos, facts)
-    steps = _harmonise(steps)
+    steps, rare = _drop_rare(_harmonise(steps), min_node_support)
     info: dict[str, dict[str, Any]] = {}
     for seq in steps:
         for s in seq:
@@ -408,6 +451,7 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
     model = learn_sequences(seqs, info, min_support, method, times=times, task=tasks[0],
                             demo_ids=[d.demo_id for d in demos])
     _add_temporal(model, steps, facts, times)
+    model.rare_nodes, model.min_node_support = rare, min_node_support
     return model
 
 

@@ -117,3 +117,66 @@ def test_a_done_set_that_breaks_the_order_is_409_naming_the_missing_predecessors
         assert r.status_code == 422 and "both done and running" in r.json()["error"]
         r = c.get("/tasks/lack_two/next", params={"running": "fly_to_the_moon"})
         assert r.status_code == 422 and r.json()["where"] == "running"
+
+
+def _upload(live: Live, c, doc: dict) -> None:  # noqa: ANN001
+    r = c.post("/demonstrations", params={"wait": "true"}, content=json.dumps(doc),
+               headers={**live.auth, "content-type": "application/json"})
+    assert r.status_code == 201, r.text
+
+
+def test_one_four_leg_demonstration_beside_four_two_leg_ones_is_a_second_variant() -> None:
+    live = start_server(settings())
+    try:
+        with live.client() as c:
+            for k, order in enumerate([[0, 1], [1, 0], [0, 1], [1, 0]]):
+                _upload(live, c, simulate(seed=20 + k, leg_order=order, demo_id=f"two-{k}")[1])
+            states = [{}, {"done": "grasp_table_leg2,move_table_leg2_by_assistant,handover_table_leg2,move_table_leg2"},
+                      {"done": "grasp_table_leg2,move_table_leg2_by_assistant,handover_table_leg2,move_table_leg2",
+                       "running": "hold_table_top@screw_table_leg2"}]
+            before = [c.get("/tasks/ikea_lack/next", params=s).json() for s in states]
+            graph_before = c.get("/tasks/ikea_lack/graph").json()
+            assert len(c.get("/tasks/ikea_lack/variants").json()) == 1
+            _upload(live, c, simulate(seed=30, legs=4, leg_order=[3, 1, 0, 2], demo_id="four-0")[1])
+            after = [c.get("/tasks/ikea_lack/next", params=s).json() for s in states]
+            assert after == before  # the 2-leg planner sees the same task
+            graph = c.get("/tasks/ikea_lack/graph").json()
+            assert [n["id"] for n in graph["nodes"]] == [n["id"] for n in graph_before["nodes"]]
+            assert graph["edges"] == graph_before["edges"] and graph["demonstrations"] == 4
+            variants = c.get("/tasks/ikea_lack/variants").json()
+            assert [(v["id"], v["demonstrations"], v["primary"]) for v in variants] == [
+                ("table_leg1+table_leg2", 4, True), ("table_leg1+table_leg2+table_leg3+table_leg4", 1, False)]
+            four = variants[1]
+            assert four["demo_ids"] == ["four-0"] and len(four["model"]["temporal"]["meantime"]) == 4
+            first = c.get("/tasks/ikea_lack/next", params={"variant": four["id"]}).json()
+            assert [i["id"] for i in first if i["ready"]] == ["grasp_table_leg4"]  # that demonstration's order
+            r = c.get("/tasks/ikea_lack/graph", params={"variant": four["id"], "format": "pddl21", "part": "domain"})
+            assert r.status_code == 200 and "a_screw_table_leg4" in r.text
+            r = c.get("/tasks/ikea_lack/next", params={"variant": "table_leg9"})
+            assert r.status_code == 404 and "table_leg1+table_leg2" in r.json()["error"]
+            assert c.get("/tasks/ikea_lack/graph", params={"variant": "nope"}).status_code == 404
+    finally:
+        live.stop()
+
+
+def test_a_node_seen_in_few_demonstrations_is_reported_not_planned() -> None:
+    live = start_server(settings())
+    try:
+        with live.client() as c:
+            for k, order in enumerate([[0, 1], [1, 0], [0, 1]]):
+                doc = simulate(seed=40 + k, leg_order=order, demo_id=f"d{k}")[1]
+                if k == 2:  # an odd extra: the main operator turns the top over at the end
+                    end = max(s["end"] for s in doc["segments"])
+                    hand = next(s["hand"] for s in doc["segments"] if s["motion"] == "screw")
+                    doc["segments"].append({"agent": hand.split(".")[0], "hand": hand, "motion": "move",
+                                            "object": "table_top", "start": end, "end": end + 2.0})
+                _upload(live, c, doc)
+            graph = c.get("/tasks/ikea_lack/graph").json()
+            assert "move_table_top" not in {n["id"] for n in graph["nodes"]}
+            assert graph["rare_nodes"] == [{"id": "move_table_top", "support": 1}]
+            everything = c.get("/tasks/ikea_lack/graph", params={"min_node_support": 0}).json()
+            assert "move_table_top" in {n["id"] for n in everything["nodes"]} and everything["rare_nodes"] == []
+            r = c.get("/tasks/ikea_lack/next", params={"done": "move_table_top"})
+            assert r.status_code == 422
+    finally:
+        live.stop()
