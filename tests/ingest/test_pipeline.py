@@ -72,24 +72,29 @@ def test_next_nodes(ingestor, store, truth_files):
     for p in truth_files:
         ingestor.ingest(load(p))
     model = task_model(store, "ikea_lack")
-    preds = {n["id"]: set() for n in model["nodes"]}
-    for e in model["edges"]:
-        preds[e["target"]].add(e["source"])
     first = next_nodes(store, "ikea_lack", [])
-    assert {n.node for n in first} == {v for v, p in preds.items() if not p}
+    assert {n.id for n in first if n.ready} == {"grasp_table_leg1", "grasp_table_leg2"}  # legs in either order
     done: list[str] = []
+    running: list[str] = []
     seen = 0
-    while True:  # walking the graph, every node comes up exactly once
-        nxt = next_nodes(store, "ikea_lack", done)
+    while True:  # walking the model, every node comes up exactly once
+        nxt = [n for n in next_nodes(store, "ikea_lack", done, running) if n.ready]
         if not nxt:
             break
-        assert not {n.node for n in nxt} & set(done)
-        done.append(nxt[0].node)
+        n = nxt[0]
+        assert n.id not in done and n.id not in running
+        if n.sustains is not None:
+            running.append(n.id)
+        else:
+            done.append(n.id)
+            for h in n.sustain:
+                running.remove(h)
+                done.append(h)
         seen += 1
-    assert seen == len(preds)
-    screw = next(n for n in next_nodes(store, "ikea_lack", done[: done.index("screw_table_leg1")])
-                 if n.node == "screw_table_leg1")
-    assert any(a.action == "hold_table_top" and a.constraint == "meantime" for a in screw.assistive)
+    assert seen == len(model["nodes"]) and not running
+    before = done[: done.index("screw_table_leg1")]
+    screw = next(n for n in next_nodes(store, "ikea_lack", before) if n.id == "screw_table_leg1")
+    assert screw.sustain == ["hold_table_top@screw_table_leg1"] and not screw.ready
     with pytest.raises(ValueError, match="bogus"):
         next_nodes(store, "ikea_lack", ["bogus"])
 
