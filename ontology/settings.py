@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
@@ -43,6 +43,14 @@ class Settings(VocabularySettings):
     store_update: str | None = Field(None, description="a remote store's Update URL, when not derived from `store`")
     store_gsp: str | None = Field(None, description="a remote store's Graph Store URL; `none` = through SPARQL")
     store_timeout: float = Field(60.0, gt=0, description="seconds per request to a remote store")
+    store_user: str | None = Field(None, description="a remote store's user for its update and Graph Store endpoints")
+    store_password: str | None = Field(None, description="that user's password (HTTP Basic, or Digest for Virtuoso)")
+    store_token: str | None = Field(None, description="a bearer token for a remote store's update and Graph Store endpoints")
+    store_auth: Literal["basic", "digest", "bearer"] | None = Field(
+        None, description="how to send the remote store's credentials; None = the profile's (Virtuoso: digest)")
+    store_probe: bool = Field(True, description="check a remote store's endpoints at start-up (fail clearly if wrong)")
+    queue: str | None = Field(None, description="the job queue: None = SQLite under the data directory, "
+                              "or `postgresql://...` shared by several hosts")
     token: str | None = Field(None, description="bearer token required for writes; None = writes open")
     load_bundled: bool = Field(False, description="ingest the bundled LACK demonstrations into an empty store")
     sparql_timeout: float = Field(10.0, gt=0, description="seconds before a /sparql query answers 503")

@@ -2,7 +2,8 @@
 
 - ``oxigraph``: pyoxigraph on disk (RocksDB) under the data directory; persistent, transactional.
 - ``memory``: pyoxigraph in memory, for tests and throwaway runs.
-- ``remote``: a SPARQL 1.1 endpoint (Query, Update, Graph Store protocols).
+- ``remote``: a SPARQL 1.1 endpoint (Query, Update, Graph Store protocols), with a profile per
+  server (``oxigraph+http://``, ``fuseki+http://``, ``virtuoso+http://``, ``sparql+http://``).
 
 Each demonstration lives in its own named graph and each task's skill library in another, so
 replacing or deleting one is one graph operation. ``put_graphs`` replaces several graphs in one
@@ -304,7 +305,10 @@ def graph_update(graph: str | None, data: Graph, *, replace: bool) -> str:
 
 def open_store(spec: str | None, data_dir: str | None = None, *, read_only: bool = False,
                settings: Settings | None = None) -> Store:
-    """``memory``, a directory (oxigraph on disk), or an ``http(s)://`` SPARQL endpoint URL.
+    """``memory``, a directory (oxigraph on disk), or a SPARQL server: ``oxigraph+http://``,
+    ``fuseki+http://host:3030/ds``, ``virtuoso+http://``, ``sparql+http://`` (profiles,
+    ``ontology.backends.profiles``) or a plain ``http(s)://`` URL. A remote store is probed
+    (``RemoteStore.probe``, unless ``settings.store_probe`` is off): a wrong endpoint fails here, clearly.
 
     With ``spec`` None: oxigraph under ``<data_dir>/store`` (or memory without a data dir). A URL may
     be a server's base URL or its query endpoint; update and Graph Store URLs are derived from it and
@@ -313,10 +317,17 @@ def open_store(spec: str | None, data_dir: str | None = None, *, read_only: bool
     ``settings``, a ``Settings()`` read from the environment (``TASKKB_STORE_*``). ``read_only``
     opens an on-disk store without taking the write lock (a CLI reading while the server runs).
     """
-    if spec and spec.startswith(("http://", "https://")):
-        from ontology.backends.remote import RemoteStore
+    from ontology.backends.profiles import is_remote
 
-        return RemoteStore.from_url(spec, settings=settings)
+    if is_remote(spec):
+        from ontology.backends.profiles import open_remote
+        from ontology.settings import Settings
+
+        settings = settings or Settings()
+        remote = open_remote(spec, settings)  # type: ignore[arg-type]
+        if settings.store_probe:
+            remote.probe(write=not read_only)
+        return remote
     from ontology.backends.oxigraph import OxigraphStore
 
     if spec == "memory" or (spec is None and data_dir is None):

@@ -3,7 +3,8 @@
 Parameters are bound as rdflib terms (``store.query(text, bindings=...)``), never pasted into the
 query text. A bound variable must appear in the query's SELECT projection (pyoxigraph substitutes
 into the solutions), and a parameter the query does not mention is an error, so a typo cannot
-silently widen a query. Queries run over the union of the named graphs.
+silently widen a query. Queries run over the union of the named graphs, or over the graphs given
+as ``dataset`` (a planner lookup reads its task's graph only).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import functools
 import json
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -140,15 +142,19 @@ def term(value: Identifier | str | int | float | bool) -> Identifier:
     raise TypeError(f"cannot bind {value!r}")
 
 
-def run(store: Store, name: str, **params: Identifier | str | int | float | None) -> QueryResult:
+def run(store: Store, name: str, *, dataset: Iterable[str] | None = None,
+        **params: Identifier | str | int | float | None) -> QueryResult:
     """Run ``queries/<name>.rq`` with ``params`` bound (None leaves a variable free).
 
     Parameters
     ----------
     store : ontology.store.Store
-        Queried over the union of its named graphs.
+        Queried over the union of its named graphs (the store's native union), or over ``dataset``.
     name : str
         The query (:func:`load`).
+    dataset : iterable of str, optional
+        Named graphs whose merge is the default graph (a task's graph: a planner lookup whose cost
+        does not depend on how many demonstrations the store holds).
     **params
         Variable name (without ``?``) -> value, converted by :func:`term`.
 
@@ -171,4 +177,6 @@ def run(store: Store, name: str, **params: Identifier | str | int | float | None
             raise KeyError(f"query {name!r} has no variable ?{key}")
         if value is not None:
             bindings[key] = term(value)
+    if dataset is not None:
+        return store.query(text, bindings=bindings or None, default_graph=list(dataset))
     return store.query(text, bindings=bindings or None, union_default_graph=True)

@@ -1,4 +1,4 @@
-"""Shared fixtures: the example demonstrations in ``tests/data`` and a real ``oxigraph serve``."""
+"""Shared fixtures: the example demonstrations in ``tests/data``, a real ``oxigraph serve`` and a real Virtuoso."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 from oxiserver import OxigraphServer
 from testdata import BUNDLED, EXAMPLES, SOMA
+from virtuososerver import VirtuosoServer
 
 
 @pytest.fixture(scope="session")
@@ -55,6 +56,15 @@ def segments_doc(truth_doc) -> dict:
 def oxigraph_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[OxigraphServer]:
     """A real ``oxigraph serve`` process, the remote SPARQL store of the tests."""
     server = OxigraphServer(tmp_path_factory.mktemp("oxigraph-serve"))
+    server.start()
+    yield server
+    server.stop()
+
+
+@pytest.fixture(scope="session")
+def virtuoso_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[VirtuosoServer]:
+    """A real ``virtuoso-t`` (Debian's virtuoso-opensource), its own database in a temp dir."""
+    server = VirtuosoServer(tmp_path_factory.mktemp("virtuoso"))
     server.start()
     yield server
     server.stop()

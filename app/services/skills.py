@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import re
 from typing import Any
+from urllib.parse import unquote
 
 import numpy as np
 from rdflib.term import Node
@@ -26,8 +27,20 @@ from app.models.skills import (
 from app.services import integer, local_name, number, points, role_name, text
 from ontology.arrays import ArrayStore
 from ontology.store import Store
-from ontology.vocab import TKB
+from ontology.vocab import TKB, demo_graph, task_graph
 from queries import loader
+
+_DEMO_PREFIX = demo_graph("")
+
+
+def _demo_id(demo: str) -> str:
+    """The demo id of a demonstration IRI (``data:demo/<id>#demo``; ids are ``[A-Za-z0-9_.:-]+``)."""
+    return unquote(demo[len(_DEMO_PREFIX):].split("#", 1)[0]) if demo.startswith(_DEMO_PREFIX) else demo
+
+
+def _task_dataset(task: str | None) -> list[str] | None:
+    """The graphs a lookup in ``task`` reads (its named graph), None for every task (the union)."""
+    return None if task is None else [task_graph(task)]
 
 
 def _primitive(row: dict[str, Node], name: str, obj: str) -> dict[str, Any]:
@@ -45,7 +58,8 @@ def find_primitives(store: Store, motion: str, object: str, task: str | None = N
     """Primitives with this motion acting on this object (in one task, or in all)."""
     if not re.fullmatch(r"[A-Za-z0-9_.\-]+", motion):
         return []  # not a motion name: no tkb: IRI can match it
-    res = loader.run(store, "find_primitives", motion=TKB[motion], object=object, task=task)
+    # with a task, its graph only: the cost does not grow with the number of demonstrations
+    res = loader.run(store, "find_primitives", dataset=_task_dataset(task), motion=TKB[motion], object=object, task=task)
     out = []
     for r in res.rows:
         base = _primitive(r, str(r["name"]), str(r["object"]))
@@ -59,11 +73,11 @@ def find_primitives(store: Store, motion: str, object: str, task: str | None = N
 
 def assistive_pairs(store: Store, action: str, task: str) -> list[AssistivePair]:
     """The cooperative pairs of a main action in a task, best supported first (meantime before prior)."""
-    rows = loader.run(store, "assistive_actions", action=action, task=task).rows
+    rows = loader.run(store, "assistive_actions", dataset=_task_dataset(task), action=action, task=task).rows
     pairs = []
     for r in rows:
         seq = str(r["sequence"])
-        demos = str(r["demos"]).split(",") if str(r.get("demos", "")) else []
+        demos = [_demo_id(d) for d in str(r.get("demos", "")).split()]
         pairs.append(AssistivePair(
             action=seq, actions=seq.split(","), constraint=local_name(r.get("constraint")), allen=str(r["allen"]),
             support=integer(r, "support"), prior_support=integer(r, "prior"), meantime_support=integer(r, "meantime"),
@@ -82,7 +96,7 @@ def _headline(pairs: list[AssistivePair]) -> AssistivePair | None:
 
 def assistive_for(store: Store, action: str, task: str | None = None) -> AssistiveOut | None:
     """A main action with its assistive actions and their temporal constraint; None if unknown."""
-    rows = loader.run(store, "primitive", action=action, task=task).rows
+    rows = loader.run(store, "primitive", dataset=_task_dataset(task), action=action, task=task).rows
     if not rows:
         return None
     r = rows[0]  # several tasks may name a primitive alike: the first task in name order

@@ -15,6 +15,7 @@ from ingest.taskgraph.model import DEFAULT_MIN_NODE_SUPPORT
 from ingest.taskgraph.temporal import AGENTS, next_actions, order_violations
 from ingest.taskgraph.variants import learn_variants, variant_model
 from ontology.store import Store
+from ontology.vocab import task_graph
 from queries import loader
 
 
@@ -27,7 +28,7 @@ def list_tasks(store: Store) -> list[TaskSummary]:
 
 def task_model(store: Store, task: str) -> dict | None:
     """The task model JSON (``ingest.taskgraph.TaskModel.to_json``) of a task; None if unknown."""
-    rows = loader.run(store, "task_model", task=task).rows
+    rows = loader.run(store, "task_model", dataset=[task_graph(task)], task=task).rows
     return json.loads(str(rows[0]["model"])) if rows else None
 
 

@@ -14,33 +14,98 @@ pyoxigraph's parsers (``parse_query_results``, ``parse``), so :meth:`RemoteStore
   the protocol does not promise it, so ``transaction_aware`` is False.
 - ``get_graph`` / ``put_graph``: Graph Store protocol when a GSP URL is known (``?default`` for the
   default graph), else the same through SPARQL.
-- ``union_default_graph``: sent as every named graph as ``default-graph-uri`` (their merge is the
-  default graph) and again as ``named-graph-uri`` (so ``GRAPH ?g`` still ranges over all of them),
-  which every SPARQL 1.1 server understands. A server's own default graph has no IRI, so unlike the
-  embedded store's union it is not part of it (taskkb keeps its data in named graphs).
+- ``union_default_graph``: the server's own mechanism when its profile knows one (``union``:
+  ``oxigraph`` sends Oxigraph's ``union-default-graph`` parameter, ``jena`` Jena's
+  ``urn:x-arq:UnionGraph`` as the default graph, ``native`` nothing, the server's default graph
+  being the union, as Virtuoso's is), so a query costs the same with 10 graphs or 10,000. The
+  generic fallback (``graphs``) sends every named graph as ``default-graph-uri`` and again as
+  ``named-graph-uri``, which every SPARQL 1.1 server understands but costs O(number of graphs).
+- Credentials (:class:`Credentials`): HTTP Basic or bearer sent with every request to the update
+  and Graph Store endpoints, HTTP Digest answered when the server asks (Virtuoso's ``/sparql-auth``).
+- Update batching: with ``max_update_triples`` (a server that refuses large updates), data goes in
+  as several ``INSERT DATA`` requests of at most that many triples (no longer one transaction).
+- :meth:`RemoteStore.probe` (run by ``open_store``): the three endpoints answer as SPARQL endpoints
+  (a Graph Store round trip on a probe graph), else a StoreError that names the endpoint.
+- A result the server truncated (Virtuoso's ``X-SPARQL-MaxRows``) is a StoreError, never a short answer.
+
+Server profiles (``oxigraph+http://``, ``fuseki+http://``, ``virtuoso+http://``, ``sparql+http://``)
+are in ``ontology.backends.profiles``; Virtuoso's quirks in ``ontology.backends.virtuoso``.
 """
 
 from __future__ import annotations
 
+import base64
 import urllib.error
 import urllib.parse
 import urllib.request
 from collections.abc import Iterable, Iterator, Mapping
 from contextlib import contextmanager
+from dataclasses import dataclass
 from http.client import HTTPResponse
 
 import pyoxigraph as ox
-from rdflib import Dataset, Graph, URIRef
+from rdflib import BNode, Dataset, Graph, URIRef
 
 from ontology.bindings import bind_values
 from ontology.settings import Settings
-from ontology.sparql_text import iri
-from ontology.store import QuerySyntaxError, ResultStream, Store, StoreError, replace_graphs_update
+from ontology.sparql_text import iri, top_level_words
+from ontology.store import (
+    QuerySyntaxError,
+    ResultStream,
+    Store,
+    StoreError,
+    graph_update,
+    replace_graphs_update,
+)
 from ontology.terms import graph_of
 
 FORM = "application/x-www-form-urlencoded"
 _ACCEPT = "application/sparql-results+json, application/n-triples;q=0.9, text/turtle;q=0.5"
+_ACCEPT_GRAPH = "application/n-triples, text/turtle;q=0.5"
 NO_GRAPH = "urn:taskkb:no-graph"  # a graph that is never there: an empty default graph
+PROBE_GRAPH = "urn:taskkb:probe"  # written and removed by :meth:`RemoteStore.probe`
+JENA_UNION = "urn:x-arq:UnionGraph"
+UNION_MODES = ("graphs", "oxigraph", "jena", "native")
+
+
+@dataclass(frozen=True)
+class Credentials:
+    """How to authenticate to a server's update and Graph Store endpoints.
+
+    ``scheme`` is ``basic`` (user and password, sent with every write), ``digest`` (answered when
+    the server challenges, as Virtuoso's ``/sparql-auth`` does) or ``bearer`` (``token``).
+
+    >>> Credentials("dba", "secret").header()
+    'Basic ZGJhOnNlY3JldA=='
+    >>> Credentials(token="t0k", scheme="bearer").header()
+    'Bearer t0k'
+    """
+
+    user: str | None = None
+    password: str | None = None
+    token: str | None = None
+    scheme: str = "basic"
+
+    def header(self) -> str | None:
+        """The ``Authorization`` header to send unasked (None for digest, which waits for a challenge)."""
+        if self.scheme == "bearer" and self.token:
+            return f"Bearer {self.token}"
+        if self.scheme == "basic" and self.user is not None:
+            raw = f"{self.user}:{self.password or ''}".encode()
+            return "Basic " + base64.b64encode(raw).decode("ascii")
+        return None
+
+
+def query_form(sparql: str) -> str:
+    """SELECT | ASK | CONSTRUCT | DESCRIBE: the form of a query (SELECT when it cannot be told).
+
+    >>> query_form("PREFIX a: <urn:a#> CONSTRUCT { ?s a:p ?o } WHERE { ?s a:p ?o }")
+    'CONSTRUCT'
+    """
+    for _, word in top_level_words(sparql):
+        if word in ("SELECT", "ASK", "CONSTRUCT", "DESCRIBE"):
+            return word
+    return "SELECT"
 
 
 def endpoints(url: str, update: str | None = None, gsp: str | None = None) -> tuple[str, str, str | None]:
@@ -96,12 +161,29 @@ class RemoteStore(Store):
     transaction_aware = False  # up to the server (see the module docstring)
 
     def __init__(self, query_url: str, update_url: str | None = None, gsp_url: str | None = None,
-                 timeout: float = 60.0, headers: Mapping[str, str] | None = None):
+                 timeout: float = 60.0, headers: Mapping[str, str] | None = None, *,
+                 credentials: Credentials | None = None, union: str = "graphs",
+                 max_update_triples: int | None = None):
+        if union not in UNION_MODES:
+            raise ValueError(f"unknown union mode {union!r}: one of {', '.join(UNION_MODES)}")
         self.query_url = query_url
         self.update_url = update_url or query_url
         self.gsp_url = gsp_url
         self.timeout = timeout
         self.headers = dict(headers or {})
+        self.credentials = credentials
+        self.union = union
+        self.max_update_triples = max_update_triples
+        self._opener = self._build_opener(credentials)
+
+    def _build_opener(self, cred: Credentials | None) -> urllib.request.OpenerDirector:
+        """urllib's opener, answering Digest challenges of the update and Graph Store endpoints."""
+        if cred is None or cred.scheme != "digest" or cred.user is None:
+            return urllib.request.build_opener()
+        mgr = urllib.request.HTTPPasswordMgrWithDefaultRealm()
+        for url in {self.update_url, self.gsp_url, self.query_url} - {None}:
+            mgr.add_password(None, url, cred.user, cred.password or "")
+        return urllib.request.build_opener(urllib.request.HTTPDigestAuthHandler(mgr))
 
     @classmethod
     def from_url(cls, url: str, *, settings: Settings | None = None) -> RemoteStore:
@@ -118,15 +200,21 @@ class RemoteStore(Store):
 
     def _send(self, url: str, method: str = "GET", body: bytes | None = None,
               content_type: str | None = None, accept: str | None = None) -> HTTPResponse | urllib.error.HTTPError:
-        """The response, open (a 2xx) or as the HTTPError (its status and body); StoreError if unreachable."""
+        """The response, open (a 2xx) or as the HTTPError (its status and body); StoreError if unreachable.
+
+        Requests to the update and Graph Store endpoints carry the credentials' header.
+        """
         headers = dict(self.headers)
         if content_type:
             headers["Content-Type"] = content_type
         if accept:
             headers["Accept"] = accept
+        auth = self.credentials.header() if self.credentials is not None else None
+        if auth and url.split("?")[0] in (self.update_url, self.gsp_url) and "Authorization" not in headers:
+            headers["Authorization"] = auth
         req = urllib.request.Request(url, data=body, method=method, headers=headers)
         try:
-            return urllib.request.urlopen(req, timeout=self.timeout)
+            return self._opener.open(req, timeout=self.timeout)
         except urllib.error.HTTPError as exc:
             return exc
         except (urllib.error.URLError, TimeoutError, OSError) as exc:
@@ -147,6 +235,10 @@ class RemoteStore(Store):
         text = body.decode("utf-8", "replace").strip()[:2000]
         if status == 400:
             raise QuerySyntaxError(text or f"bad {what}")
+        if status in (401, 403):
+            raise StoreError(f"{what} refused: HTTP {status}: the server wants credentials for this endpoint "
+                             f"(TASKKB_STORE_USER / TASKKB_STORE_PASSWORD, user:password@ in the URL, or "
+                             f"TASKKB_STORE_TOKEN): {text[:300]}")
         raise StoreError(f"{what} failed: HTTP {status}: {text}")
 
     @staticmethod
@@ -164,6 +256,12 @@ class RemoteStore(Store):
         if default_graph is not None or named_graphs is not None:
             defaults, named = list(default_graph or []) or [NO_GRAPH], list(named_graphs or [])
         elif union_default_graph:
+            if self.union == "oxigraph":
+                return [("union-default-graph", "")]
+            if self.union == "jena":
+                return [("default-graph-uri", JENA_UNION)]
+            if self.union == "native":
+                return []
             every = self.graphs()
             defaults, named = every or [NO_GRAPH], every
         else:
@@ -177,15 +275,20 @@ class RemoteStore(Store):
         """See :meth:`Store.stream`: the response is parsed as it is read."""
         params = [("query", self._text(sparql, bindings, base_iri)),
                   *self._dataset(default_graph, named_graphs, union_default_graph)]
-        resp = self._send(self.query_url, "POST", urllib.parse.urlencode(params).encode(), FORM, _ACCEPT)
+        accept = _ACCEPT_GRAPH if query_form(sparql) in ("CONSTRUCT", "DESCRIBE") else _ACCEPT
+        resp = self._send(self.query_url, "POST", urllib.parse.urlencode(params).encode(), FORM, accept)
         try:
             if resp.status != 200:
                 self._fail(resp.status, resp.read(), "query")
+            cap = resp.headers.get("X-SPARQL-MaxRows")
+            if cap:
+                raise StoreError(f"the server cut the result at {cap} rows (Virtuoso: [SPARQL] ResultSetMaxRows); "
+                                 "add a LIMIT or raise the server's limit")
             ctype = resp.headers.get("Content-Type", "")
             with _response_errors():
                 results_format = ox.QueryResultsFormat.from_media_type(_mime(ctype))
                 if results_format is not None:
-                    native: object = ox.parse_query_results(resp, format=results_format)
+                    native: object = ox.parse_query_results(self._results_body(resp), format=results_format)
                 else:
                     rdf_format = ox.RdfFormat.from_media_type(_mime(ctype))
                     if rdf_format is None:
@@ -196,6 +299,10 @@ class RemoteStore(Store):
             raise
         return ResultStream(native, _response_errors, on_close=resp.close, query=sparql)
 
+    def _results_body(self, resp: HTTPResponse | urllib.error.HTTPError) -> object:
+        """What the results parser reads (a server profile may rewrite the server's terms)."""
+        return resp
+
     def update(self, sparql: str, *, base_iri: str | None = None) -> None:
         """See :meth:`Store.update`."""
         status, _, body = self._request(self.update_url, "POST", self._text(sparql, base_iri=base_iri).encode("utf-8"),
@@ -204,10 +311,46 @@ class RemoteStore(Store):
             self._fail(status, body, "update")
 
     def put_graphs(self, graphs: Mapping[str, Graph], delete: Iterable[str] = ()) -> None:
-        """See :meth:`Store.put_graphs`: one update request."""
+        """See :meth:`Store.put_graphs`: one update request (several with ``max_update_triples``)."""
+        if self.max_update_triples and sum(len(g) for g in graphs.values()) > self.max_update_triples:
+            names = list(dict.fromkeys([*delete, *graphs]))
+            # checked and serialised before anything is sent: bad data changes nothing
+            batches = [b for g, data in graphs.items() for b in self._insert_batches(g, data)]
+            self.update(" ;\n".join(f"DROP SILENT GRAPH {iri(g)}" for g in names))
+            for text in batches:
+                self.update(text)
+            return
         text = replace_graphs_update(graphs, delete)
         if text:
             self.update(text)
+
+    def _insert_batches(self, graph: str | None, data: Graph) -> list[str]:
+        """``INSERT DATA`` requests of at most ``max_update_triples`` triples each (blank nodes kept together)."""
+        size = self.max_update_triples or len(data) or 1
+        plain = [t for t in data if not any(isinstance(x, BNode) for x in t)]
+        with_bnodes = Graph()
+        for t in data:
+            if any(isinstance(x, BNode) for x in t):
+                with_bnodes.add(t)
+        out = []
+        for k in range(0, len(plain), size):
+            chunk = Graph()
+            for t in plain[k:k + size]:
+                chunk.add(t)
+            out.append(graph_update(graph, chunk, replace=False))
+        if len(with_bnodes):
+            out.append(graph_update(graph, with_bnodes, replace=False))
+        return out
+
+    def merge_graph(self, graph: str | None, data: Graph) -> None:
+        """See :meth:`Store.merge_graph` (batched with ``max_update_triples``)."""
+        if self.max_update_triples and len(data) > self.max_update_triples:
+            if graph is not None:
+                iri(graph)
+            for text in self._insert_batches(graph, data):
+                self.update(text)
+            return
+        super().merge_graph(graph, data)
 
     def _gsp(self, graph: str | None) -> str:
         assert self.gsp_url is not None
@@ -278,3 +421,43 @@ class RemoteStore(Store):
             return status == 200
         except StoreError:
             return False
+
+    def probe(self, write: bool = True) -> None:
+        """Check that the endpoints are what they claim, or raise a StoreError naming the wrong one.
+
+        The query endpoint must answer ``ASK {}`` with a SPARQL result; with ``write``, the update
+        endpoint must accept ``CLEAR SILENT GRAPH`` on a probe graph, and the Graph Store endpoint
+        (when there is one) must give back a triple PUT into the probe graph (a wrong URL that answers
+        404 or an HTML page would otherwise read as empty graphs). The probe graph is removed after.
+        """
+        hint = "check TASKKB_STORE (a profile: oxigraph+http://, fuseki+http://host:3030/ds, virtuoso+http://, sparql+http://)"
+        try:
+            status, ctype, body = self._request(self.query_url, "POST", urllib.parse.urlencode({"query": "ASK {}"}).encode(),
+                                                FORM, _ACCEPT)
+        except StoreError as exc:
+            raise StoreError(f"store probe: the query endpoint {self.query_url} is unreachable: {exc}") from exc
+        if status != 200 or ox.QueryResultsFormat.from_media_type(_mime(ctype)) is None:
+            raise StoreError(f"store probe: {self.query_url} is not a SPARQL query endpoint (HTTP {status}, "
+                             f"{_mime(ctype) or 'no content type'}): {hint}")
+        if not write:
+            return
+        try:
+            self.update(f"CLEAR SILENT GRAPH {iri(PROBE_GRAPH)}")
+        except (StoreError, QuerySyntaxError) as exc:
+            raise StoreError(f"store probe: the update endpoint {self.update_url} refused an update: {exc}; {hint}, "
+                             "TASKKB_STORE_UPDATE and the credentials") from exc
+        if self.gsp_url is None:
+            return
+        probe = Graph()
+        probe.add((URIRef(PROBE_GRAPH), URIRef(PROBE_GRAPH), URIRef(PROBE_GRAPH)))
+        try:
+            self.put_graph(PROBE_GRAPH, probe)
+            back = self.get_graph(PROBE_GRAPH)
+        except (StoreError, QuerySyntaxError) as exc:
+            raise StoreError(f"store probe: the Graph Store endpoint {self.gsp_url} failed: {exc}; {hint} or "
+                             "TASKKB_STORE_GSP (`none`: graphs through SPARQL)") from exc
+        finally:
+            self.update(f"DROP SILENT GRAPH {iri(PROBE_GRAPH)}")
+        if len(back) != 1:
+            raise StoreError(f"store probe: the Graph Store endpoint {self.gsp_url} did not give back the graph "
+                             f"just written (read {len(back)} triples): {hint} or TASKKB_STORE_GSP")
