@@ -15,6 +15,7 @@ from fastapi import Depends, Request
 from app.cache import ResponseCache
 from app.observability import Metrics
 from app.protocol.guards import QueryGuard
+from app.services.sparql_pool import QueryPool
 from ingest.jobs import JobQueue
 from ingest.pipeline import Ingestor
 from ingest.worker import WorkerPool
@@ -37,6 +38,8 @@ class Runtime:
     guard: QueryGuard
     cache: ResponseCache
     metrics: Metrics
+    #: researcher SPARQL in killable processes (the embedded on-disk store); None: the guard's threads
+    sparql_pool: QueryPool | None = None
 
 
 def get_runtime(request: Request) -> Runtime:
@@ -74,6 +77,11 @@ def get_guard(request: Request) -> QueryGuard:
     return get_runtime(request).guard
 
 
+def get_pool(request: Request) -> QueryPool | None:
+    """The SPARQL worker processes, or None when the store cannot be read from another process."""
+    return get_runtime(request).sparql_pool
+
+
 def get_cache(request: Request) -> ResponseCache:
     """The cache of canned answers."""
     return get_runtime(request).cache
@@ -91,5 +99,6 @@ ArraysDep = Annotated[ArrayStore, Depends(get_arrays)]
 JobsDep = Annotated[JobQueue, Depends(get_jobs)]
 WorkersDep = Annotated[WorkerPool, Depends(get_workers)]
 GuardDep = Annotated[QueryGuard, Depends(get_guard)]
+PoolDep = Annotated[QueryPool | None, Depends(get_pool)]
 CacheDep = Annotated[ResponseCache, Depends(get_cache)]
 MetricsDep = Annotated[Metrics, Depends(get_metrics)]

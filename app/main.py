@@ -23,6 +23,7 @@ from app.observability import Metrics, ObservabilityMiddleware, configure_loggin
 from app.protocol.guards import QueryGuard
 from app.routes import demonstrations, graph_store, health, skills, sparql, tasks
 from app.services.demonstrations import load_bundled
+from app.services.sparql_pool import QueryPool
 from ingest.jobs import JobQueue
 from ingest.pipeline import Ingestor
 from ingest.worker import WorkerPool
@@ -59,8 +60,14 @@ def open_runtime(settings: Settings, store: Store) -> Runtime:
     workers = WorkerPool(jobs, ingestor, processes=settings.worker_processes, max_bytes=settings.max_body_bytes)
     guard = QueryGuard(settings.sparql_workers, settings.sparql_timeout, settings.sparql_max_rows)
     cache = ResponseCache(lambda: _jobs_version(jobs))
+    pool = None
+    if store.snapshot_aware:  # other processes can read its checkpoints: evaluate where a query can be killed
+        pool = QueryPool(store, data.sparql_checkpoints, workers=settings.sparql_workers, queue=settings.sparql_queue,
+                         per_client=settings.sparql_per_client, timeout=settings.sparql_timeout,
+                         update_timeout=settings.sparql_update_timeout, max_rows=settings.sparql_max_rows,
+                         memory_mb=settings.sparql_memory_mb)
     return Runtime(settings=settings, data=data, store=store, arrays=arrays, jobs=jobs, ingestor=ingestor,
-                   workers=workers, guard=guard, cache=cache, metrics=Metrics())
+                   workers=workers, guard=guard, cache=cache, metrics=Metrics(), sparql_pool=pool)
 
 
 def _jobs_version(jobs: JobQueue) -> Hashable:
@@ -85,11 +92,15 @@ def create_app(settings: Settings | None = None, store: Store | None = None) -> 
         except StoreError as exc:  # a remote store that is down: serve anyway, /health says 503
             log.warning("could not write the TBox graph: %s", exc)
         runtime.workers.start()
+        if runtime.sparql_pool is not None:
+            runtime.sparql_pool.start()
         if settings.load_bundled:
             load_bundled(runtime.store, runtime.jobs, runtime.workers)
         yield
         runtime.workers.stop()
         runtime.guard.shutdown()
+        if runtime.sparql_pool is not None:
+            runtime.sparql_pool.stop()
         if owns_store:
             runtime.store.close()
 

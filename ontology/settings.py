@@ -56,6 +56,15 @@ class Settings(VocabularySettings):
     sparql_timeout: float = Field(10.0, gt=0, description="seconds before a /sparql query answers 503")
     sparql_max_rows: int = Field(100_000, gt=0, description="result rows (or triples) before 413")
     sparql_workers: int = Field(2, ge=1, description="researcher queries evaluated at once; more wait, then 503")
+    sparql_queue: int = Field(32, ge=0, description="researcher queries waiting for a worker before 503 busy")
+    sparql_per_client: int = Field(0, ge=0, description="queries one client address may have running or waiting "
+                                   "(0 = workers + half the queue)")
+    sparql_memory_mb: int = Field(2048, ge=256, description="address-space limit (MiB) of a SPARQL worker process "
+                                  "(on-disk store): a query that needs more answers 503")
+    sparql_update_timeout: float = Field(30.0, gt=0, description="seconds a SPARQL Update may take before 503")
+    sparql_remote_allow: Annotated[list[str], NoDecode] = Field(
+        default_factory=list, description="IRI prefixes SERVICE and LOAD may reach (comma-separated in the "
+        "environment); empty = no remote SERVICE or LOAD (400)")
     max_body_bytes: int = Field(DEFAULT_MAX_BODY, gt=0, description="request bodies above this answer 413")
     cors_origins: Annotated[list[str], NoDecode] = Field(
         default_factory=list, description="allowed CORS origins (comma-separated in the environment); empty = no CORS")
@@ -63,7 +72,7 @@ class Settings(VocabularySettings):
                                   description="ingest parser processes; 0 = parse in the writer thread")
     log_requests: bool = Field(True, description="one JSON log line per request")
 
-    @field_validator("cors_origins", mode="before")
+    @field_validator("cors_origins", "sparql_remote_allow", mode="before")
     @classmethod
     def _comma_separated(cls, value: object) -> object:
         if isinstance(value, str):
@@ -101,6 +110,11 @@ class DataDir:
     def jobs(self) -> str:
         """The durable job queue (SQLite)."""
         return os.path.join(self.root, "jobs.sqlite")
+
+    @property
+    def sparql_checkpoints(self) -> str:
+        """Checkpoints of the embedded store that the SPARQL worker processes read (remade at start)."""
+        return os.path.join(self.root, "sparql-checkpoints")
 
     @property
     def token(self) -> str:

@@ -251,6 +251,63 @@ def where_brace(text: str) -> int:
     return -1
 
 
+_GAP = re.compile(r"(?:\s+|#[^\n]*(?:\n|$))*")
+
+
+def _after_gap(text: str, i: int) -> int:
+    """Index of the first character at or after ``i`` that is neither white space nor a comment."""
+    return _GAP.match(text, i).end()  # type: ignore[union-attr]  # the pattern matches the empty string
+
+
+def remote_targets(text: str) -> list[tuple[str, str | None]]:
+    """(keyword, IRI) of every ``SERVICE`` and ``LOAD`` in SPARQL ``text``: the places that make a
+    server fetch a URL.
+
+    The IRI is the ``<...>`` that follows the keyword (after an optional ``SILENT``), without its
+    brackets; None when anything else follows (a variable, a prefixed name, an IRI with escapes), so
+    a caller that allows some IRIs can refuse what it cannot read.
+
+    Parameters
+    ----------
+    text : str
+        A SPARQL query or update.
+
+    Returns
+    -------
+    list of (str, str or None)
+        ``("SERVICE" | "LOAD", iri or None)`` in text order.
+
+    Raises
+    ------
+    ValueError
+        On an unterminated string.
+
+    Notes
+    -----
+    One pass of :func:`tokens`, O(len(text)). SPARQL's ``\\u`` escapes cannot spell a keyword, and an
+    escaped IRI is reported as None.
+
+    Examples
+    --------
+    >>> remote_targets('ASK { SERVICE SILENT <http://h/sparql> { ?s ?p ?o } } # LOAD <x>')
+    [('SERVICE', 'http://h/sparql')]
+    >>> remote_targets('SELECT * { SERVICE ?where { ?s ?p "SERVICE" } }')
+    [('SERVICE', None)]
+    >>> remote_targets('LOAD <http://h/data.ttl> INTO GRAPH <urn:g>')
+    [('LOAD', 'http://h/data.ttl')]
+    """
+    out: list[tuple[str, str | None]] = []
+    for t in tokens(text):
+        if t.kind != "word" or t.text not in ("SERVICE", "LOAD"):
+            continue
+        i = _after_gap(text, t.pos + len(t.text))
+        if text[i:i + 6].upper() == "SILENT":
+            i = _after_gap(text, i + 6)
+        m = _IRIREF_AT.match(text, i)
+        out.append((t.text, m.group()[1:-1] if m else None))
+    return out
+
+
 def iri(value: str) -> str:
     """``<value>``, or ValueError if ``value`` could break out of an IRIREF.
 

@@ -163,6 +163,10 @@ class Store(ABC):
     default_graph_aware: bool = True
     graph_aware: bool = False
     transaction_aware: bool = False
+    #: :meth:`checkpoint` works: another process can read a consistent copy (the SPARQL worker processes).
+    snapshot_aware: bool = False
+    #: Writes through this handle so far: a checkpoint taken at the same count is current.
+    writes: int = 0
 
     @abstractmethod
     def stream(
@@ -257,6 +261,11 @@ class Store(ABC):
             return True
         except Exception:  # noqa: BLE001 - health check: any failure means unreachable
             return False
+
+    def checkpoint(self, path: str) -> None:
+        """Write a consistent copy of the store to the new directory ``path`` that another process can
+        open (read-only, or writable without touching this store); only when ``snapshot_aware``."""
+        raise NotImplementedError(f"{type(self).__name__} cannot write checkpoints")
 
     def close(self) -> None:  # noqa: B027 - optional hook
         """Release the store (flush an on-disk one)."""

@@ -18,7 +18,31 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import TypeVar
 
+from app.protocol.request import Operation, ProtocolError
+from ontology.sparql_text import remote_targets
+
 T = TypeVar("T")
+
+
+def refuse_remote(op: Operation, allow: list[str]) -> None:
+    """ProtocolError 400 if ``op`` has a ``SERVICE`` or ``LOAD`` whose IRI starts with none of ``allow``.
+
+    A server that fetches what an anonymous query names is a proxy into its own network (SSRF): by
+    default (``allow`` empty) no query or update reaches out. With an allow-list, the target must be
+    written as a full ``<IRI>`` (no variable, prefixed name or escape) that starts with an allowed prefix.
+    Linear in the operation's text.
+    """
+    try:
+        targets = remote_targets(op.text)
+    except ValueError as exc:
+        raise ProtocolError(400, f"malformed {op.kind}: {exc}") from exc
+    for keyword, target in targets:
+        if target is not None and any(target.startswith(prefix) for prefix in allow):
+            continue
+        what = f"<{target}>" if target is not None else "a target that is not a full <IRI>"
+        hint = ("remote SERVICE and LOAD are off on this server" if not allow else
+                f"allowed targets start with: {', '.join(allow)}")
+        raise ProtocolError(400, f"{keyword} {what} is not allowed: {hint} (setting TASKKB_SPARQL_REMOTE_ALLOW)")
 
 
 class QueryTimeout(RuntimeError):

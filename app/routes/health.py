@@ -6,7 +6,7 @@ from fastapi import APIRouter
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse, PlainTextResponse
 
-from app.deps import GuardDep, JobsDep, MetricsDep, StoreDep
+from app.deps import GuardDep, JobsDep, MetricsDep, PoolDep, StoreDep
 from app.models.health import Health
 from ingest.jobs import JobQueue
 
@@ -31,16 +31,22 @@ def health(store: StoreDep, jobs: JobsDep) -> JSONResponse:
 @router.get("/metrics", summary="Prometheus metrics: requests, latencies, jobs, SPARQL guards",
             response_class=PlainTextResponse,
             responses={200: {"content": {"text/plain": {"example": 'taskkb_http_requests_total{method="GET",route="/health",status="200"} 3\n'}}}})
-async def metrics(store: StoreDep, jobs: JobsDep, guard: GuardDep, recorded: MetricsDep) -> PlainTextResponse:
+async def metrics(store: StoreDep, jobs: JobsDep, guard: GuardDep, pool: PoolDep,
+                  recorded: MetricsDep) -> PlainTextResponse:
     """Requests and latencies by route, the store's liveness, the ingest queue and the SPARQL guards."""
     depth, counts = await run_in_threadpool(_job_counts, jobs)
     up = await run_in_threadpool(store.ping)
+    timeouts, rejected = guard.timeouts, guard.rejected
+    if pool is not None:
+        timeouts, rejected = timeouts + pool.timeouts, rejected + pool.rejected
     gauges = {
         "taskkb_store_up": ("1 when the store answers.", {(): 1 if up else 0}),
         "taskkb_ingest_queue_depth": ("Ingest jobs waiting or running.", {(): depth}),
         "taskkb_ingest_jobs": ("Ingest jobs by state.", {(("state", k),): v for k, v in counts.items()}),
-        "taskkb_sparql_timeouts_total": ("Researcher queries answered 503 after the timeout.", {(): guard.timeouts}),
+        "taskkb_sparql_timeouts_total": ("Researcher queries answered 503 after the timeout.", {(): timeouts}),
         "taskkb_sparql_rejected_total": ("Researcher queries refused because every worker was busy.",
-                                         {(): guard.rejected}),
+                                         {(): rejected}),
+        "taskkb_sparql_worker_deaths_total": ("Researcher queries whose worker process died (memory limit).",
+                                              {(): pool.died if pool is not None else 0}),
     }
     return PlainTextResponse(recorded.render(gauges), media_type="text/plain; version=0.0.4")

@@ -12,11 +12,12 @@ from fastapi import APIRouter, Request, Response
 from fastapi.concurrency import run_in_threadpool
 
 from app.auth import require_token
-from app.deps import CacheDep, GuardDep, SettingsDep, StoreDep
+from app.deps import CacheDep, GuardDep, PoolDep, SettingsDep, StoreDep
 from app.error_handlers import error_response, responses
-from app.protocol.guards import Busy, QueryTimeout, QueryTooLarge
+from app.protocol.guards import Busy, QueryTimeout, QueryTooLarge, refuse_remote
 from app.protocol.request import Operation, ProtocolError, parse_request
 from app.services import sparql as service
+from app.services.sparql_pool import WorkerDied
 
 router = APIRouter(tags=["sparql"])
 
@@ -68,12 +69,18 @@ def _base_iri(request: Request) -> str:
     return str(request.url.replace(query=""))
 
 
+def _client(request: Request) -> str:
+    """Whom the fair share counts: the client's address."""
+    return request.client.host if request.client else "?"
+
+
 @dataclass
 class _Deps:
     """What a Protocol request uses (from ``app/deps.py``)."""
 
     store: StoreDep
     guard: GuardDep
+    pool: PoolDep
     cache: CacheDep
     settings: SettingsDep
 
@@ -85,6 +92,7 @@ async def _dispatch(request: Request, deps: _Deps, allow_update: bool, only_upda
                            body, allow_update=allow_update)
         if only_update and op.kind != "update":
             raise ProtocolError(415, "this endpoint takes SPARQL Update: application/sparql-update or a form `update=`")
+        refuse_remote(op, deps.settings.sparql_remote_allow)
     except ProtocolError as exc:
         return error_response(request, exc.status, str(exc))
     if op.kind == "update":
@@ -97,10 +105,13 @@ async def _query(request: Request, deps: _Deps, op: Operation) -> Response:
     fmt = op.params.get("format", op.params.get("output", [None]))[0]
     base = _base_iri(request)
     try:
-        body, mime = await deps.guard.run(lambda d: service.evaluate(deps.store, op, d, accept, fmt, base))
+        if deps.pool is not None:  # the embedded on-disk store: killable worker processes
+            body, mime = await deps.pool.query(op, accept, fmt, base, _client(request))
+        else:
+            body, mime = await deps.guard.run(lambda d: service.evaluate(deps.store, op, d, accept, fmt, base))
     except ProtocolError as exc:  # malformed (400), or the store did not answer (503)
         return error_response(request, exc.status, str(exc))
-    except (QueryTimeout, Busy) as exc:
+    except (QueryTimeout, Busy, WorkerDied) as exc:
         return error_response(request, 503, str(exc), headers={"Retry-After": "5"})
     except QueryTooLarge as exc:
         return error_response(request, 413, str(exc))
@@ -114,34 +125,41 @@ async def _update(request: Request, deps: _Deps, op: Operation) -> Response:
         return error_response(request, 401, getattr(exc, "detail", "unauthorised"),
                               headers={"WWW-Authenticate": 'Bearer realm="taskkb"'})
     try:
-        await run_in_threadpool(service.update, deps.store, op, _base_iri(request))
+        if deps.pool is not None:  # tried first on a private checkpoint in a killable worker
+            await deps.pool.update(op, _base_iri(request), _client(request))
+        else:
+            await run_in_threadpool(service.update, deps.store, op, _base_iri(request))
     except ProtocolError as exc:  # malformed or conflicting dataset (400), or not applied (503)
         return error_response(request, exc.status, str(exc))
+    except (QueryTimeout, Busy, WorkerDied) as exc:
+        return error_response(request, 503, str(exc), headers={"Retry-After": "5"})
+    except QueryTooLarge as exc:
+        return error_response(request, 413, str(exc))
     finally:
         deps.cache.invalidate()
     return Response(status_code=204)
 
 
 @router.get("/sparql", summary="SPARQL 1.1 query (GET)", openapi_extra=_GET_DOC, responses=_RESULTS)
-async def sparql_get(request: Request, store: StoreDep, guard: GuardDep, cache: CacheDep,
-                     settings: SettingsDep) -> Response:
+async def sparql_get(request: Request, store: StoreDep, guard: GuardDep, pool: PoolDep,
+                     cache: CacheDep, settings: SettingsDep) -> Response:
     """A SPARQL query in `query=`. Without `default-graph-uri`, the default graph is the union of all graphs."""
-    return await _dispatch(request, _Deps(store, guard, cache, settings), allow_update=False)
+    return await _dispatch(request, _Deps(store, guard, pool, cache, settings), allow_update=False)
 
 
 @router.post("/sparql", summary="SPARQL 1.1 query (POST form or direct), or an update", openapi_extra=_POST_DOC,
              responses=_RESULTS)
-async def sparql_post(request: Request, store: StoreDep, guard: GuardDep, cache: CacheDep,
-                      settings: SettingsDep) -> Response:
+async def sparql_post(request: Request, store: StoreDep, guard: GuardDep, pool: PoolDep,
+                      cache: CacheDep, settings: SettingsDep) -> Response:
     """Form-encoded `query=` (or `update=`, token required), or a direct `application/sparql-query` body
     (or `application/sparql-update`, token required)."""
-    return await _dispatch(request, _Deps(store, guard, cache, settings), allow_update=True)
+    return await _dispatch(request, _Deps(store, guard, pool, cache, settings), allow_update=True)
 
 
 @router.post("/sparql/update", summary="SPARQL 1.1 Update (token required)", status_code=204,
              openapi_extra=_UPDATE_DOC, responses={204: {"description": "applied"}, **responses(400, 401, 415, 503)})
-async def sparql_update(request: Request, store: StoreDep, guard: GuardDep, cache: CacheDep,
-                        settings: SettingsDep) -> Response:
+async def sparql_update(request: Request, store: StoreDep, guard: GuardDep, pool: PoolDep,
+                        cache: CacheDep, settings: SettingsDep) -> Response:
     """SPARQL Update, applied in one transaction; needs `Authorization: Bearer <token>` when the server has one.
     Edits here bypass the ingest pipeline: task models are not recomputed."""
-    return await _dispatch(request, _Deps(store, guard, cache, settings), allow_update=True, only_update=True)
+    return await _dispatch(request, _Deps(store, guard, pool, cache, settings), allow_update=True, only_update=True)

@@ -57,6 +57,8 @@ class OxigraphStore(Store):
     def __init__(self, path: str | None, read_only: bool = False):
         self.path = path
         self.read_only = read_only
+        self.snapshot_aware = bool(path) and not read_only
+        self.writes = 0
         with translated(f"cannot open the store at {path}"):
             if path and read_only:
                 self._s = ox.Store.read_only(path)
@@ -83,8 +85,11 @@ class OxigraphStore(Store):
     def update(self, sparql: str, *, base_iri: str | None = None) -> None:
         """See :meth:`Store.update`: one transaction."""
         self._writable()
-        with translated():
-            self._s.update(sparql, base_iri=base_iri)
+        try:
+            with translated():
+                self._s.update(sparql, base_iri=base_iri)
+        finally:  # counted even when it failed: a failed update may still have been applied
+            self.writes += 1
 
     def _writable(self) -> None:
         if self.read_only:
@@ -105,8 +110,19 @@ class OxigraphStore(Store):
     def create_graph(self, graph: str) -> None:
         """See :meth:`Store.create_graph`: the empty graph is kept."""
         self._writable()
-        with translated():
-            self._s.add_graph(ox.NamedNode(graph))
+        try:
+            with translated():
+                self._s.add_graph(ox.NamedNode(graph))
+        finally:
+            self.writes += 1
+
+    def checkpoint(self, path: str) -> None:
+        """See :meth:`Store.checkpoint`: a RocksDB checkpoint (hard links to the immutable table files,
+        so milliseconds and little space on the same file system)."""
+        if not self.snapshot_aware:
+            raise NotImplementedError("only an on-disk store opened for writing writes checkpoints")
+        with translated("cannot write a store checkpoint"):
+            self._s.backup(path)
 
     def graphs(self) -> list[str]:
         """See :meth:`Store.graphs`."""

@@ -1,0 +1,395 @@
+"""Researcher SPARQL in worker processes that can be stopped: a memory limit, a deadline enforced
+by killing, a short queue shared fairly between clients.
+
+pyoxigraph cannot cancel a query, and ORDER BY or an aggregate computes everything before its first
+row, so a query evaluated in the server process holds a core and its memory until it ends (6 GB in
+6 s for a two-pattern ORDER BY). Here each query runs in one of ``workers`` processes (``spawn``ed)
+with an address-space limit (``RLIMIT_AS``): a query that needs more dies with its process, and
+one still running at its deadline is killed (SIGKILL); either way the answer is 503 and a fresh
+process replaces it. Planner lookups never wait for these processes.
+
+The processes read the store through checkpoints (:meth:`ontology.store.Store.checkpoint`: RocksDB
+hard links, milliseconds): a new one after each write, opened read-only, so every query sees every
+write that returned before it was admitted, and no process reads files the server is writing
+(opening RocksDB read-only beside a writer is undefined behaviour in pyoxigraph 0.5, which has no
+secondary mode). An update is first applied to a writable checkpoint of its own in a worker, under
+the same limits; only if that finishes is it applied to the store, so a runaway update is stopped
+before it touches the data.
+
+Admission: at most ``workers`` running and ``queue`` waiting; one client address has at most
+``per_client`` of them; a freed process goes to the waiting clients in turn (round robin), so one
+client's burst does not starve another. Beyond that the answer is 503 with Retry-After at once.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import multiprocessing
+import os
+import resource
+import shutil
+import signal
+import threading
+import time
+from collections import Counter, OrderedDict, deque
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from multiprocessing.connection import Connection
+
+from app.protocol.guards import Busy, Deadline, QueryTimeout, QueryTooLarge
+from app.protocol.request import Operation, ProtocolError
+from ontology.store import Store, open_store
+
+__all__ = ["QueryPool", "WorkerDied"]
+
+
+class WorkerDied(RuntimeError):
+    """The worker process ended during the query (its memory limit, most likely): 503."""
+
+
+@dataclass
+class _Job:
+    """What a worker process needs for one operation (pickled over its pipe)."""
+
+    kind: str  # "query": path is a checkpoint opened read-only | "update": a writable copy of its own
+    path: str
+    op: Operation
+    accept: str | None
+    fmt: str | None
+    base: str | None
+    max_rows: int
+    timeout: float
+
+
+def _limit_memory(limit: int) -> None:
+    resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+
+def _serve(conn: Connection, memory_bytes: int) -> None:
+    """A worker process: answer jobs from ``conn`` until it closes (one ``(status, body, mime)`` each)."""
+    from app.services import sparql as service
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the server stops its workers; Ctrl-C is for the server
+    _limit_memory(memory_bytes)
+    store: Store | None = None
+    opened: str | None = None
+    while True:
+        try:
+            job: _Job = conn.recv()
+        except (EOFError, OSError):
+            return
+        try:
+            if job.kind == "update":
+                copy = open_store(job.path)
+                try:
+                    service.update(copy, job.op, job.base)
+                finally:
+                    copy.close()
+                conn.send((204, b"", ""))
+                continue
+            if opened != job.path:
+                store, opened = None, None
+                store, opened = open_store(job.path, read_only=True), job.path
+            deadline = Deadline(time.monotonic() + job.timeout, job.max_rows)
+            body, mime = service.evaluate(store, job.op, deadline, job.accept, job.fmt, job.base)  # type: ignore[arg-type]
+            conn.send((200, body, mime))
+        except ProtocolError as exc:
+            conn.send((exc.status, str(exc).encode(), "error"))
+        except QueryTooLarge as exc:
+            conn.send((413, str(exc).encode(), "error"))
+        except QueryTimeout as exc:
+            conn.send((503, str(exc).encode(), "timeout"))
+        except MemoryError:
+            conn.send((503, b"the query needs more memory than a SPARQL worker may use: narrow it", "error"))
+
+
+class _Worker:
+    """One worker process and the parent's end of its pipe."""
+
+    def __init__(self, ctx: multiprocessing.context.SpawnContext, memory_bytes: int):
+        self._ctx = ctx
+        self._memory = memory_bytes
+        self.path: str | None = None  # the checkpoint the process has open
+        self._start()
+
+    def _start(self) -> None:
+        mine, theirs = self._ctx.Pipe()
+        self.proc = self._ctx.Process(target=_serve, args=(theirs, self._memory), daemon=True, name="taskkb-sparql")
+        self.proc.start()
+        theirs.close()
+        self.conn = mine
+
+    def call(self, job: _Job, timeout: float) -> tuple[int, bytes, str]:
+        """Send ``job``, wait at most ``timeout`` s; QueryTimeout (the process is killed) or WorkerDied."""
+        try:
+            self.conn.send(job)
+            if not self.conn.poll(max(0.0, timeout)):
+                self.kill()
+                raise QueryTimeout("deadline")
+            return self.conn.recv()
+        except (EOFError, OSError) as exc:
+            self.kill()
+            raise WorkerDied(str(exc)) from exc
+
+    def kill(self) -> None:
+        """Stop the process now (SIGKILL) and close the pipe; idempotent."""
+        with contextlib.suppress(Exception):
+            self.proc.kill()
+            self.proc.join(5)
+        with contextlib.suppress(Exception):
+            self.conn.close()
+
+    def restart(self) -> None:
+        """A fresh process in place of this one."""
+        self.kill()
+        self.path = None
+        self._start()
+
+
+class _Checkpoints:
+    """The store's checkpoints under ``root``: the current one (remade after a write), each deleted
+    once it is neither current nor held (by a running job or a worker process that has it open)."""
+
+    def __init__(self, store: Store, root: str):
+        self.store = store
+        self.root = root
+        shutil.rmtree(root, ignore_errors=True)  # a previous run's, never in use now
+        os.makedirs(root, exist_ok=True)
+        self._lock = threading.Lock()
+        self._current: tuple[int, str] | None = None
+        self._held: Counter[str] = Counter()
+        self._n = 0
+
+    def _new_path(self, prefix: str) -> str:
+        self._n += 1
+        return os.path.join(self.root, f"{prefix}{self._n}")
+
+    def hold_current(self) -> str:
+        """The checkpoint of the store as it is now (made if the store was written since), held once."""
+        with self._lock:
+            writes = self.store.writes
+            if self._current is None or self._current[0] != writes:
+                path = self._new_path("q")
+                self.store.checkpoint(path)
+                old, self._current = self._current, (writes, path)
+                if old is not None:
+                    self._maybe_delete(old[1])
+            path = self._current[1]
+            self._held[path] += 1
+            return path
+
+    def hold(self, path: str) -> None:
+        """Hold ``path`` once more (a worker opened it)."""
+        with self._lock:
+            self._held[path] += 1
+
+    def release(self, path: str | None) -> None:
+        """Drop one hold of ``path``; deleted when unheld and not current."""
+        if path is None:
+            return
+        with self._lock:
+            self._held[path] -= 1
+            self._maybe_delete(path)
+
+    def _maybe_delete(self, path: str) -> None:
+        if self._held[path] <= 0 and (self._current is None or self._current[1] != path):
+            del self._held[path]
+            shutil.rmtree(path, ignore_errors=True)
+
+    def private_copy(self) -> str:
+        """A fresh writable checkpoint for one update's trial run (the caller deletes it)."""
+        with self._lock:
+            path = self._new_path("u")
+            self.store.checkpoint(path)
+            return path
+
+    def close(self) -> None:
+        """Delete every checkpoint."""
+        shutil.rmtree(self.root, ignore_errors=True)
+
+
+class QueryPool:
+    """Researcher queries and updates on ``store`` in ``workers`` killable processes (see the module).
+
+    Parameters
+    ----------
+    store : Store
+        A ``snapshot_aware`` store (the embedded on-disk one).
+    root : str
+        Directory for its checkpoints (on the store's file system: hard links); emptied at start.
+    workers, queue, per_client : int
+        Processes; queries that may wait; queries one client address may have admitted (0: workers
+        + queue // 2).
+    timeout, update_timeout : float
+        Seconds from admission to the answer for a query, for an update's trial run.
+    max_rows : int
+        Result rows (or triples) before 413.
+    memory_mb : int
+        Address-space limit of each process.
+
+    Attributes
+    ----------
+    timeouts, rejected, died : int
+        Queries answered 503 for their deadline, refused as busy, ended by their process's death.
+    """
+
+    def __init__(self, store: Store, root: str, *, workers: int, queue: int, per_client: int, timeout: float,
+                 update_timeout: float, max_rows: int, memory_mb: int):
+        self.store = store
+        self.workers = workers
+        self.capacity = workers + queue
+        self.per_client = per_client or workers + queue // 2
+        self.timeout = timeout
+        self.update_timeout = update_timeout
+        self.max_rows = max_rows
+        self.memory_bytes = memory_mb * 2**20
+        self.timeouts = self.rejected = self.died = 0
+        self._checkpoints = _Checkpoints(store, root)
+        self._ctx = multiprocessing.get_context("spawn")
+        self._threads = ThreadPoolExecutor(max_workers=workers + 1, thread_name_prefix="sparql-pool")
+        self._procs: list[_Worker] = []
+        self._idle: list[_Worker] = []
+        self._waiting: OrderedDict[str, deque[asyncio.Future[_Worker]]] = OrderedDict()
+        self._admitted: Counter[str] = Counter()
+        self._write_lock = threading.Lock()
+
+    def start(self) -> None:
+        """Start the processes (they import and open lazily; the first query waits for that)."""
+        self._procs = [_Worker(self._ctx, self.memory_bytes) for _ in range(self.workers)]
+        self._idle = list(self._procs)
+
+    def stop(self) -> None:
+        """Kill the processes and delete the checkpoints."""
+        for w in self._procs:
+            w.kill()
+        self._threads.shutdown(wait=False, cancel_futures=True)
+        self._checkpoints.close()
+
+    # -- admission and fair share (event-loop thread only) --
+
+    def _admit(self, client: str) -> None:
+        if sum(self._admitted.values()) >= self.capacity:
+            self.rejected += 1
+            raise Busy(f"{self.workers} SPARQL workers busy and {self.capacity - self.workers} queries waiting: "
+                       "retry later")
+        if self._admitted[client] >= self.per_client:
+            self.rejected += 1
+            raise Busy(f"this client already has {self.per_client} SPARQL queries running or waiting: "
+                       "wait for their answers")
+        self._admitted[client] += 1
+
+    def _leave(self, client: str) -> None:
+        self._admitted[client] -= 1
+        if self._admitted[client] <= 0:
+            del self._admitted[client]
+
+    async def _acquire(self, client: str, deadline: float) -> _Worker:
+        if self._idle and not self._waiting:
+            return self._idle.pop()
+        fut: asyncio.Future[_Worker] = asyncio.get_running_loop().create_future()
+        self._waiting.setdefault(client, deque()).append(fut)
+        await asyncio.wait({fut}, timeout=max(0.0, deadline - time.monotonic()))
+        if fut.done():
+            return fut.result()
+        fut.cancel()
+        queue = self._waiting.get(client)
+        if queue is not None and fut in queue:
+            queue.remove(fut)
+            if not queue:
+                del self._waiting[client]
+        self.timeouts += 1
+        raise QueryTimeout(f"the query waited {self.timeout:g} s for a SPARQL worker: retry later")
+
+    def _release(self, worker: _Worker) -> None:
+        while self._waiting:  # round robin: the first waiting client gets it, then goes to the back
+            client, queue = next(iter(self._waiting.items()))
+            fut = queue.popleft()
+            if queue:
+                self._waiting.move_to_end(client)
+            else:
+                del self._waiting[client]
+            if not fut.done():
+                fut.set_result(worker)
+                return
+        self._idle.append(worker)
+
+    async def _replace(self, worker: _Worker) -> None:
+        self._checkpoints.release(worker.path)
+        await asyncio.get_running_loop().run_in_executor(self._threads, worker.restart)
+        self._release(worker)
+
+    # -- running --
+
+    def _run_query(self, worker: _Worker, job: _Job, deadline: float) -> tuple[int, bytes, str]:
+        path = self._checkpoints.hold_current()
+        try:
+            if worker.path != path:  # the process will open this one and drop the one it has
+                self._checkpoints.hold(path)
+                self._checkpoints.release(worker.path)
+                worker.path = path
+            job.path = path
+            return worker.call(job, deadline - time.monotonic())
+        finally:
+            self._checkpoints.release(path)
+
+    def _run_update(self, worker: _Worker, job: _Job, deadline: float) -> tuple[int, bytes, str]:
+        job.path = self._checkpoints.private_copy()
+        try:
+            return worker.call(job, deadline - time.monotonic())
+        finally:
+            shutil.rmtree(job.path, ignore_errors=True)
+
+    async def _on_worker(self, client: str, job: _Job, timeout: float) -> tuple[int, bytes, str]:
+        self._admit(client)
+        try:
+            deadline = time.monotonic() + timeout
+            worker = await self._acquire(client, deadline)
+            run = self._run_query if job.kind == "query" else self._run_update
+            try:
+                result = await asyncio.get_running_loop().run_in_executor(self._threads, run, worker, job, deadline)
+            except (QueryTimeout, WorkerDied) as exc:
+                asyncio.get_running_loop().create_task(self._replace(worker))
+                if isinstance(exc, WorkerDied):
+                    self.died += 1
+                    raise WorkerDied(f"the {job.kind} needed more than {self.memory_bytes >> 20} MiB "
+                                     "(or its worker failed): narrow it") from None
+                self.timeouts += 1
+                raise QueryTimeout(f"the {job.kind} took longer than {timeout:g} s: add a LIMIT or narrow it") from None
+            except BaseException:
+                self._release(worker)
+                raise
+            self._release(worker)
+        finally:
+            self._leave(client)
+        status, body, kind = result
+        if status == 503 and kind == "timeout":
+            self.timeouts += 1
+            raise QueryTimeout(f"the {job.kind} took longer than {timeout:g} s: add a LIMIT or narrow it")
+        if status == 413:
+            raise QueryTooLarge(body.decode())
+        if status >= 400:
+            raise ProtocolError(status, body.decode())
+        return result
+
+    async def query(self, op: Operation, accept: str | None, fmt: str | None, base: str | None,
+                    client: str) -> tuple[bytes, str]:
+        """(body, media type) of query ``op``; raises Busy, QueryTimeout, WorkerDied, QueryTooLarge,
+        ProtocolError (as :func:`app.services.sparql.evaluate`)."""
+        job = _Job("query", "", op, accept, fmt, base, self.max_rows, self.timeout)
+        _, body, mime = await self._on_worker(client, job, self.timeout)
+        return body, mime
+
+    async def update(self, op: Operation, base: str | None, client: str) -> None:
+        """Apply update ``op``: first on a private checkpoint in a worker (killed past
+        ``update_timeout``, its memory limited), then, if that finished, on the store."""
+        from app.services import sparql as service
+
+        job = _Job("update", "", op, None, None, base, self.max_rows, self.update_timeout)
+        await self._on_worker(client, job, self.update_timeout)
+
+        def apply() -> None:
+            with self._write_lock:
+                service.update(self.store, op, base)
+
+        await asyncio.get_running_loop().run_in_executor(self._threads, apply)

@@ -1,0 +1,177 @@
+"""Researcher SPARQL cannot be turned against the server: runaway queries and updates are stopped
+in their worker process (memory limit, deadline by killing) while the server stays small and the
+planner endpoints answer; queries queue instead of failing at once; SERVICE and LOAD reach nothing.
+Real servers over the embedded on-disk store, a loopback listener of the test's own."""
+
+from __future__ import annotations
+
+import os
+import socket
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import pytest
+from live_server import Live, settings, start_server
+
+RUNAWAY = "SELECT * WHERE { ?a ?b ?c . ?d ?e ?f } ORDER BY ?c ?f"  # sorts 9 million rows before the first
+UPDATE = {"content-type": "application/sparql-update"}
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/status") as f:
+        return next(int(line.split()[1]) for line in f if line.startswith("VmRSS")) / 1024
+
+
+def _count(c: httpx.Client) -> int:
+    r = c.get("/sparql", params={"query": "SELECT (COUNT(*) AS ?n) { GRAPH ?g { ?s ?p ?o } }"})
+    assert r.status_code == 200, r.text
+    return int(r.json()["results"]["bindings"][0]["n"]["value"])
+
+
+def _server(tmp: Path, **kw: object) -> Live:
+    live = start_server(settings(store=None, data_dir=str(tmp), **kw))
+    data = "".join(f"<http://x/s{i}> <http://x/p> {i} .\n" for i in range(3000)).encode()
+    with live.client() as c:
+        assert c.put("/rdf-graphs", params={"graph": "http://x/g"}, content=data,
+                     headers={**live.auth, "content-type": "text/turtle"}).status_code == 201
+    return live
+
+
+@pytest.fixture(scope="module")
+def isolated(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
+    live = _server(tmp_path_factory.mktemp("data"), sparql_timeout=5.0, sparql_memory_mb=768, sparql_workers=1,
+                   sparql_queue=8)
+    yield live
+    live.stop()
+
+
+def _pids(live: Live) -> list[int]:
+    pool = live.app.state.runtime.sparql_pool
+    return [w.proc.pid for w in pool._procs]
+
+
+def test_runaway_order_by_is_stopped_in_its_process(isolated: Live):
+    with isolated.client() as c:
+        assert _count(c) == 3000  # the worker is up
+    before = _pids(isolated)
+    base = _rss_mb()
+    peak = [base]
+    result: dict[str, httpx.Response] = {}
+
+    def runaway() -> None:
+        with isolated.client() as c:
+            result["r"] = c.get("/sparql", params={"query": RUNAWAY})
+
+    t = threading.Thread(target=runaway)
+    t.start()
+    answered = 0
+    with isolated.client() as c:
+        while t.is_alive():
+            peak.append(_rss_mb())
+            answered += c.get("/primitives", params={"motion": "hold", "object": "table_top"}).status_code == 200
+    t.join()
+    r = result["r"]
+    assert r.status_code == 503 and r.headers["retry-after"], r.text
+    assert "MiB" in r.json()["error"] or "longer than" in r.json()["error"]
+    assert max(peak) - base < 200, f"the server grew from {base:.0f} to {max(peak):.0f} MB"
+    assert answered > 0
+    # the process that ran it is gone (no core kept busy) and a fresh one answers
+    for pid in before:
+        deadline = time.monotonic() + 30
+        while os.path.exists(f"/proc/{pid}") and open(f"/proc/{pid}/stat").read().split()[2] != "Z":
+            assert time.monotonic() < deadline, "the runaway's worker process still runs"
+            time.sleep(0.1)
+    with isolated.client() as c:
+        assert _count(c) == 3000
+        assert "taskkb_sparql_worker_deaths_total" in c.get("/metrics").text
+
+
+def test_runaway_update_is_stopped_before_it_touches_the_store(isolated: Live):
+    with isolated.client() as c:
+        r = c.post("/sparql/update", headers={**isolated.auth, **UPDATE},
+                   content="INSERT { GRAPH <http://x/h> { ?a <http://x/q> ?f } } "
+                           "WHERE { GRAPH ?g { ?a ?b ?c . ?d ?e ?f . ?x ?y ?z } }")
+        assert r.status_code == 503, r.text
+        assert _count(c) == 3000
+        r = c.post("/sparql/update", headers={**isolated.auth, **UPDATE},
+                   content="INSERT DATA { GRAPH <http://x/h> { <http://x/a> <http://x/b> 1 } }")
+        assert r.status_code == 204, r.text
+        assert _count(c) == 3001  # the next query sees the update
+        r = c.post("/sparql/update", headers={**isolated.auth, **UPDATE}, content="DROP GRAPH <http://x/h>")
+        assert r.status_code == 204 and _count(c) == 3000
+
+
+def test_small_queries_queue_instead_of_busy(isolated: Live):
+    """8 clients at once on one worker: every query waits its turn and is answered."""
+    statuses: list[int] = []
+    lock = threading.Lock()
+
+    def ask() -> None:
+        with isolated.client() as c:
+            r = c.get("/sparql", params={"query": "ASK { GRAPH ?g { ?s ?p 42 } }"})
+            with lock:
+                statuses.append(r.status_code)
+
+    threads = [threading.Thread(target=ask) for _ in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(60)
+    assert statuses == [200] * 8
+
+
+@pytest.fixture()
+def listener() -> Iterator[socket.socket]:
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    s.listen(8)
+    s.setblocking(False)
+    yield s
+    s.close()
+
+
+def _connections(s: socket.socket) -> int:
+    n = 0
+    while True:
+        try:
+            conn, _ = s.accept()
+        except BlockingIOError:
+            return n
+        conn.close()
+        n += 1
+
+
+def test_service_and_load_reach_nothing(isolated: Live, listener: socket.socket):
+    port = listener.getsockname()[1]
+    target = f"http://127.0.0.1:{port}/"
+    with isolated.client() as c:
+        for q in (f"ASK {{ SERVICE <{target}> {{ ?s ?p ?o }} }}", f"ASK {{ SERVICE SILENT <{target}> {{ ?s ?p ?o }} }}",
+                  "SELECT * { BIND(<" + target + "> AS ?u) SERVICE ?u { ?s ?p ?o } }",
+                  "ASK { SERVICE <\\u0068ttp://127.0.0.1:" + str(port) + "/> { ?s ?p ?o } }"):
+            r = c.get("/sparql", params={"query": q})
+            assert r.status_code == 400 and "not allowed" in r.json()["error"], (q, r.text)
+        r = c.post("/sparql/update", headers={**isolated.auth, **UPDATE}, content=f"LOAD <{target}data.ttl>")
+        assert r.status_code == 400 and "LOAD" in r.json()["error"], r.text
+        r = c.post("/sparql/update", headers={**isolated.auth, **UPDATE},
+                   content=f"LOAD SILENT <{target}data.ttl> INTO GRAPH <http://x/l>")
+        assert r.status_code == 400, r.text
+    time.sleep(0.5)  # a connection the server had made would be in the backlog by now
+    assert _connections(listener) == 0
+
+
+def test_an_allowed_service_does_connect(tmp_path: Path, listener: socket.socket):
+    """The allow-list opens exactly what it names (and shows the listener above would see a connection)."""
+    port = listener.getsockname()[1]
+    live = _server(tmp_path, sparql_timeout=3.0, sparql_remote_allow=[f"http://127.0.0.1:{port}/"])
+    try:
+        with live.client() as c:
+            r = c.get("/sparql", params={"query": f"ASK {{ SERVICE <http://127.0.0.1:{port}/sparql> {{ ?s ?p ?o }} }}"})
+            assert r.status_code == 503, r.text  # the listener never answers
+            r = c.get("/sparql", params={"query": f"ASK {{ SERVICE <http://127.0.0.1:{port + 1}/> {{ ?s ?p ?o }} }}"})
+            assert r.status_code == 400
+    finally:
+        live.stop()
+    assert _connections(listener) >= 1
