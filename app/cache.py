@@ -8,6 +8,7 @@ and recomputed in milliseconds).
 
 from __future__ import annotations
 
+import asyncio
 import json
 import threading
 from collections.abc import Callable, Hashable
@@ -27,6 +28,8 @@ class ResponseCache:
         self._entries: dict[Hashable, tuple[Hashable, Any]] = {}
         self._max = max_entries
         self._lock = threading.Lock()
+        self._flights: dict[Hashable, asyncio.Lock] = {}  # event-loop only: one computation per key at a time
+        self._heavy: asyncio.Semaphore | None = None
 
     def stamp(self) -> Hashable:
         """What a cached answer must have been computed at to be current."""
@@ -43,6 +46,35 @@ class ResponseCache:
             if len(self._entries) >= self._max:
                 self._entries.clear()
             self._entries[key] = (stamp, value)
+
+    async def once(self, key: Hashable, compute: Callable[[], Any], *, heavy: bool = False) -> Any | None:
+        """The current answer under ``key``, or ``compute()`` (in a worker thread) kept under it.
+
+        Concurrent askers of one key share one computation; ``heavy`` computations (relearning a task
+        model) run one at a time across all keys, so a burst of distinct values cannot take every
+        thread. None (not kept) when ``compute`` returns None.
+        """
+        hit = self.get(key, self.stamp())
+        if hit is not None:
+            return hit
+        lock = self._flights.setdefault(key, asyncio.Lock())
+        try:
+            async with lock:
+                stamp = self.stamp()
+                hit = self.get(key, stamp)
+                if hit is None:
+                    if heavy:
+                        self._heavy = self._heavy or asyncio.Semaphore(1)
+                        async with self._heavy:
+                            hit = await run_in_threadpool(compute)
+                    else:
+                        hit = await run_in_threadpool(compute)
+                    if hit is not None:
+                        self.put(key, stamp, hit)
+        finally:
+            if not lock.locked():
+                self._flights.pop(key, None)
+        return hit
 
     def invalidate(self) -> None:
         """Forget every answer (a write went through this server)."""

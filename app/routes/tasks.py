@@ -6,13 +6,13 @@ from __future__ import annotations
 from typing import Literal
 
 from fastapi import APIRouter, Path, Query, Request, Response
-from fastapi.concurrency import run_in_threadpool
 
 from app.cache import cached_json
 from app.deps import CacheDep, StoreDep
 from app.error_handlers import error_response, responses
 from app.models.tasks import NextNode, TaskSummary, TaskVariant
 from app.services import tasks as service
+from app.services.tasks import MIN_SUPPORT_STEP, MIN_SUPPORT_VALUES
 
 router = APIRouter(tags=["tasks"])
 
@@ -44,7 +44,8 @@ async def task_graph(
     format: GraphFormat = Query("json", description=_FORMAT_HELP),  # noqa: A002, B008
     part: PlanningPart | None = Query(None, description="for hddl / pddl21: only this file, as text/plain"),  # noqa: B008
     min_support: float | None = Query(None, gt=0.5, le=1.0,
-                                      description="recompute with this precedence support threshold (0.5, 1]"),
+                                      description="recompute with this precedence support threshold: a multiple "
+                                                  "of 0.05 in (0.5, 1]"),
     min_node_support: float | None = Query(None, ge=0.0, le=1.0, description=_NODE_SUPPORT_HELP),
     variant: str | None = Query(None, description="a variant id of GET /tasks/{task}/variants (default: the primary)"),
 ) -> Response:
@@ -54,18 +55,28 @@ async def task_graph(
     if part is not None and format not in ("hddl", "pddl21"):
         return error_response(request, 422, f"part={part} is for format=hddl or format=pddl21, not {format}",
                               where="part", reason="only the planning formats have a domain and a problem")
-    key, stamp = ("graph", task, format, part, min_support, min_node_support, variant), cache.stamp()
-    hit = cache.get(key, stamp)
+    supports: dict[str, float | None] = {"min_support": min_support, "min_node_support": min_node_support}
+    for name, value in supports.items():
+        if value is None:
+            continue
+        steps = round(value / MIN_SUPPORT_STEP)
+        if abs(steps * MIN_SUPPORT_STEP - value) > 1e-9:
+            reason = (f"{value:g} is not a multiple of {MIN_SUPPORT_STEP:g}: relearning costs seconds per value, "
+                      "so the server offers " + ", ".join(f"{v:g}" for v in MIN_SUPPORT_VALUES if name != "min_support"
+                                                           or v > 0.5))
+            return error_response(request, 422, f"{name}: {reason}", where=f"query.{name}", reason=reason)
+        supports[name] = round(steps * MIN_SUPPORT_STEP, 2)  # one cache entry per value, however it is spelled
+    min_support, min_node_support = supports["min_support"], supports["min_node_support"]
+    key = ("graph", task, format, part, min_support, min_node_support, variant)
+    try:
+        hit = await cache.once(key, lambda: service.task_graph_document(store, task, format, min_support, part,
+                                                                        variant, min_node_support),
+                               heavy=min_support is not None or min_node_support is not None)
+    except KeyError as exc:  # an unknown variant
+        return error_response(request, 404, str(exc.args[0]), where="variant",
+                              reason=f"GET /tasks/{task}/variants lists them")
     if hit is None:
-        try:
-            hit = await run_in_threadpool(service.task_graph_document, store, task, format, min_support, part,
-                                          variant, min_node_support)
-        except KeyError as exc:  # an unknown variant
-            return error_response(request, 404, str(exc.args[0]), where="variant",
-                                  reason=f"GET /tasks/{task}/variants lists them")
-        if hit is None:
-            return _unknown(request, task)
-        cache.put(key, stamp, hit)
+        return _unknown(request, task)
     body, media = hit
     headers = {}
     if media == "application/zip":

@@ -18,6 +18,9 @@ from ontology.store import Store
 from ontology.vocab import task_graph
 from queries import loader
 
+#: ``min_support`` values the web API relearns with (each costs seconds over hundreds of demonstrations)
+MIN_SUPPORT_STEP = 0.05
+MIN_SUPPORT_VALUES = tuple(round(MIN_SUPPORT_STEP * k, 2) for k in range(21))
 
 def list_tasks(store: Store) -> list[TaskSummary]:
     """Every learned task with its counts, in name order."""

@@ -140,6 +140,20 @@ def test_task_graph_formats(lack_server: Live):
         assert c.get(f"/tasks/{TASK}/graph", params={"min_support": 0.3}).status_code == 422
         relearned = c.get(f"/tasks/{TASK}/graph", params={"min_support": 0.9}).json()
         assert relearned["min_support"] == 0.9 and relearned["demonstrations"] == 2
+
+
+def test_min_support_values_are_few_and_cached_by_value(lack_server: Live):
+    """Relearning costs seconds per value on a large store: only multiples of 0.05, one cache entry
+    per value however it is spelled, a clear 422 for the rest."""
+    cache = lack_server.app.state.runtime.cache
+    with lack_server.client() as c:
+        r = c.get(f"/tasks/{TASK}/graph", params={"min_support": "0.6000001"})
+        assert r.status_code == 422 and "0.55, 0.6" in r.json()["error"] and r.json()["where"] == "query.min_support"
+        a = c.get(f"/tasks/{TASK}/graph", params={"min_support": "0.6"})
+        entries = len(cache._entries)
+        b = c.get(f"/tasks/{TASK}/graph", params={"min_support": "0.60"})
+        assert a.status_code == b.status_code == 200 and a.content == b.content
+        assert len(cache._entries) == entries
         htn = c.get(f"/tasks/{TASK}/htn").json()
         prm = c.get(f"/tasks/{TASK}/prm").json()
         assert "type" in htn and len(prm["labels"]) == len(prm["matrix"])
