@@ -72,6 +72,7 @@ def _serve(conn: Connection, memory_bytes: int) -> None:
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the server stops its workers; Ctrl-C is for the server
     _limit_memory(memory_bytes)
+    conn.send("ready")
     store: Store | None = None
     opened: str | None = None
     while True:
@@ -119,10 +120,22 @@ class _Worker:
         self.proc.start()
         theirs.close()
         self.conn = mine
+        self.ready = False
+
+    def wait_ready(self, timeout: float) -> bool:
+        """Whether the process finished starting (imports, limits) within ``timeout`` s."""
+        if not self.ready and self.conn.poll(max(0.0, timeout)):
+            self.ready = self.conn.recv() == "ready"
+        return self.ready
 
     def call(self, job: _Job, timeout: float) -> tuple[int, bytes, str]:
         """Send ``job``, wait at most ``timeout`` s; QueryTimeout (the process is killed) or WorkerDied."""
+        start = time.monotonic()
         try:
+            if not self.wait_ready(timeout):
+                self.kill()
+                raise QueryTimeout("deadline")
+            timeout -= time.monotonic() - start
             self.conn.send(job)
             if not self.conn.poll(max(0.0, timeout)):
                 self.kill()
@@ -145,6 +158,8 @@ class _Worker:
         self.kill()
         self.path = None
         self._start()
+        with contextlib.suppress(EOFError, OSError):  # a process that died starting: its first call restarts it
+            self.wait_ready(120)  # back in the pool once it can answer (a query does not pay for the start)
 
 
 class _Checkpoints:

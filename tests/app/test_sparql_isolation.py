@@ -16,7 +16,8 @@ import httpx
 import pytest
 from live_server import Live, settings, start_server
 
-RUNAWAY = "SELECT * WHERE { ?a ?b ?c . ?d ?e ?f } ORDER BY ?c ?f"  # sorts 9 million rows before the first
+# sorts 9 million rows (or more: the server's own graphs) before the first
+RUNAWAY = "SELECT * WHERE { ?a ?b ?c . ?d ?e ?f } ORDER BY ?c ?f"
 UPDATE = {"content-type": "application/sparql-update"}
 
 
@@ -26,7 +27,7 @@ def _rss_mb() -> float:
 
 
 def _count(c: httpx.Client) -> int:
-    r = c.get("/sparql", params={"query": "SELECT (COUNT(*) AS ?n) { GRAPH ?g { ?s ?p ?o } }"})
+    r = c.get("/sparql", params={"query": "SELECT (COUNT(*) AS ?n) { GRAPH ?g { ?s ?p ?o } FILTER(STRSTARTS(STR(?g), 'http://x/')) }"})
     assert r.status_code == 200, r.text
     return int(r.json()["results"]["bindings"][0]["n"]["value"])
 
