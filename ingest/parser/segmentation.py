@@ -158,7 +158,7 @@ def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable, frames: sl
     if frames is not None:
         sv = sv.slice(frames.start, frames.stop)
     inhand, carry = grip(sv.near, sv.handmoving, sv.known, carry, sv.carried)
-    h2h = hand2hand(sv, inhand, scene.hand_agents, config)
+    h2h = hand2hand(sv, inhand, scene.hand_agents, config, scene.object_roles)
     motion, obj, target = classify(scene, sv, inhand, h2h, table)
     return LabelCodec(len(scene.object_ids)).encode(motion, obj, target), carry, extra
 

@@ -87,6 +87,34 @@ class _Path:
         return out
 
 
+class _Flip:
+    """The table turned upright: a lift and half a turn about the y axis through ``centre``."""
+
+    def __init__(self, centre: np.ndarray, t_lift: float, t_down: float):
+        self.centre, self.t_lift, self.t_down = centre, t_lift, t_down
+
+    def __call__(self, tq: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Points p (..., 3), at rest before the flip, at times tq (N,): (N, ..., 3)."""
+        u = np.clip((tq - self.t_lift) / (self.t_down - self.t_lift), 0, 1)
+        ang = np.pi * _min_jerk(u)
+        rel = np.asarray(p, float) - self.centre
+        shape = (tq.size,) + (1,) * (rel.ndim - 1)
+        c, sn = np.cos(ang).reshape(shape), np.sin(ang).reshape(shape)
+        x = c * rel[..., 0] + sn * rel[..., 2]
+        z = -sn * rel[..., 0] + c * rel[..., 2]
+        lift = (0.12 * np.sin(np.pi * u)).reshape(shape)
+        return self.centre + np.stack([x, np.broadcast_to(rel[..., 1], x.shape), z + lift], axis=-1)
+
+    def carry(self, geo: np.ndarray, tt: np.ndarray) -> np.ndarray:
+        """Object points (N, P, 3) moved through the flip from its start on."""
+        after = tt > self.t_lift
+        if not after.any():
+            return geo
+        out = geo.copy()
+        out[after] = self(tt[after], geo[int(np.flatnonzero(after)[0])])
+        return out
+
+
 def _hand_points(grip: np.ndarray, toward: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Keypoints (N, 5, 3) around grip points: fingertips at the grip, the wrist back toward the body."""
     n = grip.shape[0]
@@ -106,7 +134,8 @@ def _hand_points(grip: np.ndarray, toward: np.ndarray, rng: np.random.Generator)
 
 
 def simulate(seed: int, legs: int = 2, noise_mm: float = 3.0, fps: float = 30.0, *, demo_id: str | None = None,
-             dropouts: bool = True, drop_fraction: float = 0.03, leg_order: list[int] | None = None) -> tuple[dict, dict]:
+             dropouts: bool = True, drop_fraction: float = 0.03, leg_order: list[int] | None = None,
+             flip: bool = False, lost_fraction: float | None = None) -> tuple[dict, dict]:
     """One simulated dual-human LACK demonstration and its ground truth.
 
     The scene, the motions and the sensor model are described in the module docstring: per leg,
@@ -132,6 +161,13 @@ def simulate(seed: int, legs: int = 2, noise_mm: float = 3.0, fps: float = 30.0,
     leg_order : list of int, optional
         The order the legs are mounted in, a permutation of ``range(legs)`` (random for the seed by
         default).
+    flip : bool
+        After the last leg, both agents turn the table upright: each reaches for its edge of the
+        top (idle), holds it (hold, table_top) while the two lift it and turn it half a turn about
+        the axis between them (the top and the mounted legs move rigidly), puts it down and lets go.
+    lost_fraction : float, optional
+        Tracker dropouts until about this fraction of each hand's frames is lost (runs of 3-14
+        frames); by default about one run per 12 s (``dropouts``).
 
     Returns
     -------
@@ -271,6 +307,35 @@ def simulate(seed: int, legs: int = 2, noise_mm: float = 3.0, fps: float = 30.0,
         leg_state[li] = [(t_lift, "carry_a", u_a), (t_take, "carry_m", (u_m, t_screw, corner)), (t_screw, "mounted", corner)]
         if k + 1 < legs:
             A.stay(A.end + rng.uniform(0.3, 0.9))
+    flip_motion = None
+    if flip:
+        # Both reach for their edge of the top, hold it, lift and turn it half a turn about the y axis
+        # through the assembly's centre (the legs then stand on the platform), put it down, let go.
+        t0 = max(A.end, M.end) + rng.uniform(0.3, 0.6)
+        centre = np.array([top_c[0], top_c[1], (TOP_Z + TOP_Z + LEG_LENGTH) / 2 - 0.025])
+        g_a = np.array([top_c[0] + rng.uniform(-0.08, 0.08), top_c[1] + h - 0.01, TOP_Z])
+        g_m = np.array([top_c[0] + rng.uniform(-0.08, 0.08), top_c[1] - h + 0.01, TOP_Z])
+        A.to(t0 + rng.uniform(0.8, 1.1), g_a)
+        M.to(t0 + rng.uniform(0.8, 1.1), g_m)
+        seg(a_hand, "idle", None, a_free, A.end)
+        seg(m_hand, "idle", None, m_free, M.end)
+        t_arrive = {a_hand: A.end, m_hand: M.end}
+        t_lift = max(A.end, M.end) + rng.uniform(0.4, 0.7)
+        t_down = t_lift + rng.uniform(1.6, 2.2)
+        rigid = _Flip(centre, t_lift, t_down)
+        for P, g in ((A, g_a), (M, g_m)):
+            P.stay(t_lift)
+            P.to(t_down, rigid(np.array([t_down]), g)[0])
+        t_let = t_down + rng.uniform(0.3, 0.6)
+        for P, hid in ((A, a_hand), (M, m_hand)):
+            P.stay(t_let + rng.uniform(0.0, 0.3))
+            seg(hid, "hold", "table_top", t_arrive[hid], P.end)
+            if hid == a_hand:
+                a_free = P.end
+            else:
+                m_free = P.end
+            P.to(P.end + rng.uniform(0.7, 1.0), rest[hid] + rng.normal(0, 0.01, 3))
+        flip_motion = (rigid, {a_hand: g_a, m_hand: g_m})
     t_end = max(A.end, M.end) + rng.uniform(1.0, 2.0)
     seg(a_hand, "idle", None, a_free, t_end)
     seg(m_hand, "idle", None, m_free, t_end)
@@ -298,6 +363,11 @@ def simulate(seed: int, legs: int = 2, noise_mm: float = 3.0, fps: float = 30.0,
             s["end"] = round(end_t, 4)
 
     grips = {a_hand: A(tt), m_hand: M(tt)}
+    if flip_motion is not None:  # during the flip the hands move with the top, not along straight paths
+        rigid, g0 = flip_motion
+        during = (tt > rigid.t_lift) & (tt < rigid.t_down)
+        for hid, g in g0.items():
+            grips[hid][during] = rigid(tt[during], g)
     for hid in rest:
         if hid not in grips:
             drift = np.cumsum(rng.normal(0, 0.0004, (n, 3)), axis=0)
@@ -307,7 +377,11 @@ def simulate(seed: int, legs: int = 2, noise_mm: float = 3.0, fps: float = 30.0,
         pts = _hand_points(g, toward[hid.split(".")[0]], rng)
         pts = pts + rng.normal(0, noise_mm / 1000.0, pts.shape)
         lost = np.zeros(n, bool)
-        if dropouts:
+        if lost_fraction is not None:
+            while lost.mean() < lost_fraction:
+                s0 = rng.integers(0, n)
+                lost[s0 : s0 + rng.integers(3, 15)] = True
+        elif dropouts:
             for _ in range(rng.poisson(tt[-1] / 12.0)):
                 s0 = rng.integers(0, n)
                 lost[s0 : s0 + rng.integers(3, 15)] = True
@@ -342,9 +416,14 @@ def simulate(seed: int, legs: int = 2, noise_mm: float = 3.0, fps: float = 30.0,
                 corner = data
                 geo[m, 0] = corner  # type: ignore[index]
                 geo[m, 1] = corner + np.array([0, 0, LEG_LENGTH])  # type: ignore[operator]
+        if flip_motion is not None:
+            geo = flip_motion[0].carry(geo, tt)
         geo = geo + rng.normal(0, 0.001, geo.shape)
         objects[f"table_leg{li + 1}"] = {"type": "table_leg", "role": "part", "shape": "segment", "positions": np.round(geo, 4).tolist()}
-    top_t = np.broadcast_to(top, (n, 4, 3)) + rng.normal(0, 0.001, (n, 4, 3))
+    top_t = np.broadcast_to(top, (n, 4, 3)).copy()
+    if flip_motion is not None:
+        top_t = flip_motion[0].carry(top_t, tt)
+    top_t = top_t + rng.normal(0, 0.001, (n, 4, 3))
     objects["table_top"] = {"type": "table_top", "role": "base", "shape": "rectangle", "positions": np.round(top_t, 4).tolist()}
     objects["platform"] = {"type": "platform", "role": "support", "shape": "rectangle", "static": True,
                            "positions": [[-0.8, -0.5, 0.0], [0.8, -0.5, 0.0], [0.8, 0.5, 0.0], [-0.8, 0.5, 0.0]]}

@@ -860,7 +860,8 @@ def grip(near: np.ndarray, handmoving: np.ndarray, known: np.ndarray,
     return inhand, (grip_state[-1].copy() if n else carry)
 
 
-def hand2hand(sv: StateVariables, inhand: np.ndarray, agents: list[str], config: ParserConfig) -> np.ndarray:
+def hand2hand(sv: StateVariables, inhand: np.ndarray, agents: list[str], config: ParserConfig,
+              roles: list[str] | None = None) -> np.ndarray:
     """Table I ``hand2hand`` per hand: in a handover with some hand of another agent.
 
     For hands h1, h2 of different agents, both known: ``hand_hand < hand2hand_distance`` while one of
@@ -877,6 +878,10 @@ def hand2hand(sv: StateVariables, inhand: np.ndarray, agents: list[str], config:
     agents : list of str
         Each hand's agent (``Scene.hand_agents``).
     config : ParserConfig
+    roles : list of str, optional
+        Each object's role (``Scene.object_roles``): only a part is handed over by two hands holding
+        it (two agents carrying the base together, turning the table, is no handover). Any object
+        by default.
 
     Returns
     -------
@@ -913,7 +918,10 @@ def hand2hand(sv: StateVariables, inhand: np.ndarray, agents: list[str], config:
             holding = (inhand[:, h1] >= 0) | (inhand[:, h2] >= 0)
             pair = (sv.hand_hand[:, h1, h2] < config.hand2hand_distance) & holding
             if config.shared_object_handover:
-                pair |= (inhand[:, h1] >= 0) & (inhand[:, h1] == inhand[:, h2])
+                shared = (inhand[:, h1] >= 0) & (inhand[:, h1] == inhand[:, h2])
+                if roles is not None:
+                    shared &= np.array([r == "part" for r in roles] + [False])[inhand[:, h1]]
+                pair |= shared
             if config.hand2hand_still:
                 pair &= ~sv.handmoving[:, h1] & ~sv.handmoving[:, h2]
             pair &= sv.known[:, h1] & sv.known[:, h2]
