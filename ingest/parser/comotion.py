@@ -21,13 +21,12 @@ A hand 4.5 cm off a rod carries it along x for a second: its contact distance be
 
 >>> import numpy as np
 >>> t = np.arange(60) / 30
->>> x = 0.4 * np.clip(t - 0.5, 0, 1)
->>> v_obj = np.gradient(np.stack([x, 0 * x, 0 * x], axis=1), t, axis=0)
+>>> speed = np.where((t >= 0.5) & (t < 1.5), 0.4, 0.0)[:, None]  # (N, O=1)
 >>> dist = np.full((60, 1, 1), 0.045)
->>> co = comotion(t, dist, v_obj[:, None, :], v_obj[:, None, :], np.linalg.norm(v_obj, axis=1)[:, None] > 0.15,
-...               contact_max=0.12, tolerance=0.35, min_duration=0.3)
+>>> co = comotion(t, dist, np.zeros_like(dist), speed, speed > 0.15, contact_max=0.12, tolerance=0.35,
+...               min_duration=0.3)
 >>> int(co.sum())
-31
+30
 >>> contact, report = calibrate_contact(dist, co, ["a.right"], inhand_distance=0.05, margin=0.015, contact_max=0.12)
 >>> contact.round(3).tolist(), report["a.right"]["source"]
 ([0.06], 'own')
@@ -57,12 +56,13 @@ def _long_runs(t: np.ndarray, mask: np.ndarray, min_duration: float) -> np.ndarr
     return out
 
 
-def comotion(t: np.ndarray, hand_object: np.ndarray, hand_velocity: np.ndarray, object_velocity: np.ndarray,
+def comotion(t: np.ndarray, hand_object: np.ndarray, rate: np.ndarray, object_speed: np.ndarray,
              object_moving: np.ndarray, contact_max: float, tolerance: float, min_duration: float) -> np.ndarray:
     """Frames where a hand moves rigidly with an object (it carries it).
 
     Hand h co-moves with object o at frame i when o moves (``object_moving``), h is within
-    ``contact_max`` of o and ``|v_h - v_o| < tolerance * |v_o|``, in a run of such frames at least
+    ``contact_max`` of o and their distance changes by less than ``tolerance * |v_o|`` (a rigid
+    motion, turns included, keeps every distance), in a run of such frames at least
     ``min_duration`` seconds long.
 
     Parameters
@@ -71,15 +71,15 @@ def comotion(t: np.ndarray, hand_object: np.ndarray, hand_velocity: np.ndarray, 
         Time stamps, seconds.
     hand_object : ndarray, shape (N, H, O)
         Hand-object distances, m (inf where far or unknown).
-    hand_velocity : ndarray, shape (N, H, 3)
-        Wrist velocities, m/s (NaN where unknown).
-    object_velocity : ndarray, shape (N, O, 3)
-        Object centre velocities, m/s.
+    rate : ndarray, shape (N, H, O)
+        Their rate of change, m/s (a local regression slope).
+    object_speed : ndarray, shape (N, O)
+        m/s.
     object_moving : ndarray of bool, shape (N, O)
     contact_max : float
         m; farther hands never carry the object.
     tolerance : float
-        Largest velocity difference, as a fraction of the object's speed.
+        The largest distance rate, as a fraction of the object's speed.
     min_duration : float
         s; shorter runs are coincidences (a hand passing by).
 
@@ -96,18 +96,15 @@ def comotion(t: np.ndarray, hand_object: np.ndarray, hand_velocity: np.ndarray, 
     --------
     >>> import numpy as np
     >>> t = np.arange(4) / 10
-    >>> v = np.tile([0.5, 0, 0], (4, 1, 1))
-    >>> comotion(t, np.full((4, 2, 1), 0.04), np.concatenate([v, 0 * v], axis=1), v, np.ones((4, 1), bool),
-    ...          0.12, 0.35, 0.2)[:, :, 0].tolist()  # the second hand stays behind
+    >>> d = np.array([[0.04, 0.04], [0.04, 0.09], [0.04, 0.14], [0.04, 0.19]])[:, :, None]  # (N, H=2, O=1)
+    >>> rate = np.array([[0.0, 0.5]] * 4)[:, :, None]  # the second hand stays behind
+    >>> comotion(t, d, rate, np.full((4, 1), 0.5), np.ones((4, 1), bool), 0.12, 0.35, 0.2)[:, :, 0].tolist()
     [[True, False], [True, False], [True, False], [True, False]]
     """
     n, nh, no = hand_object.shape
     if nh == 0 or no == 0:
         return np.zeros((n, nh, no), bool)
-    diff = np.linalg.norm(hand_velocity[:, :, None, :] - object_velocity[:, None, :, :], axis=-1)
-    speed = np.linalg.norm(object_velocity, axis=-1)[:, None, :]
-    with np.errstate(invalid="ignore"):
-        raw = object_moving[:, None, :] & (hand_object < contact_max) & (diff < tolerance * speed)
+    raw = object_moving[:, None, :] & (hand_object < contact_max) & (np.abs(rate) < tolerance * object_speed[:, None, :])
     return _long_runs(t, raw.reshape(n, nh * no), min_duration).reshape(n, nh, no)
 
 

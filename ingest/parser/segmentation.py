@@ -118,7 +118,7 @@ def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable, frames: sl
     table : RuleTable
     frames : slice, optional
         The frames to label (all by default); the online parser passes the ready part of its window.
-    carry : ndarray of int, shape (H,), optional
+    carry : ndarray of int, shape (H, 3), optional
         The grip state before the first of ``frames`` (:func:`~ingest.parser.state_variables.grip`).
     contact : ndarray, shape (H,), optional
         Each hand's contact distance, m; calibrated on ``scene`` by default
@@ -128,7 +128,7 @@ def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable, frames: sl
     -------
     codes : ndarray of int, shape (n, H)
         Label codes, or :data:`~ingest.parser.rules.NO_MATCH` / :data:`~ingest.parser.rules.UNKNOWN`.
-    carry : ndarray of int, shape (H,)
+    carry : ndarray of int, shape (H, 3)
         The grip state after the last frame, for the next chunk.
     extra : dict
         ``StateVariables.extra``: the contact distances used and their calibration report.
@@ -150,15 +150,16 @@ def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable, frames: sl
     >>> scene = Scene(np.arange(n) / 30, ["a.right"], ["a"], [wrist], ["leg", "platform"],
     ...               ["part", "support"], ["segment", "rectangle"], [leg, platform])
     >>> codes, carry, _ = frame_codes(scene, ParserConfig(), default_rules())
-    >>> LabelCodec(2).decode(int(codes[0, 0])), carry.tolist()
+    >>> LabelCodec(2).decode(int(codes[0, 0])), carry[:, 0].tolist()  # held: object 0
     ((2, 0, -1), [0])
     """
     sv = compute(scene, config, touch_pairs(table, scene.object_roles), contact)
     extra = sv.extra
     if frames is not None:
         sv = sv.slice(frames.start, frames.stop)
-    inhand, carry = grip(sv.near, sv.handmoving, sv.known, carry, sv.carried)
-    h2h = hand2hand(sv, inhand, scene.hand_agents, config, scene.object_roles)
+    before = None if carry is None else np.asarray(carry).reshape(len(scene.hand_ids), -1)[:, 0]
+    inhand, carry = grip(sv.near, sv.handmoving, sv.known, carry, sv.carried, sv.in_contact)
+    h2h = hand2hand(sv, inhand, scene.hand_agents, config, scene.object_roles, before)
     motion, obj, target = classify(scene, sv, inhand, h2h, table)
     return LabelCodec(len(scene.object_ids)).encode(motion, obj, target), carry, extra
 

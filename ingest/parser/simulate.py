@@ -257,7 +257,8 @@ def simulate(seed: int, legs: int = 2, noise_mm: float = 3.0, fps: float = 30.0,
         seg(a_hand, "idle", None, a_free, t_grasp)
         A.stay(t_grasp + rng.uniform(0.35, 0.65))
         t_lift = A.end
-        meet = np.array([rng.uniform(-0.1, 0.1), rng.uniform(0.0, 0.08), rng.uniform(0.25, 0.35)])
+        # above the top, beyond its far edge: clear of the legs mounted there (0.02 m from it, 0.4 m high)
+        meet = np.array([rng.uniform(-0.1, 0.1), rng.uniform(0.12, 0.2), rng.uniform(0.25, 0.35)])
         A.to(t_lift + rng.uniform(1.0, 1.5), meet)
         t_wait = A.end + rng.uniform(0.0, 0.3)
         A.stay(t_wait)

@@ -255,9 +255,12 @@ class StateVariables:
     intouch : ndarray of bool, shape (N, O, O)
         Table I ``intouch``: symmetric, False on the diagonal; computed only at frames where o1 or
         o2 is near a hand (False elsewhere), and only for the requested pairs.
-    carried : ndarray of bool, shape (N, H), optional
-        The hand moves rigidly with the object near it (:func:`ingest.parser.comotion.comotion`): it
-        carries it, which :func:`grip` takes as a grasp as much as a stop on it.
+    carried : ndarray of bool, shape (N, H, O), optional
+        The hand moves rigidly with the object (:func:`ingest.parser.comotion.comotion`): it carries
+        it, which :func:`grip` takes as a grasp as much as a stop on it.
+    in_contact : ndarray of bool, shape (N, H, O), optional
+        The hand is known, within its contact distance of the object and not moving away from it: a
+        held object stays held while this holds (:func:`grip`).
     extra : dict
         ``contact`` (per hand, the contact distance used, m) and ``calibration`` (the report of
         :func:`ingest.parser.comotion.calibrate_contact`, empty when the distances were given); not
@@ -273,6 +276,7 @@ class StateVariables:
     object_moving: np.ndarray
     intouch: np.ndarray
     carried: np.ndarray | None = None
+    in_contact: np.ndarray | None = None
     extra: dict = field(default_factory=dict)
 
     def slice(self, a: int, b: int) -> StateVariables:
@@ -289,7 +293,8 @@ class StateVariables:
         """
         return StateVariables(self.known[a:b], self.speed[a:b], self.handmoving[a:b], self.hand_object[a:b],
                               self.near[a:b], self.hand_hand[a:b], self.object_moving[a:b], self.intouch[a:b],
-                              None if self.carried is None else self.carried[a:b])
+                              None if self.carried is None else self.carried[a:b],
+                              None if self.in_contact is None else self.in_contact[a:b])
 
 
 def interpolate_gaps(t: np.ndarray, x: np.ndarray, max_gap: float) -> np.ndarray:
@@ -691,9 +696,7 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
     n, nh, no = t.size, len(scene.hand_ids), len(scene.object_ids)
     points = [interpolate_gaps(t, hp, config.max_gap) for hp in scene.hand_points]
     known = np.stack([~np.isnan(hp[:, 0, :]).any(axis=1) for hp in points], axis=1) if nh else np.zeros((n, 0), bool)
-    hand_v = (np.stack([regression_slope(t, hp[:, 0, :], config.speed_half_window) for hp in points], axis=1)
-              if nh else np.zeros((n, 0, 3)))
-    speed = np.linalg.norm(hand_v, axis=-1)
+    speed = np.stack([regression_speed(t, hp[:, 0, :], config.speed_half_window) for hp in points], axis=1)
     handmoving = np.stack([hysteresis(t, s, config.moving_speed, config.moving_speed_low, config.onset_window)
                            for s in speed.T], axis=1) if nh else np.zeros((n, 0), bool)
 
@@ -715,17 +718,27 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
                 continue
             d = geometry.points_shape(points[h][rows], scene.object_shapes[o], geom[rows])
             hand_object[rows, h, o] = np.where(np.isnan(d), np.inf, d)
-    object_v = (np.stack([regression_slope(t, g.mean(axis=1), config.speed_half_window) for g in scene.object_geoms],
-                         axis=1) if no else np.zeros((n, 0, 3)))
-    object_moving = np.nan_to_num(np.linalg.norm(object_v, axis=-1), nan=0.0) > config.moving_speed
+    object_speed = (np.stack([regression_speed(t, g.mean(axis=1), config.speed_half_window)
+                              for g in scene.object_geoms], axis=1) if no else np.zeros((n, 0)))
+    object_speed = np.nan_to_num(object_speed, nan=0.0)
+    object_moving = object_speed > config.moving_speed
 
-    # Holding follows co-motion: a hand that moves rigidly with a moving object carries it; its
-    # distance to the object while it does calibrates the hand's contact distance (comotion.py).
-    if no and nh:
-        comoving = comotion(t, hand_object, hand_v, object_v, object_moving, config.contact_max,
-                            config.comotion_tolerance, config.comotion_min_duration)
-    else:
-        comoving = np.zeros((n, nh, no), bool)
+    # The rate at which each hand-object distance changes, for the pairs that ever come within
+    # contact_max (the others are never held): co-motion keeps it near zero, letting go makes it grow.
+    reach_cap = max(config.contact_max, config.inhand_distance)
+    cols = [(h, o) for h in range(nh) for o in range(no) if (hand_object[:, h, o] < reach_cap).any()]
+    rate = np.zeros((n, nh, no))
+    if cols:
+        capped = np.stack([np.minimum(hand_object[:, h, o], cap) for h, o in cols], axis=1)
+        r = regression_slope(t, capped, config.speed_half_window)
+        for c, (h, o) in enumerate(cols):
+            rate[:, h, o] = r[:, c]
+    rate = np.nan_to_num(rate, nan=0.0)
+
+    # Holding follows co-motion: a hand that keeps its distance to a moving object carries it; that
+    # distance while it does calibrates the hand's contact distance (comotion.py).
+    comoving = comotion(t, hand_object, rate, object_speed, object_moving, config.contact_max,
+                        config.comotion_tolerance, config.comotion_min_duration)
     calibration: dict = {}
     if contact is None:
         if config.calibrate_contact:
@@ -734,34 +747,24 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
         else:
             contact = np.full(nh, config.inhand_distance)
     contact = np.asarray(contact, dtype=float)
+
+    # Receding: the hand moves away from the object (the distance grows faster than release_speed).
+    receding = ((rate > config.release_speed) & handmoving[:, :, None]
+                & (hand_object > config.release_fraction * contact[None, :, None]))
+    in_contact = (hand_object < contact[None, :, None]) & ~receding & known[:, :, None]
     if no:
         nearest = hand_object.argmin(axis=2)
         near_d = np.take_along_axis(hand_object, nearest[..., None], axis=2)[..., 0]
         near = np.where(known & (near_d < contact[None, :]), nearest, -1)
-    else:
-        near = np.full((n, nh), -1)
-
-    # Receding: the hand moves away from the object (the distance grows faster than release_speed).
-    # (only for the hand-object pairs that are ever near: the others can never be let go of)
-    cols = [(h, o) for h in range(nh) for o in range(no) if (near[:, h] == o).any()]
-    slope = np.zeros((n, nh, no))
-    if cols:
-        capped = np.stack([np.minimum(hand_object[:, h, o], cap) for h, o in cols], axis=1)
-        s = regression_slope(t, capped, config.speed_half_window)
-        for c, (h, o) in enumerate(cols):
-            slope[:, h, o] = s[:, c]
-    receding = ((np.nan_to_num(slope, nan=0.0) > config.release_speed) & handmoving[:, :, None]
-                & (hand_object > config.release_fraction * contact[None, :, None]))
-    if no:
         rec_near = np.take_along_axis(receding, np.clip(near, 0, None)[..., None], axis=2)[..., 0] & (near >= 0)
         near = np.where(rec_near, -2, near)
+    else:
+        near = np.full((n, nh), -1)
 
     # intouch matters only where one of the two objects is in a hand, so it is computed on the frames
     # where one of them is near a hand (False elsewhere): most object pairs are far from every hand.
     intouch = np.zeros((n, no, no), bool)
-    near_any = np.zeros((n, no), bool)
-    for o in range(no):
-        near_any[:, o] = (near == o).any(axis=1)
+    near_any = in_contact.any(axis=1)  # (N, O): a held object need not be the nearest
     for a in range(no):
         for b in range(a + 1, no):
             if pairs is not None and (a, b) not in pairs:
@@ -783,47 +786,50 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
                     continue
                 d = geometry.points_points(points[h1][rows], points[h2][rows])
                 hand_hand[rows, h1, h2] = hand_hand[rows, h2, h1] = np.where(np.isnan(d), np.inf, d)
-    carried = np.zeros((n, nh), bool)  # the hand co-moves with the object near it
-    if no and nh:
-        carried = np.take_along_axis(comoving, np.clip(near, 0, None)[..., None], axis=2)[..., 0] & (near >= 0)
     return StateVariables(known, speed, handmoving, hand_object, near, hand_hand, object_moving, intouch,
-                          carried=carried, extra={"contact": contact, "calibration": calibration})
+                          carried=comoving, in_contact=in_contact,
+                          extra={"contact": contact, "calibration": calibration})
 
 
-def grip(near: np.ndarray, handmoving: np.ndarray, known: np.ndarray,
-         carry: np.ndarray | None = None, carried: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Table I ``inhand`` from the object near each hand: a grip needs a stop, or co-motion.
+def grip(near: np.ndarray, handmoving: np.ndarray, known: np.ndarray, carry: np.ndarray | None = None,
+         carried: np.ndarray | None = None, in_contact: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Table I ``inhand`` from the objects near each hand: a grip needs a stop, or co-motion.
 
-    A hand takes hold of an object when it is near it *and stops* (a hand passing by an object does
-    not hold it), or when it moves rigidly with it (``carried``: it carries it), and keeps it while it
-    stays near. While the hand is unknown (a long dropout) the
-    grip is kept: a hand found near the same object after the dropout still holds it. A hand letting
-    go (``near == -2``) holds nothing, and must stop again to hold.
+    A hand takes hold of the object nearest to it when it *stops* there (a hand passing by an object
+    does not hold it) or moves rigidly with it (``carried``: it carries it); a stop anywhere in the
+    run of frames the object stays nearest counts. It keeps the object while it stays in contact with
+    it (``in_contact``), even when another object comes nearer (a leg handed over next to a mounted
+    one). While the hand is unknown (a long dropout) the grip is kept: a hand found in contact with
+    the same object after the dropout still holds it. A hand letting go (``near == -2``, or out of
+    contact) holds nothing, and must stop again to hold.
 
     Parameters
     ----------
     near : ndarray of int, shape (N, H)
-        ``StateVariables.near``: the nearest object within ``inhand_distance``, -1 none, -2 letting go.
+        ``StateVariables.near``: the nearest object within contact distance, -1 none, -2 letting go.
     handmoving : ndarray of bool, shape (N, H)
     known : ndarray of bool, shape (N, H)
-    carry : ndarray of int, shape (H,), optional
-        The object held at the frame before the first (-1 for none, the default), so that the online
-        parser can run this on consecutive chunks.
-    carried : ndarray of bool, shape (N, H), optional
-        ``StateVariables.carried``: the hand co-moves with the object near it.
+    carry : ndarray of int, shape (H, 3) or (H,), optional
+        The grip state before the first frame, as returned (so that the online parser can run this
+        on consecutive chunks); an (H,) array gives just the held objects (-1 none, the default).
+    carried : ndarray of bool, shape (N, H, O), optional
+        ``StateVariables.carried``: the hand co-moves with the object.
+    in_contact : ndarray of bool, shape (N, H, O), optional
+        ``StateVariables.in_contact``; without it an object is kept while it is the nearest.
 
     Returns
     -------
     inhand : ndarray of int, shape (N, H)
         The held object's index, -1 for none (and for unknown frames).
-    carry : ndarray of int, shape (H,)
-        The grip state after the last frame, for the next chunk.
+    carry : ndarray of int, shape (H, 3)
+        The grip state after the last frame (held object, nearest object, whether the hand stopped
+        on or carried it), for the next chunk.
 
     Notes
     -----
-    O(N * H), vectorised with running maxima over frame indices. Paper III.A, Table I ``inhand``
-    ("the finger of the hand is attached around an object and finger-hand distance < 5 cm"); the
-    stop condition is this implementation's reading of "attached".
+    O(N * H), one pass over the frames per hand. Paper III.A, Table I ``inhand`` ("the finger of the
+    hand is attached around an object and finger-hand distance < 5 cm"); the stop, the co-motion and
+    the contact that keeps a grip are this implementation's reading of "attached".
 
     Examples
     --------
@@ -831,37 +837,51 @@ def grip(near: np.ndarray, handmoving: np.ndarray, known: np.ndarray,
     >>> near = np.array([[-1], [0], [0], [0], [-1]])  # one hand passes near object 0 ...
     >>> moving = np.array([[True], [True], [False], [False], [False]])  # ... and stops at frame 2
     >>> inhand, carry = grip(near, moving, np.ones((5, 1), bool))
-    >>> inhand.ravel().tolist(), carry.tolist()
+    >>> inhand.ravel().tolist(), carry[:, 0].tolist()
     ([-1, -1, 0, 0, -1], [-1])
     >>> grip(near[1:2], moving[1:2], np.ones((1, 1), bool), carry=np.array([0]))[0].tolist()  # held before
     [[0]]
     """
     n, nh = near.shape
     if carry is None:
-        carry = np.full(nh, -1)
-    idx = np.arange(n)[:, None]
-    # Unknown frames continue whatever was near before them (the carry at the start).
-    src_idx = np.maximum.accumulate(np.where(known, idx, -1), axis=0)
-    near = np.where(known, near, np.where(src_idx >= 0, near[np.clip(src_idx, 0, None), np.arange(nh)], carry[None, :]))
-    # Runs of the same near object; a run that continues the carried object starts "before frame 0".
-    change = np.ones((n, nh), bool)
-    change[1:] = near[1:] != near[:-1]
-    change[0] = near[0] != carry
-    run_start = np.maximum.accumulate(np.where(change, idx, -1), axis=0)
-    # near == -2 (moving away from the object): not holding, and the run is broken.
-    stop = (near >= 0) & ~handmoving
-    if carried is not None:
-        stop |= (near >= 0) & carried
-    last_stop = np.maximum.accumulate(np.where(stop, idx, -1), axis=0)
-    # run_start == -1 only for a first run that continues the carried (held) object.
-    held = (near >= 0) & (last_stop >= run_start)
-    grip_state = np.where(held, near, -1)
-    inhand = np.where(known, grip_state, -1)
-    return inhand, (grip_state[-1].copy() if n else carry)
+        state = np.full((nh, 3), -1)
+        state[:, 2] = 0
+    else:
+        c = np.asarray(carry).reshape(nh, -1)
+        state = c.copy() if c.shape[1] == 3 else np.stack([c[:, 0], c[:, 0], (c[:, 0] >= 0).astype(int)], axis=1)
+    inhand = np.full((n, nh), -1)
+    stop = ~handmoving
+    for h in range(nh):
+        held, cand, ok = (int(x) for x in state[h])
+        nr, kn, st = near[:, h].tolist(), known[:, h].tolist(), stop[:, h].tolist()
+        cr = carried[:, h] if carried is not None else None
+        ic = in_contact[:, h] if in_contact is not None else None
+        out = [-1] * n
+        for i in range(n):
+            if not kn[i]:
+                continue  # unknown: the grip and the run go on
+            o = nr[i]
+            if held >= 0 and o >= 0 and o != held and cr is not None and cr[i, o]:
+                held = o  # it carries another object now: the one that moves with it
+            if held >= 0:
+                if (ic[i, held] if ic is not None else o == held):
+                    out[i] = held
+                    continue
+                held = -1
+            if o != cand:
+                cand, ok = o, 0
+            if o >= 0 and not ok and (st[i] or (cr is not None and cr[i, o])):
+                ok = 1
+            if o >= 0 and ok:
+                held = o
+                out[i] = held
+        inhand[:, h] = out
+        state[h] = (held, cand, ok)
+    return inhand, state
 
 
 def hand2hand(sv: StateVariables, inhand: np.ndarray, agents: list[str], config: ParserConfig,
-              roles: list[str] | None = None) -> np.ndarray:
+              roles: list[str] | None = None, before: np.ndarray | None = None) -> np.ndarray:
     """Table I ``hand2hand`` per hand: in a handover with some hand of another agent.
 
     For hands h1, h2 of different agents, both known: ``hand_hand < hand2hand_distance`` while one of
@@ -882,6 +902,10 @@ def hand2hand(sv: StateVariables, inhand: np.ndarray, agents: list[str], config:
         Each object's role (``Scene.object_roles``): only a part is handed over by two hands holding
         it (two agents carrying the base together, turning the table, is no handover). Any object
         by default.
+    before : ndarray of int, shape (H,), optional
+        The object each hand held before the first frame (the online parser's chunks). A hand the
+        tracker lost goes on holding what it held (:func:`grip` keeps its grip), so a shared object
+        stays shared through one hand's dropout.
 
     Returns
     -------
@@ -911,20 +935,24 @@ def hand2hand(sv: StateVariables, inhand: np.ndarray, agents: list[str], config:
     """
     n, nh = inhand.shape
     out = np.zeros((n, nh), bool)
+    # Held through dropouts: the last known frame's object (or `before`) at unknown frames.
+    idx = np.arange(n)[:, None]
+    last = np.maximum.accumulate(np.where(sv.known, idx, -1), axis=0)
+    start = np.full(nh, -1) if before is None else np.asarray(before).reshape(nh)
+    kept = np.where(last >= 0, inhand[np.clip(last, 0, None), np.arange(nh)], start[None, :]) if n else inhand
     for h1 in range(nh):
         for h2 in range(h1 + 1, nh):
             if agents[h1] == agents[h2]:
                 continue
             holding = (inhand[:, h1] >= 0) | (inhand[:, h2] >= 0)
-            pair = (sv.hand_hand[:, h1, h2] < config.hand2hand_distance) & holding
+            pair = (sv.hand_hand[:, h1, h2] < config.hand2hand_distance) & holding & sv.known[:, h1] & sv.known[:, h2]
             if config.shared_object_handover:
-                shared = (inhand[:, h1] >= 0) & (inhand[:, h1] == inhand[:, h2])
+                shared = (kept[:, h1] >= 0) & (kept[:, h1] == kept[:, h2]) & (sv.known[:, h1] | sv.known[:, h2])
                 if roles is not None:
-                    shared &= np.array([r == "part" for r in roles] + [False])[inhand[:, h1]]
+                    shared &= np.array([r == "part" for r in roles] + [False])[kept[:, h1]]
                 pair |= shared
             if config.hand2hand_still:
-                pair &= ~sv.handmoving[:, h1] & ~sv.handmoving[:, h2]
-            pair &= sv.known[:, h1] & sv.known[:, h2]
+                pair &= ~(sv.handmoving[:, h1] & sv.handmoving[:, h2])
             out[:, h1] |= pair
             out[:, h2] |= pair
     return out

@@ -9,24 +9,13 @@ import numpy as np
 import pytest
 from testdata import KTH_SAMPLE
 
-from ingest.formats import Segments, Tracks, parse_document, parse_file
+from ingest.formats import Segments, parse_document, parse_file
 from ingest.parser.importers.kth import grip_forces, load_kth
 from ingest.parser.metrics import evaluate
 from ingest.parser.rules import RuleTable, load_rules
 from ingest.parser.segmentation import OnlineParser, segment, segment_online
 from ingest.parser.simulate import simulate
 from ingest.parser.state_variables import ParserConfig, adapted, scene_from_tracks
-
-
-def _pooled(pairs: list[tuple[Tracks, Segments]]) -> tuple[float, float]:
-    right = total = 0
-    f1 = []
-    for tr, truth in pairs:
-        r = evaluate(segment(tr), truth, tr.arrays.time)
-        right += r.accuracy * r.frames
-        total += r.frames
-        f1.append(r.f1["F1@50"])
-    return right / total, float(np.mean(f1))
 
 
 def test_examples_accuracy_and_f1(example_pairs: list[tuple[Path, Path]]) -> None:
@@ -37,15 +26,29 @@ def test_examples_accuracy_and_f1(example_pairs: list[tuple[Path, Path]]) -> Non
         assert r.f1["F1@50"] >= 95.0, (tr.demo_id, r.f1)
 
 
-@pytest.mark.parametrize("noise", [1.0, 3.0, 6.0])
-def test_simulator_accuracy_at_noise_levels(noise: float) -> None:
-    pairs = []
-    for seed, legs in ((11, 2), (12, 4), (13, 2)):
-        tr, truth = simulate(seed, legs=legs, noise_mm=noise)
-        pairs.append((parse_document(tr), parse_document(truth)))
-    acc, f1 = _pooled(pairs)
-    assert acc >= 0.97, acc
-    assert f1 >= 95.0, f1
+#: The issue's conditions (name -> simulate() arguments); the bench prints the same table on more seeds.
+CONDITIONS = {
+    "4 legs, flip, 10 mm": {"legs": 4, "noise_mm": 10.0, "flip": True},
+    "8% tracker dropout": {"legs": 4, "noise_mm": 3.0, "lost_fraction": 0.08},
+    "2 legs, 12 mm": {"legs": 2, "noise_mm": 12.0},
+    "2 legs, 1 mm": {"legs": 2, "noise_mm": 1.0},
+    "4 legs, 6 mm": {"legs": 4, "noise_mm": 6.0},
+}
+
+
+@pytest.mark.parametrize("condition", list(CONDITIONS))
+def test_simulator_quality_per_demonstration(condition: str) -> None:
+    """Every demonstration on its own: frame accuracy >= 0.965 and F1@50 >= 93; pooled accuracy >= 0.975."""
+    right = total = 0
+    for seed in range(20, 26):
+        tr_doc, truth_doc = simulate(seed, **CONDITIONS[condition])
+        tr, truth = parse_document(tr_doc), parse_document(truth_doc)
+        r = evaluate(segment(tr), truth, tr.arrays.time)
+        assert r.accuracy >= 0.965, (condition, seed, r.accuracy)
+        assert r.f1["F1@50"] >= 93.0, (condition, seed, r.f1)
+        right += r.accuracy * r.frames
+        total += r.frames
+    assert right / total >= 0.975, (condition, right / total)
 
 
 def test_output_references_and_screw_targets(example_pairs: list[tuple[Path, Path]]) -> None:
@@ -63,7 +66,7 @@ def test_output_references_and_screw_targets(example_pairs: list[tuple[Path, Pat
 
 def test_online_equals_offline(example_pairs: list[tuple[Path, Path]]) -> None:
     docs = [parse_file(str(t)) for t, _ in example_pairs]
-    docs.append(parse_document(simulate(5, legs=4, noise_mm=4.0)[0]))
+    docs.append(parse_document(simulate(5, legs=4, noise_mm=10.0, flip=True, lost_fraction=0.08)[0]))
     for tr in docs:
         online, _ = segment_online(tr)
         assert [s.model_dump() for s in online.segments] == [s.model_dump() for s in segment(tr).segments], tr.demo_id
