@@ -39,7 +39,7 @@ _GRAPH_OUT = {200: {"description": "the graph, in the negotiated RDF format",
                     "content": {"text/turtle": {}, "application/n-triples": {}, "application/rdf+xml": {},
                                 "application/ld+json": {}}}, **responses(400, 404, 503)}
 _WRITE_OUT = {201: {"description": "created"}, 204: {"description": "replaced / merged / deleted"},
-              **responses(400, 401, 404, 413, 415, 503)}
+              **responses(400, 401, 404, 413, 415, 422, 503)}
 
 
 class _Target:

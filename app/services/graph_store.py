@@ -18,9 +18,11 @@ from rdflib import Graph
 from app.protocol.request import ProtocolError
 from app.protocol.results import rdf_format_of
 from ontology import vocab
+from ontology.shapes import validate
 from ontology.store import QuerySyntaxError, Store, StoreError
 from ontology.terms import graph_of, triples_to_ox
 
+_REPORT_CHARS = 20_000  # a report this long already names far more violations than anyone reads
 UNSUPPORTED = ("use text/turtle, application/n-triples, application/rdf+xml or application/ld+json"
                " (and multipart/form-data of those for POST)")
 
@@ -69,15 +71,39 @@ def read(store: Store, graph: str | None) -> list[ox.Triple] | None:
         raise ProtocolError(503, f"the store did not answer: {exc}") from exc
 
 
+def shaped(graph: str | None) -> bool:
+    """Whether writes into ``graph`` must conform to the shapes: a demonstration or task graph."""
+    return graph is not None and graph.startswith((vocab.demo_graph(""), vocab.task_graph("")))
+
+
+def check_shapes(store: Store, graph: str | None, mode: str, data: Graph) -> None:
+    """Refuse (ProtocolError 422, with the SHACL report) a PUT or POST that would leave a demonstration
+    or task graph violating ``ontology/shapes.ttl``; other graphs and deletes pass unchecked.
+
+    A PUT is checked as sent, a POST as merged with what the graph holds. Cost: pyshacl over the
+    resulting graph (about a second for a task graph).
+    """
+    if mode not in ("put", "post") or not shaped(graph):
+        return
+    result = data if mode == "put" else store.get_graph(graph) + data
+    v = validate(result)
+    if not v.conforms:
+        report = v.report if len(v.report) <= _REPORT_CHARS else v.report[:_REPORT_CHARS] + "\n[report cut]"
+        raise ProtocolError(422, f"the data for <{graph}> violates the shapes of ontology/shapes.ttl "
+                                 f"({v.violations} focus node(s)); nothing was written. SHACL report:\n{report}")
+
+
 def write(store: Store, graph: str | None, mode: str, data: Graph) -> int:
     """Apply a Graph Store write and return its status: 201 created, 204 done, 404 nothing to delete.
 
     ``mode`` is ``put`` (replace the graph with ``data``), ``post`` (merge ``data`` into it, its blank
     nodes new) or ``delete``. A PUT or POST creates a missing named graph, even with no triples
-    (kept by ``graph_aware`` stores). Raises ProtocolError: 400 when the store refuses the data, 503
-    when it did not apply the write (or has no default graph of its own to write).
+    (kept by ``graph_aware`` stores). Raises ProtocolError: 422 when a demonstration or task graph
+    would violate the shapes (:func:`check_shapes`), 400 when the store refuses the data, 503 when it
+    did not apply the write (or has no default graph of its own to write).
     """
     try:
+        check_shapes(store, graph, mode, data)
         return _write(store, graph, mode, data)
     except QuerySyntaxError as exc:
         raise ProtocolError(400, f"the store refused the data: {exc}") from exc
