@@ -31,6 +31,7 @@ each demonstration's facts (keyed by content hash) only saves reading and re-der
 
 from __future__ import annotations
 
+import json
 import threading
 from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -414,7 +415,7 @@ def plan_batch(items: Iterable[tuple[Prepared, bool]], stored: Mapping[str, Demo
 
 def learn_task(task: str, demos: Collection[DemoVersion], *, tol: float = DEFAULT_TOL,
                min_support: float = 1.0, min_node_support: float = DEFAULT_MIN_NODE_SUPPORT,
-               ) -> tuple[SkillLibrary, dict[str, Any]]:
+               excluded: Collection[str] = ()) -> tuple[SkillLibrary, dict[str, Any]]:
     """Learn a task's skill library and task model from all of its demonstrations.
 
     Parameters
@@ -430,6 +431,9 @@ def learn_task(task: str, demos: Collection[DemoVersion], *, tol: float = DEFAUL
         Fraction of the demonstrations a precedence must hold in (``ingest.taskgraph.model.learn``).
     min_node_support : float, optional
         Nodes in fewer than this fraction of a variant's demonstrations are reported, not planned.
+    excluded : collection of str, optional
+        Demo ids set aside (``PATCH /demonstrations/{id}``): left out of the skill library and the
+        model, and listed in the model's ``excluded``; ignored when it would leave nothing.
 
     Returns
     -------
@@ -447,15 +451,19 @@ def learn_task(task: str, demos: Collection[DemoVersion], *, tol: float = DEFAUL
     O(n log n) in the task's occurrences, plus the task-graph learning.
     """
     ordered = sorted(demos, key=lambda v: v.segments.demo_id)
+    kept = [v for v in ordered if v.segments.demo_id not in excluded]
+    set_aside = sorted(v.segments.demo_id for v in ordered if v.segments.demo_id in excluded) if kept else []
+    ordered = kept or ordered
     library = skill_library(task, [v.facts for v in ordered])
     facts = [(v.facts.occurrences, v.facts.pairs) for v in ordered] if tol == DEFAULT_TOL else None
     model = learn_variants([v.segments for v in ordered], min_support=min_support, facts=facts,
                            min_node_support=min_node_support)
+    model["excluded"] = set_aside
     return library, model
 
 
 def rebuild_task(arrays: ArrayStore, task: str, demos: Collection[DemoVersion], *, tol: float = DEFAULT_TOL,
-                 min_support: float = 1.0) -> TaskUpdate:
+                 min_support: float = 1.0, excluded: Collection[str] = ()) -> TaskUpdate:
     """Learn a task (:func:`learn_task`), write its primitive arrays and build its new graph.
 
     Parameters
@@ -468,6 +476,8 @@ def rebuild_task(arrays: ArrayStore, task: str, demos: Collection[DemoVersion], 
         Every demonstration the task has once the write commits; empty: the task goes away.
     tol, min_support : float, optional
         See :func:`learn_task`.
+    excluded : collection of str, optional
+        Demo ids set aside, see :func:`learn_task`.
 
     Returns
     -------
@@ -476,7 +486,7 @@ def rebuild_task(arrays: ArrayStore, task: str, demos: Collection[DemoVersion], 
     """
     if not demos:
         return TaskUpdate(task, None, set())
-    library, model = learn_task(task, demos, tol=tol, min_support=min_support)
+    library, model = learn_task(task, demos, tol=tol, min_support=min_support, excluded=excluded)
     keys = write_primitive_arrays(arrays, library)
     return TaskUpdate(task, task_triples(library, model), keys)
 
@@ -717,11 +727,64 @@ class Ingestor:
 
     # -- the steps that need the store -------------------------------------------------------
 
+    def excluded(self, task: str) -> set[str]:
+        """The demonstrations of ``task`` set aside (the stored task model's ``excluded``).
+
+        Parameters
+        ----------
+        task : str
+            The task.
+
+        Returns
+        -------
+        set of str
+            Demo ids; empty for an unknown task.
+        """
+        rows = loader.run(self.store, "task_model", task=task).rows
+        return set(json.loads(str(rows[0]["model"])).get("excluded", [])) if rows else set()
+
     def _rebuild_task(self, task: str, exclude: Collection[str] = (),
-                      added: Collection[DemoVersion] = ()) -> TaskUpdate:
-        """Steps 4 and 5 for one task: its stored demonstrations but ``exclude``, plus ``added``."""
+                      added: Collection[DemoVersion] = (), excluded: Collection[str] | None = None) -> TaskUpdate:
+        """Steps 4 and 5 for one task: its stored demonstrations but ``exclude``, plus ``added``; those
+        set aside (``excluded``, by default as stored) stay out of the model."""
         demos = self._stored_versions(task, exclude=exclude) + list(added)
-        return rebuild_task(self.arrays, task, demos, tol=self.tol, min_support=self.min_support)
+        aside = self.excluded(task) if excluded is None else set(excluded)
+        return rebuild_task(self.arrays, task, demos, tol=self.tol, min_support=self.min_support, excluded=aside)
+
+    def set_excluded(self, demo_id: str, excluded: bool) -> DemoRecord | None:
+        """Set a demonstration aside (or restore it) and recompute its task.
+
+        Parameters
+        ----------
+        demo_id : str
+            The demonstration.
+        excluded : bool
+            True: leave it out of its task's skill library and model; False: take it back.
+
+        Returns
+        -------
+        DemoRecord or None
+            Its record; None when it is not in the store (nothing changed).
+
+        Raises
+        ------
+        ValueError
+            Setting aside the last demonstration of its task that is not set aside (nothing changed).
+        ontology.store.StoreError
+            The store write failed (nothing changed).
+        """
+        with self._lock:
+            rec = self.record(demo_id)
+            if rec is None:
+                return None
+            aside = self.excluded(rec["task"])
+            aside = aside | {demo_id} if excluded else aside - {demo_id}
+            ids = {str(r["demo_id"]) for r in loader.run(self.store, "task_demos", t=task_iri(rec["task"])).rows}
+            if excluded and ids <= aside:
+                raise ValueError(f"{demo_id!r} is the last demonstration of task {rec['task']!r} not set aside; "
+                                 "restore another one first")
+            self._commit([self._rebuild_task(rec["task"], excluded=aside)])
+            return rec
 
     def _commit(self, updates: list[TaskUpdate], written: Collection[NewDemo] = (),
                 deleted: Collection[str] = ()) -> None:

@@ -28,7 +28,7 @@ from concurrent.futures.process import BrokenProcessPool
 
 from ingest.formats import DEFAULT_MAX_BYTES
 from ingest.jobs import Job, JobQueue
-from ingest.pipeline import Ingestor, Prepared, prepare_bytes
+from ingest.pipeline import DemoRecord, Ingestor, Prepared, prepare_bytes
 from ontology.settings import DataDir
 
 log = logging.getLogger("taskkb.ingest")
@@ -196,6 +196,24 @@ class WorkerPool:
             found = self.ingestor.delete(demo_id)
             self.queue.forget(demo_id)
             return found
+
+    def set_excluded(self, demo_id: str, excluded: bool) -> DemoRecord | None:
+        """Set a demonstration aside or restore it through the writer (``Ingestor.set_excluded``).
+
+        Parameters
+        ----------
+        demo_id : str
+            The demonstration.
+        excluded : bool
+            Set aside (True) or restore (False).
+
+        Returns
+        -------
+        DemoRecord or None
+            Its record; None when it is not in the store.
+        """
+        with self._write_lock:
+            return self.ingestor.set_excluded(demo_id, excluded)
 
     # -- the loop ---------------------------------------------------------------------------
 

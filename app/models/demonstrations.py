@@ -36,6 +36,23 @@ class Deleted(BaseModel):
     deleted: str = Field(description="the id that no longer exists")
 
 
+class DemoPatch(BaseModel):
+    """A change to a stored demonstration (``PATCH /demonstrations/{id}``)."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"excluded": True}]})
+
+    excluded: bool = Field(description="true: set it aside (its task is recomputed without it); false: restore it")
+
+
+class DemoPatched(BaseModel):
+    """What a ``PATCH /demonstrations/{id}`` did."""
+
+    demo_id: str
+    task: str
+    excluded: bool = Field(description="whether it is now set aside")
+    excluded_in_task: list[str] = Field(description="every demonstration of its task now set aside")
+
+
 class DemoSummary(BaseModel):
     """A stored demonstration, in a list."""
 

@@ -15,8 +15,9 @@ from app.auth import require_token
 from app.cache import cached_json
 from app.deps import CacheDep, JobsDep, SettingsDep, StoreDep, WorkersDep
 from app.error_handlers import error_response, responses
-from app.models.demonstrations import Deleted, DemoDetail, DemoPage, JobAccepted
+from app.models.demonstrations import Deleted, DemoDetail, DemoPage, DemoPatch, DemoPatched, JobAccepted
 from app.services import demonstrations as service
+from app.services import tasks as task_service
 from ingest.formats import FormatError
 from ingest.jobs import Conflict, Job
 
@@ -141,3 +142,25 @@ async def delete(request: Request, workers: WorkersDep, cache: CacheDep, demo_id
     if not found:
         return error_response(request, 404, f"unknown demonstration {demo_id!r}")
     return JSONResponse(Deleted(deleted=demo_id).model_dump())
+
+
+@router.patch("/demonstrations/{demo_id}", response_model=DemoPatched, dependencies=[Depends(require_token)],
+              summary="set a demonstration aside or restore it; its task is recomputed (token)",
+              responses=responses(401, 404, 409, 422))
+async def patch(request: Request, body: DemoPatch, workers: WorkersDep, store: StoreDep, cache: CacheDep,
+                demo_id: str = _DEMO) -> Response:
+    """`{"excluded": true}` leaves the demonstration out of its task's skill library and model (an odd
+    demonstration that disagrees with the others); `{"excluded": false}` takes it back. It stays stored
+    either way. 409 when it is the last demonstration of its task not set aside."""
+    try:
+        rec = await run_in_threadpool(workers.set_excluded, demo_id, body.excluded)
+    except ValueError as exc:
+        return error_response(request, 409, str(exc), where="excluded", reason="a task needs one demonstration")
+    finally:
+        cache.invalidate()
+    if rec is None:
+        return error_response(request, 404, f"unknown demonstration {demo_id!r}: GET /demonstrations lists them")
+    model = await run_in_threadpool(task_service.task_model, store, rec["task"])
+    aside = list((model or {}).get("excluded", []))
+    return JSONResponse(DemoPatched(demo_id=demo_id, task=rec["task"], excluded=demo_id in aside,
+                                    excluded_in_task=aside).model_dump())

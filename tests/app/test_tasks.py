@@ -180,3 +180,34 @@ def test_a_node_seen_in_few_demonstrations_is_reported_not_planned() -> None:
             assert r.status_code == 422
     finally:
         live.stop()
+
+
+def test_a_demonstration_set_aside_and_restored_recomputes_the_task() -> None:
+    live = start_server(settings())
+    try:
+        with live.client() as c:
+            for k, order in enumerate([[0, 1], [0, 1], [1, 0]]):
+                _upload(live, c, simulate(seed=50 + k, leg_order=order, demo_id=f"d{k}")[1])
+            assert c.get("/tasks/ikea_lack/graph").json()["htn"]["type"] == "parallel"
+            r = c.patch("/demonstrations/d2", json={"excluded": True}, headers=live.auth)
+            assert r.status_code == 200, r.text
+            assert r.json() == {"demo_id": "d2", "task": "ikea_lack", "excluded": True, "excluded_in_task": ["d2"]}
+            graph = c.get("/tasks/ikea_lack/graph").json()
+            assert graph["htn"]["type"] == "sequential" and graph["demo_ids"] == ["d0", "d1"]
+            assert graph["excluded"] == ["d2"]
+            assert [i["id"] for i in c.get("/tasks/ikea_lack/next").json() if i["ready"]] == ["grasp_table_leg1"]
+            assert c.get("/demonstrations/d2").status_code == 200  # set aside, still stored
+            r = c.patch("/demonstrations/d2", json={"excluded": False}, headers=live.auth)
+            assert r.status_code == 200 and r.json()["excluded_in_task"] == []
+            assert c.get("/tasks/ikea_lack/graph").json()["htn"]["type"] == "parallel"
+            assert c.patch("/demonstrations/d2", json={"excluded": True}).status_code == 401
+            assert c.patch("/demonstrations/nope", json={"excluded": True}, headers=live.auth).status_code == 404
+            assert c.patch("/demonstrations/d2", json={"excluded": "maybe"}, headers=live.auth).status_code == 422
+            assert c.patch("/demonstrations/d2", json={"hidden": True}, headers=live.auth).status_code == 422
+            for d in ("d0", "d1"):
+                assert c.patch(f"/demonstrations/{d}", json={"excluded": True}, headers=live.auth).status_code == 200
+            r = c.patch("/demonstrations/d2", json={"excluded": True}, headers=live.auth)
+            assert r.status_code == 409 and "last demonstration" in r.json()["error"]
+            assert c.get("/tasks/ikea_lack/graph").json()["demo_ids"] == ["d2"]
+    finally:
+        live.stop()
