@@ -44,8 +44,12 @@ def relearn(store: Store, task: str, min_support: float | None = None,
     demos = sorted((stored_segments(str(r["segments"])) for r in rows), key=lambda d: d.demo_id)
     if not demos:
         return None
-    return learn_variants(demos, min_support=1.0 if min_support is None else min_support,
-                          min_node_support=DEFAULT_MIN_NODE_SUPPORT if min_node_support is None else min_node_support)
+    aside = set((task_model(store, task) or {}).get("excluded", []))  # set aside stays aside (as learn_task)
+    kept = [d for d in demos if d.demo_id not in aside]
+    model = learn_variants(kept or demos, min_support=1.0 if min_support is None else min_support,
+                           min_node_support=DEFAULT_MIN_NODE_SUPPORT if min_node_support is None else min_node_support)
+    model["excluded"] = sorted(d.demo_id for d in demos if d.demo_id in aside) if kept else []
+    return model
 
 
 def model_of(store: Store, task: str, variant: str | None = None, min_support: float | None = None,

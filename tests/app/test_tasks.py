@@ -196,6 +196,8 @@ def test_a_demonstration_set_aside_and_restored_recomputes_the_task() -> None:
             assert graph["htn"]["type"] == "sequential" and graph["demo_ids"] == ["d0", "d1"]
             assert graph["excluded"] == ["d2"]
             assert [i["id"] for i in c.get("/tasks/ikea_lack/next").json() if i["ready"]] == ["grasp_table_leg1"]
+            relearned = c.get("/tasks/ikea_lack/graph", params={"min_node_support": 0}).json()
+            assert relearned["demo_ids"] == ["d0", "d1"] and relearned["excluded"] == ["d2"]
             assert c.get("/demonstrations/d2").status_code == 200  # set aside, still stored
             r = c.patch("/demonstrations/d2", json={"excluded": False}, headers=live.auth)
             assert r.status_code == 200 and r.json()["excluded_in_task"] == []
