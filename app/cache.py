@@ -1,7 +1,9 @@
 """In-process cache of canned answers, invalidated on every write.
 
-A write through this server calls :meth:`invalidate`; writes by the ingest workers (other processes)
-are seen through ``version``, a cheap callable (the count of finished jobs) checked on each lookup.
+A write through this server calls :meth:`invalidate`, which also bumps the store version the job
+queue keeps (``on_invalidate``); writes by the ingest workers and by other API processes are seen
+through ``version``, a cheap callable (the queue's write counter, shared by every process on the
+same queue) checked on each lookup.
 Bounded: past ``max_entries`` the cache is cleared rather than tracking recency (answers are small
 and recomputed in milliseconds).
 """
@@ -22,8 +24,10 @@ from fastapi.encoders import jsonable_encoder
 class ResponseCache:
     """Answers by key, each stamped with the write generation and ``version()`` it was computed at."""
 
-    def __init__(self, version: Callable[[], Hashable] | None = None, max_entries: int = 4096):
+    def __init__(self, version: Callable[[], Hashable] | None = None, max_entries: int = 4096,
+                 on_invalidate: Callable[[], None] | None = None):
         self._version = version or (lambda: 0)
+        self._on_invalidate = on_invalidate  # tells the other processes (a shared store version)
         self._generation = 0
         self._entries: dict[Hashable, tuple[Hashable, Any]] = {}
         self._max = max_entries
@@ -81,6 +85,8 @@ class ResponseCache:
         with self._lock:
             self._generation += 1
             self._entries.clear()
+        if self._on_invalidate is not None:
+            self._on_invalidate()
 
 
 async def cached_json(cache: ResponseCache, request: Request, compute: Callable[[], Any],

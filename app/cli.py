@@ -11,7 +11,7 @@ import sys
 
 from app.commands import CliError
 
-COMMANDS = ["serve", "ingest", "query", "export", "simulate", "segment", "evaluate", "timeline", "graph", "schemas"]
+COMMANDS = ["serve", "worker", "ingest", "query", "export", "simulate", "segment", "evaluate", "timeline", "graph", "schemas"]
 
 
 def build_parser() -> argparse.ArgumentParser:

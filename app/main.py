@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import logging
 import tempfile
-from collections.abc import AsyncIterator, Hashable
+from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
@@ -24,9 +24,8 @@ from app.protocol.guards import QueryGuard
 from app.routes import demonstrations, graph_store, health, skills, sparql, tasks
 from app.services.demonstrations import load_bundled
 from app.services.sparql_pool import QueryPool
-from ingest.jobs import JobQueue
 from ingest.pipeline import Ingestor
-from ingest.worker import WorkerPool
+from ingest.worker import WorkerPool, open_queue
 from ontology.arrays import ArrayStore
 from ontology.settings import DataDir, Settings
 from ontology.store import Store, StoreError, open_store
@@ -56,10 +55,10 @@ def open_runtime(settings: Settings, store: Store) -> Runtime:
     data = settings.layout or DataDir(tempfile.mkdtemp(prefix="taskkb-"))  # a throwaway server still queues jobs
     arrays = ArrayStore(data.arrays)
     ingestor = Ingestor(store, arrays)
-    jobs = JobQueue(data.jobs)
+    jobs = open_queue(settings.queue, data.jobs)
     workers = WorkerPool(jobs, ingestor, processes=settings.worker_processes, max_bytes=settings.max_body_bytes)
     guard = QueryGuard(settings.sparql_workers, settings.sparql_timeout, settings.sparql_max_rows)
-    cache = ResponseCache(lambda: _jobs_version(jobs))
+    cache = ResponseCache(jobs.version, on_invalidate=jobs.bump_version)
     pool = None
     if store.snapshot_aware:  # other processes can read its checkpoints: evaluate where a query can be killed
         pool = QueryPool(store, data.sparql_checkpoints, workers=settings.sparql_workers, queue=settings.sparql_queue,
@@ -69,11 +68,6 @@ def open_runtime(settings: Settings, store: Store) -> Runtime:
     return Runtime(settings=settings, data=data, store=store, arrays=arrays, jobs=jobs, ingestor=ingestor,
                    workers=workers, guard=guard, cache=cache, metrics=Metrics(), sparql_pool=pool)
 
-
-def _jobs_version(jobs: JobQueue) -> Hashable:
-    # Finished jobs only: a worker in another process that completes one has written the store.
-    counts = dict(jobs.counts())
-    return tuple(sorted((str(k), int(v)) for k, v in counts.items() if str(k) not in ("queued", "running")))
 
 
 def create_app(settings: Settings | None = None, store: Store | None = None) -> FastAPI:
@@ -91,7 +85,8 @@ def create_app(settings: Settings | None = None, store: Store | None = None) -> 
             ensure_tbox(runtime.store)  # class questions over /sparql need the hierarchy in data:tbox
         except StoreError as exc:  # a remote store that is down: serve anyway, /health says 503
             log.warning("could not write the TBox graph: %s", exc)
-        runtime.workers.start()
+        if settings.serve_ingest:
+            runtime.workers.start()
         if runtime.sparql_pool is not None:
             runtime.sparql_pool.start()
         if settings.load_bundled:

@@ -14,12 +14,14 @@ The queue is one SQLite file (WAL, ``synchronous=FULL``: every commit is fsync'd
 
 from __future__ import annotations
 
+import fcntl
 import os
 import sqlite3
 import threading
 import time
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -111,6 +113,7 @@ class JobQueue:
         self.path = db_path
         os.makedirs(os.path.dirname(os.path.abspath(db_path)), exist_ok=True)
         self._lock = threading.RLock()
+        self._writer = threading.Lock()  # write_lock's in-process half
         self._db = sqlite3.connect(db_path, timeout=30.0, isolation_level=None, check_same_thread=False)
         self._db.execute("PRAGMA journal_mode=WAL")
         self._db.execute("PRAGMA synchronous=FULL")
@@ -366,6 +369,40 @@ class JobQueue:
     def forget(self, demo_id: str) -> None:
         """The demonstration was deleted: an upload of it is new again."""
         self._tx(lambda db: db.execute("DELETE FROM demos WHERE demo_id=?", (demo_id,)))
+
+    # -- several processes on one host (``taskkb worker``), and their response caches ------------
+
+    def version(self) -> int:
+        """The write counter: finished jobs plus writes recorded by :meth:`bump_version` (any process).
+
+        Returns
+        -------
+        int
+            Changes whenever a process wrote the store through this queue's users.
+        """
+        with self._lock:
+            self._db.execute("CREATE TABLE IF NOT EXISTS version (id INTEGER PRIMARY KEY, n INTEGER NOT NULL)")
+            row = self._db.execute("SELECT (SELECT COUNT(*) FROM jobs WHERE state IN ('done','failed'))"
+                                   " + COALESCE((SELECT n FROM version WHERE id=1), 0)").fetchone()
+        return int(row[0])
+
+    def bump_version(self) -> None:
+        """Record a write made outside a job (a deletion, a SPARQL update, a Graph Store write)."""
+        def tx(db: sqlite3.Connection) -> None:
+            db.execute("CREATE TABLE IF NOT EXISTS version (id INTEGER PRIMARY KEY, n INTEGER NOT NULL)")
+            db.execute("INSERT INTO version (id, n) VALUES (1, 1) ON CONFLICT(id) DO UPDATE SET n = n + 1")
+
+        self._tx(tx)
+
+    @contextmanager
+    def write_lock(self) -> Iterator[None]:
+        """One store writer at a time across the processes of this host (``flock`` beside the file)."""
+        with self._writer, open(self.path + ".writer.lock", "a+b") as fh:
+            fcntl.flock(fh, fcntl.LOCK_EX)
+            try:
+                yield
+            finally:
+                fcntl.flock(fh, fcntl.LOCK_UN)
 
     def close(self) -> None:
         """Close the database connection."""

@@ -192,9 +192,10 @@ class WorkerPool:
         bool
             False when it was not in the store.
         """
-        with self._write_lock:
+        with self._write_lock, self.queue.write_lock():
             found = self.ingestor.delete(demo_id)
             self.queue.forget(demo_id)
+            self.queue.bump_version()
             return found
 
     def set_excluded(self, demo_id: str, excluded: bool) -> DemoRecord | None:
@@ -300,7 +301,7 @@ class WorkerPool:
                 errors[k] = f"{type(exc).__name__}: {exc}"
             else:
                 items.append((k, (fut.result(), job.replace)))
-        with self._write_lock:
+        with self._write_lock, self.queue.write_lock():  # one writer across processes too
             try:
                 results = self.ingestor.ingest_batch([it for _, it in items]) if items else []
             except Exception:  # noqa: BLE001 - the store write failed: nothing of the batch was written
@@ -319,6 +320,30 @@ class WorkerPool:
                     errors[k] = f"{type(res).__name__}: {res}"
             self.queue.finish([(job.job, errors.get(k)) for k, (job, _) in enumerate(batch)])
         return True
+
+
+def open_queue(spec: str | None, jobs_path: str) -> JobQueue:
+    """The job queue: SQLite at ``jobs_path`` (one host), or PostgreSQL for a ``postgresql://`` spec.
+
+    Parameters
+    ----------
+    spec : str or None
+        ``TASKKB_QUEUE``: None (SQLite) or ``postgresql://...`` (``ingest.queue_postgres``).
+    jobs_path : str
+        The SQLite file, when no spec is given.
+
+    Returns
+    -------
+    JobQueue
+        Either queue (they share one interface).
+    """
+    if spec and spec.startswith(("postgresql://", "postgres://")):
+        from ingest.queue_postgres import PostgresJobQueue
+
+        return PostgresJobQueue(spec)  # type: ignore[return-value]
+    if spec:
+        raise ValueError(f"unknown job queue {spec!r}: postgresql://... or none (SQLite under the data directory)")
+    return JobQueue(jobs_path)
 
 
 def open_pool(data_dir: str, processes: int = 1, store_spec: str | None = None) -> WorkerPool:

@@ -49,6 +49,8 @@ class Settings(VocabularySettings):
     store_auth: Literal["basic", "digest", "bearer"] | None = Field(
         None, description="how to send the remote store's credentials; None = the profile's (Virtuoso: digest)")
     store_probe: bool = Field(True, description="check a remote store's endpoints at start-up (fail clearly if wrong)")
+    serve_ingest: bool = Field(True, description="run the ingest writer inside `taskkb serve` "
+                               "(off when `taskkb worker` processes do the ingest)")
     queue: str | None = Field(None, description="the job queue: None = SQLite under the data directory, "
                               "or `postgresql://...` shared by several hosts")
     token: str | None = Field(None, description="bearer token required for writes; None = writes open")

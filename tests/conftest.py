@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 from oxiserver import OxigraphServer
+from pgserver import PostgresServer
 from testdata import BUNDLED, EXAMPLES, SOMA
 from virtuososerver import VirtuosoServer
 
@@ -65,6 +66,15 @@ def oxigraph_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Oxigra
 def virtuoso_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[VirtuosoServer]:
     """A real ``virtuoso-t`` (Debian's virtuoso-opensource), its own database in a temp dir."""
     server = VirtuosoServer(tmp_path_factory.mktemp("virtuoso"))
+    server.start()
+    yield server
+    server.stop()
+
+
+@pytest.fixture(scope="session")
+def postgres_server() -> Iterator[PostgresServer]:
+    """A real PostgreSQL cluster (initdb / pg_ctl as the postgres user) on a free loopback port."""
+    server = PostgresServer()
     server.start()
     yield server
     server.stop()

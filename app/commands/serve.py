@@ -24,6 +24,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sparql-timeout", type=float, default=None, help="seconds per /sparql query (default 10)")
     p.add_argument("--sparql-max-rows", type=int, default=None, help="result rows before 413 (default 100000)")
     p.add_argument("--workers", type=int, default=None, help="ingest worker processes (default 1)")
+    p.add_argument("--queue", default=None, help="the job queue (env TASKKB_QUEUE): postgresql://... shared "
+                   "by several processes; none = SQLite under --data")
+    p.add_argument("--no-ingest", action="store_true",
+                   help="accept uploads but leave the ingest to `taskkb worker` processes (env TASKKB_SERVE_INGEST=false)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -35,7 +39,8 @@ def run(args: argparse.Namespace) -> int:
 
     given = settings(data_dir=args.data, store=args.store, token=args.token, load_bundled=args.load_bundled or None,
                      sparql_timeout=args.sparql_timeout, sparql_max_rows=args.sparql_max_rows,
-                     worker_processes=args.workers)
+                     worker_processes=args.workers, queue=args.queue,
+                     serve_ingest=False if args.no_ingest else None)
     if given.layout is not None:
         os.makedirs(given.layout.root, exist_ok=True)
     if args.no_token:

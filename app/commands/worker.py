@@ -1,0 +1,61 @@
+"""``taskkb worker``: ingest workers as a process of their own (any host), on the shared store and queue.
+
+Several ``taskkb worker`` processes (and ``taskkb serve --no-ingest`` API processes) share one remote
+store (``--store`` / ``TASKKB_STORE``) and one job queue (``--queue`` / ``TASKKB_QUEUE``:
+``postgresql://...`` across hosts, the SQLite file of ``--data`` on one host). Parsing runs in
+parallel in every worker; store writes take the queue's write lock, one at a time. SIGTERM / SIGINT
+stop it after the batch in hand; a ``kill -9`` leaves its jobs to the others once their lease runs out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+import threading
+
+from app.commands import CliError, settings
+
+HELP = "run ingest workers on the shared store and job queue until stopped"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The worker's flags; each one left out falls back to its ``TASKKB_*`` variable, then the default."""
+    p.add_argument("--data", default=None, help="data directory: trajectory arrays (shared by every process), "
+                   "and the SQLite queue without --queue (env TASKKB_DATA)")
+    p.add_argument("--store", default=None, help="the store (env TASKKB_STORE), e.g. oxigraph+http://host:7878")
+    p.add_argument("--queue", default=None, help="the job queue (env TASKKB_QUEUE): postgresql://... ; "
+                   "none = SQLite under --data")
+    p.add_argument("--processes", type=int, default=None, help="parser processes (env TASKKB_WORKERS, default 1)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Open store, arrays and queue, run a worker pool until SIGTERM / SIGINT."""
+    from ingest.pipeline import Ingestor
+    from ingest.worker import WorkerPool, open_queue
+    from ontology.arrays import ArrayStore
+    from ontology.store import open_store
+
+    given = settings(data_dir=args.data, store=args.store, queue=args.queue, worker_processes=args.processes)
+    if given.layout is None:
+        raise CliError("taskkb worker needs a data directory (--data or TASKKB_DATA) for the trajectory arrays")
+    os.makedirs(given.layout.root, exist_ok=True)
+    try:
+        store = open_store(given.store, given.data_dir, settings=given)
+        queue = open_queue(given.queue, given.layout.jobs)
+    except Exception as exc:  # noqa: BLE001 - an unopenable store or queue is a user error (URL, lock)
+        raise CliError(f"cannot start: {exc}") from exc
+    pool = WorkerPool(queue, Ingestor(store, ArrayStore(given.layout.arrays)), processes=given.worker_processes,
+                      max_bytes=given.max_body_bytes)
+    done = threading.Event()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: done.set())
+    pool.start()
+    print("taskkb worker: ready", file=sys.stderr, flush=True)
+    while not done.wait(0.2):
+        pass
+    pool.stop()
+    store.close()
+    queue.close()
+    return 0
