@@ -54,7 +54,7 @@ def open_runtime(settings: Settings, store: Store) -> Runtime:
     """Array store, job queue, ingestor and worker pool under the data directory, and the web parts."""
     data = settings.layout or DataDir(tempfile.mkdtemp(prefix="taskkb-"))  # a throwaway server still queues jobs
     arrays = ArrayStore(data.arrays)
-    ingestor = Ingestor(store, arrays)
+    ingestor = Ingestor(store, arrays, min_node_support=settings.min_node_support)
     jobs = open_queue(settings.queue, data.jobs)
     workers = WorkerPool(jobs, ingestor, processes=settings.worker_processes, max_bytes=settings.max_body_bytes)
     guard = QueryGuard(settings.sparql_workers, settings.sparql_timeout, settings.sparql_max_rows)

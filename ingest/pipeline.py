@@ -463,7 +463,8 @@ def learn_task(task: str, demos: Collection[DemoVersion], *, tol: float = DEFAUL
 
 
 def rebuild_task(arrays: ArrayStore, task: str, demos: Collection[DemoVersion], *, tol: float = DEFAULT_TOL,
-                 min_support: float = 1.0, excluded: Collection[str] = ()) -> TaskUpdate:
+                 min_support: float = 1.0, min_node_support: float = DEFAULT_MIN_NODE_SUPPORT,
+                 excluded: Collection[str] = ()) -> TaskUpdate:
     """Learn a task (:func:`learn_task`), write its primitive arrays and build its new graph.
 
     Parameters
@@ -474,7 +475,7 @@ def rebuild_task(arrays: ArrayStore, task: str, demos: Collection[DemoVersion], 
         The task name.
     demos : collection of DemoVersion
         Every demonstration the task has once the write commits; empty: the task goes away.
-    tol, min_support : float, optional
+    tol, min_support, min_node_support : float, optional
         See :func:`learn_task`.
     excluded : collection of str, optional
         Demo ids set aside, see :func:`learn_task`.
@@ -486,7 +487,8 @@ def rebuild_task(arrays: ArrayStore, task: str, demos: Collection[DemoVersion], 
     """
     if not demos:
         return TaskUpdate(task, None, set())
-    library, model = learn_task(task, demos, tol=tol, min_support=min_support, excluded=excluded)
+    library, model = learn_task(task, demos, tol=tol, min_support=min_support, min_node_support=min_node_support,
+                                excluded=excluded)
     keys = write_primitive_arrays(arrays, library)
     return TaskUpdate(task, task_triples(library, model), keys)
 
@@ -645,6 +647,8 @@ class Ingestor:
         Pairing tolerance (s), see :func:`demo_facts`.
     min_support : float, optional
         Precedence support of the task model, see :func:`learn_task`.
+    min_node_support : float, optional
+        Rare-node threshold of the task model, see :func:`learn_task`.
 
     Notes
     -----
@@ -652,11 +656,13 @@ class Ingestor:
     :class:`DemoVersion`, filled only with what the store holds (a failed write leaves it unchanged).
     """
 
-    def __init__(self, store: Store, arrays: ArrayStore, *, tol: float = DEFAULT_TOL, min_support: float = 1.0):
+    def __init__(self, store: Store, arrays: ArrayStore, *, tol: float = DEFAULT_TOL, min_support: float = 1.0,
+                 min_node_support: float = DEFAULT_MIN_NODE_SUPPORT):
         self.store = store
         self.arrays = arrays
         self.tol = tol
         self.min_support = min_support
+        self.min_node_support = min_node_support
         self._cache: dict[str, DemoVersion] = {}  # demo id -> the version last read or written
         self._lock = threading.RLock()
 
@@ -749,7 +755,8 @@ class Ingestor:
         set aside (``excluded``, by default as stored) stay out of the model."""
         demos = self._stored_versions(task, exclude=exclude) + list(added)
         aside = self.excluded(task) if excluded is None else set(excluded)
-        return rebuild_task(self.arrays, task, demos, tol=self.tol, min_support=self.min_support, excluded=aside)
+        return rebuild_task(self.arrays, task, demos, tol=self.tol, min_support=self.min_support,
+                            min_node_support=self.min_node_support, excluded=aside)
 
     def set_excluded(self, demo_id: str, excluded: bool) -> DemoRecord | None:
         """Set a demonstration aside (or restore it) and recompute its task.

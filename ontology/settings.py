@@ -73,6 +73,8 @@ class Settings(VocabularySettings):
     worker_processes: int = Field(1, ge=0, validation_alias="TASKKB_WORKERS",
                                   description="ingest parser processes; 0 = parse in the writer thread")
     log_requests: bool = Field(True, description="one JSON log line per request")
+    min_node_support: float = Field(0.5, ge=0.0, le=1.0, description="task-graph nodes in fewer than this fraction "
+                                    "of a task variant's demonstrations are reported, not planned (0 keeps all)")
 
     @field_validator("cors_origins", "sparql_remote_allow", mode="before")
     @classmethod

@@ -23,6 +23,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("files", nargs="+", metavar="FILE", help="demonstrations of one task: segments/1 or tracks/1 (JSON or .npz)")
     p.add_argument("--min-support", type=float, default=1.0, metavar="S",
                    help="a before b when a starts first in at least this fraction of the demonstrations with both (0.5 < S <= 1; default 1: all)")
+    p.add_argument("--min-node-support", type=float, default=0.5, metavar="S",
+                   help="leave out nodes in fewer than this fraction of a variant's demonstrations (0 <= S <= 1; "
+                        "default 0.5; 0 keeps every node)")
+    p.add_argument("--variant", metavar="ID", help="the variant (parts joined by '+') to write; default the primary")
     p.add_argument("--method", choices=("hasse", "paper"), default="hasse",
                    help="hasse: transitive reduction of the precedence order (default); paper: the paper's Algorithm 1")
     p.add_argument("--format", choices=FORMATS, default="json", help="output format (default json)")
@@ -45,18 +49,23 @@ def _load(path: str) -> Segments:
 
 def run(args: argparse.Namespace) -> int:
     """Learn the task model of the demonstrations and write it in the chosen format."""
-    from ingest.taskgraph.model import learn
+    from ingest.taskgraph.variants import learn_variants, variant_model
 
     if not (0.5 < args.min_support <= 1.0):
         raise CliError(f"--min-support must be in (0.5, 1], got {args.min_support}")
+    if not (0.0 <= args.min_node_support <= 1.0):
+        raise CliError(f"--min-node-support must be in [0, 1], got {args.min_node_support}")
     if args.format in _PLANNING and not args.output:
         ext = "hddl" if args.format == "hddl" else "pddl"
         raise CliError(f"--format {args.format} needs -o DIR (it writes DIR/domain.{ext} and DIR/problem.{ext})")
     demos = [_load(p) for p in args.files]
     try:
-        model = learn(demos, min_support=args.min_support, method=args.method)
+        model = variant_model(learn_variants(demos, min_support=args.min_support, method=args.method,
+                                             min_node_support=args.min_node_support), args.variant)
     except ValueError as exc:
         raise CliError(str(exc)) from None
+    except KeyError as exc:  # an unknown --variant
+        raise CliError(f"--variant: {exc.args[0]}") from None
     from ingest import export  # networkx; matplotlib only inside export.png
 
     if args.format in _PLANNING:

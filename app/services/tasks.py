@@ -44,10 +44,13 @@ def relearn(store: Store, task: str, min_support: float | None = None,
     demos = sorted((stored_segments(str(r["segments"])) for r in rows), key=lambda d: d.demo_id)
     if not demos:
         return None
-    aside = set((task_model(store, task) or {}).get("excluded", []))  # set aside stays aside (as learn_task)
+    stored = task_model(store, task) or {}
+    aside = set(stored.get("excluded", []))  # set aside stays aside (as learn_task)
     kept = [d for d in demos if d.demo_id not in aside]
+    if min_node_support is None:  # the server's setting, as the stored model was learned with
+        min_node_support = float(stored.get("min_node_support", DEFAULT_MIN_NODE_SUPPORT))
     model = learn_variants(kept or demos, min_support=1.0 if min_support is None else min_support,
-                           min_node_support=DEFAULT_MIN_NODE_SUPPORT if min_node_support is None else min_node_support)
+                           min_node_support=min_node_support)
     model["excluded"] = sorted(d.demo_id for d in demos if d.demo_id in aside) if kept else []
     return model
 

@@ -130,7 +130,7 @@ def learn_variants(demos: list[Segments], min_support: float = 1.0, method: str 
     Raises
     ------
     ValueError
-        As :func:`~ingest.taskgraph.model.learn`.
+        For no demonstrations, demonstrations of different tasks, or as :func:`~ingest.taskgraph.model.learn`.
 
     Notes
     -----
@@ -153,6 +153,9 @@ def learn_variants(demos: list[Segments], min_support: float = 1.0, method: str 
     """
     if not demos:
         raise ValueError("no demonstrations")
+    tasks = sorted({d.task for d in demos})
+    if len(tasks) > 1:
+        raise ValueError(f"demonstrations of different tasks: {', '.join(tasks)}")
     primary: dict[str, Any] | None = None
     summaries = []
     for key, parts, idx in variant_groups(demos):

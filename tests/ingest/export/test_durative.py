@@ -65,12 +65,18 @@ def test_the_temporal_model_says_what_the_demonstrations_show() -> None:
         assert h["min"] <= h["mean"] <= h["max"] and h["mean"] > s["mean"]
 
 
-def test_cli_writes_the_temporal_export_to_a_directory(tmp_path: Path) -> None:
+def test_cli_writes_the_temporal_export_of_each_variant_to_a_directory(tmp_path: Path) -> None:
+    two = [parse_document(simulate(seed=k, leg_order=o)[1]) for k, o in enumerate([[0, 1], [1, 0], [0, 1]])]
     paths = []
-    for k, d in enumerate(four_legs()[:2]):
-        paths.append(tmp_path / f"d{k}.json")
-        paths[-1].write_text(d.model_dump_json())
-    assert cli(["graph", *map(str, paths), "--format", "temporal", "-o", str(tmp_path / "out")]) == 0
-    assert (tmp_path / "out" / "domain.pddl").read_text().count("(:durative-action") == 24
+    for k, d in enumerate(two + four_legs()[:2]):
+        paths.append(str(tmp_path / f"d{k}.json"))
+        Path(paths[-1]).write_text(d.model_dump_json())
+    assert cli(["graph", *paths, "--format", "temporal", "-o", str(tmp_path / "out")]) == 0
+    assert (tmp_path / "out" / "domain.pddl").read_text().count("(:durative-action") == 12  # the 2-leg primary
     assert "(:goal" in (tmp_path / "out" / "problem.pddl").read_text()
-    assert cli(["graph", *map(str, paths), "--format", "temporal"]) == 2
+    four = "table_leg1+table_leg2+table_leg3+table_leg4"
+    assert cli(["graph", *paths, "--format", "temporal", "--variant", four, "-o", str(tmp_path / "four")]) == 0
+    assert (tmp_path / "four" / "domain.pddl").read_text().count("(:durative-action") == 24
+    assert cli(["graph", *paths, "--format", "temporal"]) == 2  # no -o
+    assert cli(["graph", *paths, "--variant", "table_leg9", "-o", str(tmp_path / "x.json")]) == 2
+    assert cli(["graph", *paths, "--min-node-support", "1.5", "-o", str(tmp_path / "x.json")]) == 2
