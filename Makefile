@@ -9,16 +9,19 @@ TOKEN  ?=
 
 .PHONY: install serve test test-fast bench lint schemas owl clean
 
+# Quiet: pip's and the build backend's chatter goes to $(VENV)/install.log, shown only on failure.
 $(BIN)/.installed: pyproject.toml
-	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
-	touch $@
+	@echo "taskkb: installing into $(VENV) (log: $(VENV)/install.log)"
+	@$(PYTHON) -m venv $(VENV)
+	@{ $(BIN)/python -m pip install --quiet --upgrade pip && \
+	   $(BIN)/python -m pip install --quiet -e '.[test]'; } > $(VENV)/install.log 2>&1 \
+	   || { tail -n 40 $(VENV)/install.log; echo "taskkb: install failed (whole log: $(VENV)/install.log)"; exit 1; }
+	@touch $@
 
 install: $(BIN)/.installed
 
 serve: install
-	$(BIN)/taskkb serve --host $(HOST) --port $(PORT) --data $(DATA) --load-bundled $(if $(TOKEN),--token $(TOKEN))
+	@$(BIN)/taskkb serve --host $(HOST) --port $(PORT) --data $(DATA) --load-bundled $(if $(TOKEN),--token $(TOKEN))
 
 test: install
 	$(BIN)/python -m pytest

@@ -14,9 +14,20 @@ from app.commands import CliError
 COMMANDS = ["serve", "worker", "ingest", "query", "export", "simulate", "segment", "evaluate", "timeline", "graph", "schemas"]
 
 
+class _Version(argparse.Action):
+    """``--version``: the installed package's version, looked up only when asked."""
+
+    def __call__(self, parser: argparse.ArgumentParser, *_: object) -> None:
+        from app import __version__
+
+        print(f"taskkb {__version__}")  # stdout, as argparse's own "version" action
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``taskkb`` parser with one subparser per command module."""
     parser = argparse.ArgumentParser(prog="taskkb", description="Assembly task knowledge from human-human demonstrations.")
+    parser.add_argument("--version", action=_Version, nargs=0, help="print the version and exit")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
         try:

@@ -15,15 +15,18 @@ from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
+from fastapi.staticfiles import StaticFiles
 
+from app import __version__
 from app.cache import ResponseCache
 from app.deps import Runtime
 from app.error_handlers import add_error_handlers
 from app.observability import Metrics, ObservabilityMiddleware, configure_logging
 from app.protocol.guards import QueryGuard
-from app.routes import demonstrations, graph_store, health, skills, sparql, tasks
+from app.routes import console, demonstrations, docs, graph_store, health, skills, sparql, tasks
 from app.services.demonstrations import load_bundled
 from app.services.sparql_pool import QueryPool
+from app.web import STATIC, STATIC_URL
 from ingest.pipeline import Ingestor
 from ingest.worker import WorkerPool, open_queue
 from ontology.arrays import ArrayStore
@@ -99,11 +102,15 @@ def create_app(settings: Settings | None = None, store: Store | None = None) -> 
         if owns_store:
             runtime.store.close()
 
-    app = FastAPI(title="taskkb", version="0.1.0", description=DESCRIPTION, openapi_tags=TAGS, lifespan=lifespan)
+    # /docs and /redoc come from app/routes/docs.py (vendored assets, no CDN)
+    app = FastAPI(title="taskkb", version=__version__, description=DESCRIPTION, openapi_tags=TAGS, lifespan=lifespan,
+                  docs_url=None, redoc_url=None)
     app.state.runtime = runtime  # read by app.deps only
     add_error_handlers(app)
-    for module in (skills, tasks, demonstrations, sparql, graph_store, health):
+    for module in (skills, tasks, demonstrations, sparql, graph_store, health, docs, console):
         app.include_router(module.router)
+    app.mount(STATIC_URL, StaticFiles(directory=STATIC), name="static")
+    app.openapi = docs.bearer_openapi(app)  # type: ignore[method-assign]
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"],
                            allow_headers=["*"], expose_headers=["X-Request-ID", "Location"])

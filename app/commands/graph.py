@@ -55,6 +55,8 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--min-support must be in (0.5, 1], got {args.min_support}")
     if not (0.0 <= args.min_node_support <= 1.0):
         raise CliError(f"--min-node-support must be in [0, 1], got {args.min_node_support}")
+    if args.format == "png" and not args.output and sys.stdout.isatty():
+        raise CliError("--format png writes a binary file: give -o FILE.png (or redirect stdout to a file)")
     if args.format in _PLANNING and not args.output:
         ext = "hddl" if args.format == "hddl" else "pddl"
         raise CliError(f"--format {args.format} needs -o DIR (it writes DIR/domain.{ext} and DIR/problem.{ext})")

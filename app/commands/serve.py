@@ -53,6 +53,8 @@ def run(args: argparse.Namespace) -> int:
         app = create_app(given)
     except Exception as exc:  # noqa: BLE001 - an unopenable store is a user error (path, lock, URL)
         raise CliError(f"cannot start: {exc}") from exc
-    print(f"taskkb: serving on http://{args.host}:{args.port} (docs at /docs)", file=sys.stderr, flush=True)
+    where = os.path.abspath(given.layout.root) if given.layout is not None else "memory only (gone when the server stops)"
+    print(f"taskkb: data in {where}\n"
+          f"taskkb: serving on http://{args.host}:{args.port}/ (the console; API docs at /docs)", file=sys.stderr, flush=True)
     uvicorn.run(app, host=args.host, port=args.port, access_log=False, log_level="warning")
     return 0

@@ -125,10 +125,21 @@ async def demonstration(request: Request, store: StoreDep, cache: CacheDep, demo
             responses={200: {"content": {"image/svg+xml": {}}}, **responses(404)})
 async def timeline(request: Request, store: StoreDep, demo_id: str = _DEMO) -> Response:
     """The segments per hand over time, as drawn by ``taskkb timeline``."""
-    svg = await run_in_threadpool(service.demonstration_timeline, store, demo_id)
-    if svg is None:
+    return await _timeline(request, store, demo_id, "svg")
+
+
+@router.get("/demonstrations/{demo_id}/timeline.png", summary="a demonstration's timeline (PNG)",
+            responses={200: {"content": {"image/png": {}}}, **responses(404)})
+async def timeline_png(request: Request, store: StoreDep, demo_id: str = _DEMO) -> Response:
+    """The same picture as ``timeline.svg``, as PNG."""
+    return await _timeline(request, store, demo_id, "png")
+
+
+async def _timeline(request: Request, store: StoreDep, demo_id: str, fmt: str) -> Response:
+    picture = await run_in_threadpool(service.demonstration_timeline, store, demo_id, fmt)
+    if picture is None:
         return error_response(request, 404, f"unknown demonstration {demo_id!r}")
-    return Response(svg, media_type="image/svg+xml")
+    return Response(picture, media_type="image/svg+xml" if fmt == "svg" else "image/png")
 
 
 @router.delete("/demonstrations/{demo_id}", response_model=Deleted, dependencies=[Depends(require_token)],

@@ -22,7 +22,22 @@ PlanningPart = Literal["domain", "problem"]
 _NODE_SUPPORT_HELP = ("recompute leaving out nodes in fewer than this fraction of the demonstrations "
                       "(default 0.5; 0 keeps every node)")
 _FORMAT_HELP = ("output format; hddl and pddl21 (PDDL 2.1 durative actions, durations in tenths of a second) "
-                "are a zip of domain and problem")
+                "are a zip of domain and problem; without it, the `Accept` header's (image/svg+xml, image/png, "
+                "application/graphml+xml, text/vnd.graphviz), else json")
+Picture = Literal["both", "graph", "tree"]
+# Accept media types that choose a format when `?format=` is absent (json otherwise).
+_BY_MEDIA = {"image/svg+xml": "svg", "image/png": "png", "application/graphml+xml": "graphml", "text/vnd.graphviz": "dot"}
+
+
+def _negotiated(accept: str) -> str:
+    """The format an ``Accept`` header asks for: the first listed media type we draw, else json."""
+    for part in accept.split(","):
+        media = part.split(";")[0].strip().lower()
+        if media in ("application/json", "*/*"):
+            return "json"
+        if media in _BY_MEDIA:
+            return _BY_MEDIA[media]
+    return "json"
 
 
 def _unknown(request: Request, task: str) -> Response:
@@ -41,19 +56,21 @@ async def tasks(request: Request, store: StoreDep, cache: CacheDep) -> Response:
                        **responses(404, 422)})
 async def task_graph(
     request: Request, store: StoreDep, cache: CacheDep, task: str = _TASK,
-    format: GraphFormat = Query("json", description=_FORMAT_HELP),  # noqa: A002, B008
+    format: GraphFormat | None = Query(None, description=_FORMAT_HELP),  # noqa: A002, B008
     part: PlanningPart | None = Query(None, description="for hddl / pddl21: only this file, as text/plain"),  # noqa: B008
     min_support: float | None = Query(None, gt=0.5, le=1.0,
                                       description="recompute with this precedence support threshold: a multiple "
                                                   "of 0.05 in (0.5, 1]"),
     min_node_support: float | None = Query(None, ge=0.0, le=1.0, description=_NODE_SUPPORT_HELP),
     variant: str | None = Query(None, description="a variant id of GET /tasks/{task}/variants (default: the primary)"),
+    picture: Picture = Query("both", description="svg/png: the task graph, the task model (tree), or both"),  # noqa: B008
 ) -> Response:
     """The learned task graph (nodes, Hasse edges with support), its HTN, PRM and temporal model. With
     `min_support` or `min_node_support` the graph is relearned from the stored demonstrations (not
     stored); `variant` selects a variant's own model."""
-    if part is not None and format not in ("hddl", "pddl21"):
-        return error_response(request, 422, f"part={part} is for format=hddl or format=pddl21, not {format}",
+    fmt = format or _negotiated(request.headers.get("accept", ""))
+    if part is not None and fmt not in ("hddl", "pddl21"):
+        return error_response(request, 422, f"part={part} is for format=hddl or format=pddl21, not {fmt}",
                               where="part", reason="only the planning formats have a domain and a problem")
     supports: dict[str, float | None] = {"min_support": min_support, "min_node_support": min_node_support}
     for name, value in supports.items():
@@ -67,10 +84,10 @@ async def task_graph(
             return error_response(request, 422, f"{name}: {reason}", where=f"query.{name}", reason=reason)
         supports[name] = round(steps * MIN_SUPPORT_STEP, 2)  # one cache entry per value, however it is spelled
     min_support, min_node_support = supports["min_support"], supports["min_node_support"]
-    key = ("graph", task, format, part, min_support, min_node_support, variant)
+    key = ("graph", task, fmt, part, min_support, min_node_support, variant, picture)
     try:
-        hit = await cache.once(key, lambda: service.task_graph_document(store, task, format, min_support, part,
-                                                                        variant, min_node_support),
+        hit = await cache.once(key, lambda: service.task_graph_document(store, task, fmt, min_support, part,
+                                                                        variant, min_node_support, picture),
                                heavy=min_support is not None or min_node_support is not None)
     except KeyError as exc:  # an unknown variant
         return error_response(request, 404, str(exc.args[0]), where="variant",
@@ -78,9 +95,9 @@ async def task_graph(
     if hit is None:
         return _unknown(request, task)
     body, media = hit
-    headers = {}
+    headers = {} if format else {"Vary": "Accept"}
     if media == "application/zip":
-        headers["content-disposition"] = f'attachment; filename="{task}-{format}.zip"'
+        headers["content-disposition"] = f'attachment; filename="{task}-{fmt}.zip"'
     return Response(body, media_type=media, headers=headers)
 
 
@@ -117,6 +134,7 @@ async def task_next(
     running: str = Query("", description="comma-separated node ids started and not yet done (a hold in progress)",
                          examples=["hold_table_top@screw_table_leg1"]),
     variant: str | None = Query(None, description="a variant id of GET /tasks/{task}/variants (default: the primary)"),
+    picture: Picture = Query("both", description="svg/png: the task graph, the task model (tree), or both"),  # noqa: B008
 ) -> Response:
     """The actions that can be done next given what is done and what is running: each with its `id`
     (the key of `/graph`), who does it, `prepare` (prior assistive actions not yet done, in order),

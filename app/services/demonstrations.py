@@ -11,7 +11,7 @@ import os
 
 from app.models.demonstrations import DemoDetail, DemoPage, DemoSummary, OccurrenceOut
 from app.services import integer, local_name, number, role_name, text
-from ingest.export.timeline import timeline_svg
+from ingest.export.timeline import timeline_png, timeline_svg
 from ingest.formats import Segments
 from ingest.jobs import JobQueue
 from ingest.worker import WorkerPool
@@ -69,10 +69,13 @@ def demonstration_segments(store: Store, demo_id: str) -> Segments | None:
     return stored_segments(str(r["segments"]))
 
 
-def demonstration_timeline(store: Store, demo_id: str) -> bytes | None:
-    """A stored demonstration's timeline (the Gantt chart of Figure 4) as SVG; None if unknown."""
+def demonstration_timeline(store: Store, demo_id: str, fmt: str = "svg") -> str | bytes | None:
+    """A stored demonstration's timeline (the Gantt chart of Figure 4) as SVG text or PNG bytes
+    (``fmt`` "svg" or "png"); None if unknown."""
     seg = demonstration_segments(store, demo_id)
-    return None if seg is None else timeline_svg(seg)
+    if seg is None:
+        return None
+    return timeline_svg(seg) if fmt == "svg" else timeline_png(seg)
 
 
 def bundled_files() -> list[str]:

@@ -9,6 +9,7 @@ from collections.abc import Iterable
 from app.models.tasks import NextNode, TaskSummary, TaskVariant
 from app.services import integer
 from app.services.demonstrations import stored_segments
+from ingest import export
 from ingest.export import render
 from ingest.rdf import task_iri
 from ingest.taskgraph.model import DEFAULT_MIN_NODE_SUPPORT
@@ -80,12 +81,19 @@ def list_variants(store: Store, task: str) -> list[TaskVariant] | None:
 
 def task_graph_document(store: Store, task: str, fmt: str, min_support: float | None = None,
                         part: str | None = None, variant: str | None = None,
-                        min_node_support: float | None = None) -> tuple[bytes, str] | None:
+                        min_node_support: float | None = None, picture: str = "both") -> tuple[bytes, str] | None:
     """A task's graph and model as one export format (``ingest.export.render``: json, graphml, dot, svg,
-    png, hddl, pddl21; ``part`` one file of a planning format), as stored or relearned with
-    ``min_support`` / ``min_node_support``, of one ``variant``; (body, media type), or None if unknown."""
+    png, hddl, pddl21; ``part`` one file of a planning format; for svg and png, ``picture`` is the
+    task graph, the tree or both), as stored or relearned with ``min_support`` / ``min_node_support``,
+    of one ``variant``; (body, media type), or None if unknown."""
     model = model_of(store, task, variant, min_support, min_node_support)
-    return None if model is None else render(model, fmt, part)
+    if model is None:
+        return None
+    if fmt == "svg":
+        return export.svg(model, picture).encode(), export.FORMATS["svg"]
+    if fmt == "png":
+        return export.png(model, picture), export.FORMATS["png"]
+    return render(model, fmt, part)
 
 
 class UnknownVariant(Exception):  # noqa: N818 - a 404 answer

@@ -17,6 +17,23 @@ KIND_FILL = {"sequential": "#4a7bd0", "parallel": "#d08a2a", "partial": "#b03a6a
 BOX_H = 24.0
 GAP = 40.0
 TITLE_H = 28.0
+LEGEND_H = 26.0
+
+
+def _legend(what: str) -> list[tuple[str, str, str, float]]:
+    """The legend's entries (kind, label, colour, x) for a picture: role fills and edge styles for the
+    graph, node kinds for the tree; x from the labels' widths."""
+    items: list[tuple[str, str, str]] = []
+    if what != "tree":
+        items += [("box", f"{r} action", c) for r, c in ROLE_FILL.items()]
+        items += [("line", "precedence", "#555"), ("dash", "unconfirmed precedence", "#555")]
+    if what != "graph":
+        items += [("dot", k, c) for k, c in KIND_FILL.items()]
+    out, x = [], 12.0
+    for kind, label, colour in items:
+        out.append((kind, label, colour, x))
+        x += 30.0 + len(label) * 6.2 + 18.0
+    return out
 
 
 def _layouts(model: dict[str, Any]) -> tuple[DagLayout, TreeLayout]:
@@ -91,6 +108,23 @@ def _svg_tree(lay: TreeLayout, ox: float, oy: float) -> list[str]:
     return out
 
 
+def _svg_legend(legend: list[tuple[str, str, str, float]], y: float) -> list[str]:
+    """SVG lines of the legend, centred on height ``y``."""
+    out = ['<g class="legend">']
+    for kind, label, colour, x in legend:
+        if kind == "box":
+            out.append(f'<rect x="{x:.1f}" y="{y - 7:.1f}" width="24" height="14" rx="4" fill="{colour}" stroke="#333"/>')
+        elif kind == "dot":
+            out.append(f'<circle cx="{x + 12:.1f}" cy="{y:.1f}" r="5" fill="{colour}"/>')
+        else:
+            dash = ' stroke-dasharray="5,3"' if kind == "dash" else ""
+            out.append(f'<path d="M{x:.1f},{y:.1f} H{x + 24:.1f}" stroke="{colour}" stroke-width="1.3"{dash} '
+                       'marker-end="url(#arrow)"/>')
+        out.append(f'<text x="{x + 30:.1f}" y="{y + 4:.1f}" font-size="11">{escape(label)}</text>')
+    out.append("</g>")
+    return out
+
+
 def svg(model: dict[str, Any], what: str = "both") -> str:
     """An SVG drawing of a task model: the task graph, the hierarchical model, or both.
 
@@ -105,7 +139,8 @@ def svg(model: dict[str, Any], what: str = "both") -> str:
     -------
     str
         An SVG document: one ``<g class="node">`` per task-graph node (filled by role,
-        unconfirmed edges dashed), one ``<g class="htn-<type>">`` per tree node.
+        unconfirmed edges dashed), one ``<g class="htn-<type>">`` per tree node, and a
+        ``<g class="legend">`` naming the fills, edge styles and node kinds.
 
     Raises
     ------
@@ -132,8 +167,9 @@ def svg(model: dict[str, Any], what: str = "both") -> str:
     glay, tlay = _layouts(model)
     gw, gh = glay.size if what != "tree" else (0.0, 0.0)
     tw, th = tlay.size if what != "graph" else (0.0, 0.0)
-    width = gw + tw + (GAP if what == "both" else 0.0)
-    height = max(gh, th) + TITLE_H
+    legend = _legend(what)
+    width = max(gw + tw + (GAP if what == "both" else 0.0), legend[-1][3] + 30.0 + len(legend[-1][1]) * 6.2 + 12.0)
+    height = max(gh, th) + TITLE_H + LEGEND_H
     parts = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         f'<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0f}" height="{height:.0f}" '
@@ -151,6 +187,7 @@ def svg(model: dict[str, Any], what: str = "both") -> str:
         ox = gw + GAP if what == "both" else 0.0
         parts.append(f'<text x="{ox + 12:.1f}" y="18" font-weight="bold">(b) hierarchical task model</text>')
         parts += _svg_tree(tlay, ox, TITLE_H)
+    parts += _svg_legend(legend, height - LEGEND_H / 2)
     parts.append("</svg>")
     return "\n".join(parts) + "\n"
 
@@ -198,8 +235,9 @@ def png(model: dict[str, Any], what: str = "both", dpi: int = 100) -> bytes:
     glay, tlay = _layouts(model)
     gw, gh = glay.size if what != "tree" else (0.0, 0.0)
     tw, th = tlay.size if what != "graph" else (0.0, 0.0)
-    width = gw + tw + (GAP if what == "both" else 0.0)
-    height = max(gh, th) + TITLE_H
+    legend = _legend(what)
+    width = max(gw + tw + (GAP if what == "both" else 0.0), legend[-1][3] + 30.0 + len(legend[-1][1]) * 6.2 + 12.0)
+    height = max(gh, th) + TITLE_H + LEGEND_H
     # Cap the canvas (a huge task still gives a sane file); fonts are in pixels at the given dpi.
     scale = min(1.0, 12000.0 / width, 12000.0 / height)
     fig = Figure(figsize=(width * scale / dpi, height * scale / dpi), dpi=dpi)
@@ -246,6 +284,17 @@ def png(model: dict[str, Any], what: str = "both", dpi: int = 100) -> bytes:
             else:
                 ax.plot([x], [y], "o", color=KIND_FILL[it["kind"]], ms=8 * scale)
                 ax.text(x - 9, y - 10, it["label"], fontsize=fs * 0.9, color=KIND_FILL[it["kind"]])
+    ly = height - LEGEND_H / 2
+    for kind, label, colour, x in legend:
+        if kind == "box":
+            ax.add_patch(FancyBboxPatch((x, ly - 7), 24, 14, boxstyle="round,pad=0,rounding_size=4", fc=colour,
+                                        ec="#333", lw=0.8 * scale))
+        elif kind == "dot":
+            ax.plot([x + 12], [ly], "o", color=colour, ms=8 * scale)
+        else:
+            ax.add_patch(FancyArrowPatch((x, ly), (x + 24, ly), arrowstyle="-|>", mutation_scale=10 * scale, color=colour,
+                                         lw=1.0 * scale, linestyle="--" if kind == "dash" else "-"))
+        ax.text(x + 30, ly, label, va="center", fontsize=fs * 0.95)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, facecolor="white")
     return buf.getvalue()

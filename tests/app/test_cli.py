@@ -53,3 +53,12 @@ def test_graph_json_imports_no_drawing_server_or_store(tmp_path: Path) -> None:
     assert code == 0
     assert json.loads(out.read_text())["prm"]["labels"]
     assert not mods & {"matplotlib", "fastapi", "uvicorn", "rdflib", "pyoxigraph"}
+
+
+def test_version_prints_the_installed_version_and_imports_nothing_heavy() -> None:
+    from importlib.metadata import version
+
+    done = subprocess.run([sys.executable, "-m", "app.cli", "--version"], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and done.stdout.strip() == f"taskkb {version('taskkb')}"
+    code, mods = loaded("--version")
+    assert code == 0 and not mods & {*HEAVY, "pydantic", "numpy"}, mods & {*HEAVY, "pydantic", "numpy"}

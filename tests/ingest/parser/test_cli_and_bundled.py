@@ -9,7 +9,7 @@ import pytest
 from testdata import BUNDLED
 
 from app.cli import main
-from ingest.export.timeline import timeline_png, timeline_svg
+from ingest.export.timeline import hand_rows, timeline_png, timeline_svg
 from ingest.formats import Segments, parse_document, parse_file
 from ingest.parser.segmentation import segment
 from ingest.parser.simulate import simulate
@@ -55,8 +55,14 @@ def test_timeline_has_a_row_per_hand_and_truth(example_pairs: list[tuple[Path, P
     tr, truth = parse_file(str(example_pairs[0][0])), parse_file(str(example_pairs[0][1]))
     pred = segment(tr)
     svg = timeline_svg(pred, truth)
-    for hand in tr.hands:
-        assert f"{hand} truth" in svg and f"{hand} pred" in svg
+    rows = hand_rows(pred, truth)
+    acting = {s.hand for d in (pred, truth) for s in d.segments if s.motion != "idle"}
+    assert [h for h, _ in rows] and {h for h, _ in rows} == acting  # hands idle throughout get no row
+    first = next(s.agent for s in truth.segments + pred.segments if s.hand == rows[0][0])
+    assert truth.agents[first].role == "main"  # the main operator's hands come first
+    for hand, label in rows:
+        assert label.split()[0] in ("main", "assistant") and hand.split(".")[-1] in label
+        assert f"{label} truth" in svg and f"{label} pred" in svg
     assert timeline_png(pred)[:4] == b"\x89PNG"
 
 

@@ -1,0 +1,223 @@
+"""The web console in a real browser (headless Chromium via Playwright) against a real server with
+the bundled LACK demonstrations, the network cut to anything but that server: every page loads
+without console errors, uploads go through the file input until "done", what the pages show equals
+what the JSON API answers, and the API docs render offline."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from pathlib import Path
+
+import httpx
+import pytest
+from live_server import TOKEN, Live, settings, start_server
+
+from ingest.parser.simulate import simulate
+
+PAGES = {  # page -> (fragment, its readiness mark)
+    "demos": "/#/", "demo": "/#/demo/lack-sim-01", "task": "/#/task/ikea_lack",
+    "skills": "/#/skills/ikea_lack", "sparql": "/#/sparql",
+}
+WAIT = 60_000  # ms: the first page of a session also waits for the bundled data
+
+
+def _open(ctx, url: str):  # noqa: ANN001, ANN202 - playwright objects
+    """A new page on ``url`` that records console errors and uncaught exceptions."""
+    page = ctx.new_page()
+    page.errors = []
+    page.on("console", lambda m: page.errors.append(f"console.{m.type}: {m.text}") if m.type == "error" else None)
+    page.on("pageerror", lambda e: page.errors.append(f"pageerror: {e}"))
+    page.goto(url)
+    return page
+
+
+def _ready(page, name: str) -> float:  # noqa: ANN001
+    page.wait_for_selector(f"body[data-ready={name}]", timeout=WAIT)
+    return float(page.evaluate("window.taskkbReady.ms"))
+
+
+@pytest.mark.parametrize("name", list(PAGES))
+def test_console_page_loads_offline_without_errors(context, console_server: Live, timings, artefact, name: str) -> None:
+    ctx, outside = context
+    page = _open(ctx, console_server.url + PAGES[name])
+    timings.ms[name] = _ready(page, name)
+    page.wait_for_load_state("networkidle")
+    artefact(page, name)
+    assert page.errors == [] and outside.urls == []
+    assert page.locator("#banner").is_hidden()
+    assert page.locator("main h1").inner_text().strip()
+
+
+@pytest.mark.parametrize(("path", "content"), [("/docs", ".swagger-ui .opblock"), ("/redoc", ".api-content h2")])
+def test_api_docs_render_offline(context, console_server: Live, timings, artefact, path: str, content: str) -> None:
+    ctx, outside = context
+    page = _open(ctx, console_server.url + path)
+    page.wait_for_selector(content, timeout=WAIT)
+    timings.ms[path] = float(page.evaluate("performance.now()"))
+    page.wait_for_load_state("networkidle")
+    artefact(page, path.strip("/"))
+    assert page.errors == [] and outside.urls == []
+    if path == "/docs":  # "Authorize" offers the Bearer scheme of the OpenAPI document
+        page.click("button.authorize")
+        page.wait_for_selector(".auth-container")
+        assert "bearerAuth" in page.locator(".auth-container").first.inner_text()
+        artefact(page, "docs-authorize")
+
+
+def test_upload_by_file_input_until_done_then_delete(context, console_server: Live, tmp_path: Path, artefact) -> None:
+    ctx, outside = context
+    doc, _ = simulate(11, legs=2, demo_id="console-upload")
+    good = tmp_path / "console-upload.tracks.json"
+    good.write_text(json.dumps(doc))
+    bad = tmp_path / "bad.segments.json"
+    bad.write_text(json.dumps({"format": "segments/1", "demo_id": "bad", "task": "ikea_lack", "agents": {"h1": {"role": "main"}},
+                               "segments": [{"agent": "h1", "hand": "h1.right", "motion": "grasp", "object": "table_leg1",
+                                             "start": 2.0, "end": 1.0}]}))
+    page = _open(ctx, console_server.url + "/#/")
+    _ready(page, "demos")
+    page.fill("#token", TOKEN)
+    page.click("#token-form button[type=submit]")
+    page.set_input_files("#upload-file", [str(good), str(bad)])
+    page.wait_for_selector(f'li[data-file="{good.name}"][data-state=done]', timeout=180_000)
+    failed = page.wait_for_selector(f'li[data-file="{bad.name}"][data-state=failed]', timeout=WAIT)
+    text = failed.inner_text()
+    assert "422" in text and "segments[0].end" in text  # the API's error, field by field
+    artefact(page, "upload")
+    with httpx.Client(base_url=console_server.url) as c:
+        assert c.get("/demonstrations/console-upload").status_code == 200
+        assert c.get("/demonstrations/bad").status_code == 404
+    page.wait_for_selector('tr[data-demo="console-upload"]', timeout=WAIT)  # the list was refreshed
+    page.on("dialog", lambda d: d.accept())  # "Delete demonstration ...?"
+    page.click('tr[data-demo="console-upload"] button.danger')
+    page.wait_for_selector('tr[data-demo="console-upload"]', state="detached", timeout=WAIT)
+    with httpx.Client(base_url=console_server.url) as c:
+        assert c.get("/demonstrations/console-upload").status_code == 404
+    # the one error is Chromium's note of the refused upload's 422, which the page showed
+    assert [e for e in page.errors if "status of 422" not in e] == [] and outside.urls == []
+
+
+def test_timeline_rows_and_segments_equal_the_api(context, console_server: Live) -> None:
+    ctx, _ = context
+    with httpx.Client(base_url=console_server.url) as c:
+        ids = [d["demo_id"] for d in c.get("/demonstrations").json()["items"]]
+        details = {i: c.get(f"/demonstrations/{i}").json() for i in ids}
+    assert len(ids) >= 4
+    page = _open(ctx, console_server.url + "/#/")
+    for demo_id, demo in details.items():  # each demonstration on its own
+        page.evaluate(f"location.hash = {json.dumps('#/demo/' + demo_id)}")
+        page.wait_for_selector(f'body[data-ready=demo] svg.timeline[aria-label="timeline of {demo_id}"]', timeout=WAIT)
+        per_hand = Counter(s["hand"] for s in demo["segments"])
+        acting = {s["hand"] for s in demo["segments"] if s["motion"] != "idle"}
+        rows = page.eval_on_selector_all("g.hand-row", "gs => gs.map(g => [g.dataset.hand, g.dataset.role, "
+                                         "g.querySelectorAll('rect.seg').length, g.querySelector('.row-label').textContent])")
+        assert {h for h, *_ in rows} == acting, demo_id  # one row per acting hand, idle-only hands left out
+        for hand, role, count, label in rows:
+            agent = next(s["agent"] for s in demo["segments"] if s["hand"] == hand)
+            assert count == per_hand[hand], (demo_id, hand)
+            assert role == demo["agents"][agent]["role"] and label.startswith(role), (demo_id, hand)
+        assert rows[0][1] == "main"  # the main operator's hands come first
+        drawn = page.eval_on_selector_all("g.hand-row rect.seg", "rs => rs.map(r => [r.closest('g').dataset.hand, "
+                                          "r.dataset.motion, Number(r.dataset.start), Number(r.dataset.end)])")
+        expected = [[s["hand"], s["motion"], s["start"], s["end"]] for s in demo["segments"] if s["hand"] in acting]
+        assert sorted(map(tuple, drawn)) == sorted(map(tuple, expected)), demo_id
+        assert page.locator("#occurrences tbody tr").count() == len(demo["occurrences"]), demo_id
+    assert page.errors == []
+
+
+def test_clicking_a_graph_node_shows_its_primitive_and_assistive_actions(context, console_server: Live, artefact) -> None:
+    ctx, _ = context
+    with httpx.Client(base_url=console_server.url) as c:
+        nodes = c.get("/tasks/ikea_lack/graph").json()["nodes"]
+        assistive = {n["id"]: c.get(f"/actions/{n['primitive']}/assistive", params={"task": "ikea_lack"}).json()
+                     for n in nodes if n["role"] == "main"}
+    page = _open(ctx, console_server.url + "/#/task/ikea_lack")
+    _ready(page, "task")
+    assert page.locator("#task-graph g.node").count() == len(nodes)
+    for n in nodes:  # every node, each on its own
+        page.click(f'#task-graph g.node[data-node="{n["id"]}"]')
+        page.wait_for_selector(f'#node-panel[data-node="{n["id"]}"] #primitive', timeout=WAIT)
+        panel = page.locator("#node-panel")
+        assert n["primitive"] in panel.locator("#primitive").inner_text()
+        if n["role"] == "main":
+            shown = page.eval_on_selector_all("#assistive tbody tr", "rs => rs.map(r => r.dataset.assistive)")
+            assert shown == [a["action"] for a in assistive[n["id"]]["assistive"]], n["id"]
+            assert shown, n["id"]  # every main action of LACK has assistive actions
+        else:
+            assert panel.locator("#assistive-note").count() == 1, n["id"]
+        assert panel.locator("#trajectory polyline").count() == 2, n["id"]  # learned from tracks: a trajectory
+    page.click('#task-graph g.node[data-node="screw_table_leg1"]')
+    page.wait_for_selector('#node-panel[data-node="screw_table_leg1"] #assistive')
+    artefact(page, "task-node")
+    assert page.errors == []
+
+
+def test_next_step_through_reaches_the_end(context, console_server: Live) -> None:
+    ctx, _ = context
+    page = _open(ctx, console_server.url + "/#/task/ikea_lack")
+    _ready(page, "task")
+    with httpx.Client(base_url=console_server.url) as c:
+        total = len(c.get("/tasks/ikea_lack/graph").json()["nodes"])
+        done: list[str] = []
+        running: list[str] = []
+        for _ in range(2 * total + 1):  # bounded: at most a start and a done per node
+            page.wait_for_selector(f"#steps-state >> text=done ({len(done)})", timeout=WAIT)
+            api = c.get("/tasks/ikea_lack/next", params={"done": ",".join(done), "running": ",".join(running)}).json()
+            shown = page.eval_on_selector_all("#next-nodes li", "ls => ls.map(l => [l.dataset.node, l.dataset.ready])")
+            assert shown == [[n["id"], str(n["ready"]).lower()] for n in api], (done, running)
+            if not api:
+                break
+            step = next(n for n in api if n["ready"])
+            page.click(f'#next-nodes li[data-node="{step["id"]}"] button')
+            if step["sustains"] and step["id"] not in running:  # a hold is started, then runs
+                running.append(step["id"])
+                page.wait_for_selector(f"#steps-running >> text={step['id']}", timeout=WAIT)
+            else:
+                done.append(step["id"])
+                running = [r for r in running if r != step["id"]]
+    assert len(done) + len(running) == total
+    assert page.locator("#steps-complete").is_visible()
+    assert page.errors == []
+
+
+def test_sparql_examples_in_yasgui_return_the_api_rows(context, console_server: Live, artefact) -> None:
+    ctx, outside = context
+    page = _open(ctx, console_server.url + "/#/sparql")
+    _ready(page, "sparql")
+    examples = page.locator("#examples button")
+    assert examples.count() >= 5
+    with httpx.Client(base_url=console_server.url, timeout=60) as c:
+        for i in range(examples.count()):  # each example query on its own
+            examples.nth(i).click()
+            query = page.evaluate("window.taskkbYasgui.getTab().getQuery()")
+            api = c.post("/sparql", data={"query": query}, headers={"Accept": "application/sparql-results+json"}).json()
+            rows = api["results"]["bindings"]
+            assert rows, f"example {i} answers nothing"
+            page.wait_for_function("n => { const r = window.taskkbYasgui.getTab().getYasr().results; "
+                                   "return r && r.getBindings && r.getBindings().length === n; }", arg=len(rows), timeout=WAIT)
+            got = page.evaluate("window.taskkbYasgui.getTab().getYasr().results.getBindings()")
+            assert [{k: v["value"] for k, v in r.items()} for r in got] == [{k: v["value"] for k, v in r.items()} for r in rows]
+            table = page.locator(".yasr table tbody")
+            table.wait_for(timeout=WAIT)
+            assert table.locator("tr").count() == min(len(rows), 50)  # YASR's first page
+            assert f"of {len(rows)} entr" in page.locator(".yasr").inner_text()
+            cells = table.inner_text()
+            first = api["head"]["vars"][0]
+            assert all(r[first]["value"].rsplit("#", 1)[-1] in cells for r in rows[:50] if first in r)
+    artefact(page, "sparql-results")
+    assert page.errors == [] and outside.urls == []
+
+
+def test_pages_say_so_when_the_server_is_gone(browser) -> None:
+    live = start_server(settings())
+    ctx = browser.new_context()
+    try:
+        page = _open(ctx, live.url + "/#/")
+        _ready(page, "demos")
+        live.stop()
+        page.evaluate("location.hash = '#/demo/any'")  # a view that must ask the server
+        page.wait_for_selector("#banner:not([hidden])", timeout=WAIT)
+        assert "cannot be reached" in page.locator("#banner").inner_text()
+        assert page.locator("body[data-ready=error]").count() == 1
+    finally:
+        ctx.close()
