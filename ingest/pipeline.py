@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 from typing import Any, TypedDict
 
 import numpy as np
-from rdflib import Graph
+from rdflib import Graph, URIRef
 
 from ingest.formats import DEFAULT_MAX_BYTES, Segments, Tracks, content_hash, parse_bytes
 from ingest.jobs import Conflict
@@ -47,11 +47,12 @@ from ingest.rdf import (
     demo_array_prefix,
     demo_triples,
     demo_version_array_prefix,
+    graph_of_triples,
     primitive_array_key,
     task_array_prefix,
     task_iri,
     task_name,
-    task_triples,
+    task_triple_set,
 )
 from ingest.semantic.occurrences import extract_occurrences
 from ingest.semantic.pairs import DEFAULT_TOL, find_pairs
@@ -60,7 +61,7 @@ from ingest.semantic.trajectories import N_SAMPLES, RawTrajectory, occurrence_tr
 from ingest.taskgraph.model import DEFAULT_MIN_NODE_SUPPORT
 from ingest.taskgraph.variants import learn_variants
 from ontology.arrays import ArrayStore
-from ontology.store import Store
+from ontology.store import GraphPatch, Store
 from ontology.vocab import demo_graph, task_graph
 from queries import loader
 
@@ -195,15 +196,20 @@ class TaskUpdate:
     ----------
     task : str
         The task name.
-    graph : Graph or None
-        Its new task graph; None when no demonstration is left (the graph is dropped).
+    triples : set of tuple or None
+        Its new task graph's triples; None when no demonstration is left (the graph is dropped).
     array_keys : set of str
         The primitive array keys the new graph references (every other key of the task is stale).
     """
 
     task: str
-    graph: Graph | None
+    triples: set[tuple] | None
     array_keys: set[str]
+
+    @property
+    def graph(self) -> Graph | None:
+        """The new task graph as an rdflib Graph (None: dropped)."""
+        return None if self.triples is None else graph_of_triples(self.triples)
 
 
 # -- steps 1 and 2: validate and parse (in a worker process) ---------------------------------
@@ -490,7 +496,7 @@ def rebuild_task(arrays: ArrayStore, task: str, demos: Collection[DemoVersion], 
     library, model = learn_task(task, demos, tol=tol, min_support=min_support, min_node_support=min_node_support,
                                 excluded=excluded)
     keys = write_primitive_arrays(arrays, library)
-    return TaskUpdate(task, task_triples(library, model), keys)
+    return TaskUpdate(task, task_triple_set(library, model), keys)
 
 
 # -- step 5: write arrays ----------------------------------------------------------------------
@@ -664,6 +670,9 @@ class Ingestor:
         self.min_support = min_support
         self.min_node_support = min_node_support
         self._cache: dict[str, DemoVersion] = {}  # demo id -> the version last read or written
+        # task -> the triples of its graph as this writer last committed them: the next write of
+        # the task sends only what changed (a patch) instead of the whole graph
+        self._written: dict[str, set[tuple]] = {}
         self._lock = threading.RLock()
 
     # -- reads of the store ----------------------------------------------------------------
@@ -803,9 +812,16 @@ class Ingestor:
         :func:`rebuild_task` wrote under the task's keys hold the new values, as they always have).
         """
         graphs = {demo_graph(w.demo_id): new_demo_graph(w) for w in written}
-        task_graphs, empty_tasks = task_graph_writes(updates)
+        patches = {task_graph(u.task): self._patch(u) for u in updates if self._patchable(u)}
+        task_graphs, empty_tasks = task_graph_writes(u for u in updates if task_graph(u.task) not in patches)
         graphs.update(task_graphs)
-        self.store.put_graphs(graphs, delete=[*(demo_graph(did) for did in deleted), *empty_tasks])
+        self.store.put_graphs(graphs, delete=[*(demo_graph(did) for did in deleted), *empty_tasks],
+                              patches=patches or None)
+        for u in updates:
+            if u.triples is None:
+                self._written.pop(u.task, None)
+            else:
+                self._written[u.task] = u.triples
         for w in written:
             self._cache[w.demo_id] = w.version
             drop_replaced_demo_arrays(self.arrays, w.demo_id, w.version.hash)
@@ -814,6 +830,22 @@ class Ingestor:
             self.arrays.delete_prefix(demo_array_prefix(did))
         for u in updates:
             drop_stale_primitive_arrays(self.arrays, u.task, u.array_keys)
+
+    def _patchable(self, u: TaskUpdate) -> bool:
+        """Whether a task graph can be written as a patch: the store takes patches, this writer
+        wrote the graph last and the store still holds as many triples as it wrote (a graph
+        dropped or edited behind the writer's back is rewritten whole)."""
+        old = self._written.get(u.task)
+        if u.triples is None or old is None or not self.store.patch_aware:
+            return False
+        rows = loader.run(self.store, "graph_size", g=URIRef(task_graph(u.task))).rows
+        return bool(rows) and int(rows[0]["n"]) == len(old)
+
+    def _patch(self, u: TaskUpdate) -> GraphPatch:
+        """The triples of the task graph that go and those that come, against the last write."""
+        old, new = self._written[u.task], u.triples
+        assert new is not None
+        return GraphPatch(graph_of_triples(old - new), graph_of_triples(new - old))
 
     # -- writes -----------------------------------------------------------------------------
 
@@ -944,4 +976,5 @@ class Ingestor:
             The store write failed (the old graph stays).
         """
         with self._lock:
+            self._written.pop(task, None)  # a recompute rewrites the whole graph
             self._commit([self._rebuild_task(task)])

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import json
+from collections.abc import Iterable
 from typing import Any
 from urllib.parse import quote, unquote
 
@@ -277,8 +278,56 @@ def demo_triples(
 
 # The task graph ----------------------------------------------------------------------------------
 
+# The predicates of the per-occurrence and per-demonstration links, made once (a Namespace
+# attribute builds a new URIRef on every access).
+_INSTANTIATES, _OBSERVED_IN = TKB.instantiates, TKB.observedIn
+
+
+class _Triples(set):
+    """A set of triples with Graph's ``add``: what the task graph is built into before it is
+    compared with the one written last (a set of tuples is cheaper than an rdflib Graph)."""
+
+    def add(self, triple: tuple) -> None:  # type: ignore[override]
+        super().add(triple)
+
+
+def graph_of_triples(triples: Iterable[tuple]) -> Graph:
+    """An rdflib Graph of ``triples``.
+
+    Parameters
+    ----------
+    triples : iterable of (subject, predicate, object)
+        rdflib terms.
+
+    Returns
+    -------
+    Graph
+    """
+    g = Graph()
+    g.addN((s, p, o, g) for s, p, o in triples)
+    return g
+
+
 def task_triples(lib: SkillLibrary, model: dict[str, Any] | None) -> Graph:
-    """The named graph of one task: skill library, task graph and model.
+    """The named graph of one task: :func:`task_triple_set` as an rdflib Graph.
+
+    Parameters
+    ----------
+    lib : SkillLibrary
+        The task's skill library.
+    model : dict or None
+        The task model JSON; None for none.
+
+    Returns
+    -------
+    Graph
+        The task's triples.
+    """
+    return graph_of_triples(task_triple_set(lib, model))
+
+
+def task_triple_set(lib: SkillLibrary, model: dict[str, Any] | None) -> set[tuple]:
+    """The triples of one task's named graph: skill library, task graph and model.
 
     Parameters
     ----------
@@ -290,10 +339,11 @@ def task_triples(lib: SkillLibrary, model: dict[str, Any] | None) -> Graph:
 
     Returns
     -------
-    Graph
-        The task's triples. O(occurrences + primitives + pairs + model size).
+    set of tuple
+        The task's triples (rdflib terms, no blank nodes). O(occurrences + primitives + pairs +
+        model size).
     """
-    g = Graph()
+    g = _Triples()
     task = lib.task
     t = task_iri(task)
     g.add((t, RDF.type, TKB.AssemblyTask))
@@ -321,8 +371,7 @@ def task_triples(lib: SkillLibrary, model: dict[str, Any] | None) -> Graph:
         g.add((x, TKB.meanDuration, _d(float(np.mean(p.durations)))))
         g.add((x, TKB.minDuration, _d(min(p.durations))))
         g.add((x, TKB.maxDuration, _d(max(p.durations))))
-        for demo_id, occ_id in p.occurrences:
-            g.add((demo_iri(demo_id, occ_id), TKB.instantiates, x))
+        g.update((demo_iri(demo_id, occ_id), _INSTANTIATES, x) for demo_id, occ_id in p.occurrences)
         if p.mean_path is not None and p.std_path is not None:
             tr = task_iri(task, f"traj-{quote(p.name, safe='-_.~')}")
             g.add((x, TKB.hasTrajectory, tr))
@@ -348,14 +397,13 @@ def task_triples(lib: SkillLibrary, model: dict[str, Any] | None) -> Graph:
         g.add((x, TKB.support, _i(pr.support)))
         g.add((x, TKB.priorSupport, _i(pr.prior_support)))
         g.add((x, TKB.meantimeSupport, _i(pr.meantime_support)))
-        for demo_id in pr.demonstrations:
-            g.add((x, TKB.observedIn, demo_iri(demo_id)))
+        g.update((x, _OBSERVED_IN, demo_iri(demo_id)) for demo_id in pr.demonstrations)
     if model is not None:
         _model_triples(g, task, lib, model)
     return g
 
 
-def _model_triples(g: Graph, task: str, lib: SkillLibrary, model: dict[str, Any]) -> None:
+def _model_triples(g: _Triples, task: str, lib: SkillLibrary, model: dict[str, Any]) -> None:
     """Add the task graph (nodes, Hasse edges), the HTN tree and the model JSON to ``g``."""
     gr = task_iri(task, "graph")
     g.add((gr, RDF.type, TKB.TaskGraph))

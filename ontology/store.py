@@ -28,7 +28,7 @@ from types import TracebackType
 from typing import TYPE_CHECKING
 
 import pyoxigraph as ox
-from rdflib import Graph
+from rdflib import BNode, Graph
 from rdflib.term import Identifier, Node
 
 from ontology.sparql_text import iri, projection_order
@@ -44,6 +44,18 @@ class StoreError(RuntimeError):
 
 class QuerySyntaxError(ValueError):
     """A malformed SPARQL query or update; the message is the parser's."""
+
+
+@dataclass
+class GraphPatch:
+    """The change of one named graph: the triples to remove and those to add (no blank nodes).
+
+    Written as ``DELETE DATA`` + ``INSERT DATA``, so a large graph that changes a little is not
+    rewritten (see :meth:`Store.put_graphs`).
+    """
+
+    removed: Graph
+    added: Graph
 
 
 @dataclass
@@ -155,6 +167,8 @@ class Store(ABC):
     - ``graph_aware``: empty named graphs exist: after ``create_graph(g)``, ``graphs()`` lists ``g``
       (rdflib's ``graph_aware``; SPARQL 1.1 Update lets a store forget empty graphs).
     - ``transaction_aware``: one ``update`` call, so one ``put_graphs``, is applied all or nothing.
+    - ``patch_aware``: ``put_graphs`` takes ``patches`` (``DELETE DATA`` / ``INSERT DATA`` of the
+      triples that changed) in the same update as its replacements.
 
     A backend implements ``stream``, ``update``, ``put_graphs``, ``get_graph``, ``graphs`` and
     ``dump``; everything else has a default here, in terms of those.
@@ -167,6 +181,7 @@ class Store(ABC):
     snapshot_aware: bool = False
     #: Writes through this handle so far: a checkpoint taken at the same count is current.
     writes: int = 0
+    patch_aware: bool = False
 
     @abstractmethod
     def stream(
@@ -207,8 +222,10 @@ class Store(ABC):
         """Apply a SPARQL Update (``base_iri`` resolves its relative IRIs); QuerySyntaxError or StoreError."""
 
     @abstractmethod
-    def put_graphs(self, graphs: Mapping[str, Graph], delete: Iterable[str] = ()) -> None:
-        """Replace the named graphs in ``graphs`` and drop those in ``delete``, atomically."""
+    def put_graphs(self, graphs: Mapping[str, Graph], delete: Iterable[str] = (),
+                   patches: Mapping[str, GraphPatch] | None = None) -> None:
+        """Replace the named graphs in ``graphs``, drop those in ``delete`` and apply ``patches``
+        (graph IRI -> :class:`GraphPatch`; only on a ``patch_aware`` store), atomically."""
 
     @abstractmethod
     def get_graph(self, graph: str | None) -> Graph:
@@ -284,13 +301,27 @@ def _insert_data(graph: str | None, nt: str) -> str:
     return f"INSERT DATA {{ GRAPH {iri(graph)} {{\n{nt}\n}} }}"
 
 
-def replace_graphs_update(graphs: Mapping[str, Graph], delete: Iterable[str] = ()) -> str:
-    """One SPARQL Update that drops ``delete`` and replaces each graph of ``graphs`` ("" if nothing to do).
+def replace_graphs_update(graphs: Mapping[str, Graph], delete: Iterable[str] = (),
+                          patches: Mapping[str, GraphPatch] | None = None) -> str:
+    """One SPARQL Update that drops ``delete``, replaces each graph of ``graphs`` and applies each
+    patch of ``patches`` ("" if nothing to do).
 
     One request, so one transaction on Oxigraph (embedded and server), Fuseki, GraphDB and Neptune.
-    Graph IRIs are checked (they are pasted as ``<iri>``); the data goes in as N-Triples.
+    Graph IRIs are checked (they are pasted as ``<iri>``); the data goes in as N-Triples. A patch
+    is ``DELETE DATA`` of its removed triples then ``INSERT DATA`` of its added ones (ValueError for
+    a blank node, which ``DELETE DATA`` cannot name, or a graph both replaced and patched).
     """
+    patches = patches or {}
+    if set(patches) & (set(graphs) | set(delete)):
+        raise ValueError("a graph is either replaced, dropped or patched, not two of these")
     parts = [f"DROP SILENT GRAPH {iri(g)}" for g in dict.fromkeys([*delete, *graphs])]
+    for g, patch in patches.items():
+        if any(isinstance(t, BNode) for triple in patch.removed for t in triple):
+            raise ValueError(f"graph {g}: a patch cannot remove blank nodes")
+        if len(patch.removed):
+            parts.append(f"DELETE DATA {{ GRAPH {iri(g)} {{\n{_ntriples(g, patch.removed)}\n}} }}")
+        if len(patch.added):
+            parts.append(_insert_data(g, _ntriples(g, patch.added)))
     for g, data in graphs.items():
         if len(data):
             parts.append(_insert_data(g, _ntriples(g, data)))

@@ -13,7 +13,14 @@ import pyoxigraph as ox
 from rdflib import Graph
 
 from ontology.bindings import bind_values
-from ontology.store import QuerySyntaxError, ResultStream, Store, StoreError, replace_graphs_update
+from ontology.store import (
+    GraphPatch,
+    QuerySyntaxError,
+    ResultStream,
+    Store,
+    StoreError,
+    replace_graphs_update,
+)
 from ontology.terms import graph_of, to_ox
 
 
@@ -53,6 +60,7 @@ class OxigraphStore(Store):
     default_graph_aware = True
     graph_aware = True
     transaction_aware = True  # one SPARQL update is one transaction in Oxigraph
+    patch_aware = True  # DELETE DATA + INSERT DATA in the same update
 
     def __init__(self, path: str | None, read_only: bool = False):
         self.path = path
@@ -95,9 +103,10 @@ class OxigraphStore(Store):
         if self.read_only:
             raise StoreError(f"the store at {self.path} is open read-only")
 
-    def put_graphs(self, graphs: Mapping[str, Graph], delete: Iterable[str] = ()) -> None:
+    def put_graphs(self, graphs: Mapping[str, Graph], delete: Iterable[str] = (),
+                   patches: Mapping[str, GraphPatch] | None = None) -> None:
         """See :meth:`Store.put_graphs`: one SPARQL update, so all graphs change or none."""
-        text = replace_graphs_update(graphs, delete)
+        text = replace_graphs_update(graphs, delete, patches)
         if text:
             self.update(text)
 

@@ -50,6 +50,7 @@ from ontology.bindings import bind_values
 from ontology.settings import Settings
 from ontology.sparql_text import iri, top_level_words
 from ontology.store import (
+    GraphPatch,
     QuerySyntaxError,
     ResultStream,
     Store,
@@ -159,6 +160,7 @@ class RemoteStore(Store):
     default_graph_aware = True  # every SPARQL 1.1 server has one (GSP ``?default``)
     graph_aware = False  # SPARQL 1.1 Update lets a server forget empty graphs (Oxigraph keeps them)
     transaction_aware = False  # up to the server (see the module docstring)
+    patch_aware = True  # DELETE DATA + INSERT DATA: SPARQL 1.1 Update
 
     def __init__(self, query_url: str, update_url: str | None = None, gsp_url: str | None = None,
                  timeout: float = 60.0, headers: Mapping[str, str] | None = None, *,
@@ -310,17 +312,21 @@ class RemoteStore(Store):
         if status not in (200, 204):
             self._fail(status, body, "update")
 
-    def put_graphs(self, graphs: Mapping[str, Graph], delete: Iterable[str] = ()) -> None:
+    def put_graphs(self, graphs: Mapping[str, Graph], delete: Iterable[str] = (),
+                   patches: Mapping[str, GraphPatch] | None = None) -> None:
         """See :meth:`Store.put_graphs`: one update request (several with ``max_update_triples``)."""
         if self.max_update_triples and sum(len(g) for g in graphs.values()) > self.max_update_triples:
             names = list(dict.fromkeys([*delete, *graphs]))
             # checked and serialised before anything is sent: bad data changes nothing
             batches = [b for g, data in graphs.items() for b in self._insert_batches(g, data)]
+            patch_text = replace_graphs_update({}, (), patches) if patches else ""
             self.update(" ;\n".join(f"DROP SILENT GRAPH {iri(g)}" for g in names))
             for text in batches:
                 self.update(text)
+            if patch_text:
+                self.update(patch_text)
             return
-        text = replace_graphs_update(graphs, delete)
+        text = replace_graphs_update(graphs, delete, patches)
         if text:
             self.update(text)
 
