@@ -59,6 +59,7 @@ from ingest.semantic.pairs import DEFAULT_TOL, find_pairs
 from ingest.semantic.skill_library import DemoFacts, SkillLibrary, skill_library
 from ingest.semantic.trajectories import N_SAMPLES, RawTrajectory, occurrence_trajectories, resample
 from ingest.taskgraph.model import DEFAULT_MIN_NODE_SUPPORT
+from ingest.taskgraph.statistics import TaskStatistics
 from ingest.taskgraph.variants import learn_variants
 from ontology.arrays import ArrayStore
 from ontology.store import GraphPatch, Store
@@ -421,7 +422,8 @@ def plan_batch(items: Iterable[tuple[Prepared, bool]], stored: Mapping[str, Demo
 
 def learn_task(task: str, demos: Collection[DemoVersion], *, tol: float = DEFAULT_TOL,
                min_support: float = 1.0, min_node_support: float = DEFAULT_MIN_NODE_SUPPORT,
-               excluded: Collection[str] = ()) -> tuple[SkillLibrary, dict[str, Any]]:
+               excluded: Collection[str] = (), statistics: TaskStatistics | None = None,
+               ) -> tuple[SkillLibrary, dict[str, Any]]:
     """Learn a task's skill library and task model from all of its demonstrations.
 
     Parameters
@@ -440,6 +442,9 @@ def learn_task(task: str, demos: Collection[DemoVersion], *, tol: float = DEFAUL
     excluded : collection of str, optional
         Demo ids set aside (``PATCH /demonstrations/{id}``): left out of the skill library and the
         model, and listed in the model's ``excluded``; ignored when it would leave nothing.
+    statistics : TaskStatistics, optional
+        The task's statistics from its earlier learns (incremental learning, the same result);
+        None: learn from scratch.
 
     Returns
     -------
@@ -463,14 +468,15 @@ def learn_task(task: str, demos: Collection[DemoVersion], *, tol: float = DEFAUL
     library = skill_library(task, [v.facts for v in ordered])
     facts = [(v.facts.occurrences, v.facts.pairs) for v in ordered] if tol == DEFAULT_TOL else None
     model = learn_variants([v.segments for v in ordered], min_support=min_support, facts=facts,
-                           min_node_support=min_node_support)
+                           min_node_support=min_node_support,
+                           statistics=statistics if facts is not None else None)
     model["excluded"] = set_aside
     return library, model
 
 
 def rebuild_task(arrays: ArrayStore, task: str, demos: Collection[DemoVersion], *, tol: float = DEFAULT_TOL,
                  min_support: float = 1.0, min_node_support: float = DEFAULT_MIN_NODE_SUPPORT,
-                 excluded: Collection[str] = ()) -> TaskUpdate:
+                 excluded: Collection[str] = (), statistics: TaskStatistics | None = None) -> TaskUpdate:
     """Learn a task (:func:`learn_task`), write its primitive arrays and build its new graph.
 
     Parameters
@@ -485,6 +491,8 @@ def rebuild_task(arrays: ArrayStore, task: str, demos: Collection[DemoVersion], 
         See :func:`learn_task`.
     excluded : collection of str, optional
         Demo ids set aside, see :func:`learn_task`.
+    statistics : TaskStatistics, optional
+        See :func:`learn_task`.
 
     Returns
     -------
@@ -494,7 +502,7 @@ def rebuild_task(arrays: ArrayStore, task: str, demos: Collection[DemoVersion], 
     if not demos:
         return TaskUpdate(task, None, set())
     library, model = learn_task(task, demos, tol=tol, min_support=min_support, min_node_support=min_node_support,
-                                excluded=excluded)
+                                excluded=excluded, statistics=statistics)
     keys = write_primitive_arrays(arrays, library)
     return TaskUpdate(task, task_triple_set(library, model), keys)
 
@@ -673,6 +681,8 @@ class Ingestor:
         # task -> the triples of its graph as this writer last committed them: the next write of
         # the task sends only what changed (a patch) instead of the whole graph
         self._written: dict[str, set[tuple]] = {}
+        # task -> what its learns keep between writes (incremental learning, same result)
+        self._statistics: dict[str, TaskStatistics] = {}
         self._lock = threading.RLock()
 
     # -- reads of the store ----------------------------------------------------------------
@@ -765,7 +775,8 @@ class Ingestor:
         demos = self._stored_versions(task, exclude=exclude) + list(added)
         aside = self.excluded(task) if excluded is None else set(excluded)
         return rebuild_task(self.arrays, task, demos, tol=self.tol, min_support=self.min_support,
-                            min_node_support=self.min_node_support, excluded=aside)
+                            min_node_support=self.min_node_support, excluded=aside,
+                            statistics=self._statistics.setdefault(task, TaskStatistics()))
 
     def set_excluded(self, demo_id: str, excluded: bool) -> DemoRecord | None:
         """Set a demonstration aside (or restore it) and recompute its task.
@@ -976,5 +987,6 @@ class Ingestor:
             The store write failed (the old graph stays).
         """
         with self._lock:
-            self._written.pop(task, None)  # a recompute rewrites the whole graph
+            self._written.pop(task, None)  # a recompute learns from scratch and rewrites the whole graph
+            self._statistics.pop(task, None)
             self._commit([self._rebuild_task(task)])

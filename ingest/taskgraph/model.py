@@ -29,7 +29,7 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import networkx as nx
 import numpy as np
@@ -53,6 +53,9 @@ from ingest.taskgraph.precedence import (
 from ingest.taskgraph.sequences import Step, sequences
 from ingest.taskgraph.suggestion import grounded_relation, suggest_demonstration
 from ingest.taskgraph.temporal import compound_tree, temporal_model
+
+if TYPE_CHECKING:
+    from ingest.taskgraph.statistics import TaskStatistics
 
 __all__ = ["METHODS", "DEFAULT_MIN_NODE_SUPPORT", "TaskModel", "learn_sequences", "learn"]
 
@@ -236,6 +239,7 @@ def learn_sequences(
     times: list[list[float]] | None = None,
     task: str = "task",
     demo_ids: list[str] | None = None,
+    statistics: TaskStatistics | None = None,
 ) -> TaskModel:
     """Learn a :class:`TaskModel` from plain sequences of node ids, one per demonstration.
 
@@ -262,6 +266,9 @@ def learn_sequences(
         The task id recorded on the model.
     demo_ids : list of str, optional
         One id per sequence; default ``d0, d1, ...``.
+    statistics : TaskStatistics, optional
+        Keeps the pairwise counts as running sums between calls (the same model, from the shares of
+        the sequences added and dropped since the last call); see :mod:`ingest.taskgraph.statistics`.
 
     Returns
     -------
@@ -309,7 +316,11 @@ def learn_sequences(
     nodes = node_order(seqs)
     info = {v: dict((node_info or {}).get(v, {})) for v in nodes}
     pos = positions(seqs, nodes, times)
-    before, both = before_counts(pos)
+    if statistics is None:
+        before, both = before_counts(pos)
+    else:
+        given = times if times is not None else [[float(k) for k in range(len(s))] for s in seqs]
+        before, both = statistics.counts(list(zip(seqs, given, strict=True)), nodes)
     prm = primitive_relationship_matrix(before, both, min_support)
     rel = prm.T == 1  # rel[i, j]: i before j
     frac = np.divide(before, both, out=np.zeros(before.shape), where=both > 0)
@@ -339,23 +350,29 @@ def learn_sequences(
     return model
 
 
-def _harmonise(steps: list[list[Step]]) -> list[list[Step]]:
+def _harmonise(steps: list[list[Step]], statistics: TaskStatistics | None = None) -> list[list[Step]]:
     """Give a primitive context ids (``prim@partner``) in every demonstration when it has them in any:
     a demonstration where the table top is held only once must still say for which screw."""
-    contextual = {s.primitive for seq in steps for s in seq if "@" in s.node}
-    out = []
-    for seq in steps:
-        prim_of = {s.node: s.primitive for s in seq}
-        rows = []
-        for s in seq:
-            if s.primitive in contextual and "@" not in s.node and s.paired_with in prim_of:
-                s = Step(**{**s.__dict__, "node": f"{s.primitive}@{prim_of[s.paired_with]}"})
-            rows.append(s)
-        renamed = {a.node: b.node for a, b in zip(seq, rows, strict=True)}
-        # copy only the steps whose partner was renamed (copying every step dominated at 1000 demos)
-        out.append([s if renamed.get(s.paired_with, s.paired_with) == s.paired_with
-                    else Step(**{**s.__dict__, "paired_with": renamed[s.paired_with]}) for s in rows])
-    return out
+    contextual = frozenset(s.primitive for seq in steps for s in seq if "@" in s.node)
+    if statistics is None:
+        return [_harmonise_one(seq, contextual) for seq in steps]
+    contextual = statistics.shared("contextual", contextual)
+    return [statistics.piece("harmonised", (seq, contextual), lambda seq=seq: _harmonise_one(seq, contextual))
+            for seq in steps]
+
+
+def _harmonise_one(seq: list[Step], contextual: frozenset[str]) -> list[Step]:
+    """One demonstration's steps with context ids for the ``contextual`` primitives."""
+    prim_of = {s.node: s.primitive for s in seq}
+    rows = []
+    for s in seq:
+        if s.primitive in contextual and "@" not in s.node and s.paired_with in prim_of:
+            s = Step(**{**s.__dict__, "node": f"{s.primitive}@{prim_of[s.paired_with]}"})
+        rows.append(s)
+    renamed = {a.node: b.node for a, b in zip(seq, rows, strict=True)}
+    # copy only the steps whose partner was renamed (copying every step dominated at 1000 demos)
+    return [s if renamed.get(s.paired_with, s.paired_with) == s.paired_with
+            else Step(**{**s.__dict__, "paired_with": renamed[s.paired_with]}) for s in rows]
 
 
 def _drop_rare(steps: list[list[Step]], min_node_support: float) -> tuple[list[list[Step]], list[dict[str, Any]]]:
@@ -371,7 +388,8 @@ def _drop_rare(steps: list[list[Step]], min_node_support: float) -> tuple[list[l
 
 def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse",
           facts: list[tuple[list[Occurrence], list[Pair]]] | None = None,
-          min_node_support: float = DEFAULT_MIN_NODE_SUPPORT) -> TaskModel:
+          min_node_support: float = DEFAULT_MIN_NODE_SUPPORT,
+          statistics: TaskStatistics | None = None) -> TaskModel:
     """Learn the task model of several ``segments/1`` demonstrations of one task (section III.B).
 
     Each demonstration becomes its step sequence (:func:`~ingest.taskgraph.sequences.sequences`),
@@ -392,6 +410,9 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
     min_node_support : float, default 0.5
         Nodes in fewer than this fraction of the demonstrations are left out (reported in
         ``rare_nodes``): an odd demonstration does not reshape the task; 0 keeps every node.
+    statistics : TaskStatistics, optional
+        What an earlier learn of the task kept (each demonstration's steps, the running counts):
+        the same model, at the cost of what changed (:mod:`ingest.taskgraph.statistics`).
 
     Returns
     -------
@@ -434,8 +455,8 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
         facts = [(os, find_pairs(os)) for os in (extract_occurrences(d) for d in demos)]
     if not (0.0 <= min_node_support <= 1.0):
         raise ValueError(f"min_node_support must be in [0, 1], got {min_node_support}")
-    steps, _ = sequences(demos, facts)
-    steps, rare = _drop_rare(_harmonise(steps), min_node_support)
+    steps, _ = sequences(demos, facts, statistics)
+    steps, rare = _drop_rare(_harmonise(steps, statistics), min_node_support)
     info: dict[str, dict[str, Any]] = {}
     for seq in steps:
         for s in seq:
@@ -448,10 +469,12 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
         for k in range(1, max(s.count(v) for s in seqs) + 1):
             info[f"{v}#{k}"] = {**info[v], "paired_with": None}
     times = [[s.start for s in seq] for seq in steps]
-    model = learn_sequences(seqs, info, min_support, method, times=times, task=tasks[0],
+    model = learn_sequences(seqs, info, min_support, method, times=times, task=tasks[0], statistics=statistics,
                             demo_ids=[d.demo_id for d in demos])
     _add_temporal(model, steps, facts, times)
     model.rare_nodes, model.min_node_support = rare, min_node_support
+    if statistics is not None:
+        statistics.finish()
     return model
 
 

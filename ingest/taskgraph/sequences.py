@@ -10,11 +10,15 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from ingest.formats import Segments
 from ingest.semantic.names import Key, primitive_names
 from ingest.semantic.occurrences import Occurrence, extract_occurrences
 from ingest.semantic.pairs import Pair, find_pairs
+
+if TYPE_CHECKING:
+    from ingest.taskgraph.statistics import TaskStatistics
 
 __all__ = ["Step", "demo_steps", "sequences"]
 
@@ -143,6 +147,7 @@ def demo_steps(occurrences: list[Occurrence], pairs: list[Pair], names: dict[Key
 
 def sequences(
     demos: list[Segments], facts: list[tuple[list[Occurrence], list[Pair]]] | None = None,
+    statistics: TaskStatistics | None = None,
 ) -> tuple[list[list[Step]], dict[Key, str]]:
     """The step sequence of every demonstration of one task, with the task's primitive names.
 
@@ -153,6 +158,9 @@ def sequences(
     facts : list of (occurrences, pairs), optional
         Each demonstration's occurrences and pairs when the caller has them already (the ingestor
         caches them), instead of extracting them again; same order as ``demos``.
+    statistics : TaskStatistics, optional
+        Keeps each demonstration's steps between calls (found again while its occurrences, pairs
+        and the task's names are the same objects); see :mod:`ingest.taskgraph.statistics`.
 
     Returns
     -------
@@ -189,4 +197,8 @@ def sequences(
     if facts is None:
         facts = [(os, find_pairs(os)) for os in (extract_occurrences(d) for d in demos)]
     names = primitive_names(o.key for os, _ in facts for o in os)
-    return [demo_steps(os, prs, names) for os, prs in facts], names
+    if statistics is None:
+        return [demo_steps(os, prs, names) for os, prs in facts], names
+    names = statistics.shared("names", names)
+    return [statistics.piece("steps", (os, prs, names), lambda os=os, prs=prs: demo_steps(os, prs, names))
+            for os, prs in facts], names

@@ -12,12 +12,15 @@ Within a variant, nodes seen in fewer than ``min_node_support`` of its demonstra
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ingest.formats import Segments
 from ingest.semantic.occurrences import Occurrence
 from ingest.semantic.pairs import Pair
 from ingest.taskgraph.model import DEFAULT_MIN_NODE_SUPPORT, learn
+
+if TYPE_CHECKING:
+    from ingest.taskgraph.statistics import TaskStatistics
 
 __all__ = ["part_set", "variant_key", "variant_groups", "learn_variants", "variant_model"]
 
@@ -103,7 +106,8 @@ def variant_groups(demos: list[Segments]) -> list[tuple[str, tuple[str, ...], li
 
 def learn_variants(demos: list[Segments], min_support: float = 1.0, method: str = "hasse",
                    facts: list[tuple[list[Occurrence], list[Pair]]] | None = None,
-                   min_node_support: float = DEFAULT_MIN_NODE_SUPPORT) -> dict[str, Any]:
+                   min_node_support: float = DEFAULT_MIN_NODE_SUPPORT,
+                   statistics: TaskStatistics | None = None) -> dict[str, Any]:
     """The task model of a task's demonstrations, one model per variant (see the module docstring).
 
     Parameters
@@ -119,6 +123,9 @@ def learn_variants(demos: list[Segments], min_support: float = 1.0, method: str 
     min_node_support : float, default 0.5
         Within a variant, nodes in fewer than this fraction of its demonstrations are left out
         of the model and listed in ``rare_nodes``.
+    statistics : TaskStatistics, optional
+        The task's kept statistics (:mod:`ingest.taskgraph.statistics`): each variant learns with
+        its own part of them.
 
     Returns
     -------
@@ -161,7 +168,8 @@ def learn_variants(demos: list[Segments], min_support: float = 1.0, method: str 
     for key, parts, idx in variant_groups(demos):
         sub = [demos[i] for i in idx]
         sub_facts = [facts[i] for i in idx] if facts is not None else None
-        j = learn(sub, min_support, method, sub_facts, min_node_support=min_node_support).to_json()
+        j = learn(sub, min_support, method, sub_facts, min_node_support=min_node_support,
+                  statistics=statistics.variant(key) if statistics is not None else None).to_json()
         entry: dict[str, Any] = {"id": key, "parts": list(parts), "demonstrations": len(sub),
                                  "demo_ids": [d.demo_id for d in sub], "primary": primary is None}
         if primary is None:

@@ -1,0 +1,99 @@
+"""Incremental learning equals learning from scratch, exactly: random sequences of uploads,
+replaces and deletes, the task model learned with the task's kept statistics after each, against
+``learn`` of the same demonstrations without them (and without the facts the ingestor keeps)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from lackgen import lack_demo
+from testdata import BUNDLED, EXAMPLES
+
+from ingest.formats import Segments, parse_document
+from ingest.semantic.occurrences import extract_occurrences
+from ingest.semantic.pairs import find_pairs
+from ingest.taskgraph.model import learn, learn_sequences
+from ingest.taskgraph.precedence import before_counts, positions
+from ingest.taskgraph.statistics import TaskStatistics
+
+TRUTHS = [json.loads(p.read_bytes()) for p in [*sorted(EXAMPLES.glob("*.truth.json")), *sorted(BUNDLED.glob("*.truth.json"))]]
+
+
+@st.composite
+def demo_docs(draw: st.DrawFn) -> dict:
+    """A segments/1 document of the LACK task: a generated one (legs in some order, flips, a
+    mislabelled leg) or a real truth file under a stretch of its times."""
+    if draw(st.booleans()):
+        legs = draw(st.lists(st.integers(1, 4), min_size=1, max_size=4, unique=True))
+        swap = draw(st.none() | st.sampled_from(legs))
+        doc = lack_demo(legs, flips=draw(st.integers(0, 2)), swap_move_screw=swap)
+    else:
+        doc = json.loads(json.dumps(draw(st.sampled_from(TRUTHS))))
+        k = draw(st.floats(0.8, 1.2))
+        for s in doc["segments"]:
+            s["start"], s["end"] = round(s["start"] * k, 4), round(s["end"] * k, 4)
+    doc["task"] = "ikea_lack"
+    return doc
+
+
+OPS = st.lists(st.tuples(st.sampled_from(["upload", "replace", "delete"]), st.integers(0, 5), demo_docs()),
+               min_size=1, max_size=12)
+
+
+def _facts(demo: Segments) -> tuple[list, list]:
+    occ = extract_occurrences(demo)
+    return occ, find_pairs(occ)
+
+
+@settings(max_examples=40, deadline=None)
+@given(OPS, st.sampled_from([1.0, 0.8]))
+def test_incremental_learning_equals_learning_from_scratch(ops, min_support) -> None:
+    stats = TaskStatistics()
+    demos: dict[str, tuple[Segments, tuple[list, list]]] = {}  # demo id -> (segments, kept facts)
+    for op, slot, doc in ops:
+        did = f"demo-{slot}"
+        if op == "delete":
+            demos.pop(did, None)
+        elif op == "upload" and did in demos:
+            continue  # an upload under a taken id is refused (a conflict): nothing changes
+        else:  # an upload, or a replace (which also uploads a new id)
+            seg = parse_document({**doc, "demo_id": did})
+            demos[did] = (seg, _facts(seg))
+        if not demos:
+            continue
+        ordered = [demos[k] for k in sorted(demos)]
+        segs, facts = [s for s, _ in ordered], [f for _, f in ordered]
+        incremental = learn(segs, min_support=min_support, facts=facts, statistics=stats).to_json()
+        assert incremental == learn(segs, min_support=min_support).to_json()
+        assert incremental == learn(segs, min_support=min_support, facts=facts).to_json()
+
+
+def test_kept_pieces_are_used() -> None:
+    """A second learn with one more demonstration computes that demonstration's pieces only."""
+    stats = TaskStatistics()
+    segs = [parse_document({**lack_demo([1, 2, 3, 4][: 1 + k % 4][::-1 if k % 2 else 1], demo_id=f"d{k}"),
+                            "task": "ikea_lack"}) for k in range(12)]
+    facts = [_facts(s) for s in segs]
+    learn(segs[:11], facts=facts[:11], statistics=stats)
+    before = stats.recomputed
+    learn(segs, facts=facts, statistics=stats)
+    assert stats.recomputed - before == 2  # its steps and its harmonised steps
+    assert stats.learns == 2
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.lists(st.sampled_from("abcdefg"), max_size=7, unique=True), min_size=1, max_size=8), st.data())
+def test_running_counts_equal_before_counts(seqs: list[list[str]], data: st.DataObject) -> None:
+    stats = TaskStatistics()
+    for k in range(1, len(seqs) + 1):  # grow, then drop from the front
+        window = seqs[data.draw(st.integers(0, k - 1)):k]
+        if not any(window):
+            continue
+        nodes = sorted({v for s in window for v in s})
+        got = stats.counts([(s, [float(i) for i in range(len(s))]) for s in window], nodes)
+        want = before_counts(positions(window, nodes))
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+        assert learn_sequences(window, statistics=TaskStatistics()).to_json() == learn_sequences(window).to_json()

@@ -1,0 +1,58 @@
+"""The writer's incremental path (kept task statistics, task graphs written as patches) leaves the
+store exactly as learning every task from scratch and rewriting its graph would: random sequences
+of uploads, replaces and deletes through one Ingestor, against a second store where each step is
+followed by a full recompute of the task."""
+
+from __future__ import annotations
+
+import json
+import tempfile
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from lackgen import lack_demo
+
+from ingest.formats import parse_document
+from ingest.pipeline import Ingestor, IngestResult, prepare
+from ontology.arrays import ArrayStore
+from ontology.store import open_store
+from ontology.vocab import task_graph
+
+TASK = "ikea_lack"
+
+OPS = st.lists(
+    st.tuples(st.sampled_from(["upload", "replace", "delete", "drop graph"]), st.integers(0, 3),
+              st.lists(st.integers(1, 4), min_size=1, max_size=4, unique=True), st.integers(0, 1)),
+    min_size=1, max_size=8)
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(OPS)
+def test_incremental_writes_equal_full_recomputes(ops) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        store, ref_store = open_store("memory"), open_store("memory")
+        ing = Ingestor(store, ArrayStore(f"{tmp}/a"))
+        ref = Ingestor(ref_store, ArrayStore(f"{tmp}/b"))
+        dropped = False  # the task graph was dropped behind the writer's back, not written since
+        for op, slot, legs, flips in ops:
+            did = f"demo-{slot}"
+            if op == "drop graph":  # the next write must rewrite the graph whole, not patch it
+                store.put_graphs({}, delete=[task_graph(TASK)])
+                dropped = True
+                continue
+            if op == "delete":
+                wrote = ing.delete(did)
+                ref.delete(did)
+            else:
+                doc = parse_document({**lack_demo(legs, demo_id=did, flips=flips), "task": TASK})
+                (out,) = ing.ingest_batch([(prepare(doc), op == "replace")])
+                ref.ingest_batch([(prepare(doc), op == "replace")])
+                wrote = isinstance(out, IngestResult) and out.created
+            dropped = dropped and not wrote
+            if dropped:
+                continue
+            ref.recompute_task(TASK)  # a full learn and a full rewrite
+            got, want = store.get_graph(task_graph(TASK)), ref_store.get_graph(task_graph(TASK))
+            assert len(got) == len(want) and got.isomorphic(want), json.dumps([op, slot, legs, flips])
+        store.close()
+        ref_store.close()
