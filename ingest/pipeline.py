@@ -31,6 +31,7 @@ each demonstration's facts (keyed by content hash) only saves reading and re-der
 
 from __future__ import annotations
 
+import functools
 import json
 import threading
 from collections.abc import Collection, Iterable, Mapping
@@ -207,9 +208,9 @@ class TaskUpdate:
     triples: set[tuple] | None
     array_keys: set[str]
 
-    @property
+    @functools.cached_property
     def graph(self) -> Graph | None:
-        """The new task graph as an rdflib Graph (None: dropped)."""
+        """The new task graph as an rdflib Graph (None: dropped), built once when asked for."""
         return None if self.triples is None else graph_of_triples(self.triples)
 
 
