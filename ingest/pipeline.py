@@ -828,7 +828,7 @@ class Ingestor:
         task_graphs, empty_tasks = task_graph_writes(u for u in updates if task_graph(u.task) not in patches)
         graphs.update(task_graphs)
         self.store.put_graphs(graphs, delete=[*(demo_graph(did) for did in deleted), *empty_tasks],
-                              patches=patches or None)
+                              **({"patches": patches} if patches else {}))  # only patch_aware stores get them
         for u in updates:
             if u.triples is None:
                 self._written.pop(u.task, None)

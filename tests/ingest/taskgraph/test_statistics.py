@@ -18,6 +18,7 @@ from ingest.semantic.pairs import find_pairs
 from ingest.taskgraph.model import learn, learn_sequences
 from ingest.taskgraph.precedence import before_counts, positions
 from ingest.taskgraph.statistics import TaskStatistics
+from ingest.taskgraph.variants import learn_variants
 
 TRUTHS = [json.loads(p.read_bytes()) for p in [*sorted(EXAMPLES.glob("*.truth.json")), *sorted(BUNDLED.glob("*.truth.json"))]]
 
@@ -51,7 +52,7 @@ def _facts(demo: Segments) -> tuple[list, list]:
 @settings(max_examples=40, deadline=None)
 @given(OPS, st.sampled_from([1.0, 0.8]))
 def test_incremental_learning_equals_learning_from_scratch(ops, min_support) -> None:
-    stats = TaskStatistics()
+    stats, variant_stats = TaskStatistics(), TaskStatistics()
     demos: dict[str, tuple[Segments, tuple[list, list]]] = {}  # demo id -> (segments, kept facts)
     for op, slot, doc in ops:
         did = f"demo-{slot}"
@@ -69,6 +70,8 @@ def test_incremental_learning_equals_learning_from_scratch(ops, min_support) -> 
         incremental = learn(segs, min_support=min_support, facts=facts, statistics=stats).to_json()
         assert incremental == learn(segs, min_support=min_support).to_json()
         assert incremental == learn(segs, min_support=min_support, facts=facts).to_json()
+        assert learn_variants(segs, min_support=min_support, facts=facts, statistics=variant_stats) == \
+            learn_variants(segs, min_support=min_support)
 
 
 def test_kept_pieces_are_used() -> None:
