@@ -32,6 +32,7 @@ from pydantic import (
     model_validator,
 )
 
+import ingest.plausibility as plausibility
 from ingest.numeric_json import nested_array
 
 #: The motions of the default (LACK) rule table; another rule table may add its own.
@@ -177,16 +178,28 @@ def _hand_array(positions: Any, n_kp: int, where: str) -> np.ndarray:
     return arr
 
 
-class Tracks(_Model):
-    """``tracks/1``: 3D tracks of both people's hands and of the objects."""
+#: Metres per length unit and seconds per time unit of ``tracks/1``.
+LENGTH_UNITS: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+TIME_UNITS: dict[str, float] = {"s": 1.0, "ms": 0.001}
 
-    model_config = ConfigDict(extra="allow", allow_inf_nan=False)
+
+class Tracks(_Model):
+    """``tracks/1``: 3D tracks of both people's hands and of the objects.
+
+    Positions are in ``length_unit`` and times in ``time_unit`` (metres and seconds by default); a
+    document in other units is converted to metres and seconds when it is validated, and checked for
+    plausibility (:mod:`ingest.plausibility`: millimetres read as metres, a hand never tracked, ...).
+    """
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     format: Literal["tracks/1"]
     demo_id: Id
     task: Id
     fps: float = Field(gt=0, le=10000)
-    units: Literal["m"] = "m"
+    units: Literal["m", "cm", "mm"] = Field("m", description="older name of length_unit")
+    length_unit: Literal["m", "cm", "mm"] = Field("m", description="unit of every position (converted to m)")
+    time_unit: Literal["s", "ms"] = Field("s", description="unit of time (converted to s)")
     agents: dict[Id, AgentInfo] = Field(min_length=1)
     time: _array_field(list[float]) = Field(min_length=2, description="seconds, strictly increasing")  # type: ignore[valid-type]
     hands: dict[Id, HandTrack] = Field(min_length=1)
@@ -194,8 +207,29 @@ class Tracks(_Model):
 
     @model_validator(mode="after")
     def _check(self) -> Tracks:
-        self._arrays = _build_arrays(self)
+        given = self.model_fields_set
+        if "units" in given and "length_unit" in given and self.units != self.length_unit:
+            raise FormatError("units", f"units {self.units!r} and length_unit {self.length_unit!r} disagree; "
+                              "give length_unit only")
+        unit = self.units if "units" in given and "length_unit" not in given else self.length_unit
+        self._arrays = _build_arrays(self, LENGTH_UNITS[unit], TIME_UNITS[self.time_unit])
+        if unit != "m" or self.time_unit != "s":
+            self._to_si()
+        a = self._arrays
+        problems = plausibility.check(a.time, self.fps, a.hands, a.objects, {k: v.role for k, v in self.agents.items()})
+        if problems:
+            raise FormatError(*problems[0])
         return self
+
+    def _to_si(self) -> None:
+        """Store the converted arrays as the document's own (metres, seconds): what is kept is SI."""
+        a = self._arrays
+        self.time = a.time
+        for hid, h in self.hands.items():
+            h.positions = a.hands[hid]
+        for oid, o in self.objects.items():
+            o.positions = a.objects[oid][0] if o.static else a.objects[oid]
+        self.units, self.length_unit, self.time_unit = "m", "m", "s"
 
     @property
     def arrays(self) -> TrackArrays:
@@ -213,8 +247,8 @@ class Tracks(_Model):
         return {k: HandInfo(agent=h.agent, side=h.side) for k, h in self.hands.items()}
 
 
-def _build_arrays(doc: Tracks) -> TrackArrays:
-    t = np.asarray(doc.time, dtype=float)
+def _build_arrays(doc: Tracks, metres: float = 1.0, seconds: float = 1.0) -> TrackArrays:
+    t = np.asarray(doc.time, dtype=float) * seconds
     if t.ndim != 1 or t.size < 2:
         raise FormatError("time", "at least 2 frame times (seconds) are needed")
     if not np.isfinite(t).all():
@@ -232,6 +266,8 @@ def _build_arrays(doc: Tracks) -> TrackArrays:
         if len(h.positions) != n:
             raise FormatError(f"{where}.positions", f"{len(h.positions)} frames but time has {n}")
         hands[hid] = _hand_array(h.positions, len(h.keypoints), f"{where}.positions")
+        if metres != 1.0:
+            hands[hid] = hands[hid] * metres
     objects: dict[str, np.ndarray] = {}
     for oid, o in doc.objects.items():
         where = f"objects.{oid}.positions"
@@ -243,6 +279,8 @@ def _build_arrays(doc: Tracks) -> TrackArrays:
             raise FormatError(where, f"{arr.shape[0]} frames but time has {n}")
         if not np.isfinite(arr).all():
             raise FormatError(where, "object positions must be finite numbers (no null, NaN or infinity)")
+        if metres != 1.0:
+            arr = arr * metres
         objects[oid] = np.broadcast_to(arr, (n, p, 3)) if o.static else arr
     return TrackArrays(time=t, hands=hands, objects=objects, keypoints={k: h.keypoints for k, h in doc.hands.items()})
 
@@ -353,6 +391,10 @@ def _first_error(exc: ValidationError) -> FormatError:
     ctx_err = (err.get("ctx") or {}).get("error")
     if isinstance(ctx_err, FormatError):
         return ctx_err
+    if err.get("type") == "extra_forbidden" and len(loc) == 1 and exc.title in ("Tracks", "Segments"):
+        model = Tracks if exc.title == "Tracks" else Segments
+        return FormatError(where, f"unknown field; a {model.model_fields['format'].annotation.__args__[0]} document "
+                           f"has only {', '.join(model.model_fields)} (check its spelling, or drop it)")
     return FormatError(where, err.get("msg", "invalid"))
 
 

@@ -123,3 +123,42 @@ def test_delete_needs_the_token_and_recomputes(tracks_server: Live, example_pair
         assert c.get("/demonstrations/to-delete").status_code == 404
         assert c.get("/tasks").json()[0]["demonstrations"] == n - 1
         assert c.delete("/demonstrations/to-delete", headers=tracks_server.auth).status_code == 404
+
+
+def _scaled(doc: dict, length: float = 1.0, time: float = 1.0) -> dict:
+    """The document with every position times ``length`` and every time times ``time``."""
+    out = json.loads(json.dumps(doc))
+    out["time"] = [t * time for t in out["time"]]
+    for h in out["hands"].values():
+        h["positions"] = [None if f is None else [None if k is None else [None if c is None else c * length for c in k]
+                                                  for k in f] for f in h["positions"]]
+    for o in out["objects"].values():
+        o["positions"] = (np.asarray(o["positions"]) * length).tolist()
+    return out
+
+
+def test_wrong_units_and_implausible_recordings_are_422_with_a_hint(tracks_server: Live, example_pairs):
+    doc = json.loads(example_pairs[1][0].read_text())
+    doc["demo_id"] = "units-check"
+    cases = {  # name -> (document, where, words the hint must contain)
+        "millimetre positions": (_scaled(doc, length=1000.0), "hands.", "length_unit"),
+        "millisecond times": (_scaled(doc, time=1000.0), "time", "time_unit"),
+        "two main agents": ({**doc, "agents": {a: {"role": "main"} for a in doc["agents"]}}, "agents", "role"),
+        "an unknown field": ({**doc, "frame_rate": 30}, "frame_rate", "unknown field"),
+    }
+    with tracks_server.client() as c:
+        before = _count_graphs(c)
+        for name, (bad, where, hint) in cases.items():
+            r = c.post("/demonstrations?wait=true", json=bad, headers=tracks_server.auth)
+            assert r.status_code == 422, (name, r.status_code, r.text)
+            err = r.json()
+            assert err["where"].startswith(where) and hint in err["reason"], (name, err)
+        assert _count_graphs(c) == before
+        assert c.get("/demonstrations/units-check").status_code == 404
+        # Declared, the same units are converted at the door: the stored trajectory is in metres.
+        good = {k: v for k, v in _scaled(doc, length=1000.0, time=1000.0).items() if k != "units"}
+        r = c.post("/demonstrations?wait=true", json={**good, "length_unit": "mm", "time_unit": "ms"},
+                   headers=tracks_server.auth)
+        assert r.status_code in (200, 201), r.text
+        assert c.get("/demonstrations/units-check").status_code == 200
+        assert c.delete("/demonstrations/units-check", headers=tracks_server.auth).status_code in (200, 204)

@@ -74,6 +74,22 @@ CASES = [
     ).encode(), "objects.table_top.positions", "finite"),
     ("unknown motion", lambda s, t: json.dumps(_seg(s, motion="juggle")).encode(), "segments[2].motion",
      "unknown motion"),
+    ("a hand never tracked", lambda s, t: json.dumps(
+        {**t, "hands": {"h1.right": {**t["hands"]["h1.right"], "positions": [None] * 4}}}).encode(),
+     "hands.h1.right.positions", "never tracked"),
+    ("two assistants", lambda s, t: json.dumps(
+        {**t, "agents": {"h1": {"role": "assistant"}, "h2": {"role": "assistant"}}}).encode(), "agents",
+     "role assistant"),
+    ("times in milliseconds", lambda s, t: json.dumps({**t, "time": [i * 1000 / 30 for i in range(4)]}).encode(),
+     "time", 'set time_unit to "ms"'),
+    ("an object kilometres away", lambda s, t: json.dumps(
+        {**t, "objects": {"table_top": {**t["objects"]["table_top"],
+                                        "positions": [[0, 0, 400], [550, 0, 400], [550, 550, 400], [0, 550, 400]]}}}
+    ).encode(), "objects.table_top.positions", "length_unit"),
+    ("units and length_unit disagree", lambda s, t: json.dumps({**t, "length_unit": "mm"}).encode(), "units",
+     "disagree"),
+    ("an unknown top-level field", lambda s, t: json.dumps({**t, "colour": "red"}).encode(), "colour",
+     "unknown field"),
     ("empty demonstration", lambda s, t: b"", "", "empty demonstration"),
     ("no segments", lambda s, t: json.dumps({**s, "segments": []}).encode(), "segments", ""),
 ]

@@ -139,7 +139,7 @@ def load_kth(directory: str | Path, baton_length: float = 0.45, demo_id: str = "
     cx, cy = np.nanmean(baton[:, 0]), np.nanmean(baton[:, 1])
     table = [[cx - 1.5, cy - 1.5, z], [cx + 1.5, cy - 1.5, z], [cx + 1.5, cy + 1.5, z], [cx - 1.5, cy + 1.5, z]]
     doc = {
-        "format": "tracks/1", "demo_id": demo_id, "task": "handover", "fps": FPS, "units": "m",
+        "format": "tracks/1", "demo_id": demo_id, "task": "handover", "fps": FPS, "length_unit": "m", "time_unit": "s",
         "agents": {"taker": {"role": "main"}, "giver": {"role": "assistant"}},
         "time": (np.arange(n) / FPS).tolist(),
         "hands": hands,
