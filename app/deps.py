@@ -40,6 +40,7 @@ class Runtime:
     metrics: Metrics
     #: researcher SPARQL in killable processes (the embedded on-disk store); None: the guard's threads
     sparql_pool: QueryPool | None = None
+    scratch: bool = False  #: ``data`` is a temporary directory of this runtime's own, removed when it stops
 
 
 def get_runtime(request: Request) -> Runtime:

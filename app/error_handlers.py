@@ -6,9 +6,10 @@ from __future__ import annotations
 import logging
 from typing import Any
 
-from fastapi import FastAPI, HTTPException, Request
+from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException
 
 from app.models.errors import ErrorBody
 from ontology.store import StoreError
@@ -27,7 +28,8 @@ def error_response(request: Request, status: int, message: str, *, where: str | 
 def responses(*codes: int) -> dict[int | str, dict[str, Any]]:
     """OpenAPI ``responses`` entries for the error codes a route can answer."""
     text = {400: "malformed request", 401: "missing or wrong bearer token", 404: "no such resource",
-            409: "conflict with what is stored", 413: "request body or result too large",
+            403: "a write without a token from another origin or host", 409: "conflict with what is stored",
+            413: "request body or result too large",
             415: "unsupported media type", 422: "invalid input (field and reason named)",
             503: "timed out, busy, or the store is unreachable"}
     return {c: {"model": ErrorBody, "description": text.get(c, "error")} for c in codes}
@@ -37,7 +39,7 @@ def add_error_handlers(app: FastAPI) -> None:
     """Answer HTTP errors, invalid input (422, field and reason), an unreachable store (503) and
     anything unexpected (500, logged) with an :class:`ErrorBody`."""
 
-    @app.exception_handler(HTTPException)
+    @app.exception_handler(HTTPException)  # Starlette's: FastAPI's own 404 / 405 too, not only ours
     async def http_error(request: Request, exc: HTTPException) -> JSONResponse:
         detail = exc.detail if isinstance(exc.detail, str) else str(exc.detail)
         return error_response(request, exc.status_code, detail, headers=getattr(exc, "headers", None))

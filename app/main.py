@@ -9,6 +9,7 @@ handlers; routes take what they need from the runtime through the typed dependen
 from __future__ import annotations
 
 import logging
+import shutil
 import tempfile
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -55,6 +56,7 @@ TAGS = [
 
 def open_runtime(settings: Settings, store: Store) -> Runtime:
     """Array store, job queue, ingestor and worker pool under the data directory, and the web parts."""
+    scratch = settings.layout is None
     data = settings.layout or DataDir(tempfile.mkdtemp(prefix="taskkb-"))  # a throwaway server still queues jobs
     arrays = ArrayStore(data.arrays)
     ingestor = Ingestor(store, arrays, min_node_support=settings.min_node_support)
@@ -69,7 +71,8 @@ def open_runtime(settings: Settings, store: Store) -> Runtime:
                          update_timeout=settings.sparql_update_timeout, max_rows=settings.sparql_max_rows,
                          memory_mb=settings.sparql_memory_mb)
     return Runtime(settings=settings, data=data, store=store, arrays=arrays, jobs=jobs, ingestor=ingestor,
-                   workers=workers, guard=guard, cache=cache, metrics=Metrics(), sparql_pool=pool)
+                   workers=workers, guard=guard, cache=cache, metrics=Metrics(), sparql_pool=pool,
+                   scratch=scratch)
 
 
 
@@ -99,8 +102,11 @@ def create_app(settings: Settings | None = None, store: Store | None = None) -> 
         runtime.guard.shutdown()
         if runtime.sparql_pool is not None:
             runtime.sparql_pool.stop()
+        runtime.jobs.close()
         if owns_store:
             runtime.store.close()
+        if runtime.scratch:  # a throwaway server's job directory goes with it
+            shutil.rmtree(runtime.data.root, ignore_errors=True)
 
     # /docs and /redoc come from app/routes/docs.py (vendored assets, no CDN)
     app = FastAPI(title="taskkb", version=__version__, description=DESCRIPTION, openapi_tags=TAGS, lifespan=lifespan,

@@ -405,6 +405,11 @@ class JobQueue:
                 fcntl.flock(fh, fcntl.LOCK_UN)
 
     def close(self) -> None:
-        """Close the database connection."""
+        """Checkpoint the write-ahead log into the database and close the connection (a clean stop
+        leaves one self-contained file)."""
         with self._lock:
+            try:
+                self._db.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+            except sqlite3.Error:  # another process still reading: its last close checkpoints
+                pass
             self._db.close()

@@ -76,6 +76,14 @@ class Settings(VocabularySettings):
     min_node_support: float = Field(0.5, ge=0.0, le=1.0, description="task-graph nodes in fewer than this fraction "
                                     "of a task variant's demonstrations are reported, not planned (0 keeps all)")
 
+    @field_validator("token")
+    @classmethod
+    def _real_token(cls, value: str | None) -> str | None:
+        if value is not None and (not value.strip() or value != value.strip()):
+            raise ValueError("the token must be non-empty, without surrounding spaces (an empty bearer would "
+                             "let anyone write): give a real token, or --no-token for a loopback-only server")
+        return value
+
     @field_validator("cors_origins", "sparql_remote_allow", mode="before")
     @classmethod
     def _comma_separated(cls, value: object) -> object:

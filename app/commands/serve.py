@@ -6,7 +6,7 @@ import argparse
 import os
 import sys
 
-from app.commands import CliError, settings
+from app.commands import DEFAULT_DATA, CliError, settings
 
 HELP = "serve the planner endpoints, /sparql and the Graph Store Protocol over HTTP"
 
@@ -15,8 +15,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """The server's flags; each one left out falls back to its ``TASKKB_*`` variable, then the default."""
     p.add_argument("--host", default="127.0.0.1", help="interface to bind (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=8000, help="port (default 8000)")
-    p.add_argument("--data", default=None, help="data directory (env TASKKB_DATA); none = in memory")
+    p.add_argument("--data", default=None, help=f"data directory (env TASKKB_DATA; default {DEFAULT_DATA})")
     p.add_argument("--store", default=None, help="`memory` or a SPARQL endpoint URL (env TASKKB_STORE)")
+    p.add_argument("--memory", action="store_true",
+                   help="a throwaway server: store in memory, jobs in a scratch directory, all gone at exit")
     p.add_argument("--token", default=None, help="bearer token for writes (env TASKKB_TOKEN); generated if absent")
     p.add_argument("--no-token", action="store_true", help="leave writes open (local use only)")
     p.add_argument("--load-bundled", action="store_true",
@@ -41,14 +43,26 @@ def run(args: argparse.Namespace) -> int:
                      sparql_timeout=args.sparql_timeout, sparql_max_rows=args.sparql_max_rows,
                      worker_processes=args.workers, queue=args.queue,
                      serve_ingest=False if args.no_ingest else None)
+    if args.memory:
+        given.store, given.data_dir = "memory", None
+    elif given.store == "memory":
+        raise CliError("an in-memory store loses every accepted upload at exit: pass --memory to mean that, "
+                       f"or --data DIR (default {DEFAULT_DATA})")
+    elif given.data_dir is None:
+        given.data_dir = DEFAULT_DATA  # durable by default: the 202 of an upload is a promise
     if given.layout is not None:
         os.makedirs(given.layout.root, exist_ok=True)
     if args.no_token:
         given.token = None
+        print("taskkb: no token: writes are taken only from this machine's own origin on loopback",
+              file=sys.stderr, flush=True)
     elif given.token is None:
-        given.token = stored_token(given.data_dir)
+        given.token, generated = stored_token(given.data_dir)
         where = f" (kept in {given.layout.token})" if given.layout is not None else ""
-        print(f"taskkb: writes need `Authorization: Bearer {given.token}`{where}", file=sys.stderr, flush=True)
+        if generated:  # printed once: later starts name the file, never the secret
+            print(f"taskkb: writes need `Authorization: Bearer {given.token}`{where}", file=sys.stderr, flush=True)
+        else:
+            print(f"taskkb: writes need the bearer token{where}", file=sys.stderr, flush=True)
     try:
         app = create_app(given)
     except Exception as exc:  # noqa: BLE001 - an unopenable store is a user error (path, lock, URL)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from fastapi import APIRouter, Request, Response
+from fastapi import APIRouter, HTTPException, Request, Response
 from fastapi.concurrency import run_in_threadpool
 
 from app.auth import require_token
@@ -121,9 +121,8 @@ async def _query(request: Request, deps: _Deps, op: Operation) -> Response:
 async def _update(request: Request, deps: _Deps, op: Operation) -> Response:
     try:
         require_token(request, deps.settings)
-    except Exception as exc:  # the HTTPException from require_token, as our error shape
-        return error_response(request, 401, getattr(exc, "detail", "unauthorised"),
-                              headers={"WWW-Authenticate": 'Bearer realm="taskkb"'})
+    except HTTPException as exc:  # from require_token (401, or 403 for a refused open write), as our error shape
+        return error_response(request, exc.status_code, str(exc.detail), headers=exc.headers)
     try:
         if deps.pool is not None:  # tried first on a private checkpoint in a killable worker
             await deps.pool.update(op, _base_iri(request), _client(request))

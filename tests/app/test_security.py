@@ -123,3 +123,61 @@ def test_json_logs_carry_the_request_id(capfd):
     rec.fields = {"request_id": "r1", "status": 200}
     line = json.loads(JsonFormatter().format(rec))
     assert line["request_id"] == "r1" and line["status"] == 200 and line["msg"] == "request"
+
+
+@pytest.fixture(scope="module")
+def open_server() -> Iterator[Live]:
+    """A --no-token server: writes only from this machine's own origin."""
+    live = start_server(settings(token=None))
+    yield live
+    live.stop()
+
+
+@pytest.mark.parametrize("headers", [
+    {"origin": "https://evil.example"},  # a cross-origin form POST from a web page
+    {"origin": "http://127.0.0.1:1"},  # another local origin
+    {"host": "rebound.evil.example"},  # DNS rebinding: the page's name now points at 127.0.0.1
+    {"sec-fetch-site": "cross-site"},
+], ids=["cross-origin", "other-local-origin", "dns-rebinding", "sec-fetch-cross-site"])
+def test_open_writes_refuse_other_origins_and_hosts(open_server: Live, headers: dict[str, str]):
+    with open_server.client() as c:
+        before = _dump(c)
+        r = c.post("/sparql/update", content="INSERT DATA { GRAPH <http://x/csrf> { <http://x/s> <http://x/p> 1 } }",
+                   headers={"content-type": "application/sparql-update", **headers})
+        assert r.status_code == 403, r.text
+        r = c.post("/sparql", content=b"update=DROP%20ALL",
+                   headers={"content-type": "application/x-www-form-urlencoded", **headers})
+        assert r.status_code == 403 and r.json()["status"] == 403 and "token" in r.json()["error"], r.text
+        r = c.delete("/demonstrations/anything", headers=headers)
+        assert r.status_code == 403, r.text
+        assert _dump(c) == before
+
+
+def test_open_writes_from_the_own_origin_pass(open_server: Live):
+    with open_server.client() as c:
+        r = c.post("/sparql", content=b"update=CLEAR%20SILENT%20GRAPH%20%3Chttp%3A%2F%2Fx%2Fg%3E",
+                   headers={"content-type": "application/x-www-form-urlencoded",
+                            "origin": open_server.url, "sec-fetch-site": "same-origin"})
+        assert r.status_code == 204, r.text
+        assert c.delete("/demonstrations/anything").status_code == 404  # a local tool (no Origin): allowed through
+
+
+def test_empty_tokens_are_refused():
+    from pydantic import ValidationError
+
+    from ontology.settings import Settings
+
+    for bad in ("", "   ", " padded "):
+        with pytest.raises(ValidationError, match="non-empty"):
+            Settings(token=bad)
+    assert not token_matches("", "Bearer ")
+
+
+def test_every_error_has_one_shape(small_server: Live):
+    """FastAPI's own 404 / 405 / 422 answer in the documented error shape, as ours do."""
+    with small_server.client() as c:
+        for r in (c.get("/no/such/route"), c.delete("/health"), c.get("/demonstrations", params={"limit": "x"}),
+                  c.post("/jobs/1"), c.get("/tasks/nope/graph", params={"format": "gif"})):
+            body = r.json()
+            assert set(body) >= {"error", "status"} and "detail" not in body and body["status"] == r.status_code, r.text
+        assert "allow" in {k.lower() for k in c.delete("/health").headers}

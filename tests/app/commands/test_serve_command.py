@@ -1,7 +1,9 @@
-"""`taskkb serve` as a user runs it: a real process, a generated token that survives a restart."""
+"""`taskkb serve` as a user runs it: a real process, a generated token that survives a restart and is
+printed only when generated, durable by default (./data), no empty token, no silent memory store."""
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
@@ -13,9 +15,10 @@ from live_server import free_port
 from testdata import ROOT
 
 
-def _serve(data: Path, port: int) -> tuple[subprocess.Popen, str]:
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--data", str(data)],
-                            cwd=ROOT, stderr=subprocess.PIPE, text=True)
+def _serve(data: Path | None, port: int, cwd: Path = ROOT) -> tuple[subprocess.Popen, str]:
+    where = ["--data", str(data)] if data is not None else []
+    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", str(port), *where],
+                            cwd=cwd, stderr=subprocess.PIPE, text=True)
     assert proc.stderr is not None
     token = ""
     for line in proc.stderr:
@@ -56,8 +59,56 @@ def test_generated_token_is_kept_across_restarts(tmp_path: Path) -> None:
         _stop(proc)
     proc, second = _serve(data, port)
     try:
-        assert second == first
+        assert second == "", "the kept token was printed again"
         url = f"http://127.0.0.1:{port}/demonstrations/nope"
-        assert httpx.delete(url, headers={"Authorization": f"Bearer {second}"}).status_code == 404
+        assert httpx.delete(url, headers={"Authorization": f"Bearer {first}"}).status_code == 404
     finally:
         _stop(proc)
+
+
+def test_serve_without_data_keeps_everything_in_dot_data(tmp_path: Path) -> None:
+    port = free_port()
+    proc, token = _serve(None, port, cwd=tmp_path)
+    try:
+        r = httpx.put(f"http://127.0.0.1:{port}/rdf-graphs", params={"graph": "http://x/g"},
+                      content=b"<http://x/s> <http://x/p> 1 .",
+                      headers={"Authorization": f"Bearer {token}", "content-type": "text/turtle"})
+        assert r.status_code == 201, r.text
+    finally:
+        _stop(proc)
+    assert (tmp_path / "data" / "store").is_dir() and (tmp_path / "data" / "jobs.sqlite").is_file()
+    proc, _ = _serve(None, port, cwd=tmp_path)
+    try:
+        r = httpx.get(f"http://127.0.0.1:{port}/sparql", params={"query": "ASK { GRAPH <http://x/g> { ?s ?p 1 } }"})
+        assert r.json()["boolean"] is True  # it survived the restart
+    finally:
+        _stop(proc)
+
+
+def test_a_memory_server_leaves_no_directory_behind(tmp_path: Path) -> None:
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--memory"],
+                            cwd=tmp_path, stderr=subprocess.DEVNULL, env={**os.environ, "TMPDIR": str(scratch)})
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                if httpx.get(f"http://127.0.0.1:{port}/health", timeout=2).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                assert time.monotonic() < deadline, "the server did not come up"
+                time.sleep(0.2)
+        assert len(list(scratch.iterdir())) == 1  # its job directory
+    finally:
+        _stop(proc)
+    assert list(scratch.iterdir()) == []
+    assert not (tmp_path / "data").exists()
+
+
+def test_bad_starts_exit_2_and_say_why(tmp_path: Path) -> None:
+    for flags, says in ((["--token", ""], "token must be non-empty"), (["--store", "memory"], "--memory")):
+        r = subprocess.run([sys.executable, "-m", "app.cli", "serve", "--port", str(free_port()), *flags],
+                           cwd=tmp_path, capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and says in r.stderr, (flags, r.stderr)
