@@ -55,6 +55,7 @@ def _pids(live: Live) -> list[int]:
 
 
 def test_runaway_order_by_is_stopped_in_its_process(isolated: Live):
+    _settled(isolated)
     with isolated.client() as c:
         assert _count(c) == 3000  # the worker is up
     before = _pids(isolated)
@@ -91,6 +92,7 @@ def test_runaway_order_by_is_stopped_in_its_process(isolated: Live):
 
 
 def test_runaway_update_is_stopped_before_it_touches_the_store(isolated: Live):
+    _settled(isolated)
     with isolated.client() as c:
         r = c.post("/sparql/update", headers={**isolated.auth, **UPDATE},
                    content="INSERT { GRAPH <http://x/h> { ?a <http://x/q> ?f } } "
@@ -105,8 +107,18 @@ def test_runaway_update_is_stopped_before_it_touches_the_store(isolated: Live):
         assert r.status_code == 204 and _count(c) == 3000
 
 
+def _settled(live: Live) -> None:
+    """Wait until a worker killed by an earlier test has been replaced (its start takes seconds)."""
+    deadline = time.monotonic() + 120
+    with live.client() as c:
+        while c.get("/sparql", params={"query": "ASK {}"}).status_code != 200:
+            assert time.monotonic() < deadline, "no SPARQL worker came back"
+            time.sleep(0.2)
+
+
 def test_small_queries_queue_instead_of_busy(isolated: Live):
     """8 clients at once on one worker: every query waits its turn and is answered."""
+    _settled(isolated)
     statuses: list[int] = []
     lock = threading.Lock()
 
@@ -148,6 +160,7 @@ def _connections(s: socket.socket) -> int:
 def test_service_and_load_reach_nothing(isolated: Live, listener: socket.socket):
     port = listener.getsockname()[1]
     target = f"http://127.0.0.1:{port}/"
+    _settled(isolated)
     with isolated.client() as c:
         for q in (f"ASK {{ SERVICE <{target}> {{ ?s ?p ?o }} }}", f"ASK {{ SERVICE SILENT <{target}> {{ ?s ?p ?o }} }}",
                   "SELECT * { BIND(<" + target + "> AS ?u) SERVICE ?u { ?s ?p ?o } }",
