@@ -60,7 +60,7 @@ def open_runtime(settings: Settings, store: Store) -> Runtime:
     data = settings.layout or DataDir(tempfile.mkdtemp(prefix="taskkb-"))  # a throwaway server still queues jobs
     arrays = ArrayStore(data.arrays)
     ingestor = Ingestor(store, arrays, min_node_support=settings.min_node_support)
-    jobs = open_queue(settings.queue, data.jobs)
+    jobs = open_queue(settings.queue, data.jobs, settings.queue_lease)
     workers = WorkerPool(jobs, ingestor, processes=settings.worker_processes, max_bytes=settings.max_body_bytes)
     guard = QueryGuard(settings.sparql_workers, settings.sparql_timeout, settings.sparql_max_rows)
     cache = ResponseCache(jobs.version, on_invalidate=jobs.bump_version)

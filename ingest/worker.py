@@ -322,7 +322,7 @@ class WorkerPool:
         return True
 
 
-def open_queue(spec: str | None, jobs_path: str) -> JobQueue:
+def open_queue(spec: str | None, jobs_path: str, lease: float | None = None) -> JobQueue:
     """The job queue: SQLite at ``jobs_path`` (one host), or PostgreSQL for a ``postgresql://`` spec.
 
     Parameters
@@ -331,6 +331,8 @@ def open_queue(spec: str | None, jobs_path: str) -> JobQueue:
         ``TASKKB_QUEUE``: None (SQLite) or ``postgresql://...`` (``ingest.queue_postgres``).
     jobs_path : str
         The SQLite file, when no spec is given.
+    lease : float, optional
+        PostgreSQL: seconds a claim lasts without its heartbeat (``ingest.queue_postgres.LEASE_SECONDS``).
 
     Returns
     -------
@@ -340,7 +342,7 @@ def open_queue(spec: str | None, jobs_path: str) -> JobQueue:
     if spec and spec.startswith(("postgresql://", "postgres://")):
         from ingest.queue_postgres import PostgresJobQueue
 
-        return PostgresJobQueue(spec)  # type: ignore[return-value]
+        return PostgresJobQueue(spec, **({} if lease is None else {"lease": lease}))  # type: ignore[return-value]
     if spec:
         raise ValueError(f"unknown job queue {spec!r}: postgresql://... or none (SQLite under the data directory)")
     return JobQueue(jobs_path)

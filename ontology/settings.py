@@ -49,6 +49,8 @@ class Settings(VocabularySettings):
     store_auth: Literal["basic", "digest", "bearer"] | None = Field(
         None, description="how to send the remote store's credentials; None = the profile's (Virtuoso: digest)")
     store_probe: bool = Field(True, description="check a remote store's endpoints at start-up (fail clearly if wrong)")
+    queue_lease: float = Field(15.0, gt=0, description="seconds a worker's claim on a PostgreSQL-queued job lasts "
+                               "without its heartbeat (how soon a killed worker's jobs are retried)")
     serve_ingest: bool = Field(True, description="run the ingest writer inside `taskkb serve` "
                                "(off when `taskkb worker` processes do the ingest)")
     queue: str | None = Field(None, description="the job queue: None = SQLite under the data directory, "

@@ -43,16 +43,18 @@ def run(args: argparse.Namespace) -> int:
     os.makedirs(given.layout.root, exist_ok=True)
     try:
         store = open_store(given.store, given.data_dir, settings=given)
-        queue = open_queue(given.queue, given.layout.jobs)
+        queue = open_queue(given.queue, given.layout.jobs, given.queue_lease)
     except Exception as exc:  # noqa: BLE001 - an unopenable store or queue is a user error (URL, lock)
         raise CliError(f"cannot start: {exc}") from exc
-    pool = WorkerPool(queue, Ingestor(store, ArrayStore(given.layout.arrays)), processes=given.worker_processes,
+    ingestor = Ingestor(store, ArrayStore(given.layout.arrays), min_node_support=given.min_node_support)
+    pool = WorkerPool(queue, ingestor, processes=given.worker_processes,
                       max_bytes=given.max_body_bytes)
     done = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: done.set())
     pool.start()
-    print("taskkb worker: ready", file=sys.stderr, flush=True)
+    owner = getattr(queue, "owner", None)  # the PostgreSQL queue's claim owner (the cluster test watches it)
+    print(f"taskkb worker: ready{f' (claims as {owner})' if owner else ''}", file=sys.stderr, flush=True)
     while not done.wait(0.2):
         pass
     pool.stop()

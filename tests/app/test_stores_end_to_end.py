@@ -5,69 +5,15 @@ Virtuoso rounds them to 6 significant digits)."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
+from answers import answers as _answers
+from answers import same as _same
+from answers import upload_all as _upload_all
 from live_server import Live, settings, start_server
-
-TASK = "ikea_lack"
-
-
-def _upload_all(live: Live, files: list[Path]) -> None:
-    with live.client() as c:
-        for path in files:
-            r = c.post("/demonstrations", params={"wait": "true"}, content=path.read_bytes(),
-                       headers={**live.auth, "content-type": "application/json"})
-            assert r.status_code == 201, (path.name, r.text)
-
-
-def _answers(live: Live) -> dict[str, Any]:
-    """Every planner answer a client can ask for, keyed by URL."""
-    out: dict[str, Any] = {}
-    with live.client() as c:
-
-        def get(url: str, **params: str) -> Any:
-            r = c.get(url, params=params)
-            assert r.status_code == 200, (url, params, r.status_code, r.text[:500])
-            key = url + ("?" + "&".join(f"{k}={v}" for k, v in sorted(params.items())) if params else "")
-            out[key] = r.json()
-            return out[key]
-
-        tasks = get("/tasks")
-        assert [t["task"] for t in tasks] == [TASK]
-        model = get(f"/tasks/{TASK}/graph")
-        get(f"/tasks/{TASK}/htn")
-        get(f"/tasks/{TASK}/prm")
-        get("/demonstrations")
-        nodes = model["nodes"]
-        assert nodes
-        for n in nodes:
-            if n.get("primitive"):
-                get("/primitives", motion=n["motion"], object=n["object"], task=TASK)
-                get("/primitives", motion=n["motion"], object=n["object"])
-                if n.get("role") == "main":
-                    get(f"/actions/{n['primitive']}/assistive", task=TASK)
-        get(f"/tasks/{TASK}/next")
-        get(f"/tasks/{TASK}/next", done=nodes[0]["id"])
-    return out
-
-
-def _same(a: Any, b: Any, where: str) -> None:
-    if isinstance(a, dict):
-        assert isinstance(b, dict) and set(a) == set(b), (where, sorted(a), sorted(b) if isinstance(b, dict) else b)
-        for k in a:
-            _same(a[k], b[k], f"{where}.{k}")
-    elif isinstance(a, list):
-        assert isinstance(b, list) and len(a) == len(b), (where, len(a), b)
-        for k, (x, y) in enumerate(zip(a, b, strict=True)):
-            _same(x, y, f"{where}[{k}]")
-    elif isinstance(a, float) and not isinstance(b, bool) and isinstance(b, int | float):
-        assert math.isclose(a, b, rel_tol=1e-5, abs_tol=1e-9), (where, a, b)
-    else:
-        assert a == b, (where, a, b)
 
 
 @pytest.fixture(scope="module")
