@@ -1,7 +1,7 @@
 """Temporal plans of learned task models against the demonstrations they were learned from.
 
-For each model (the bundled LACK example truth files; simulated 2-leg and 4-leg demonstrations with
-the legs in different orders) this learns the task model, writes its PDDL 2.1 export
+For each model (the bundled LACK recordings ``make serve`` loads, segmented by the parser; the example
+truth files; simulated 2-leg and 4-leg demonstrations with the legs in different orders) this learns the task model, writes its PDDL 2.1 export
 (``ingest.export.durative``), solves it with Aries (unified-planning + up-aries) and prints the plan's
 makespan next to the demonstrations' mean duration (first non-idle start to last end), with the
 solve time. Usage: ``python bench/bench_planning.py [--demos 5]``.
@@ -23,7 +23,8 @@ sys.path.insert(0, str(ROOT))
 
 from ingest.export import planning_files  # noqa: E402
 from ingest.export.durative import UNIT  # noqa: E402
-from ingest.formats import Segments, parse_document  # noqa: E402
+from ingest.formats import Segments, parse_document, parse_file  # noqa: E402
+from ingest.parser.segmentation import segment  # noqa: E402
 from ingest.parser.simulate import simulate  # noqa: E402
 from ingest.taskgraph.model import learn  # noqa: E402
 
@@ -58,8 +59,10 @@ def main() -> None:
     ap.add_argument("--demos", type=int, default=5, help="simulated demonstrations per model")
     args = ap.parse_args()
     rng = np.random.default_rng(0)
-    cases = {"bundled LACK (2 truth files)": [parse_document(json.loads(p.read_text()))
-                                              for p in sorted((ROOT / "tests/data/examples").glob("*.truth.json"))]}
+    cases = {"bundled LACK (4 tracks, parsed)": [segment(parse_file(str(p)))
+                                                 for p in sorted((ROOT / "ingest/bundled").glob("*.tracks.json"))],
+             "example truth (2, one leg order)": [parse_document(json.loads(p.read_text()))
+                                                  for p in sorted((ROOT / "tests/data/examples").glob("*.truth.json"))]}
     for legs in (2, 4):
         cases[f"simulated {legs} legs ({args.demos} demos)"] = [
             parse_document(simulate(seed=k, legs=legs, leg_order=list(rng.permutation(legs)))[1])

@@ -8,16 +8,24 @@ from pathlib import Path
 
 import pytest
 from plans import aries, check_hddl_plan, check_temporal_plan, schedule
+from testdata import BUNDLED
 
 from app.cli import main as cli
 from ingest import export
-from ingest.formats import Segments, parse_document
+from ingest.formats import Segments, parse_document, parse_file
+from ingest.parser.segmentation import segment
 from ingest.parser.simulate import simulate
 from ingest.taskgraph.model import learn
 
 
-def bundled(examples_dir: Path) -> list[Segments]:
+def examples(examples_dir: Path) -> list[Segments]:
+    """The example truth files (both legs in one order: a chain)."""
     return [parse_document(json.loads(p.read_text())) for p in sorted(examples_dir.glob("*.truth.json"))]
+
+
+def bundled() -> list[Segments]:
+    """The bundled LACK recordings `make serve` loads, segmented by the parser."""
+    return [segment(parse_file(str(p))) for p in sorted(BUNDLED.glob("*.tracks.json"))]
 
 
 def four_legs() -> list[Segments]:
@@ -26,10 +34,10 @@ def four_legs() -> list[Segments]:
     return [parse_document(simulate(seed=k, legs=4, leg_order=o)[1]) for k, o in enumerate(orders)]
 
 
-@pytest.fixture(params=["bundled_lack", "four_legs"])
+@pytest.fixture(scope="module", params=["bundled_lack", "example_truth", "four_legs"])
 def model(request: pytest.FixtureRequest, examples_dir: Path) -> dict:
-    demos = bundled(examples_dir) if request.param == "bundled_lack" else four_legs()
-    return learn(demos).to_json()
+    demos = {"bundled_lack": bundled, "example_truth": lambda: examples(examples_dir), "four_legs": four_legs}
+    return learn(demos[request.param]()).to_json()
 
 
 def test_aries_solves_the_temporal_export_and_the_plan_keeps_every_constraint(model: dict, tmp_path: Path) -> None:
@@ -38,8 +46,8 @@ def test_aries_solves_the_temporal_export_and_the_plan_keeps_every_constraint(mo
     plan = schedule(model, aries(files, tmp_path))
     check_temporal_plan(model, plan)
     holds = [c for c in model["temporal"]["constraints"] if c["kind"] == "meantime"]
-    legs = 2 if len(model["nodes"]) == 12 else 4
-    assert len(holds) == legs and all(c["source"].startswith("hold_table_top@screw_") for c in holds)
+    legs = len([n for n in model["nodes"] if n["motion"] == "screw"])
+    assert legs in (2, 4) and len(holds) == legs and all(c["source"].startswith("hold_table_top@screw_") for c in holds)
 
 
 def test_aries_solves_the_hddl_export_with_each_hold_around_its_screw(model: dict, tmp_path: Path) -> None:
