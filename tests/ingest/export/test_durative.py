@@ -46,6 +46,7 @@ def test_aries_solves_the_temporal_export_and_the_plan_keeps_every_constraint(mo
     plan = schedule(model, aries(files, tmp_path))
     check_temporal_plan(model, plan)
     holds = [c for c in model["temporal"]["constraints"] if c["kind"] == "meantime"]
+    assert all(c["held"] == c["observed"] == model["demonstrations"] for c in model["temporal"]["constraints"])
     legs = len([n for n in model["nodes"] if n["motion"] == "screw"])
     assert legs in (2, 4) and len(holds) == legs and all(c["source"].startswith("hold_table_top@screw_") for c in holds)
 
