@@ -17,6 +17,7 @@ from app.protocol.guards import Deadline
 from app.protocol.request import Operation, ProtocolError
 from app.protocol.results import boolean_bytes, graph_bytes, negotiate, select_bytes
 from ontology.store import QuerySyntaxError, Store, StoreError
+from queries import loader
 
 _CHECK_EVERY = 256
 T = TypeVar("T")
@@ -81,3 +82,10 @@ def update(store: Store, op: Operation, base_iri: str | None = None) -> None:
         raise ProtocolError(400, f"malformed update: {exc}") from exc
     except StoreError as exc:
         raise ProtocolError(503, f"the store did not apply the update: {exc}") from exc
+
+
+def cookbook_examples() -> list[dict[str, str]]:
+    """The query cookbook (``queries/cookbook``, ``docs/queries.md``) as the SPARQL console's examples:
+    name, what it asks (and where from), and the query text, whole (its own PREFIX lines)."""
+    return [{"name": r.title, "about": f"{r.question} ({r.source})" if r.source else r.question, "query": r.text,
+             "id": r.id, "group": "cookbook"} for r in loader.cookbook()]

@@ -120,3 +120,17 @@ def test_graph_format_wins_over_accept_and_picture_chooses_the_drawing(lack_serv
         assert all('class="legend"' in doc for doc in (both, graph, tree))
         bad = c.get("/tasks/ikea_lack/graph?format=svg&picture=pie")
         assert bad.status_code == 422 and bad.json()["where"] == "query.picture"
+
+
+def test_sparql_examples_are_ours_then_the_cookbook_and_each_runs(lack_server: Live) -> None:
+    from queries.loader import cookbook
+
+    with lack_server.client() as c:
+        doc = c.get("/console/examples.json").json()
+        menu = doc["examples"]
+        assert [e["id"] for e in menu if e["group"] == "cookbook"] == [r.id for r in cookbook()]
+        prefixes = "".join(f"PREFIX {p}: <{iri}>\n" for p, iri in doc["prefixes"].items())
+        for e in menu:  # each one is valid SPARQL our endpoint runs (as the page sends it)
+            query = e["query"] if e["group"] == "cookbook" else prefixes + e["query"]
+            r = c.post("/sparql", data={"query": query}, headers={"Accept": "application/sparql-results+json"})
+            assert r.status_code == 200, (e["name"], r.text)

@@ -471,8 +471,12 @@ async function steps(task, holder, done, running = []) {
 // ================= skill library =================
 async function skillsPage(name) {
   activeNav("skills");
-  const ts = await tasks();
-  if (!name) { if (ts.length) return go(`/skills/${ts[0].task}`); setView("Skill library", el("p", { class: "muted" }, "no task learned yet")); return ready("skills"); }
+  if (!name) {
+    const ts = await tasks();
+    if (ts.length) return go(`/skills/${ts[0].task}`);
+    setView("Skill library", el("p", { class: "muted" }, "no task learned yet"));
+    return ready("skills");
+  }
   const enc = encodeURIComponent(name);
   const model = await api(`/tasks/${enc}/graph`);
   const prims = new Map();
@@ -521,16 +525,23 @@ function loadOnce(tag, attrs) {
 let yasgui = null;
 async function sparqlPage() {
   activeNav("sparql");
-  const [ex] = await Promise.all([api("/static/examples.json"),
+  const [ex] = await Promise.all([api("/console/examples.json"),
     loadOnce("link", { rel: "stylesheet", href: "/static/vendor/yasgui/yasgui.min.css" }),
     loadOnce("script", { src: "/static/vendor/yasgui/yasgui.min.js" })]);
   const prefixes = Object.entries(ex.prefixes).map(([p, iri]) => `PREFIX ${p}: <${iri}>`).join("\n");
-  const full = (e) => `${prefixes}\n\n# ${e.about}\n${e.query}`;
+  // Worked examples get the prefixes above them; cookbook queries (queries/cookbook) carry their own.
+  const full = (e) => (e.group === "cookbook" ? e.query : `${prefixes}\n\n# ${e.about}\n${e.query}`);
   const holder = el("div", { id: "yasgui" });
+  const worked = ex.examples.map((e, i) => [e, i]).filter(([e]) => e.group !== "cookbook");
+  const cookbook = ex.examples.map((e, i) => [e, i]).filter(([e]) => e.group === "cookbook");
+  const pick = el("select", { id: "cookbook", onchange: (e) => { if (e.target.value !== "") runExample(ex.examples[Number(e.target.value)]); } },
+    el("option", { value: "" }, `cookbook (${cookbook.length} questions)…`),
+    cookbook.map(([e, i]) => el("option", { value: i, title: e.about }, e.name)));
   const menu = el("div", { class: "examples", id: "examples" }, el("strong", {}, "examples:"),
-    ex.examples.map((e, i) => el("button", { title: e.about, dataset: { example: i }, onclick: () => runExample(e) }, e.name)));
+    worked.map(([e, i]) => el("button", { title: e.about, dataset: { example: i }, onclick: () => runExample(e) }, e.name)),
+    cookbook.length ? pick : null);
   setView("SPARQL", el("p", { class: "muted" }, "Queries go to this server's ", el("code", {}, "/sparql"),
-    " (SPARQL 1.1 Protocol; the union of all graphs). Results as a table, downloadable as CSV from the result bar."), menu, holder);
+    " (SPARQL 1.1 Protocol; the union of all graphs). Results as a table, downloadable as CSV from the result bar. The cookbook's questions are explained in docs/queries.md."), menu, holder);
   // Offline: no LOV / prefix.cc look-ups while typing (property and class completion ask the web).
   const Y = window.Yasgui;
   Y.Yasqe.defaults.autocompleters = (Y.Yasqe.defaults.autocompleters || []).filter((a) => a !== "property" && a !== "class");
@@ -540,6 +551,8 @@ async function sparqlPage() {
     yasqe: { value: full(ex.examples[0]) },
   });
   window.taskkbYasgui = yasgui; // for the browser tests and the curious (devtools)
+  window.taskkbAnswers = 0; // answers received, so a caller can wait for the next one
+  yasgui.on("queryResponse", () => { window.taskkbAnswers += 1; });
   function runExample(e) {
     const tab = yasgui.getTab();
     tab.setQuery(full(e));

@@ -184,24 +184,29 @@ def test_sparql_examples_in_yasgui_return_the_api_rows(context, console_server: 
     ctx, outside = context
     page = _open(ctx, console_server.url + "/#/sparql")
     _ready(page, "sparql")
-    examples = page.locator("#examples button")
-    assert examples.count() >= 5
     with httpx.Client(base_url=console_server.url, timeout=60) as c:
-        for i in range(examples.count()):  # each example query on its own
-            examples.nth(i).click()
+        menu = c.get("/console/examples.json").json()["examples"]
+        groups = Counter(e["group"] for e in menu)
+        assert groups["worked"] >= 5 and groups["cookbook"] >= 10  # ours and queries/cookbook
+        for i, example in enumerate(menu):  # each example query on its own
+            answers = page.evaluate("window.taskkbAnswers")
+            if example["group"] == "worked":
+                page.click(f'#examples button[data-example="{i}"]')
+            else:
+                page.select_option("#cookbook", str(i))
             query = page.evaluate("window.taskkbYasgui.getTab().getQuery()")
+            assert example["query"] in query
             api = c.post("/sparql", data={"query": query}, headers={"Accept": "application/sparql-results+json"}).json()
             rows = api["results"]["bindings"]
-            assert rows, f"example {i} answers nothing"
-            page.wait_for_function("n => { const r = window.taskkbYasgui.getTab().getYasr().results; "
-                                   "return r && r.getBindings && r.getBindings().length === n; }", arg=len(rows), timeout=WAIT)
+            assert rows, f"example {example['name']!r} answers nothing on the bundled data"
+            page.wait_for_function("n => window.taskkbAnswers > n", arg=answers, timeout=WAIT)  # this query's answer
             got = page.evaluate("window.taskkbYasgui.getTab().getYasr().results.getBindings()")
             assert [{k: v["value"] for k, v in r.items()} for r in got] == [{k: v["value"] for k, v in r.items()} for r in rows]
-            table = page.locator(".yasr table tbody")
-            table.wait_for(timeout=WAIT)
-            assert table.locator("tr").count() == min(len(rows), 50)  # YASR's first page
-            assert f"of {len(rows)} entr" in page.locator(".yasr").inner_text()
-            cells = table.inner_text()
+            # the table drawn from this answer: YASR's first page of rows, and the total it reports
+            page.wait_for_function("([shown, total]) => document.querySelectorAll('.yasr table tbody tr').length === shown "
+                                   "&& document.querySelector('.yasr').innerText.includes(`of ${total} entr`)",
+                                   arg=[min(len(rows), 50), len(rows)], timeout=WAIT)
+            cells = page.locator(".yasr table tbody").inner_text()
             first = api["head"]["vars"][0]
             assert all(r[first]["value"].rsplit("#", 1)[-1] in cells for r in rows[:50] if first in r)
     artefact(page, "sparql-results")
