@@ -373,9 +373,8 @@ def mark_interleaving(tree: Tree, pos: np.ndarray, nodes: list[str]) -> Tree:
     -----
     O(m L log L) per parallel node with L leaves. The paper's Figure 5b does not distinguish
     interleaved branches; it is recorded because a robot executing a parallel node may then
-    switch between branches. A demonstration that contains none of the node's leaves is at
-    present also counted as interleaving it (its 0 label changes exceed the 0 - 1 allowed);
-    reported with issue 9, not changed here.
+    switch between branches. A demonstration that contains none (or one branch only) of the
+    node's leaves cannot interleave it and is not counted.
 
     Examples
     --------
@@ -388,6 +387,8 @@ def mark_interleaving(tree: Tree, pos: np.ndarray, nodes: list[str]) -> Tree:
     >>> t = mark_interleaving(tree, pos, nodes)
     >>> t["type"], t["interleaved"], t["interleaved_in"]
     ('parallel', True, 1)
+    >>> mark_interleaving(tree, positions([["g1", "s1"], []], nodes), nodes)["interleaved_in"]  # no branch: not counted
+    0
     """
     col = {v: j for j, v in enumerate(nodes)}
 
@@ -408,7 +409,7 @@ def mark_interleaving(tree: Tree, pos: np.ndarray, nodes: list[str]) -> Tree:
         present = np.zeros((p.shape[0], len(t["children"])), dtype=bool)
         for b in range(len(t["children"])):
             present[:, b] = (~np.isnan(p[:, np.asarray(labels) == b])).any(axis=1)
-        n_inter = int((changes > present.sum(axis=1) - 1).sum())
+        n_inter = int((changes > np.maximum(present.sum(axis=1) - 1, 0)).sum())
         t["interleaved"] = n_inter > 0
         t["interleaved_in"] = n_inter
 

@@ -192,3 +192,13 @@ def test_decomposition_of_any_order_is_exact(n: int, density: float, seed: int) 
             check(c)
 
     check(tree)
+
+
+def test_a_demonstration_without_a_parallel_nodes_actions_does_not_count_as_interleaving_it() -> None:
+    m = learn_sequences([["x", "g1", "s1", "g2", "s2"], ["x", "g2", "s2", "g1", "s1"], ["x"]])
+    par = m.htn["children"][1]
+    assert m.htn["type"] == "sequential" and par["type"] == "parallel"
+    assert par["interleaved"] is False and par["interleaved_in"] == 0
+    inter = learn_sequences([["x", "g1", "g2", "s1", "s2"], ["x", "g1", "s1", "g2", "s2"],
+                             ["x", "g2", "s2", "g1", "s1"], ["x"]])
+    assert inter.htn["children"][1]["interleaved_in"] == 1
