@@ -13,6 +13,7 @@ with the JSON of everything but the arrays, plus ``time``, ``hands/<id>`` and ``
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import io
 import json
@@ -350,12 +351,8 @@ class Segments(_Model):
         """
         if self.objects is not None:
             return dict(self.objects)
-        out: dict[str, ObjectInfo] = {}
-        for s in self.segments:
-            for ref in (s.object, s.target):
-                if ref and ref not in out:
-                    out[ref] = infer_object(ref)
-        return out
+        refs = dict.fromkeys(ref for s in self.segments for ref in (s.object, s.target) if ref)
+        return {ref: infer_object(ref) for ref in refs}
 
 
 #: Object types of the LACK task and their roles in the rule table (part l, base b, support f).
@@ -375,6 +372,11 @@ def infer_object(object_id: str) -> ObjectInfo:
     ObjectInfo
         The type, and its role in the LACK rule table (``part`` for a type it does not know).
     """
+    return _inferred(object_id)
+
+
+@functools.lru_cache(maxsize=1 << 14)  # one shared (never modified) ObjectInfo per id: catalogues are per demo
+def _inferred(object_id: str) -> ObjectInfo:
     otype = re.sub(r"[_\-]?\d+$", "", object_id) or object_id
     return ObjectInfo(type=otype, role=DEFAULT_OBJECT_ROLES.get(otype, "part"))  # type: ignore[arg-type]
 
@@ -470,7 +472,22 @@ def parse_bytes(data: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BY
         raise FormatError("", f"demonstration is {len(data)} bytes; the limit is {max_bytes}")
     if filename.endswith(".npz") or data[:4] == b"PK\x03\x04":
         return parse_npz(data)
-    return parse_document(decode_json(data))
+    doc = decode_json(data, as_dict=False)
+    if isinstance(doc, _SegmentsJson):  # one compiled parse + validation of the whole document
+        try:
+            return Segments.model_validate_json(doc.data)
+        except FormatError:
+            raise
+        except ValidationError as exc:
+            raise _first_error(exc) from None
+    return parse_document(doc)
+
+
+@dataclass
+class _SegmentsJson:
+    """A segments/1 upload whose JSON msgspec has checked: pydantic parses and validates it in one go."""
+
+    data: bytes
 
 
 def _decode_slow(data: bytes) -> Any:
@@ -487,7 +504,7 @@ def _decode_slow(data: bytes) -> Any:
 _ARRAY_DEPTH = {"time": 1, "hands": 3, "objects": 3}
 
 
-def decode_json(data: bytes) -> Any:
+def decode_json(data: bytes, as_dict: bool = True) -> Any:
     """Decode an upload's JSON; tracks/1's numeric arrays straight into numpy.
 
     The document is split by msgspec (compiled; every value checked to be JSON, the arrays kept as
@@ -501,6 +518,9 @@ def decode_json(data: bytes) -> Any:
     ----------
     data : bytes
         The JSON text.
+    as_dict : bool, default True
+        False: a segments/1 document is not decoded but handed back for pydantic's JSON parser
+        (what :func:`parse_bytes` does).
 
     Returns
     -------
@@ -525,7 +545,10 @@ def decode_json(data: bytes) -> Any:
     except (msgspec.DecodeError, msgspec.ValidationError):  # broken JSON, NaN, not an object: the exact message
         return _decode_slow(data)
     generic = msgspec.json.Decoder()
-    if bytes(top.get("format", b"")) != b'"tracks/1"':
+    tag = bytes(top.get("format", b""))
+    if tag == b'"segments/1"' and not as_dict:
+        return _SegmentsJson(data)
+    if tag != b'"tracks/1"':
         return {k: generic.decode(v) for k, v in top.items()}
     entries = msgspec.json.Decoder(dict[str, dict[str, msgspec.Raw]])
     doc: dict[str, Any] = {}

@@ -75,18 +75,30 @@ class Occurrence:
 
 
 def _merge(items: list[Occurrence], join_gap: float) -> list[Occurrence]:
-    """Union of same-key intervals that overlap or nearly touch. O(k log k)."""
-    items = sorted(items, key=lambda o: (o.key, o.start))
+    """Union of same-key intervals that overlap or nearly touch. O(k log k).
+
+    One sort by (key, start); a run of one key goes on while the next start is within ``join_gap``
+    of the run's end. New occurrences are made only for the runs (the items are not modified).
+    """
+    order = sorted(range(len(items)), key=lambda i: (items[i].role, items[i].motion, items[i].object, items[i].start))
     out: list[Occurrence] = []
-    for o in items:
-        last = out[-1] if out else None
-        if last is not None and last.key == o.key and o.start <= last.end + join_gap:
-            last.end = max(last.end, o.end)
-            last.agents = sorted(set(last.agents) | set(o.agents))
-            last.hands = sorted(set(last.hands) | set(o.hands))
+    last: Occurrence | None = None
+    last_key: tuple[str, str, str] | None = None
+    for i in order:
+        o = items[i]
+        key = (o.role, o.motion, o.object)
+        if last is not None and key == last_key and o.start <= last.end + join_gap:
+            if o.end > last.end:
+                last.end = o.end
+            if o.agents != last.agents:
+                last.agents = sorted(set(last.agents) | set(o.agents))
+            if o.hands != last.hands:
+                last.hands = sorted(set(last.hands) | set(o.hands))
             last.target = last.target or o.target
         else:
-            out.append(Occurrence(**{**o.__dict__, "agents": list(o.agents), "hands": list(o.hands)}))
+            last = Occurrence(o.id, o.role, o.motion, o.object, o.start, o.end, list(o.agents), list(o.hands), o.target)
+            last_key = key
+            out.append(last)
     return out
 
 

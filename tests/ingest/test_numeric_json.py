@@ -104,3 +104,10 @@ def test_a_bad_array_still_names_its_element() -> None:
     with pytest.raises(ValueError) as err:
         parse_bytes(json.dumps(doc).encode())
     assert f"hands.{hand}.positions[5]" in str(err.value)
+
+
+@pytest.mark.parametrize("path", [*sorted(EXAMPLES.glob("*.truth.json")), *sorted(BUNDLED.glob("*.truth.json"))],
+                         ids=lambda p: p.name)
+def test_fast_segments_upload_equals_the_standard_decoder(path) -> None:
+    data = path.read_bytes()
+    assert parse_bytes(data) == parse_document(json.loads(data))

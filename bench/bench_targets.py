@@ -1,0 +1,211 @@
+"""The speed targets of issue 15, each as a ratio against its baseline, measured side by side in
+one run (``make bench``; about a minute and a half on 2 cores, sizes scaled down where said):
+
+1. upload with wait: median ``POST /demonstrations?wait=true`` of one segments/1 LACK demonstration
+   into a task holding ``--demos`` (300) against into an empty task, on a ``taskkb serve`` with an
+   on-disk store (target <= 2x);
+2. ``taskkb segment`` on a 193 s, 20-leg, 4-hand recording (``bench_input.recording``): real-time
+   factor, JSON decoded, validated, segmented and encoded, in process (start-up not counted) and
+   end to end as a command (target >= 500x);
+3. ``taskkb graph`` over ``--graph-m`` segments/1 files x 100 nodes (random series-parallel orders,
+   scaled down from the issue's 1000 files: both sides are linear in the files), start-up removed
+   (the command's own work: read, validate, learn, encode JSON), against the paper's Algorithm 1 in
+   plain Python (``paper_baseline``) on the same sequences (target >= 30x);
+4. ``taskkb --help`` and ``taskkb segment --help`` against ``python -c "import numpy"`` (medians of
+   7 runs; target <= 3x);
+5. tracks/1 ingest end to end (durable job -> worker -> on-disk store), demonstrations per second
+   (target >= 15/s);
+6. planner lookups (``/primitives``) under 8 clients against ``/health`` on the server of 1
+   (target >= 0.5x, p99 <= 10 ms).
+
+    .venv/bin/python bench/bench_targets.py [--demos 300] [--graph-m 300] [--tracks 8] [--seconds 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import http.client
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+import numpy as np  # noqa: E402
+from bench_api import TOKEN, _demos, _free_port, _load, _request  # noqa: E402
+
+TASKKB = [sys.executable, "-m", "app.cli"]
+
+
+def _median_run(cmd: list[str], runs: int = 7, **kw: object) -> float:
+    times = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, cwd=ROOT, **kw)  # type: ignore[call-overload]
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def startup() -> list[str]:
+    base = _median_run([sys.executable, "-c", "import numpy"])
+    helps = {name: _median_run([*TASKKB, *argv]) for name, argv in
+             (("taskkb --help", ["--help"]), ("taskkb segment --help", ["segment", "--help"]))}
+    out = [f"python -c 'import numpy': {base * 1000:.0f} ms"]
+    out += [f"{name}: {t * 1000:.0f} ms = {t / base:.2f}x (target <= 3x)" for name, t in helps.items()]
+    return out
+
+
+def segment_rtf(tmp: str) -> list[str]:
+    from bench_input import best, recording
+
+    from app.commands.segment import encode
+    from ingest.formats import parse_file
+    from ingest.parser.segmentation import segment
+
+    path = os.path.join(tmp, "rec.tracks.json")
+    with open(path, "w") as f:
+        json.dump(recording(193.0), f, separators=(",", ":"))
+    tracks = parse_file(path)
+    duration = float(tracks.arrays.time[-1] - tracks.arrays.time[0])
+    t_in = best(lambda: parse_file(path))
+    t_all = best(lambda: encode(segment(parse_file(path))))
+    t_cmd = _median_run([*TASKKB, "segment", path], runs=3)
+    return [f"recording {duration:.0f} s, {os.path.getsize(path) / 1e6:.1f} MB JSON, {len(tracks.objects)} objects: "
+            f"decode+validate {t_in:.3f} s, whole {t_all:.3f} s",
+            f"taskkb segment real-time factor, in process: {duration / t_all:.0f}x; as a command (start-up "
+            f"included): {duration / t_cmd:.0f}x (target >= 500x)"]
+
+
+def _graph_files(tmp: str, m: int, n: int = 100) -> tuple[list[str], list[list[str]]]:
+    """m segments/1 files of one main agent doing n actions (``move part<k>``) in random
+    series-parallel orders, and their node sequences."""
+    from bench_taskgraph import random_sp_tree
+
+    from ingest.taskgraph.htn import random_execution
+
+    rng = np.random.default_rng(0)
+    tree = random_sp_tree(n, rng)
+    paths, seqs = [], []
+    for i in range(m):
+        order = random_execution(tree, rng)
+        segs = [{"agent": "m", "hand": "m.right", "motion": "move", "object": f"part{v[1:]}",
+                 "start": float(k), "end": k + 0.5} for k, v in enumerate(order)]
+        doc = {"format": "segments/1", "demo_id": f"g{i:04d}", "task": "bench", "agents": {"m": {"role": "main"}},
+               "segments": segs}
+        p = os.path.join(tmp, f"g{i:04d}.json")
+        with open(p, "w") as f:
+            json.dump(doc, f)
+        paths.append(p)
+        seqs.append([f"move_part{v[1:]}" for v in order])
+    return paths, seqs
+
+
+def graph_ratio(tmp: str, m: int) -> list[str]:
+    import argparse as ap
+
+    from app.commands import graph as cmd
+    from ingest.taskgraph.paper_algorithm import paper_baseline
+
+    paths, seqs = _graph_files(tmp, m)
+    parser = ap.ArgumentParser()
+    cmd.add_arguments(parser)  # the command's own defaults
+    args = parser.parse_args([*paths, "-o", os.path.join(tmp, "model.json")])
+    cmd.run(args)  # warm (imports)
+    t0 = time.perf_counter()
+    cmd.run(args)
+    ours = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    paper_baseline(seqs)
+    paper = time.perf_counter() - t0
+    return [f"{m} files x 100 nodes: taskkb graph (start-up removed) {ours:.2f} s, Algorithm 1 in plain Python "
+            f"{paper:.2f} s: {paper / ours:.1f}x (target >= 30x)"]
+
+
+def tracks_ingest(n: int) -> list[str]:
+    from bench_ingest import run
+
+    from ingest.parser.simulate import simulate
+
+    payloads = []
+    for k in range(n):
+        doc, _ = simulate(500 + k, legs=2, noise_mm=3.0, demo_id=f"bench-tracks-{k:02d}")
+        payloads.append(json.dumps(doc).encode())
+    _, done, _ = run(payloads, processes=1, batch=8)
+    return [f"tracks/1 ingest end to end, on-disk store: {n} in {done:.2f} s = {n / done:.1f} demos/s (target >= 15/s)"]
+
+
+def server(tmp: str, demos: int, seconds: float) -> list[str]:
+    port = _free_port()
+    env = {**os.environ, "TASKKB_TOKEN": TOKEN}
+    proc = subprocess.Popen([*TASKKB, "serve", "--port", str(port), "--data", os.path.join(tmp, "srv"), "--workers", "1"],
+                            cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    auth = {"Authorization": f"Bearer {TOKEN}", "Content-Type": "application/json"}
+    try:
+        deadline = time.time() + 120
+        while True:
+            try:
+                conn = http.client.HTTPConnection("127.0.0.1", port, timeout=120)
+                if _request(conn, "GET", "/health")[0] == 200:
+                    break
+            except OSError:
+                if time.time() > deadline:
+                    raise
+                time.sleep(0.2)
+        bodies = _demos(demos + 10)
+
+        def waited(body: bytes) -> float:
+            t0 = time.perf_counter()
+            status, out = _request(conn, "POST", "/demonstrations?wait=true", body, auth)
+            assert status in (200, 201), out
+            return time.perf_counter() - t0
+
+        empty = []
+        for k in range(5):  # into an empty task each time: upload, time, delete
+            empty.append(waited(bodies[k]))
+            did = json.loads(bodies[k])["demo_id"]
+            assert _request(conn, "DELETE", f"/demonstrations/{did}", None, auth)[0] in (200, 204)
+        for body in bodies[:demos]:
+            assert _request(conn, "POST", "/demonstrations", body, auth)[0] == 202
+        while json.loads(_request(conn, "GET", "/health")[1])["queue_depth"]:
+            time.sleep(0.2)
+        full = [waited(b) for b in bodies[demos:demos + 5]]
+        health = _load(port, seconds, 8, "/health")
+        lookup = _load(port, seconds, 8, "/primitives?motion=hold&object=table_top")
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+    e, f = statistics.median(empty), statistics.median(full)
+    return [f"upload with wait: median {e * 1000:.0f} ms into an empty task, {f * 1000:.0f} ms at {demos}: "
+            f"{f / e:.2f}x (target <= 2x)",
+            f"lookups under 8 clients: {lookup['rps']:.0f} req/s (p99 {lookup['p99_ms']:.1f} ms) against /health "
+            f"{health['rps']:.0f} req/s: {lookup['rps'] / health['rps']:.2f}x (target >= 0.5x, p99 <= 10 ms)"]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--demos", type=int, default=300)
+    ap.add_argument("--graph-m", type=int, default=300)
+    ap.add_argument("--tracks", type=int, default=8)
+    ap.add_argument("--seconds", type=float, default=2.0)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory(prefix="taskkb-bench-") as tmp:
+        for title, lines in (("start-up", lambda: startup()), ("segment", lambda: segment_rtf(tmp)),
+                             ("graph", lambda: graph_ratio(tmp, args.graph_m)),
+                             ("tracks/1 ingest", lambda: tracks_ingest(args.tracks)),
+                             ("server", lambda: server(tmp, args.demos, args.seconds))):
+            t0 = time.perf_counter()
+            out = lines()
+            print(f"== {title} ({time.perf_counter() - t0:.0f} s)")
+            for line in out:
+                print("  " + line, flush=True)
+
+
+if __name__ == "__main__":
+    main()
