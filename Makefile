@@ -29,7 +29,11 @@ test: install
 test-fast: install
 	$(BIN)/python -m pytest -m "not slow"
 
+# every speed target of issue 15 as a ratio, in one run (about 2 minutes); bench-all: each bench at full size
 bench: install
+	$(BIN)/python bench/bench_targets.py
+
+bench-all: install
 	@for f in bench/bench_*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
 
 lint: install

@@ -7,8 +7,7 @@ one run (``make bench``; about a minute and a half on 2 cores, sizes scaled down
 2. ``taskkb segment`` on a 193 s, 20-leg, 4-hand recording (``bench_input.recording``): real-time
    factor, JSON decoded, validated, segmented and encoded, in process (start-up not counted) and
    end to end as a command (target >= 500x);
-3. ``taskkb graph`` over ``--graph-m`` segments/1 files x 100 nodes (random series-parallel orders,
-   scaled down from the issue's 1000 files: both sides are linear in the files), start-up removed
+3. ``taskkb graph`` over ``--graph-m`` (1000) segments/1 files x 100 nodes (random series-parallel orders), start-up removed
    (the command's own work: read, validate, learn, encode JSON), against the paper's Algorithm 1 in
    plain Python (``paper_baseline``) on the same sequences (target >= 30x);
 4. ``taskkb --help`` and ``taskkb segment --help`` against ``python -c "import numpy"`` (medians of
@@ -18,7 +17,7 @@ one run (``make bench``; about a minute and a half on 2 cores, sizes scaled down
 6. planner lookups (``/primitives``) under 8 clients against ``/health`` on the server of 1
    (target >= 0.5x, p99 <= 10 ms).
 
-    .venv/bin/python bench/bench_targets.py [--demos 300] [--graph-m 300] [--tracks 8] [--seconds 2]
+    .venv/bin/python bench/bench_targets.py [--demos 300] [--graph-m 1000] [--tracks 8] [--seconds 2]
 """
 
 from __future__ import annotations
@@ -74,9 +73,9 @@ def segment_rtf(tmp: str) -> list[str]:
         json.dump(recording(193.0), f, separators=(",", ":"))
     tracks = parse_file(path)
     duration = float(tracks.arrays.time[-1] - tracks.arrays.time[0])
-    t_in = best(lambda: parse_file(path))
-    t_all = best(lambda: encode(segment(parse_file(path))))
-    t_cmd = _median_run([*TASKKB, "segment", path], runs=3)
+    t_in = best(lambda: parse_file(path), repeat=2)
+    t_all = best(lambda: encode(segment(parse_file(path))), repeat=2)
+    t_cmd = _median_run([*TASKKB, "segment", path], runs=1)
     return [f"recording {duration:.0f} s, {os.path.getsize(path) / 1e6:.1f} MB JSON, {len(tracks.objects)} objects: "
             f"decode+validate {t_in:.3f} s, whole {t_all:.3f} s",
             f"taskkb segment real-time factor, in process: {duration / t_all:.0f}x; as a command (start-up "
@@ -117,7 +116,7 @@ def graph_ratio(tmp: str, m: int) -> list[str]:
     parser = ap.ArgumentParser()
     cmd.add_arguments(parser)  # the command's own defaults
     args = parser.parse_args([*paths, "-o", os.path.join(tmp, "model.json")])
-    cmd.run(args)  # warm (imports)
+    cmd.run(parser.parse_args([*paths[:5], "-o", os.path.join(tmp, "warm.json")]))  # imports, caches
     t0 = time.perf_counter()
     cmd.run(args)
     ours = time.perf_counter() - t0
@@ -191,7 +190,7 @@ def server(tmp: str, demos: int, seconds: float) -> list[str]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--demos", type=int, default=300)
-    ap.add_argument("--graph-m", type=int, default=300)
+    ap.add_argument("--graph-m", type=int, default=1000)
     ap.add_argument("--tracks", type=int, default=8)
     ap.add_argument("--seconds", type=float, default=2.0)
     args = ap.parse_args()
