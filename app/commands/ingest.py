@@ -13,7 +13,7 @@ import os
 import sys
 import time
 
-from app.commands import add_data_argument, data_dir
+from app.commands import CliError, add_data_argument, data_dir
 
 HELP = "ingest tracks/1 or segments/1 demonstrations (.json, .npz) into the store"
 
@@ -36,6 +36,8 @@ def run(args: argparse.Namespace) -> int:
     from ingest.formats import DEFAULT_MAX_BYTES, FormatError
     from ingest.jobs import Conflict
     from ingest.worker import open_pool
+    from ontology.store import StoreError
+    from ontology.tbox import ensure_tbox
 
     if args.max_bytes is None:
         args.max_bytes = DEFAULT_MAX_BYTES
@@ -61,6 +63,11 @@ def run(args: argparse.Namespace) -> int:
         jobs[job.job] = path
     for line in bad:
         print(line, file=sys.stderr)
+    try:
+        ensure_tbox(pool.ingestor.store)  # so class questions work with `taskkb query` before any `serve`
+    except StoreError as exc:
+        pool.ingestor.store.close()
+        raise CliError(f"cannot write the TBox graph: {exc}") from exc
     pool.start()
     try:
         pending = set(jobs)

@@ -171,3 +171,20 @@ def test_hermit_finds_the_export_of_the_bundled_knowledge_base_consistent(tmp_pa
     res = check_document(out)
     assert res.consistent, res.message
     assert res.unsatisfiable == []
+
+
+def test_ingest_writes_the_tbox_so_cookbook_class_questions_work_offline(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    from testdata import BUNDLED
+
+    from queries.loader import COOKBOOK_DIR
+
+    monkeypatch.delenv("TASKKB_STORE", raising=False)
+    data = tmp_path / "kb"
+    assert cli(["ingest", *map(str, sorted(BUNDLED.glob("*.truth.json"))), "--data", str(data), "--processes", "1"]) == 0
+    capsys.readouterr()
+    assert cli(["query", f"@{COOKBOOK_DIR / 'action_classes.rq'}", "--data", str(data), "--format", "csv"]) == 0
+    rows = list(csv.reader(io.StringIO(capsys.readouterr().out)))
+    assert rows[0] == ["class", "label", "instances"]
+    assert {r[0].rsplit("#", 1)[-1] for r in rows[1:]} == {
+        "ActionOccurrence", "Idling", "Grasping", "Moving", "HandingOver", "Screwing", "Holding"}
