@@ -527,14 +527,12 @@ def write_demo_arrays(arrays: ArrayStore, p: Prepared) -> list[str]:
     list of str
         The keys written (one per occurrence with a trajectory; none for ``segments/1``).
     """
-    keys = []
-    for oid, tr in p.trajectories.items():
-        key = demo_array_key(p.demo_id, p.content_hash, oid)
-        arrays.put(key, tr.as_array(),
-                   {"demo_id": p.demo_id, "occurrence": oid, "hand": tr.hand, "frame": tr.object,
-                    "keypoint": "wrist", "layout": "frames x (t, x, y, z)", "rate": p.rate})
-        keys.append(key)
-    return keys
+    items = [(demo_array_key(p.demo_id, p.content_hash, oid), tr.as_array(),
+              {"demo_id": p.demo_id, "occurrence": oid, "hand": tr.hand, "frame": tr.object,
+               "keypoint": "wrist", "layout": "frames x (t, x, y, z)", "rate": p.rate})
+             for oid, tr in p.trajectories.items()]
+    arrays.put_many(items)  # one directory sync for all of them
+    return [key for key, _, _ in items]
 
 
 def write_primitive_arrays(arrays: ArrayStore, library: SkillLibrary) -> set[str]:
@@ -552,15 +550,12 @@ def write_primitive_arrays(arrays: ArrayStore, library: SkillLibrary) -> set[str
     set of str
         The keys written (primitives without a representative trajectory have none).
     """
-    keys = set()
-    for p in library.primitives.values():
-        if p.mean_path is not None and p.std_path is not None:
-            key = primitive_array_key(library.task, p.name)
-            arrays.put(key, np.stack([p.mean_path, p.std_path]),
-                       {"primitive": p.name, "task": library.task, "samples": N_SAMPLES, "occurrences": p.paths,
-                        "layout": "[mean, std] x samples x (x, y, z)", "frame": p.object})
-            keys.add(key)
-    return keys
+    items = [(primitive_array_key(library.task, p.name), np.stack([p.mean_path, p.std_path]),
+              {"primitive": p.name, "task": library.task, "samples": N_SAMPLES, "occurrences": p.paths,
+               "layout": "[mean, std] x samples x (x, y, z)", "frame": p.object})
+             for p in library.primitives.values() if p.mean_path is not None and p.std_path is not None]
+    arrays.put_many(items)  # unchanged ones are not rewritten; one directory sync for the rest
+    return {key for key, _, _ in items}
 
 
 def drop_replaced_demo_arrays(arrays: ArrayStore, demo_id: str, digest: str) -> None:

@@ -124,22 +124,49 @@ class ArrayStore:
         -----
         O(size of ``arr``), plus two fsyncs.
         """
-        path = self._path(key)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        buf = io.BytesIO()
-        np.savez(buf, data=np.asarray(arr), meta=np.array(json.dumps(meta, sort_keys=True)))
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=_SUFFIX, dir=path.parent)
-        try:
-            with os.fdopen(fd, "wb") as f:
-                f.write(buf.getbuffer())
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-        _fsync_dir(path.parent)
+        self.put_many([(key, arr, meta)])
+
+    def put_many(self, items: list[tuple[str, np.ndarray, dict[str, Any]]]) -> None:
+        """:meth:`put` of several arrays: each file written and synced, then each directory synced
+        once (not once per file); a value equal to the stored one is not rewritten.
+
+        Parameters
+        ----------
+        items : list of (str, array_like, dict)
+            Key, array and metadata of each, as for :meth:`put`.
+
+        Raises
+        ------
+        ArrayKeyError, TypeError, OSError
+            As :meth:`put`; the values already replaced stay replaced (each one atomically).
+
+        Notes
+        -----
+        O(total size), one fsync per file written plus one per directory.
+        """
+        dirs: dict[Path, None] = {}
+        for key, arr, meta in items:
+            path = self._path(key)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            buf = io.BytesIO()
+            np.savez(buf, data=np.asarray(arr), meta=np.array(json.dumps(meta, sort_keys=True)))
+            data = buf.getbuffer()
+            if _same_content(path, data):
+                continue
+            fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=_SUFFIX, dir=path.parent)
+            try:
+                with os.fdopen(fd, "wb") as f:
+                    f.write(data)
+                    f.flush()
+                    os.fsync(f.fileno())
+                os.replace(tmp, path)
+            except BaseException:
+                if os.path.exists(tmp):
+                    os.unlink(tmp)
+                raise
+            dirs[path.parent] = None
+        for d in dirs:
+            _fsync_dir(d)
 
     def get(self, key: str) -> tuple[np.ndarray, dict[str, Any]]:
         """The array and metadata under ``key``.
@@ -232,6 +259,16 @@ class ArrayStore:
                 except OSError:
                     pass
         return n
+
+
+def _same_content(path: Path, data: memoryview) -> bool:
+    """Whether the file at ``path`` holds exactly ``data`` (a missing file does not)."""
+    try:
+        if path.stat().st_size != len(data):
+            return False
+        return path.read_bytes() == data
+    except OSError:
+        return False
 
 
 def _fsync_dir(path: Path) -> None:

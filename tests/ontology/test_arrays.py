@@ -85,3 +85,17 @@ def test_killed_writer_leaves_old_or_new(tmp_path: Path) -> None:
     arr, meta = ArrayStore(tmp_path).get("demo/d1/o1")
     assert arr.shape == (1_000_000,)
     assert np.all(arr == float(meta["version"]))
+
+
+def test_put_many_writes_each_and_skips_what_is_unchanged(tmp_path: Path) -> None:
+    store = ArrayStore(tmp_path)
+    items = [(f"task/t/p{k}", np.full((2, 3), float(k)), {"k": k}) for k in range(3)]
+    store.put_many(items)
+    for key, arr, meta in items:
+        got, got_meta = store.get(key)
+        assert np.array_equal(got, arr) and got_meta["k"] == meta["k"]
+    path = store._path("task/t/p1")
+    inode = path.stat().st_ino
+    store.put_many([("task/t/p1", np.full((2, 3), 1.0), {"k": 1}), ("task/t/p2", np.zeros((2, 3)), {"k": 2})])
+    assert path.stat().st_ino == inode  # the same value: the file was not replaced
+    assert np.array_equal(store.get("task/t/p2")[0], np.zeros((2, 3)))
