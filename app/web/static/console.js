@@ -114,13 +114,19 @@ async function demosPage(params) {
   const task = params.get("task") || "";
   const q = new URLSearchParams({ offset, limit: PAGE }); if (task) q.set("task", task);
   const [page, ts] = await Promise.all([api(`/demonstrations?${q}`), tasks()]);
+  // Set aside or not: each shown task's model lists the demonstrations it leaves out (PATCH excluded).
+  const shownTasks = [...new Set(page.items.map((d) => d.task))];
+  const models = await Promise.all(shownTasks.map((t) => api(`/tasks/${encodeURIComponent(t)}/graph`).catch(() => null)));
+  const aside = new Set(models.flatMap((m) => (m && m.excluded) || []));
   const filter = el("select", { id: "task-filter", onchange: (e) => go("/", { task: e.target.value }) },
     el("option", { value: "" }, "all tasks"), ts.map((t) => el("option", { value: t.task, selected: t.task === task }, t.task)));
   const rows = page.items.map((d) => el("tr", { dataset: { demo: d.demo_id } },
     el("td", {}, el("a", { href: `#/demo/${encodeURIComponent(d.demo_id)}` }, d.demo_id)),
     el("td", {}, el("a", { href: `#/task/${encodeURIComponent(d.task)}` }, d.task)),
     td(d.format), td(fmt(d.duration, 1), true), td(d.occurrences, true),
-    el("td", {}, el("button", { class: "danger", onclick: () => removeDemo(d.demo_id) }, "delete"))));
+    el("td", { class: "model-state" }, aside.has(d.demo_id) ? el("span", { class: "error" }, "set aside") : "in the model"),
+    el("td", {}, el("button", { class: "aside", onclick: () => setAside(d.demo_id, !aside.has(d.demo_id)) }, aside.has(d.demo_id) ? "restore" : "set aside"),
+      " ", el("button", { class: "danger", onclick: () => removeDemo(d.demo_id) }, "delete"))));
   const last = Math.min(page.offset + page.items.length, page.total);
   const pager = el("div", { class: "pager" },
     el("button", { disabled: offset <= 0, onclick: () => go("/", { task, offset: Math.max(0, offset - PAGE) }) }, "← previous"),
@@ -132,7 +138,7 @@ async function demosPage(params) {
     el("a", { href: `#/skills/${encodeURIComponent(t.task)}` }, "skill library"))));
   setView("Demonstrations", taskCards,
     el("div", { class: "pager" }, el("label", {}, "task ", filter)),
-    table(["demonstration", "task", "format", "duration (s)", "occurrences", ""], rows, { id: "demos" }),
+    table(["demonstration", "task", "format", "duration (s)", "occurrences", "learned from", ""], rows, { id: "demos" }),
     pager, uploadCard());
   ready("demos");
 }
@@ -191,6 +197,18 @@ async function uploadOne(file, replace, list) {
   } catch (exc) {
     li.dataset.state = "failed"; state.textContent = "refused"; state.className = "state error";
     li.append(errorBox(exc, exc.status === 401 ? "the server wants the write token (top right)" : null));
+  }
+}
+
+async function setAside(id, excluded) {
+  // PATCH /demonstrations/{id}: its task is recomputed without it (or with it again).
+  try {
+    await api(`/demonstrations/${encodeURIComponent(id)}`, { method: "PATCH", auth: true, body: JSON.stringify({ excluded }),
+      headers: { "Content-Type": "application/json" } });
+    tasksCache = null;
+    await route();
+  } catch (exc) {
+    view().prepend(errorBox(exc, `could not ${excluded ? "set aside" : "restore"} ${id}`));
   }
 }
 

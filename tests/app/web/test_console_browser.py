@@ -5,6 +5,8 @@ what the JSON API answers, and the API docs render offline."""
 
 from __future__ import annotations
 
+import csv as csvlib
+import io
 import json
 from collections import Counter
 from pathlib import Path
@@ -95,6 +97,25 @@ def test_upload_by_file_input_until_done_then_delete(context, console_server: Li
         assert c.get("/demonstrations/console-upload").status_code == 404
     # the one error is Chromium's note of the refused upload's 422, which the page showed
     assert [e for e in page.errors if "status of 422" not in e] == [] and outside.urls == []
+
+
+def test_set_aside_and_restore_from_the_list(context, console_server: Live) -> None:
+    ctx, outside = context
+    page = _open(ctx, console_server.url + "/#/")
+    _ready(page, "demos")
+    page.fill("#token", TOKEN)
+    page.click("#token-form button[type=submit]")
+    row = 'tr[data-demo="lack-sim-04"]'
+    assert page.locator(f"{row} .model-state").inner_text() == "in the model"
+    with httpx.Client(base_url=console_server.url, timeout=60) as c:
+        for state, aside in (("set aside", True), ("in the model", False)):
+            page.click(f"{row} button.aside")
+            page.wait_for_selector(f'{row} .model-state >> text="{state}"', timeout=WAIT)
+            assert page.locator(f"{row} button.aside").inner_text() == ("restore" if aside else "set aside")
+            model = c.get("/tasks/ikea_lack/graph").json()
+            assert ("lack-sim-04" in model.get("excluded", [])) is aside
+            assert ("lack-sim-04" in model["demo_ids"]) is not aside
+    assert page.errors == [] and outside.urls == []
 
 
 def test_timeline_rows_and_segments_equal_the_api(context, console_server: Live) -> None:
@@ -210,6 +231,10 @@ def test_sparql_examples_in_yasgui_return_the_api_rows(context, console_server: 
             first = api["head"]["vars"][0]
             assert all(r[first]["value"].rsplit("#", 1)[-1] in cells for r in rows[:50] if first in r)
     artefact(page, "sparql-results")
+    with page.expect_download() as got:  # the result bar's download: the last answer as CSV
+        page.click(".yasr_downloadIcon")
+    table = list(csvlib.reader(io.StringIO(Path(got.value.path()).read_text())))
+    assert table[0] == api["head"]["vars"] and len(table) == len(rows) + 1
     assert page.errors == [] and outside.urls == []
 
 
