@@ -11,7 +11,7 @@ import sys
 
 from app.commands import CliError
 
-COMMANDS = ["serve", "worker", "ingest", "query", "export", "simulate", "segment", "evaluate", "timeline", "graph", "schemas"]
+COMMANDS = ["serve", "worker", "ingest", "query", "export", "simulate", "convert", "segment", "evaluate", "timeline", "graph", "schemas"]
 
 
 class _Version(argparse.Action):

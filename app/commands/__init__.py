@@ -82,3 +82,45 @@ def open_for_reading(args: argparse.Namespace) -> Store:
         return open_store(given.store, data, read_only=True, settings=given)
     except StoreError as exc:
         raise CliError(str(exc)) from exc
+
+
+def add_parser_arguments(p: argparse.ArgumentParser) -> None:
+    """``--config FILE``, ``--set NAME=VALUE`` and ``--rules RULES.json`` of the commands that parse tracks."""
+    p.add_argument("--config", metavar="FILE",
+                   help="parser settings file (JSON or YAML; schemas/parser-settings.schema.json)")
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
+                   help="one parser setting, over --config (repeatable), e.g. --set inhand_distance=0.06")
+    p.add_argument("--rules", help="rule table (rules/1 JSON); default: the LACK table")
+
+
+def parser_settings(config: str | None, sets: list[str]):  # noqa: ANN201 - ParserConfig (kept import-light)
+    """The parser settings of ``--config`` and ``--set`` (the defaults when neither is given), or a CliError."""
+    import json
+
+    from ingest.parser.state_variables import ParserConfig
+
+    data: dict = {}
+    if config:
+        try:
+            with open(config) as f:
+                text = f.read()
+            if config.endswith((".yaml", ".yml")):
+                import yaml
+
+                loaded = yaml.safe_load(text)
+            else:
+                loaded = json.loads(text)
+        except (OSError, ValueError) as exc:
+            raise CliError(f"{config}: cannot read parser settings: {exc}") from None
+        if not isinstance(loaded, dict):
+            raise CliError(f"{config}: parser settings are an object of setting names to values")
+        data.update(loaded)
+    for item in sets:
+        name, eq, value = item.partition("=")
+        if not eq or not name.strip():
+            raise CliError(f"--set {item!r}: expected NAME=VALUE, e.g. --set inhand_distance=0.06")
+        data[name.strip()] = value.strip()
+    try:
+        return ParserConfig.from_dict(data)
+    except ValueError as exc:
+        raise CliError(f"{config or '--set'}: {exc}") from None

@@ -6,7 +6,7 @@ import argparse
 import json
 import os
 
-HELP = "write the JSON Schema files of tracks/1 and segments/1"
+HELP = "write the JSON Schema files of tracks/1, segments/1, the parser settings and importer mappings"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -16,11 +16,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Write ``<name>.schema.json`` of each input format."""
-    from ingest.formats import json_schemas
-
     os.makedirs(args.outdir, exist_ok=True)
-    for name, schema in json_schemas().items():
+    for name, schema in all_schemas().items():
         with open(os.path.join(args.outdir, f"{name}.schema.json"), "w") as f:
             json.dump(schema, f, indent=1, sort_keys=True)
             f.write("\n")
     return 0
+
+
+def all_schemas() -> dict[str, dict]:
+    """Every committed schema: the input formats, ``parser-settings`` (a settings file, ``--config``)
+    and ``mapping-1`` (an importer's mapping file)."""
+    from ingest.formats import json_schemas
+    from ingest.parser.importers.mapping import Mapping
+    from ingest.parser.state_variables import ParserConfig
+
+    return {**json_schemas(), "parser-settings": ParserConfig.json_schema(), "mapping-1": Mapping.model_json_schema()}

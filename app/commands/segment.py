@@ -1,4 +1,5 @@
-"""``taskkb segment FILE [--online] [--rules RULES.json]``: segments/1 JSON of a tracks/1 file on stdout."""
+"""``taskkb segment FILE [--online] [--config SETTINGS] [--set NAME=VALUE ...] [--rules RULES.json]``:
+segments/1 JSON of a tracks/1 file on stdout, with the settings used in its ``parser`` record."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ import argparse
 import sys
 from typing import TYPE_CHECKING
 
-from app.commands import CliError
+from app.commands import CliError, add_parser_arguments, parser_settings
 
 if TYPE_CHECKING:
     from ingest.formats import Segments
@@ -18,7 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """The recording and the parser to run."""
     p.add_argument("file", help="tracks/1 file (.json or .npz)")
     p.add_argument("--online", action="store_true", help="run the frame-by-frame parser (same result)")
-    p.add_argument("--rules", help="rule table (rules/1 JSON); default: the LACK table")
+    add_parser_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -27,6 +28,7 @@ def run(args: argparse.Namespace) -> int:
     from ingest.parser.rules import load_rules
     from ingest.parser.segmentation import segment, segment_online
 
+    config = parser_settings(args.config, args.sets)
     try:
         doc = parse_file(args.file)
         rules = load_rules(args.rules) if args.rules else None
@@ -37,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     if not isinstance(doc, Tracks):
         raise CliError(f"{args.file}: expected a tracks/1 recording, got {doc.format}")
     try:
-        result = segment_online(doc, rules=rules)[0] if args.online else segment(doc, rules=rules)
+        result = segment_online(doc, config, rules)[0] if args.online else segment(doc, config, rules)
     except ValueError as exc:
         raise CliError(f"{args.file}: {exc}") from None
     sys.stdout.buffer.write(encode(result))

@@ -41,9 +41,11 @@ A still wrist 2 cm from a table leg, and another agent's wrist 10 cm further awa
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
+from pydantic import ConfigDict, TypeAdapter
+from pydantic.dataclasses import dataclass as settings_dataclass
 
 from ingest.parser import geometry
 from ingest.parser.comotion import calibrate_contact, comotion
@@ -66,9 +68,13 @@ __all__ = [
 ]
 
 
-@dataclass
+@settings_dataclass(config=ConfigDict(extra="forbid"))
 class ParserConfig:
     """Every threshold of the parser; defaults are the paper's values (Table I) where it gives one.
+
+    A pydantic dataclass: the settings file (``taskkb segment --config``) and the per-task settings
+    over HTTP are this model (JSON Schema: ``schemas/parser-settings.schema.json``); values are
+    converted as pydantic does (``"0.06"`` -> 0.06, ``"false"`` -> False).
 
     Parameters
     ----------
@@ -126,10 +132,10 @@ class ParserConfig:
     >>> c = ParserConfig()
     >>> c.moving_speed, c.inhand_distance, c.hand2hand_distance, c.intouch_distance
     (0.15, 0.05, 0.15, 0.03)
-    >>> ParserConfig(max_gap=-1.0)
+    >>> ParserConfig.from_dict({"max_gap": -1.0})
     Traceback (most recent call last):
         ...
-    ValueError: ParserConfig.max_gap must be a finite number >= 0, got -1.0
+    ValueError: parser setting max_gap: ParserConfig.max_gap must be a finite number >= 0, got -1.0
     """
 
     moving_speed: float = 0.15
@@ -165,8 +171,8 @@ class ParserConfig:
         Parameters
         ----------
         data : dict
-            Setting name -> value. Values are converted with ``float`` or, for the boolean settings,
-            ``bool`` (so pass JSON booleans: the string ``"false"`` is true).
+            Setting name -> value; strings are converted (``"0.2"``, ``"false"``), as from
+            ``--set name=value``.
 
         Returns
         -------
@@ -179,8 +185,9 @@ class ParserConfig:
 
         Examples
         --------
-        >>> ParserConfig.from_dict({"moving_speed": 0.2, "adapt_to_noise": False}).moving_speed
-        0.2
+        >>> c = ParserConfig.from_dict({"moving_speed": "0.2", "adapt_to_noise": "false"})
+        >>> c.moving_speed, c.adapt_to_noise
+        (0.2, False)
         >>> ParserConfig.from_dict({"speed": 0.2})
         Traceback (most recent call last):
             ...
@@ -190,7 +197,37 @@ class ParserConfig:
         unknown = sorted(set(data) - known)
         if unknown:
             raise ValueError(f"unknown parser settings {unknown}; known: {sorted(known)}")
-        return cls(**{k: (bool(v) if isinstance(getattr(cls, k), bool) else float(v)) for k, v in data.items()})
+        from pydantic import ValidationError
+
+        try:
+            return cls(**data)
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            name = ".".join(str(x) for x in err.get("loc", ())) or next(
+                (k for k in data if f"ParserConfig.{k} " in err.get("msg", "")), "")
+            msg = err.get("msg", "invalid").removeprefix("Value error, ")
+            raise ValueError(f"parser setting {name}: {msg}" + ("" if "got" in msg else f", got {data.get(name)!r}")) from None
+
+    def as_dict(self) -> dict:
+        """Setting name -> value (what :meth:`from_dict` reads back).
+
+        Examples
+        --------
+        >>> ParserConfig.from_dict(ParserConfig(min_duration=0.3).as_dict()).min_duration
+        0.3
+        """
+        return asdict(self)
+
+    @classmethod
+    def json_schema(cls) -> dict:
+        """The JSON Schema of a settings file (``schemas/parser-settings.schema.json``).
+
+        Examples
+        --------
+        >>> ParserConfig.json_schema()["properties"]["inhand_distance"]["default"]
+        0.05
+        """
+        return TypeAdapter(cls).json_schema()
 
 
 @dataclass

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ingest.formats import Tracks, parse_document
+from ingest.formats import Tracks
 
 __all__ = ["FPS", "grip_forces", "load_kth"]
 
@@ -77,11 +77,11 @@ def grip_forces(directory: str | Path) -> dict[str, np.ndarray]:
 def load_kth(directory: str | Path, baton_length: float = 0.45, demo_id: str = "kth-handover-sample") -> Tracks:
     """A KTH handover sample directory as a validated ``tracks/1`` document.
 
-    Each of the four hands (giver/taker x left/right) is one keypoint, the hand segment's origin
-    (null where Motive lost it). The baton is the segment of ``baton_length`` along its local x axis
-    (the pose's quaternion applied to (1, 0, 0)), centred on its position; the table is a static
-    3 m x 3 m support rectangle 1.5 cm below the baton's lowest end point. The taker is the main
-    agent, the giver the assistant; times are ``i / FPS``.
+    The ``optitrack`` importer with the shipped mapping ``maps/kth_handover.yaml``: each of the four
+    hands (giver/taker x left/right) is one keypoint, the hand segment's origin (null where Motive
+    lost it). The baton is the segment of ``baton_length`` along its local x axis, centred on its
+    position; the table is a static 3 m x 3 m support rectangle 1.5 cm below the baton's lowest end
+    point. The taker is the main agent, the giver the assistant; times are ``i / FPS``.
 
     Parameters
     ----------
@@ -100,10 +100,8 @@ def load_kth(directory: str | Path, baton_length: float = 0.45, demo_id: str = "
 
     Raises
     ------
-    OSError
-        If a file is missing.
     ingest.formats.FormatError
-        If the data do not make a valid ``tracks/1`` document.
+        If a file is missing or the data do not make a valid ``tracks/1`` document.
 
     Notes
     -----
@@ -124,30 +122,10 @@ def load_kth(directory: str | Path, baton_length: float = 0.45, demo_id: str = "
     [[-0.225, 0.0, 0.8], [0.225, 0.0, 0.8]]
     >>> shutil.rmtree(d)
     """
-    d = Path(directory)
-    baton = _read(d / "baton_pose_saved.csv")
-    n = baton.shape[0]
-    axis = _rotate_x(baton[:, 3:7] / np.linalg.norm(baton[:, 3:7], axis=1, keepdims=True))
-    ends = np.stack([baton[:, :3] - 0.5 * baton_length * axis, baton[:, :3] + 0.5 * baton_length * axis], axis=1)
-    hands: dict[str, dict] = {}
-    for who, agent in (("giver", "giver"), ("taker", "taker")):
-        for side, name in (("L", "left"), ("R", "right")):
-            p = _read(d / f"{who}_{side}Hand_pose_saved.csv")[:n, :3]
-            pos = [None if np.isnan(r).any() else [r.tolist()] for r in p]
-            hands[f"{agent}.{name}"] = {"agent": agent, "side": name, "keypoints": ["wrist"], "positions": pos}
-    z = float(np.nanmin(ends[:, :, 2])) - 0.015
-    cx, cy = np.nanmean(baton[:, 0]), np.nanmean(baton[:, 1])
-    table = [[cx - 1.5, cy - 1.5, z], [cx + 1.5, cy - 1.5, z], [cx + 1.5, cy + 1.5, z], [cx - 1.5, cy + 1.5, z]]
-    doc = {
-        "format": "tracks/1", "demo_id": demo_id, "task": "handover", "fps": FPS, "length_unit": "m", "time_unit": "s",
-        "agents": {"taker": {"role": "main"}, "giver": {"role": "assistant"}},
-        "time": (np.arange(n) / FPS).tolist(),
-        "hands": hands,
-        "objects": {
-            "baton": {"type": "baton", "role": "part", "shape": "segment", "positions": ends.tolist()},
-            "table": {"type": "table", "role": "support", "shape": "rectangle", "static": True, "positions": table},
-        },
-    }
-    out = parse_document(doc)
-    assert isinstance(out, Tracks)
-    return out
+    from ingest.parser.importers import MAPS, convert
+    from ingest.parser.importers.mapping import load_mapping
+
+    mapping = load_mapping(MAPS / "kth_handover.yaml")
+    baton = mapping.objects["baton"].model_copy(update={"length": baton_length})
+    mapping = mapping.model_copy(update={"demo_id": demo_id, "objects": {**mapping.objects, "baton": baton}})
+    return convert("optitrack", [directory], mapping)
