@@ -33,8 +33,11 @@ from pydantic import (
     model_validator,
 )
 
+import ingest.input_limits as limits
 import ingest.plausibility as plausibility
 from ingest.numeric_json import nested_array
+from ontology.ids import ID_PATTERN
+from ontology.ids import MAX_LENGTH as MAX_ID_LENGTH
 
 #: The motions of the default (LACK) rule table; another rule table may add its own.
 MOTIONS: tuple[str, ...] = ("idle", "grasp", "move", "handover", "screw", "hold")
@@ -42,7 +45,7 @@ ROLES: tuple[str, ...] = ("main", "assistant")
 OBJECT_ROLES: tuple[str, ...] = ("part", "base", "support")
 DEFAULT_MAX_BYTES = 200 * 1024 * 1024
 
-Id = Annotated[str, Field(min_length=1, max_length=200, pattern=r"^[A-Za-z0-9_.:\-]+$")]
+Id = Annotated[str, Field(min_length=1, max_length=MAX_ID_LENGTH, pattern=ID_PATTERN)]  # the one rule: ontology/ids.py
 
 
 def _keep_array(value: Any, handler: Any) -> Any:
@@ -307,7 +310,7 @@ class Segments(_Model):
     demo_id: Id
     task: Id
     agents: dict[Id, AgentInfo] = Field(min_length=1)
-    segments: list[Segment] = Field(min_length=1)
+    segments: list[Segment] = Field(min_length=1, max_length=limits.MAX_SEGMENTS)
     hands: dict[Id, HandInfo] | None = Field(None, description="optional; hand ids are checked against it")
     objects: dict[Id, ObjectInfo] | None = Field(None, description="optional; types and roles of objects")
     parser: dict[str, Any] | None = Field(
@@ -430,6 +433,7 @@ def parse_document(doc: Any, motions: tuple[str, ...] | None = None) -> Demonstr
         model = Segments
     else:
         raise FormatError("format", f"unknown format tag {fmt!r}; expected 'tracks/1' or 'segments/1'")
+    _check_sizes(doc)
     try:
         return model.model_validate(doc, context={"motions": motions} if motions else None)
     except FormatError:
@@ -438,6 +442,18 @@ def parse_document(doc: Any, motions: tuple[str, ...] | None = None) -> Demonstr
         raise _first_error(exc) from None
     except ValueError as exc:  # numpy conversion of pathological input
         raise FormatError("", str(exc)) from None
+
+
+def _check_sizes(doc: dict[str, Any]) -> None:
+    """FormatError if the document holds more frames, hands, objects or segments than one upload may
+    (``ingest.input_limits``), before the model validates (and copies) any of it."""
+    caps = {"time": (limits.MAX_FRAMES, "frames"), "hands": (limits.MAX_HANDS, "hands"),
+            "objects": (limits.MAX_OBJECTS, "objects"), "segments": (limits.MAX_SEGMENTS, "segments")}
+    for key, (cap, what) in caps.items():
+        value = doc.get(key)
+        size = len(value) if isinstance(value, list | dict | np.ndarray) else 0
+        if size > cap:
+            raise FormatError(key, f"{size} {what}; one upload may hold at most {cap}: split the recording")
 
 
 def _reject_constant(name: str) -> float:
@@ -472,6 +488,8 @@ def parse_bytes(data: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BY
         raise FormatError("", f"demonstration is {len(data)} bytes; the limit is {max_bytes}")
     if filename.endswith(".npz") or data[:4] == b"PK\x03\x04":
         return parse_npz(data)
+    if (depth := limits.json_depth(data)) > limits.MAX_DEPTH:
+        raise FormatError("", f"JSON nested {depth}+ levels deep; a demonstration needs at most {limits.MAX_DEPTH}")
     doc = decode_json(data, as_dict=False)
     if isinstance(doc, _SegmentsJson):  # one compiled parse + validation of the whole document
         try:
@@ -627,6 +645,7 @@ def parse_npz(data: bytes) -> Tracks:
     FormatError
         Unreadable, an array missing, an infinite coordinate, not tracks/1, or invalid.
     """
+    _check_inflated(data)
     try:
         z = np.load(io.BytesIO(data), allow_pickle=False)
         header = json.loads(str(z["header"]))
@@ -653,6 +672,21 @@ def parse_npz(data: bytes) -> Tracks:
     if not isinstance(result, Tracks):
         raise FormatError("format", "an .npz upload must be tracks/1")
     return result
+
+
+def _check_inflated(data: bytes) -> None:
+    """FormatError if the zip's members inflate past ``MAX_DECOMPRESSED`` (read from its directory,
+    before any member is inflated)."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(io.BytesIO(data)) as z:
+            inflated = sum(i.file_size for i in z.infolist())
+    except (zipfile.BadZipFile, ValueError, OSError) as exc:
+        raise FormatError("", f"unreadable .npz: {exc}") from None
+    if inflated > limits.MAX_DECOMPRESSED:
+        raise FormatError("", f"the .npz inflates to {inflated} bytes; one upload may inflate to at most "
+                              f"{limits.MAX_DECOMPRESSED}")
 
 
 def to_npz(doc: Tracks) -> bytes:

@@ -58,7 +58,10 @@ def _target(request: Request, path: str | None, graph: str | None, *, store_ok: 
     if path is not None:
         if graph is not None or default:
             return error_response(request, 400, "direct graph URLs take neither `graph` nor `default`")
-        iri = service.direct_graph(path)
+        try:
+            iri = service.direct_graph(path)
+        except ProtocolError as exc:
+            return error_response(request, exc.status, str(exc))
     elif graph is not None and default:
         return error_response(request, 400, "give either `graph=<IRI>` or `default`, not both")
     elif default:

@@ -18,6 +18,7 @@ from rdflib import Graph
 from app.protocol.request import ProtocolError
 from app.protocol.results import rdf_format_of
 from ontology import vocab
+from ontology.ids import check_path
 from ontology.shapes import validate
 from ontology.store import QuerySyntaxError, Store, StoreError
 from ontology.terms import graph_of, triples_to_ox
@@ -28,7 +29,12 @@ UNSUPPORTED = ("use text/turtle, application/n-triples, application/rdf+xml or a
 
 
 def direct_graph(path: str) -> str:
-    """The graph a direct URL ``/rdf-graphs/<path>`` names: ``<BASE><path>``."""
+    """The graph a direct URL ``/rdf-graphs/<path>`` names: ``<BASE><path>``; ProtocolError 400 unless
+    each part of ``path`` is a valid name (``ontology.ids``: no ``.``, ``..``, ``-``)."""
+    try:
+        check_path(path, "graph path")
+    except ValueError as exc:
+        raise ProtocolError(400, str(exc)) from None
     return vocab.BASE + path
 
 
