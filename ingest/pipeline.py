@@ -724,10 +724,12 @@ class Ingestor:
     def _stored_versions(self, task: str, exclude: Collection[str] = ()) -> list[DemoVersion]:
         """The :class:`DemoVersion` of every stored demonstration of ``task`` but ``exclude``, in id order.
 
-        One cheap query for (demo id, hash); segments JSON and arrays are read only for demonstrations
+        One cheap query for (demo id, hash), as one row; segments JSON and arrays are read only for demonstrations
         missing from the in-process cache (or cached under another hash). O(n) rows plus O(m) reads
         for m misses: one per-demo query each for a few, one task query for many (a new process)."""
-        rows = [(str(r["demo_id"]), str(r["hash"])) for r in loader.run(self.store, "task_demos", t=task_iri(task)).rows]
+        index = loader.run(self.store, "task_demo_index", t=task_iri(task)).rows
+        lines = str(index[0]["index"]).split("\n") if index and "index" in index[0] else []
+        rows = sorted(tuple(line.split(" ", 1)) for line in lines if line)  # (demo id, hash)
         rows = [(did, digest) for did, digest in rows if did not in exclude]
         missing = [did for did, digest in rows if (c := self._cache.get(did)) is None or c.hash != digest]
         if missing:

@@ -37,7 +37,7 @@ from rdflib.term import Identifier, Node
 
 from ontology.backends.remote import FORM, NO_GRAPH, RemoteStore
 from ontology.sparql_text import iri
-from ontology.store import QuerySyntaxError, ResultStream, StoreError
+from ontology.store import GraphPatch, QuerySyntaxError, ResultStream, StoreError
 
 __all__ = ["DEFAULT_GRAPH", "PAGE_ROWS", "SYSTEM_GRAPHS", "VirtuosoStore", "is_system_graph", "plain_strings"]
 
@@ -109,6 +109,7 @@ class VirtuosoStore(RemoteStore):
 
     graph_aware = False
     transaction_aware = False  # repaired on failure, not atomic under a crash
+    patch_aware = False  # written graph by graph with a repair on failure: whole graphs only
 
     # -- reads
 
@@ -221,8 +222,12 @@ class VirtuosoStore(RemoteStore):
             if nt:
                 self.update(f"INSERT DATA {{ GRAPH {iri(graph)} {{\n{nt.decode()}\n}} }}")
 
-    def put_graphs(self, graphs: Mapping[str, Graph], delete: Iterable[str] = ()) -> None:
-        """See :meth:`Store.put_graphs`: checked, written graph by graph, repaired if a write fails."""
+    def put_graphs(self, graphs: Mapping[str, Graph], delete: Iterable[str] = (),
+                   patches: Mapping[str, GraphPatch] | None = None) -> None:
+        """See :meth:`Store.put_graphs`: checked, written graph by graph, repaired if a write fails
+        (no ``patches``: this store is not ``patch_aware``)."""
+        if patches:
+            raise ValueError("this store takes whole graphs only (patch_aware is False)")
         new = {g: (self._ntriples(g, data) if len(data) else None) for g, data in graphs.items()}
         for g in delete:
             iri(g)

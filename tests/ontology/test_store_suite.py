@@ -339,3 +339,37 @@ def test_merge_graph_adds_and_keeps_blank_nodes_apart(store: Store) -> None:
     assert len(set(store.get_graph(g3).subjects(TKB.name, Literal("anon")))) == 2
     with pytest.raises(ValueError):
         store.merge_graph("urn:bad iri", b)
+
+
+def test_patches_change_only_their_triples(store: Store) -> None:
+    """put_graphs(patches=): DELETE DATA + INSERT DATA in the same update as the replacements."""
+    from ontology.store import GraphPatch
+
+    store.put_graphs(two_demos())
+    before = store.get_graph(G1)
+    if not store.patch_aware:
+        return  # such a store gets whole graphs only (the ingestor asks the flag)
+    removed = occ("d1", 1, TKB.hold, 1.0)
+    added = occ("d1", 7, TKB.grasp, 7.0)
+    store.put_graphs({G2: occ("d2", 5, TKB.hold, 5.0)}, patches={G1: GraphPatch(removed, added)})
+    got = store.get_graph(G1)
+    want = Graph()
+    for t in before:
+        if t not in removed:
+            want.add(t)
+    for t in added:
+        want.add(t)
+    assert isomorphic(got, want) and len(got) == len(want)
+    assert isomorphic(store.get_graph(G2), occ("d2", 5, TKB.hold, 5.0))
+
+
+def test_task_demo_index_lists_every_demonstration(store: Store) -> None:
+    """queries/task_demo_index.rq: one row of "demo_id hash" lines, as task_demos.rq row by row."""
+    from ingest.rdf import task_iri
+    from queries import loader
+
+    store.put_graphs(demo_abox())
+    rows = loader.run(store, "task_demos", t=task_iri("ikea_lack")).rows
+    index = loader.run(store, "task_demo_index", t=task_iri("ikea_lack")).rows
+    lines = sorted(str(index[0]["index"]).split("\n")) if index else []
+    assert lines == sorted(f"{r['demo_id']} {r['hash']}" for r in rows)
