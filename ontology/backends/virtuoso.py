@@ -20,6 +20,8 @@ it is handled here:
 - Blank nodes come back as ``nodeID://b1``, which no RDF parser takes: renamed to ``_:b1``.
   ``INSERT DATA`` refuses blank nodes and fails past ~2,000 triples (SQL text limit): graphs are
   written with the Graph Store protocol (N-Triples, no size limit) instead.
+- Its cost-based planner needs seconds to plan a planner lookup's star join: bound queries run in
+  their written join order (``DEFINE sql:select-option "order"``).
 - One request is not one transaction (operations are applied one by one): ``put_graphs`` checks the
   data first, keeps the old content of every graph it touches and, if a write fails half-way,
   puts it back before raising (detect and repair).
@@ -48,6 +50,8 @@ SYSTEM_GRAPHS = ("http://www.openlinksw.com/schemas/virtrdf#", "http://www.w3.or
                  "http://localuriqaserver/", "http://www.openlinksw.com/schemas/", "urn:taskkb:probe")
 #: Rows per page of a whole-graph read: below Debian's ``ResultSetMaxRows`` (10,000).
 PAGE_ROWS = 5000
+#: Virtuoso's pragma for "join in the order written" (planner lookups, see :meth:`VirtuosoStore.stream`).
+ORDER_HINT = 'DEFINE sql:select-option "order"\n'
 _NODEID = b'"type": "bnode", "value": "nodeID://'
 _FIXED = b'"type": "bnode", "value": "'
 
@@ -118,9 +122,17 @@ class VirtuosoStore(RemoteStore):
 
     def stream(self, sparql, bindings=None, *, default_graph=None, named_graphs=None, union_default_graph=False,
                base_iri=None) -> ResultStream:
-        """See :meth:`Store.stream`; bound ``xsd:string`` literals go plain (as the data is written)."""
-        plain = {k: _plain(v) for k, v in bindings.items()} if bindings else bindings
-        return super().stream(sparql, plain, default_graph=default_graph, named_graphs=named_graphs,  # type: ignore[arg-type]
+        """See :meth:`Store.stream`; bound ``xsd:string`` literals go plain (as the data is written).
+
+        A query with bindings (a planner lookup, ``queries/*.rq``: written most selective first) runs
+        in its written join order (``sql:select-option "order"``): Virtuoso's cost-based planner took
+        1-4 s to plan ``find_primitives``, which then ran in 30 ms.
+        """
+        if bindings:
+            plain = {k: _plain(v) for k, v in bindings.items()}
+            sparql = ORDER_HINT + self._text(sparql, plain, base_iri)
+            bindings, base_iri = None, None
+        return super().stream(sparql, bindings, default_graph=default_graph, named_graphs=named_graphs,
                               union_default_graph=union_default_graph, base_iri=base_iri)
 
     def _dataset(self, default_graph: Iterable[str] | None, named_graphs: Iterable[str] | None,
