@@ -13,9 +13,10 @@ Servers are real processes started here on free loopback ports (``oxigraph serve
    padding the store with copies of a real demonstration graph up to 10, 100, 1,000 and 10,000 graphs
    (embedded and Oxigraph server; bulk-loaded as N-Quads, so generating them costs seconds), warm
    median in ms, and the ratio 10,000 / 10. ``--old-union`` adds the former union (every graph sent as
-   ``default-graph-uri``) up to 1,000 graphs, for comparison.
+   ``default-graph-uri``) up to 100 graphs, for comparison (at 1,000 it passes the 60 s request timeout
+   on a loaded machine).
 
-    .venv/bin/python bench/bench_stores.py [--ingest 10] [--repeat 20] [--sizes 10,100,1000,10000] [--no-virtuoso]
+    .venv/bin/python bench/bench_stores.py [--ingest 10] [--repeat 20] [--sizes 10,100,1000,10000] [--no-virtuoso] [--best] [--only-scaling]
 """
 
 from __future__ import annotations
@@ -53,8 +54,9 @@ from ontology.vocab import demo_graph  # noqa: E402
 TASK = "ikea_lack"
 
 
-def ms(fn: Callable[[], object], repeat: int) -> tuple[float, float]:
-    """(first call, median of ``repeat`` more) in ms."""
+def ms(fn: Callable[[], object], repeat: int, best: bool = False) -> tuple[float, float]:
+    """(first call, median of ``repeat`` more) in ms; with ``best`` the fastest of them instead of the
+    median (robust when other processes share the cores)."""
     t = time.perf_counter()
     fn()
     cold = (time.perf_counter() - t) * 1000
@@ -63,7 +65,7 @@ def ms(fn: Callable[[], object], repeat: int) -> tuple[float, float]:
         t = time.perf_counter()
         fn()
         xs.append((time.perf_counter() - t) * 1000)
-    return cold, statistics.median(xs)
+    return cold, (min(xs) if best else statistics.median(xs))
 
 
 def ingest(store: Store, payloads: list[bytes], tmp: str) -> float:
@@ -108,6 +110,8 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=20)
     ap.add_argument("--sizes", default="10,100,1000,10000")
     ap.add_argument("--no-virtuoso", action="store_true")
+    ap.add_argument("--best", action="store_true", help="scaling: the fastest warm call instead of the median")
+    ap.add_argument("--only-scaling", action="store_true", help="skip the ingest and latency sections")
     ap.add_argument("--old-union", action="store_true", help="also time the former union (every graph listed)")
     args = ap.parse_args()
     payloads = []
@@ -137,17 +141,20 @@ def main() -> int:
                 rate = ingest(s, payloads, f"{tmp}/ingest-{name.split()[0]}")
                 s.close()
                 print(f"{name:22s} {rate:7.2f} demos/s")
+            if args.only_scaling:
+                stores.pop("virtuoso", None)
             print(f"\n== latency, ms: cold (first call, fresh handle) / warm (median of {args.repeat})")
             names = list(lookups(stores["oxigraph server"]()))
             print(f"{'':22s} " + " ".join(f"{n:>26s}" for n in names))
-            for name, opener in stores.items():
+            for name, opener in ({} if args.only_scaling else stores).items():
                 s = opener()
                 row = [ms(fn, args.repeat) for fn in lookups(s).values()]
                 print(f"{name:22s} " + " ".join(f"{c:12.2f} / {w:10.2f}" for c, w in row))
                 s.close()
 
             sizes = [int(x) for x in args.sizes.split(",")]
-            print(f"\n== /primitives vs number of demonstration graphs (warm median of {args.repeat}, ms)")
+            how = "fastest" if args.best else "median"
+            print(f"\n== /primitives vs number of demonstration graphs (warm, {how} of {args.repeat}, ms)")
             template_store = stores["oxigraph server"]()
             one = template_store.get_graph(demo_graph("bench-0000"))
             g0 = demo_graph("bench-0000")
@@ -174,12 +181,13 @@ def main() -> int:
                         have = n
                     else:
                         load = 0.0
-                    task = ms(fns["/primitives?task="], args.repeat)
-                    union = ms(fns["/primitives (all tasks)"], args.repeat)
+                    task = ms(fns["/primitives?task="], args.repeat, best=args.best)
+                    union = ms(fns["/primitives (all tasks)"], args.repeat, best=args.best)
                     old = None
-                    if args.old_union and name == "oxigraph server" and n <= 1000:
-                        generic = RemoteStore.from_url(oxi.url)
-                        old = ms(lambda g=generic: find_primitives(g, *_motion_object(g)), 3)[1]
+                    if args.old_union and name == "oxigraph server" and n <= 100:
+                        generic = RemoteStore.from_url(oxi.url)  # the former union: every graph listed
+                        mo = _motion_object(generic)
+                        old = ms(lambda g=generic, mo=mo: find_primitives(g, *mo), 3, best=args.best)[1]
                     results.append((n, task[1], union[1], old))
                     print(f"{name:22s} {n:6d} graphs: task graph {task[1]:8.2f}   union {union[1]:8.2f}"
                           + (f"   former union (every graph listed) {old:9.2f}" if old is not None else "")

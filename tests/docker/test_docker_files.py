@@ -1,5 +1,6 @@
 """docker/: the image installs with `make install` and copies every package the project ships, and the
-compose file wires taskkb to an Oxigraph server through TASKKB_STORE. (No Docker engine here.)"""
+compose file wires the API processes and the workers to one Oxigraph server (TASKKB_STORE) and one
+PostgreSQL queue (TASKKB_QUEUE) behind the proxy. (No Docker engine here.)"""
 
 from __future__ import annotations
 
@@ -21,7 +22,12 @@ def test_dockerfile_runs_make_install_and_copies_every_package() -> None:
 
 def test_compose_points_taskkb_at_the_oxigraph_service() -> None:
     text = (ROOT / "docker" / "compose.yaml").read_text()
-    assert re.search(r"^\s+oxigraph:\s*$", text, re.M) and re.search(r"^\s+taskkb:\s*$", text, re.M)
-    m = re.search(r"TASKKB_STORE:\s*(\S+)", text)
-    assert m and m.group(1) == "http://oxigraph:7878"
+    for service in ("proxy", "taskkb", "worker", "oxigraph", "postgres"):
+        assert re.search(rf"^  {service}:\s*(#.*)?$", text, re.M), service
+    stores = re.findall(r"TASKKB_STORE:\s*(\S+)", text)
+    assert stores and set(stores) == {"oxigraph+http://oxigraph:7878"}  # API and workers share one store
+    queues = re.findall(r"TASKKB_QUEUE:\s*(\S+)", text)
+    assert len(queues) == 2 and queues[0] == queues[1] and queues[0].startswith("postgresql://")
+    assert '"--no-ingest"' in text and '"worker"' in text
     assert "--bind" in text and "0.0.0.0:7878" in text
+    assert "server taskkb:8000" in (ROOT / "docker" / "nginx.conf").read_text()

@@ -1,0 +1,88 @@
+"""Ingest throughput of the scale-out set-up with 1 worker process and with 2, side by side in one run.
+
+Real processes on loopback (the cluster test's set-up, ``tests/app/test_cluster.py``): an Oxigraph
+server (``oxigraph+http://``), a PostgreSQL queue (``TASKKB_QUEUE``), one ``taskkb serve --no-ingest``
+and N ``taskkb worker --processes 1``. ``--demos`` simulated tracks/1 recordings (the parser runs in
+the workers) are uploaded over HTTP, then the time until the queue is empty is measured; the store
+and the queue are emptied between the two runs. Prints demonstrations per second and the ratio.
+
+    .venv/bin/python bench/bench_cluster.py [--demos 16]
+
+The ratio is bounded by the machine's free cores (two workers need two) and by the store writes,
+which the workers take one at a time (the queue's write lock).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "tests" / "app"))
+
+import psycopg  # noqa: E402
+from oxiserver import OxigraphServer  # noqa: E402
+from pgserver import PostgresServer  # noqa: E402
+from test_cluster import _api, _worker  # noqa: E402  (the cluster test's process helpers)
+
+from ingest.parser.simulate import simulate  # noqa: E402
+from ontology.backends.profiles import open_remote  # noqa: E402
+
+
+def run(workers: int, payloads: list[bytes], store: str, dsn: str, data: Path) -> float:
+    """Demonstrations per second with ``workers`` worker processes (fresh store and queue)."""
+    open_remote(store).update("DROP ALL")
+    with psycopg.connect(dsn, autocommit=True) as db:
+        db.execute("DROP TABLE IF EXISTS taskkb_jobs, taskkb_payloads, taskkb_demos, taskkb_version")
+    api = _api(store, dsn, data)
+    procs = [api] + [_worker(store, dsn, data) for _ in range(workers)]
+    try:
+        t0 = time.perf_counter()
+        with api.client() as c:
+            for body in payloads:
+                r = c.post("/demonstrations", content=body, headers={**api.auth, "content-type": "application/json"})
+                assert r.status_code == 202, r.text
+        with psycopg.connect(dsn, autocommit=True) as db:
+            while True:
+                row = db.execute("SELECT COUNT(*) FILTER (WHERE state IN ('queued','running')),"
+                                 " COUNT(*) FILTER (WHERE state='failed') FROM taskkb_jobs").fetchone()
+                assert row is not None and row[1] == 0, "a job failed"
+                if row[0] == 0:
+                    break
+                time.sleep(0.1)
+        return len(payloads) / (time.perf_counter() - t0)
+    finally:
+        for p in procs:
+            p.stop()
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--demos", type=int, default=16)
+    args = ap.parse_args()
+    payloads = [json.dumps(simulate(seed, legs=2, demo_id=f"bc-{seed:03d}")[0]).encode() for seed in range(args.demos)]
+    with tempfile.TemporaryDirectory(prefix="taskkb-bench-cluster-") as tmp:
+        oxi = OxigraphServer(Path(tmp) / "oxigraph")
+        oxi.start()
+        pg = PostgresServer()
+        pg.start()
+        try:
+            store = f"oxigraph+{oxi.url}"
+            rates = {k: run(k, payloads, store, pg.dsn, Path(tmp) / f"data-{k}") for k in (1, 2)}
+        finally:
+            pg.stop()
+            oxi.stop()
+    for k, r in rates.items():
+        print(f"{k} worker process(es): {r:.2f} tracks/1 demonstrations/s ({args.demos} uploads)")
+    print(f"2 workers / 1 worker: {rates[2] / rates[1]:.2f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
