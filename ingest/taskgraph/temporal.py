@@ -405,10 +405,12 @@ def next_actions(temporal: dict[str, Any], done: set[str], running: set[str]) ->
     An action not done and not running is offered when its precedence predecessors are done; its
     ``prepare`` lists its prior predecessors not yet done (the robot's preparation, in node order)
     and its ``sustain`` its meantime action (the hold that must run while it runs). It is
-    ``ready`` (may start now) when ``prepare`` is empty and every ``sustain`` action is running.
-    A meantime action is offered, ready, once its main action's predecessors are all done: it
-    starts just before its main action and ends after it (the planner ends it once the main
-    action is done).
+    ``ready`` (may start now) when ``prepare`` is empty, every ``sustain`` action is running and
+    none of its agents is busy with a running action (other than its sustain actions; a running
+    meantime action whose main action is done only has to end and keeps no one busy).
+    A meantime action is offered once its main action's predecessors are all done (ready when its
+    agent is free): it starts just before its main action and ends after it (the planner ends it
+    once the main action is done).
 
     Parameters
     ----------
@@ -438,11 +440,23 @@ def next_actions(temporal: dict[str, Any], done: set[str], running: set[str]) ->
     [('h', True, []), ('s', False, ['h'])]
     >>> [(a["id"], a["ready"], a["sustain"]) for a in next_actions(t, {"g", "m"}, {"h"})]
     [('s', True, ['h'])]
+    >>> two = temporal_model(["g1", "g2"], np.zeros((2, 2), dtype=bool), {"g1": "assistant", "g2": "assistant"})
+    >>> [(a["id"], a["ready"]) for a in next_actions(two, set(), {"g1"})]  # the assistant is busy with g1
+    [('g2', False)]
     """
     nodes, preds, prior, meantime = _constraint_maps(temporal)
     holder: dict[str, list[str]] = {}
     for h, m in meantime.items():
         holder.setdefault(m, []).append(h)
+    agents = {n["id"]: set(n.get("agents") or AGENTS.get(n.get("role") or "main", ["main"])) for n in temporal["nodes"]}
+
+    # a running meantime action whose main action is done only has to end: it keeps no one busy
+    busy = [r for r in running if not (r in meantime and meantime[r] in done)]
+
+    def free(v: str, besides: list[str]) -> bool:
+        """None of v's agents is busy with a running action other than ``besides``."""
+        return not any(agents.get(v, set()) & agents.get(r, set()) for r in busy if r not in besides)
+
     out = []
     for v in nodes:
         if v in done or v in running:
@@ -450,7 +464,7 @@ def next_actions(temporal: dict[str, Any], done: set[str], running: set[str]) ->
         if v in meantime:
             main = meantime[v]
             if main not in done and main not in running and all(p in done for p in preds[main]):
-                out.append({"id": v, "ready": True, "prepare": [], "sustain": [], "sustains": main})
+                out.append({"id": v, "ready": free(v, []), "prepare": [], "sustain": [], "sustains": main})
             continue
         own = [p for p in preds[v] if p not in prior[v]]
         if not all(p in done for p in own):
@@ -460,6 +474,6 @@ def next_actions(temporal: dict[str, Any], done: set[str], running: set[str]) ->
         if not all(q in done or q in pending for p in prepare for q in preds[p]):
             continue  # the preparation itself is not possible yet
         sustain = holder.get(v, [])
-        out.append({"id": v, "ready": not prepare and all(h in running for h in sustain),
+        out.append({"id": v, "ready": not prepare and all(h in running for h in sustain) and free(v, sustain),
                     "prepare": prepare, "sustain": sustain, "sustains": None})
     return out

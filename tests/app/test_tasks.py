@@ -50,6 +50,8 @@ def _walk(c, task: str, rng: np.random.Generator) -> tuple[dict[str, tuple[int, 
             break
         ready = [i for i in items if i["ready"]]
         assert ready, f"nothing ready after {done} with {running} running: {items}"
+        for i in ready:  # a running hold keeps the assistant: only main actions are ready meanwhile
+            assert not (running and "assistant" in i["agents"]), (i["id"], running)
         pick = ready[int(rng.integers(len(ready)))]
         step += 1
         if pick["sustains"] is not None:  # a hold: starts now, ends after its screw
@@ -102,6 +104,9 @@ def test_prepare_lists_the_prior_actions_not_yet_done_in_order(sim_server: Live)
         assert items["grasp_table_leg1"]["ready"] is True and items["grasp_table_leg1"]["role"] == "assistant"
         items = {i["id"]: i for i in c.get("/tasks/lack_two/next", params={"done": "grasp_table_leg1"}).json()}
         assert items["move_table_leg1"]["prepare"] == ["move_table_leg1_by_assistant", "handover_table_leg1"]
+        # the assistant is busy with leg 1: leg 2's grasp is offered, not ready
+        items = {i["id"]: i for i in c.get("/tasks/lack_two/next", params={"running": "grasp_table_leg1"}).json()}
+        assert items["grasp_table_leg2"]["ready"] is False and "grasp_table_leg1" not in items
 
 
 def test_a_done_set_that_breaks_the_order_is_409_naming_the_missing_predecessors(sim_server: Live) -> None:
