@@ -108,6 +108,9 @@ class ParserConfig:
         m/s; a moving hand whose distance to the object grows faster than this lets go of it...
     release_fraction : float
         ... once that distance is past this fraction of the hand's contact distance.
+    handover_speed : float
+        m/s; with ``hand2hand_still``, both hands are slower than this (an exchange is made with
+        the hands held still; above ``moving_speed`` so that a noisy still hand counts).
     calibrate_contact : bool
         Beyond the paper: each hand's contact distance is calibrated from its co-motion episodes
         (:mod:`ingest.parser.comotion`), never below ``inhand_distance``; off, it is ``inhand_distance``.
@@ -152,6 +155,7 @@ class ParserConfig:
     min_duration: float = 0.2
     release_speed: float = 0.1
     release_fraction: float = 0.6
+    handover_speed: float = 0.25
     calibrate_contact: bool = True
     contact_margin: float = 0.015
     contact_max: float = 0.12
@@ -989,7 +993,9 @@ def hand2hand(sv: StateVariables, inhand: np.ndarray, agents: list[str], config:
                     shared &= np.array([r == "part" for r in roles] + [False])[kept[:, h1]]
                 pair |= shared
             if config.hand2hand_still:
-                pair &= ~(sv.handmoving[:, h1] & sv.handmoving[:, h2])
+                # still: below handover_speed (a hand holding still in an exchange, noise included)
+                slow = np.nan_to_num(sv.speed, nan=0.0) < config.handover_speed  # a lost hand: as handmoving, not moving
+                pair &= slow[:, h1] & slow[:, h2]
             out[:, h1] |= pair
             out[:, h2] |= pair
     return out
