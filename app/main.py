@@ -98,13 +98,17 @@ def create_app(settings: Settings | None = None, store: Store | None = None) -> 
         if settings.load_bundled:
             load_bundled(runtime.store, runtime.jobs, runtime.workers)
         yield
-        runtime.workers.stop()
-        runtime.guard.shutdown()
+        steps = [runtime.workers.stop, runtime.guard.shutdown]
         if runtime.sparql_pool is not None:
-            runtime.sparql_pool.stop()
-        runtime.jobs.close()
+            steps.append(runtime.sparql_pool.stop)
+        steps.append(runtime.jobs.close)
         if owns_store:
-            runtime.store.close()
+            steps.append(runtime.store.close)
+        for step in steps:  # each one, even when another fails (a full disk refuses the last flush)
+            try:
+                step()
+            except Exception:  # noqa: BLE001 - logged; what was committed is on disk already
+                log.exception("shutdown step %s failed", getattr(step, "__qualname__", step))
         if runtime.scratch:  # a throwaway server's job directory goes with it
             shutil.rmtree(runtime.data.root, ignore_errors=True)
 

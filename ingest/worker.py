@@ -18,6 +18,7 @@ import argparse
 import logging
 import multiprocessing
 import os
+import re
 import signal
 import sys
 import threading
@@ -30,6 +31,7 @@ from ingest.formats import DEFAULT_MAX_BYTES
 from ingest.jobs import Job, JobQueue
 from ingest.pipeline import DemoRecord, Ingestor, Prepared, prepare_bytes
 from ontology.settings import DataDir
+from ontology.store import storage_fault
 
 log = logging.getLogger("taskkb.ingest")
 
@@ -41,6 +43,29 @@ MAX_ATTEMPTS = 3  # a job whose parser process crashed this often fails instead 
 MAX_LINGER = 2.0
 #: Payload bytes claimed ahead of the writer (at least one job is always taken).
 MAX_INFLIGHT_BYTES = 256 * 2**20
+
+
+class StorageFault(RuntimeError):
+    """A batch could not be written because of the disk (full, read-only): its jobs go back to the
+    queue, never to ``failed``; the writer waits and retries."""
+
+
+#: Seconds the writer waits after a storage fault before it tries again (doubling up to the maximum).
+FAULT_BACKOFF = (0.5, 10.0)
+
+_ABSOLUTE_PATH = re.compile(r"(?<![\w:/.])/(?:[^\s'\"/]+/)*[^\s'\",;)]+")
+
+
+def public_error(exc: BaseException) -> str:
+    """The reason a job failed as clients see it (the anonymous ``GET /jobs/{id}``): the error's type
+    and message with every absolute path replaced by ``<path>`` (the server's layout is not theirs).
+
+    >>> public_error(OSError("[Errno 28] No space left on device: '/srv/taskkb/arrays/demo/x.npz'"))
+    "OSError: [Errno 28] No space left on device: '<path>'"
+    >>> public_error(ValueError("segments[2].motion: 'teleport' is not a motion"))
+    "ValueError: segments[2].motion: 'teleport' is not a motion"
+    """
+    return _ABSOLUTE_PATH.sub("<path>", f"{type(exc).__name__}: {exc}")
 
 
 class WorkerPool:
@@ -81,6 +106,8 @@ class WorkerPool:
         self.claim_ahead = max(self.batch, 2 * max(1, int(processes)))
         self.max_inflight_bytes = MAX_INFLIGHT_BYTES
         self._last_write_seconds = 0.0  # how long the writer lingers for parses behind the head
+        self.degraded: str | None = None  #: why the last write failed on the disk (None once one succeeds)
+        self._backoff = FAULT_BACKOFF[0]
         self.ingestor = ingestor
         self.processes = max(0, int(processes))
         self.max_bytes = max_bytes
@@ -236,7 +263,14 @@ class WorkerPool:
             try:
                 if not self._claim_and_write(inflight):
                     break
-            except Exception:  # noqa: BLE001 - the writer must outlive a crashed parser or a claim error
+            except StorageFault as fault:
+                self._storage_fault(fault, inflight)
+            except Exception as exc:  # noqa: BLE001 - the writer must outlive a crashed parser or a claim error
+                if self._stop.is_set():
+                    break
+                if (reason := storage_fault(exc)) is not None:  # claiming failed on a full disk
+                    self._storage_fault(StorageFault(reason), inflight)
+                    continue
                 if self._stop.is_set():
                     break
                 log.exception("ingest writer: recovering")
@@ -298,15 +332,17 @@ class WorkerPool:
         for k, (job, fut) in enumerate(batch):
             exc = fut.exception()
             if exc is not None:
-                errors[k] = f"{type(exc).__name__}: {exc}"
+                errors[k] = public_error(exc)
             else:
                 items.append((k, (fut.result(), job.replace)))
         with self._write_lock, self.queue.write_lock():  # one writer across processes too
             try:
                 results = self.ingestor.ingest_batch([it for _, it in items]) if items else []
-            except Exception:  # noqa: BLE001 - the store write failed: nothing of the batch was written
+            except Exception as exc:  # noqa: BLE001 - the store write failed: nothing of the batch was written
                 if self._stop.is_set():
                     return False  # shutting down: leave them running, the next start re-queues them
+                if (reason := storage_fault(exc)) is not None:
+                    raise StorageFault(reason) from exc
                 results = []
                 for _, it in items:  # one by one, so only the job that cannot be written fails
                     try:
@@ -314,12 +350,33 @@ class WorkerPool:
                     except Exception as exc:  # noqa: BLE001 - a failed job must not kill the writer
                         if self._stop.is_set():
                             return False
+                        if (reason := storage_fault(exc)) is not None:
+                            raise StorageFault(reason) from exc
                         results.append(exc)
             for (k, _), res in zip(items, results, strict=True):
                 if isinstance(res, Exception):
-                    errors[k] = f"{type(res).__name__}: {res}"
+                    errors[k] = public_error(res)
             self.queue.finish([(job.job, errors.get(k)) for k, (job, _) in enumerate(batch)])
+        self.degraded = None
+        self._backoff = FAULT_BACKOFF[0]
         return True
+
+    def _storage_fault(self, fault: StorageFault, inflight: deque[tuple[Job, Future[Prepared]]]) -> None:
+        """The disk refused a write: every claimed job back to ``queued`` (attempts not held against
+        them), ``degraded`` says why, wait (backing off), then let the store reopen itself."""
+        self.degraded = str(fault)
+        log.warning("ingest writer: %s; jobs stay queued, retrying in %.1f s", fault, self._backoff)
+        inflight.clear()
+        try:
+            self.queue.requeue_running()
+        except Exception:  # noqa: BLE001 - the job table may be on the same full disk: retried next time
+            log.warning("ingest writer: could not re-queue yet (%s)", self.degraded)
+        self._stop.wait(self._backoff)
+        self._backoff = min(FAULT_BACKOFF[1], self._backoff * 2)
+        try:
+            self.ingestor.store.recover()
+        except Exception as exc:  # noqa: BLE001 - still faulty: the next write fails again and we wait again
+            log.warning("ingest writer: the store could not reopen yet: %s", exc)
 
 
 def open_queue(spec: str | None, jobs_path: str, lease: float | None = None) -> JobQueue:

@@ -8,6 +8,7 @@ and the CLI.
 
 from __future__ import annotations
 
+import errno
 import os
 from dataclasses import dataclass
 from typing import Annotated, Literal
@@ -109,6 +110,25 @@ class DataDir:
     """Where a deployment keeps its state: the one place that names the files under ``--data``."""
 
     root: str
+
+    def write_probe(self, size: int = 64 * 1024) -> str | None:
+        """Why the data directory cannot take a write now (full, read-only), or None: ``size`` bytes
+        written, synced and removed (``/health`` asks on every call; a few milliseconds)."""
+        path = os.path.join(self.root, ".write-probe")
+        try:
+            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+            try:
+                os.write(fd, b"\0" * size)
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+                if os.path.exists(path):
+                    os.unlink(path)
+        except OSError as exc:
+            reasons = {errno.ENOSPC: "the disk is full", errno.EDQUOT: "the disk quota is used up",
+                       errno.EROFS: "the data directory is read-only", errno.EACCES: "the data directory is not writable"}
+            return reasons.get(exc.errno or 0, f"the data directory cannot be written ({exc.strerror})")
+        return None
 
     @property
     def store(self) -> str:

@@ -20,6 +20,7 @@ Parameters are bound (``bindings``), never pasted into query text.
 
 from __future__ import annotations
 
+import errno
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable, Mapping
 from contextlib import AbstractContextManager
@@ -40,6 +41,37 @@ if TYPE_CHECKING:
 
 class StoreError(RuntimeError):
     """The store could not answer (unreachable, timed out, refused)."""
+
+
+_FAULT_ERRNOS = {errno.ENOSPC: "the disk is full", errno.EDQUOT: "the disk quota is used up",
+                 errno.EROFS: "the data directory is read-only"}
+_FAULT_WORDS = {"no space left": "the disk is full", "disk is full": "the disk is full",
+                "quota exceeded": "the disk quota is used up", "read-only file system": "the data directory is read-only",
+                "readonly database": "the data directory is read-only"}
+
+
+def storage_fault(exc: BaseException | None) -> str | None:
+    """Why writing failed if ``exc`` (or an error that caused it) is the disk's fault: full, over quota,
+    read-only; None for any other error. What the server answers with 507 and retries, never a job failure.
+
+    >>> storage_fault(OSError(28, "No space left on device"))
+    'the disk is full'
+    >>> storage_fault(StoreError("IO error: While appending to file: /x/000012.log: No space left on device"))
+    'the disk is full'
+    >>> storage_fault(ValueError("segments[2].motion")) is None
+    True
+    """
+    seen: set[int] = set()
+    while exc is not None and id(exc) not in seen:
+        seen.add(id(exc))
+        if isinstance(exc, OSError) and exc.errno in _FAULT_ERRNOS:
+            return _FAULT_ERRNOS[exc.errno]
+        text = str(exc).lower()
+        for words, reason in _FAULT_WORDS.items():
+            if words in text:
+                return reason
+        exc = exc.__cause__ or exc.__context__
+    return None
 
 
 class QuerySyntaxError(ValueError):
@@ -283,6 +315,10 @@ class Store(ABC):
         """Write a consistent copy of the store to the new directory ``path`` that another process can
         open (read-only, or writable without touching this store); only when ``snapshot_aware``."""
         raise NotImplementedError(f"{type(self).__name__} cannot write checkpoints")
+
+    def recover(self) -> None:  # noqa: B027 - optional hook
+        """Make writes possible again after a storage fault was cleared (space freed, remounted
+        writable); a store that needs nothing does nothing. Raises StoreError if it cannot yet."""
 
     def close(self) -> None:  # noqa: B027 - optional hook
         """Release the store (flush an on-disk one)."""

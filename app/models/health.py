@@ -12,7 +12,8 @@ class Health(BaseModel):
         {"status": "ok", "store": "reachable", "backend": "oxigraph", "queue_depth": 0,
          "jobs": {"done": 3}}]})
 
-    status: str = Field(description="`ok`, or `degraded` when the store does not answer")
+    status: str = Field(description="`ok`, or `degraded` when the store does not answer or writes fail")
+    reason: str | None = Field(None, description="why `degraded` (the disk is full, read-only, the store unreachable)")
     store: str = Field(description="`reachable` or `unreachable`")
     backend: str = Field(description="the store backend class")
     queue_depth: int = Field(description="ingest jobs waiting or running")

@@ -6,7 +6,7 @@ from fastapi import APIRouter
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse, PlainTextResponse
 
-from app.deps import GuardDep, JobsDep, MetricsDep, PoolDep, StoreDep
+from app.deps import GuardDep, JobsDep, MetricsDep, PoolDep, RuntimeDep, StoreDep
 from app.models.health import Health
 from ingest.jobs import JobQueue
 
@@ -17,15 +17,23 @@ def _job_counts(jobs: JobQueue) -> tuple[int, dict[str, int]]:
     return int(jobs.depth()), {str(k): int(v) for k, v in dict(jobs.counts()).items()}
 
 
-@router.get("/health", response_model=Health, summary="liveness: store reachable, ingest queue depth",
-            responses={503: {"model": Health, "description": "the store does not answer"}})
-def health(store: StoreDep, jobs: JobsDep) -> JSONResponse:
-    """200 when the store answers, 503 (`degraded`) when not; the ingest queue's depth and jobs by state."""
+@router.get("/health", response_model=Health, summary="liveness: store reachable, writes possible, ingest queue depth",
+            responses={503: {"model": Health, "description": "degraded: the store does not answer, or writes fail"}})
+def health(store: StoreDep, jobs: JobsDep, runtime: RuntimeDep) -> JSONResponse:
+    """200 when the store answers and the data directory takes writes; 503 (`degraded`, with the
+    `reason`) when not, or while the ingest writer is waiting out a storage fault."""
     ok = store.ping()
+    reason = None if ok else "the store does not answer"
+    if reason is None:
+        reason = runtime.data.write_probe()
+    if reason is None and runtime.workers.degraded is not None:
+        reason = runtime.workers.degraded if jobs.depth() else None  # nothing left to retry: cleared below
+    if reason is None:
+        runtime.workers.degraded = None
     depth, counts = _job_counts(jobs)
-    body = Health(status="ok" if ok else "degraded", store="reachable" if ok else "unreachable",
-                  backend=type(store).__name__, queue_depth=depth, jobs=counts)
-    return JSONResponse(body.model_dump(), status_code=200 if ok else 503)
+    body = Health(status="ok" if reason is None else "degraded", reason=reason,
+                  store="reachable" if ok else "unreachable", backend=type(store).__name__, queue_depth=depth, jobs=counts)
+    return JSONResponse(body.model_dump(exclude_none=True), status_code=200 if reason is None else 503)
 
 
 @router.get("/metrics", summary="Prometheus metrics: requests, latencies, jobs, SPARQL guards",

@@ -6,6 +6,7 @@ store interface's (``QuerySyntaxError``, ``StoreError``).
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterable, Iterator, Mapping
 from contextlib import contextmanager
 
@@ -13,6 +14,7 @@ import pyoxigraph as ox
 from rdflib import Graph
 
 from ontology.bindings import bind_values
+from ontology.settings import DataDir
 from ontology.store import (
     GraphPatch,
     QuerySyntaxError,
@@ -66,6 +68,7 @@ class OxigraphStore(Store):
         self.path = path
         self.read_only = read_only
         self.snapshot_aware = bool(path) and not read_only
+        self._reopening = False  # read-only only until a recovery reopens it for writing
         self.writes = 0
         with translated(f"cannot open the store at {path}"):
             if path and read_only:
@@ -100,6 +103,8 @@ class OxigraphStore(Store):
             self.writes += 1
 
     def _writable(self) -> None:
+        if self._reopening:
+            raise StoreError("the store is being reopened after a storage fault (read-only file system): retry")
         if self.read_only:
             raise StoreError(f"the store at {self.path} is open read-only")
 
@@ -145,6 +150,32 @@ class OxigraphStore(Store):
         rdf_format = {"trig": ox.RdfFormat.TRIG, "nquads": ox.RdfFormat.N_QUADS}[fmt]
         with translated():
             return self._s.dump(format=rdf_format)
+
+    def recover(self) -> None:
+        """See :meth:`Store.recover`: RocksDB stops writing after an I/O error (a full disk) until it is
+        reopened, so an on-disk store is reopened. A lookup still holding the old handle keeps its
+        lock for a moment: tried for up to 10 s, then the store stays open read-only (queries answer,
+        writes fail as a storage fault and the next recovery tries again)."""
+        if not self.path or (self.read_only and not self._reopening):
+            return
+        if (reason := DataDir(self.path).write_probe(2**20)) is not None:  # reopening would fail: keep the handle
+            raise StoreError(f"not reopened: {reason}")
+        with translated(f"cannot reopen the store at {self.path}"):
+            if hasattr(self, "_s"):
+                del self._s  # the last reference here: RocksDB closes once no query holds it
+            deadline = time.monotonic() + 10
+            while True:
+                try:
+                    self._s = ox.Store(self.path)
+                    self.read_only = self._reopening = False
+                    break
+                except OSError:
+                    if time.monotonic() > deadline:
+                        self._s = ox.Store.read_only(self.path)
+                        self.read_only = self._reopening = True
+                        raise
+                    time.sleep(0.2)
+            self.writes += 1
 
     def close(self) -> None:
         """Flush an on-disk store and release it."""
