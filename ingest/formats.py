@@ -204,6 +204,8 @@ class Tracks(_Model):
     units: Literal["m", "cm", "mm"] = Field("m", description="older name of length_unit")
     length_unit: Literal["m", "cm", "mm"] = Field("m", description="unit of every position (converted to m)")
     time_unit: Literal["s", "ms"] = Field("s", description="unit of time (converted to s)")
+    source: dict[str, str] | None = Field(
+        None, description="set by taskkb convert: the importer, the files it read and the mapping's sha256")
     agents: dict[Id, AgentInfo] = Field(min_length=1)
     time: _array_field(list[float]) = Field(min_length=2, description="seconds, strictly increasing")  # type: ignore[valid-type]
     hands: dict[Id, HandTrack] = Field(min_length=1)

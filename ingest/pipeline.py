@@ -216,13 +216,16 @@ class TaskUpdate:
 
 # -- steps 1 and 2: validate and parse (in a worker process) ---------------------------------
 
-def prepare(doc: Tracks | Segments) -> Prepared:
+def prepare(doc: Tracks | Segments, parser: dict | None = None) -> Prepared:
     """Turn a validated demonstration into what the writer needs.
 
     Parameters
     ----------
     doc : Tracks or Segments
         A validated upload.
+    parser : dict, optional
+        The parser's ``settings`` (``ParserConfig`` fields) and ``rules`` (a ``rules/1`` table, or
+        None for the default) for tracks; the defaults when None.
 
     Returns
     -------
@@ -239,11 +242,19 @@ def prepare(doc: Tracks | Segments) -> Prepared:
         return Prepared(doc, "segments/1", digest)
     from ingest.parser.segmentation import segment  # the parser's step: only tracks need it
 
-    segs = segment(doc)
+    config = rules = None
+    if parser:
+        from ingest.parser.rules import RuleTable
+        from ingest.parser.state_variables import ParserConfig
+
+        config = ParserConfig.from_dict(parser.get("settings") or {})
+        rules = RuleTable.model_validate(parser["rules"]) if parser.get("rules") else None
+    segs = segment(doc, config, rules)
     return Prepared(segs, "tracks/1", digest, occurrence_trajectories(doc, extract_occurrences(segs)), doc.fps)
 
 
-def prepare_bytes(payload: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BYTES) -> Prepared:
+def prepare_bytes(payload: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BYTES,
+                  parser: dict | None = None) -> Prepared:
     """Validate and :func:`prepare` raw upload bytes (the process-pool entry point).
 
     Parameters
@@ -254,6 +265,8 @@ def prepare_bytes(payload: bytes, filename: str = "", max_bytes: int = DEFAULT_M
         The upload's file name (``.npz`` selects the npz reader).
     max_bytes : int, optional
         Largest upload accepted.
+    parser : dict, optional
+        See :func:`prepare`.
 
     Returns
     -------
@@ -265,7 +278,7 @@ def prepare_bytes(payload: bytes, filename: str = "", max_bytes: int = DEFAULT_M
     ingest.formats.FormatError
         The upload is not a valid demonstration.
     """
-    return prepare(parse_bytes(payload, filename=filename, max_bytes=max_bytes))
+    return prepare(parse_bytes(payload, filename=filename, max_bytes=max_bytes), parser)
 
 
 # -- step 3: semantic facts --------------------------------------------------------------------

@@ -90,6 +90,8 @@ class WorkerPool:
         Seconds between looks at an empty queue (:meth:`notify` wakes the writer at once).
     batch : int, optional
         Most jobs written as one batch.
+    parser : dict, optional
+        The parser settings and rule table of every tracks/1 job (:func:`ingest.pipeline.prepare`).
 
     Attributes
     ----------
@@ -100,8 +102,10 @@ class WorkerPool:
     """
 
     def __init__(self, queue: JobQueue, ingestor: Ingestor, processes: int = 1,
-                 max_bytes: int = DEFAULT_MAX_BYTES, poll: float = 0.05, batch: int = BATCH):
+                 max_bytes: int = DEFAULT_MAX_BYTES, poll: float = 0.05, batch: int = BATCH,
+                 parser: dict | None = None):
         self.queue = queue
+        self.parser = parser
         self.batch = max(1, int(batch))
         self.claim_ahead = max(self.batch, 2 * max(1, int(processes)))
         self.max_inflight_bytes = MAX_INFLIGHT_BYTES
@@ -248,10 +252,10 @@ class WorkerPool:
     def _submit_parse(self, payload: bytes, filename: str) -> Future[Prepared]:
         """``prepare_bytes`` in a parser process (or, without processes, here and now)."""
         if self._pool is not None:
-            return self._pool.submit(prepare_bytes, payload, filename, self.max_bytes)
+            return self._pool.submit(prepare_bytes, payload, filename, self.max_bytes, self.parser)
         fut: Future[Prepared] = Future()
         try:
-            fut.set_result(prepare_bytes(payload, filename, self.max_bytes))
+            fut.set_result(prepare_bytes(payload, filename, self.max_bytes, self.parser))
         except Exception as exc:  # noqa: BLE001 - delivered to the writer like a process failure
             fut.set_exception(exc)
         return fut
@@ -405,7 +409,8 @@ def open_queue(spec: str | None, jobs_path: str, lease: float | None = None) -> 
     return JobQueue(jobs_path)
 
 
-def open_pool(data_dir: str, processes: int = 1, store_spec: str | None = None) -> WorkerPool:
+def open_pool(data_dir: str, processes: int = 1, store_spec: str | None = None,
+              parser: dict | None = None) -> WorkerPool:
     """A pool over a data directory: oxigraph store, array store and job table under ``data_dir``.
 
     Parameters
@@ -416,6 +421,8 @@ def open_pool(data_dir: str, processes: int = 1, store_spec: str | None = None) 
         Parser processes, see :class:`WorkerPool`.
     store_spec : str, optional
         Another store to open (``ontology.store.open_store``) instead of ``<data_dir>/store``.
+    parser : dict, optional
+        Parser settings and rule table for tracks/1 jobs (see :class:`WorkerPool`).
 
     Returns
     -------
@@ -428,7 +435,7 @@ def open_pool(data_dir: str, processes: int = 1, store_spec: str | None = None) 
     d = DataDir(data_dir)
     os.makedirs(d.root, exist_ok=True)
     store = open_store(store_spec or d.store)
-    return WorkerPool(JobQueue(d.jobs), Ingestor(store, ArrayStore(d.arrays)), processes)
+    return WorkerPool(JobQueue(d.jobs), Ingestor(store, ArrayStore(d.arrays)), processes, parser=parser)
 
 
 def main(argv: list[str] | None = None) -> int:

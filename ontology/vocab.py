@@ -12,12 +12,13 @@ from ontology.settings import VocabularySettings
 TKB = Namespace("https://taskkb.org/ont/taskkb#")  # the TBox (ontology/taskkb.ttl)
 DUL = Namespace("http://www.ontologydesignpatterns.org/ont/dul/DUL.owl#")
 SOMA = Namespace("http://www.ease-crc.org/ont/SOMA.owl#")
+PROV = Namespace("http://www.w3.org/ns/prov#")  # how a demonstration was made (W3C PROV-O)
 
 #: Individuals of this deployment: ``Settings.base`` (TASKKB_BASE), read once, when the vocabulary is imported.
 BASE = VocabularySettings().base
 DATA = Namespace(BASE)
 
-PREFIXES = {"tkb": str(TKB), "dul": str(DUL), "soma": str(SOMA), "data": BASE,
+PREFIXES = {"tkb": str(TKB), "dul": str(DUL), "soma": str(SOMA), "prov": str(PROV), "data": BASE,
             "rdf": "http://www.w3.org/1999/02/22-rdf-syntax-ns#",
             "rdfs": "http://www.w3.org/2000/01/rdf-schema#",
             "owl": "http://www.w3.org/2002/07/owl#", "xsd": "http://www.w3.org/2001/XMLSchema#"}

@@ -1,4 +1,5 @@
-"""``taskkb ingest FILE... [--data DIR] [--replace]``: ingest demonstrations offline, with a progress bar.
+"""``taskkb ingest FILE... [--data DIR] [--replace] [--config SETTINGS] [--set NAME=VALUE ...] [--rules R.json]``:
+ingest demonstrations offline, with a progress bar; tracks/1 files are parsed with the settings given.
 
 The same path as an upload: every file is validated and recorded as a durable job in
 ``DIR/jobs.sqlite``, then a worker pool (parsing in processes, one writer) puts them into the store
@@ -13,7 +14,7 @@ import os
 import sys
 import time
 
-from app.commands import CliError, add_data_argument, data_dir
+from app.commands import CliError, add_data_argument, add_parser_arguments, data_dir, parser_settings
 
 HELP = "ingest tracks/1 or segments/1 demonstrations (.json, .npz) into the store"
 
@@ -27,6 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="parser processes")
     p.add_argument("--max-bytes", type=int, default=None,
                    help="size limit of one demonstration (default: ingest.formats.DEFAULT_MAX_BYTES)")
+    add_parser_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -41,8 +43,18 @@ def run(args: argparse.Namespace) -> int:
 
     if args.max_bytes is None:
         args.max_bytes = DEFAULT_MAX_BYTES
+    parser = None
+    if args.config or args.sets or args.rules:
+        from ingest.parser.rules import load_rules
+
+        config = parser_settings(args.config, args.sets)
+        try:
+            rules = load_rules(args.rules).model_dump(mode="json") if args.rules else None
+        except FormatError as exc:
+            raise CliError(f"{args.rules}: {exc}") from None
+        parser = {"settings": config.as_dict(), "rules": rules}
     args.data = data_dir(args.data)
-    pool = open_pool(args.data, processes=args.processes if len(args.files) > 1 else 0)
+    pool = open_pool(args.data, processes=args.processes if len(args.files) > 1 else 0, parser=parser)
     bad: list[str] = []
     jobs: dict[str, str] = {}
     for path in args.files:

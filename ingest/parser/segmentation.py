@@ -408,7 +408,10 @@ def segment(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable
         stream = _HandStream(_idle_code(table, codec), config.min_duration)
         runs = stream.feed(t, codes[:, h]) + stream.finish(float(t[-1]))
         segs += _to_segments(runs, hid, scene.hand_agents[h], scene.object_ids, table, codec)
-    return _build(_header(tracks), segs, table.motions, parser_record(given, config, table, extra["calibration"]))
+    record = parser_record(given, config, table, extra["calibration"])
+    if tracks.source:
+        record["source"] = dict(tracks.source)
+    return _build(_header(tracks), segs, table.motions, record)
 
 
 class OnlineParser:

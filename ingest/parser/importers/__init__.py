@@ -95,7 +95,13 @@ def convert(fmt: str, inputs: list[str | Path], mapping: Mapping | str | Path) -
     >>> sorted(IMPORTERS)
     ['c3d', 'keypoints', 'optitrack', 'rosbag']
     """
+    import hashlib
+
     if fmt not in IMPORTERS:
         read(fmt, inputs)  # the unknown-format error, before the mapping is read
     m = mapping if isinstance(mapping, Mapping) else load_mapping(mapping)
-    return build_tracks(read(fmt, inputs), m)
+    streams = read(fmt, inputs)
+    digest = hashlib.sha256(m.model_dump_json().encode()).hexdigest()
+    source = {"importer": fmt, "files": streams.source or ", ".join(Path(p).name for p in inputs),
+              "mapping_sha256": digest}
+    return build_tracks(streams, m, source)

@@ -239,7 +239,7 @@ def _stream(streams: Streams, name: str, where: str, want: str) -> np.ndarray:
     raise FormatError(where, f"no {kind} {name!r} in the recording; it has: {', '.join(have) or 'nothing'}")
 
 
-def build_tracks(streams: Streams, mapping: Mapping) -> Tracks:
+def build_tracks(streams: Streams, mapping: Mapping, source: dict[str, str] | None = None) -> Tracks:
     """A recording's streams as a validated ``tracks/1`` document, as the mapping says.
 
     Parameters
@@ -247,6 +247,8 @@ def build_tracks(streams: Streams, mapping: Mapping) -> Tracks:
     streams : Streams
         From an importer's ``read``.
     mapping : Mapping
+    source : dict of str to str, optional
+        Recorded as the document's ``source`` (what :func:`ingest.parser.importers.convert` read).
 
     Returns
     -------
@@ -336,6 +338,8 @@ def build_tracks(streams: Streams, mapping: Mapping) -> Tracks:
         "time": np.asarray(time, dtype=float),
         "hands": hands, "objects": objects,
     }
+    if source:
+        doc["source"] = source
     out = parse_document(doc)
     assert isinstance(out, Tracks)
     return out

@@ -49,3 +49,33 @@ def test_conflict_needs_replace(tmp_path: Path, truth_files, capsys):
     assert "--replace" in capsys.readouterr().err
     assert main(["ingest", str(changed), "--data", str(data), "--replace"]) == 0
     assert main(["ingest", str(tmp_path / "missing.json"), "--data", str(data)]) == 2
+
+
+def test_ingest_with_parser_settings_records_how_it_was_made(tmp_path: Path, capsys):
+    """``taskkb convert`` then ``taskkb ingest --set``: the demonstration's graph says (PROV-O) which
+    recording, importer, parser version, settings and rule table made it."""
+    from testdata import KTH_SAMPLE
+
+    from ingest.parser.importers import MAPS
+    from ontology.store import open_store
+
+    tracks, data = tmp_path / "kth.tracks.json", tmp_path / "data"
+    assert main(["convert", "--from", "optitrack", str(KTH_SAMPLE), "--map", str(MAPS / "kth_handover.yaml"),
+                 "-o", str(tracks)]) == 0
+    assert main(["ingest", str(tracks), "--data", str(data), "--set", "min_duration=0.25"]) == 0
+    assert main(["ingest", str(tracks), "--data", str(tmp_path / "other"), "--set", "min_duration=-1"]) == 2
+    assert "min_duration" in capsys.readouterr().err
+    store = open_store(str(data / "store"))
+    try:
+        rows = store.query("""PREFIX prov: <http://www.w3.org/ns/prov#> PREFIX rdfs: <http://www.w3.org/2000/01/rdf-schema#>
+            SELECT ?label ?value ?version WHERE { GRAPH ?g { ?d prov:wasGeneratedBy ?run . ?run prov:used ?e ;
+            prov:wasAssociatedWith ?agent . ?agent rdfs:label ?version . ?e rdfs:label ?label ; prov:value ?value } }""")
+        used = {str(r["label"]): str(r["value"]) for r in rows.rows}
+        versions = {str(r["version"]) for r in rows.rows}
+    finally:
+        store.close()
+    assert versions == {"taskkb-parser/2"}
+    assert json.loads(used["parser settings"])["min_duration"] == 0.25
+    assert json.loads(used["importer optitrack"])["importer"] == "optitrack"
+    assert used["rule table lack"].startswith("sha256:") and used["tracks/1"].startswith("sha256:")
+    assert json.loads(used["calibrated contact distances"])["giver.right"]["source"] == "own"
