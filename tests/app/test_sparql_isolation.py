@@ -44,7 +44,7 @@ def _server(tmp: Path, **kw: object) -> Live:
 @pytest.fixture(scope="module")
 def isolated(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
     live = _server(tmp_path_factory.mktemp("data"), sparql_timeout=5.0, sparql_memory_mb=768, sparql_workers=1,
-                   sparql_queue=8)
+                   sparql_queue=8, sparql_per_client=9)  # the test's clients share one address
     yield live
     live.stop()
 
@@ -189,3 +189,30 @@ def test_an_allowed_service_does_connect(tmp_path: Path, listener: socket.socket
     finally:
         live.stop()
     assert _connections(listener) >= 1
+
+
+def test_fair_share_per_client_address(tmp_path: Path):
+    """Admission: one address holds at most ``per_client`` slots, the others still get theirs, and
+    past the capacity everyone is told to retry."""
+    from app.protocol.guards import Busy
+    from app.services.sparql_pool import QueryPool
+    from ontology.store import open_store
+
+    store = open_store(str(tmp_path / "store"))
+    pool = QueryPool(store, str(tmp_path / "cp"), workers=1, queue=3, per_client=2, timeout=1, update_timeout=1,
+                     max_rows=10, memory_mb=512)
+    try:
+        pool._admit("10.0.0.1")
+        pool._admit("10.0.0.1")
+        with pytest.raises(Busy, match="this client"):
+            pool._admit("10.0.0.1")
+        pool._admit("10.0.0.2")
+        pool._admit("10.0.0.3")
+        with pytest.raises(Busy, match="retry later"):
+            pool._admit("10.0.0.4")
+        pool._leave("10.0.0.1")
+        pool._admit("10.0.0.4")
+        assert pool.rejected == 2
+    finally:
+        pool.stop()
+        store.close()
