@@ -404,6 +404,19 @@ class JobQueue:
             finally:
                 fcntl.flock(fh, fcntl.LOCK_UN)
 
+    def integrity(self) -> str | None:
+        """What ``PRAGMA quick_check`` found wrong with the job database, or None when it is sound
+        (checked at start-up: a damaged table is reported, not silently trusted)."""
+        with self._lock:
+            rows = [str(r[0]) for r in self._db.execute("PRAGMA quick_check").fetchall()]
+        return None if rows == ["ok"] else "; ".join(rows[:5])
+
+    def dedup_records(self) -> dict[str, str]:
+        """demo id -> content hash of every demonstration the queue believes stored (what makes a
+        re-upload of the same content "done" without writing it)."""
+        with self._lock:
+            return {str(d): str(h) for d, h in self._db.execute("SELECT demo_id, content_hash FROM demos")}
+
     def close(self) -> None:
         """Checkpoint the write-ahead log into the database and close the connection (a clean stop
         leaves one self-contained file)."""

@@ -111,6 +111,7 @@ class WorkerPool:
         self.max_inflight_bytes = MAX_INFLIGHT_BYTES
         self._last_write_seconds = 0.0  # how long the writer lingers for parses behind the head
         self.degraded: str | None = None  #: why the last write failed on the disk (None once one succeeds)
+        self.problems: list[str] = []  #: what the start-up checks found (:meth:`check`)
         self._backoff = FAULT_BACKOFF[0]
         self.ingestor = ingestor
         self.processes = max(0, int(processes))
@@ -133,12 +134,45 @@ class WorkerPool:
             ``self``, started.
         """
         self.queue.requeue_running()
+        try:
+            self.check()
+        except Exception:  # noqa: BLE001 - a store that does not answer yet: serve anyway, /health says so
+            log.exception("start-up checks could not run")
         if self.processes:
             self._pool = self._new_pool()
         self._stop.clear()
         self._thread = threading.Thread(target=self._run, name="taskkb-ingest-writer", daemon=True)
         self._thread.start()
         return self
+
+    def check(self) -> list[str]:
+        """Start-up checks, each reported (``problems``, the log) and repaired where it can be: the
+        job database's integrity, and that every dedup record names content the store holds (a record
+        whose demonstration is missing, after a store was lost or restored, is forgotten, so a
+        re-upload is written again instead of answered "done"). A queue without these checks (another
+        backend) is skipped.
+
+        Returns
+        -------
+        list of str
+            What was found (empty: all agree).
+        """
+        problems: list[str] = []
+        if (integrity := getattr(self.queue, "integrity", None)) is not None and (found := integrity()):
+            problems.append(f"the job database is damaged: {found}")
+        if (dedup := getattr(self.queue, "dedup_records", None)) is not None:
+            records = dedup()
+            stored = self.ingestor.records(list(records)) if records else {}
+            stale = [d for d, h in records.items() if (stored.get(d) or {}).get("hash") != h]
+            for demo_id in stale:
+                self.queue.forget(demo_id)
+            if stale:
+                problems.append(f"forgot {len(stale)} dedup record(s) of demonstrations the store does not hold "
+                                f"(e.g. {stale[0]!r}): a re-upload is stored again")
+        for p in problems:
+            log.warning("start-up check: %s", p)
+        self.problems = problems
+        return problems
 
     def stop(self, timeout: float = 30.0) -> None:
         """Stop taking jobs; a job in flight is finished or left running (then re-queued on the next start).

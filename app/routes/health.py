@@ -26,6 +26,8 @@ def health(store: StoreDep, jobs: JobsDep, runtime: RuntimeDep) -> JSONResponse:
     reason = None if ok else "the store does not answer"
     if reason is None:
         reason = runtime.data.write_probe()
+    if reason is None and any("damaged" in p for p in runtime.workers.problems):
+        reason = next(p for p in runtime.workers.problems if "damaged" in p)
     if reason is None and runtime.workers.degraded is not None:
         reason = runtime.workers.degraded if jobs.depth() else None  # nothing left to retry: cleared below
     if reason is None:
