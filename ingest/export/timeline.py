@@ -100,7 +100,8 @@ def _figure(pred: Segments, truth: Segments | None):  # noqa: ANN202 - matplotli
             rows.append((h, f"{label} truth", truth))
         rows.append((h, label + (" pred" if truth is not None else ""), pred))
     end = max(s.end for s in pred.segments + (truth.segments if truth else []))
-    fig, ax = plt.subplots(figsize=(max(8.0, min(30.0, end / 2)), 0.45 * len(rows) + 1.4))
+    height = 0.45 * len(rows) + 1.7
+    fig, ax = plt.subplots(figsize=(max(8.0, min(30.0, end / 2)), height))
     extra: dict[str, str] = {}
     seen: dict[str, str] = {}
     for y, (hand, _label, doc) in enumerate(rows):
@@ -118,9 +119,10 @@ def _figure(pred: Segments, truth: Segments | None):  # noqa: ANN202 - matplotli
     ax.set_xlim(0, end)
     ax.set_xlabel("time (s)")
     ax.set_title(f"{pred.demo_id}: actions per hand", fontsize=9)
-    ax.legend(handles=[Patch(color=c, label=m) for m, c in seen.items()], loc="upper center",
-              bbox_to_anchor=(0.5, -0.25), ncol=len(seen), fontsize=7, frameon=False)
-    fig.tight_layout()
+    # The legend in a band of its own below the axis label (0.35 in), whatever the number of rows.
+    fig.legend(handles=[Patch(color=c, label=m) for m, c in seen.items()], loc="lower center",
+               ncol=len(seen), fontsize=7, frameon=False)
+    fig.tight_layout(rect=(0, 0.35 / height, 1, 1))
     return fig
 
 
