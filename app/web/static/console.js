@@ -92,11 +92,17 @@ function errorBox(exc, what) {
 }
 
 // ---- readiness: the browser tests measure time to content from this mark ----
-function ready(name) {
+// Every route() has a number; a page that is still loading when the next route starts (a quick
+// click on, a hash set by hand) must not draw over it: its setView throws Stale and ready is a no-op.
+let routeSeq = 0;
+class Stale extends Error {}
+function ready(seq, name) {
+  if (seq !== routeSeq) return;
   document.body.dataset.ready = name;
   window.taskkbReady = { page: name, ms: performance.now() };
 }
-function setView(title, ...children) {
+function setView(seq, title, ...children) {
+  if (seq !== routeSeq) throw new Stale();
   const v = view();
   v.replaceChildren(el("h1", {}, title), ...children);
   return v;
@@ -108,7 +114,7 @@ let tasksCache = null;
 async function tasks() { if (!tasksCache) tasksCache = await api("/tasks"); return tasksCache; }
 
 // ================= demonstrations: list, upload, delete =================
-async function demosPage(params) {
+async function demosPage(seq, params) {
   activeNav("demos");
   const offset = Math.max(0, parseInt(params.get("offset") || "0", 10) || 0);
   const task = params.get("task") || "";
@@ -136,11 +142,11 @@ async function demosPage(params) {
     el("strong", {}, el("a", { href: `#/task/${encodeURIComponent(t.task)}` }, t.task)),
     el("div", { class: "muted" }, `${t.demonstrations} demonstrations · ${t.primitives} primitives · ${t.pairs} cooperative pairs`),
     el("a", { href: `#/skills/${encodeURIComponent(t.task)}` }, "skill library"))));
-  setView("Demonstrations", taskCards,
+  setView(seq, "Demonstrations", taskCards,
     el("div", { class: "pager" }, el("label", {}, "task ", filter)),
     table(["demonstration", "task", "format", "duration (s)", "occurrences", "learned from", ""], rows, { id: "demos" }),
     pager, uploadCard());
-  ready("demos");
+  ready(seq, "demos");
 }
 
 function uploadCard() {
@@ -280,7 +286,7 @@ function tip(e, text) {
   t.style.left = `${Math.min(e.clientX + 12, innerWidth - 260)}px`; t.style.top = `${e.clientY + 14}px`;
 }
 
-async function demoPage(id) {
+async function demoPage(seq, id) {
   activeNav("demos");
   const demo = await api(`/demonstrations/${encodeURIComponent(id)}`);
   const wrap = el("div", { class: "timeline-wrap", id: "timeline" });
@@ -295,7 +301,7 @@ async function demoPage(id) {
     el("td", {}, el("span", { class: `pill role-${o.role}` }, o.role)), td(o.motion), td(o.object), td(o.target || ""),
     td(fmt(o.start), true), td(fmt(o.end), true), td(o.agents.join(", ")), td(o.hands.join(", "))));
   const pairsHolder = el("div", { id: "pairs" }, el("p", { class: "muted" }, "loading the cooperative pairs…"));
-  setView(`Demonstration ${demo.demo_id}`,
+  setView(seq, `Demonstration ${demo.demo_id}`,
     el("p", {}, "task ", el("a", { href: `#/task/${encodeURIComponent(demo.task)}` }, demo.task), ` · ${demo.format} · ${fmt(demo.duration, 1)} s · `,
       el("a", { href: `/demonstrations/${encodeURIComponent(demo.demo_id)}/timeline.svg` }, "timeline.svg"), " · ",
       el("a", { href: `/demonstrations/${encodeURIComponent(demo.demo_id)}/timeline.png` }, "timeline.png")),
@@ -306,7 +312,7 @@ async function demoPage(id) {
     el("h2", {}, "Occurrences"),
     table(["primitive", "role", "motion", "object", "target", "start (s)", "end (s)", "agents", "hands"], occRows, { id: "occurrences" }),
     el("h2", {}, "Cooperative pairs in this demonstration"), pairsHolder);
-  ready("demo");
+  ready(seq, "demo");
   // Pairs: the main actions' assistive actions (GET /actions/{name}/assistive), kept where observed here.
   const mains = [...new Set(demo.occurrences.filter((o) => o.role === "main" && o.primitive).map((o) => o.primitive))];
   const answers = await Promise.all(mains.map((m) => api(`/actions/${encodeURIComponent(m)}/assistive?task=${encodeURIComponent(demo.task)}`).catch(() => null)));
@@ -317,14 +323,14 @@ async function demoPage(id) {
 }
 
 // ================= one task: graph, node panel, HTN, PRM, suggestion, /next =================
-async function taskPage(name, params) {
+async function taskPage(seq, name, params) {
   activeNav("task");
   if (!name) {
     const ts = await tasks();
     if (ts.length === 1) return go(`/task/${ts[0].task}`);
-    setView("Tasks", ts.length ? el("ul", {}, ts.map((t) => el("li", {}, el("a", { href: `#/task/${encodeURIComponent(t.task)}` }, t.task))))
+    setView(seq, "Tasks", ts.length ? el("ul", {}, ts.map((t) => el("li", {}, el("a", { href: `#/task/${encodeURIComponent(t.task)}` }, t.task))))
       : el("p", { class: "muted" }, "no task learned yet: upload a demonstration"));
-    return ready("tasks");
+    return ready(seq, "tasks");
   }
   const enc = encodeURIComponent(name);
   const [model, svgText] = await Promise.all([api(`/tasks/${enc}/graph`), api(`/tasks/${enc}/graph?format=svg&picture=graph`, { headers: { Accept: "image/svg+xml" } })]);
@@ -339,7 +345,7 @@ async function taskPage(name, params) {
     g.addEventListener("click", () => showNode(name, info.get(id), graph, panel));
   }
   const nextHolder = el("div", { class: "card grow", id: "steps" });
-  setView(`Task ${name}`,
+  setView(seq, `Task ${name}`,
     el("p", { class: "muted" }, `${model.demonstrations} demonstrations · ${model.nodes.length} actions · ${model.edges.length} edges (Hasse diagram, support ≥ ${model.min_support}) · `,
       el("a", { href: `#/skills/${enc}` }, "skill library"), " · ", el("a", { href: `/tasks/${enc}/graph?format=svg` }, "graph.svg"), " · ",
       el("a", { href: `/tasks/${enc}/graph?format=hddl` }, "HDDL")),
@@ -350,7 +356,7 @@ async function taskPage(name, params) {
       el("div", { class: "grow" }, el("h2", {}, "Primitive relationship matrix"), prmHeat(model.prm))),
     el("h2", {}, "Next demonstration to record"), suggestion(model));
   steps(name, nextHolder, []);
-  ready("task");
+  ready(seq, "task");
   const pick = params.get("node");
   if (pick && info.has(pick)) showNode(name, info.get(pick), graph, panel);
 }
@@ -487,13 +493,13 @@ async function steps(task, holder, done, running = []) {
 }
 
 // ================= skill library =================
-async function skillsPage(name) {
+async function skillsPage(seq, name) {
   activeNav("skills");
   if (!name) {
     const ts = await tasks();
     if (ts.length) return go(`/skills/${ts[0].task}`);
-    setView("Skill library", el("p", { class: "muted" }, "no task learned yet"));
-    return ready("skills");
+    setView(seq, "Skill library", el("p", { class: "muted" }, "no task learned yet"));
+    return ready(seq, "skills");
   }
   const enc = encodeURIComponent(name);
   const model = await api(`/tasks/${enc}/graph`);
@@ -514,11 +520,11 @@ async function skillsPage(name) {
       found.map((p) => el("tr", { dataset: { primitive: p.action.name } }, td(p.action.name), td(p.action.type), el("td", {}, el("span", { class: `pill role-${p.role}` }, p.role)),
         td(p.motion.name), td(p.object.name), td(p.count, true), td(fmt(p.duration.mean), true), td(fmt(p.duration.min), true), td(fmt(p.duration.max), true),
         el("td", {}, el("a", { href: `#/task/${enc}?node=${encodeURIComponent(p.action.name)}` }, "in the graph")))), { id: "primitives" }));
-    ready("skills");
+    ready(seq, "skills");
   };
   motion.addEventListener("change", search); object.addEventListener("change", search);
   const pairsHolder = el("div", { id: "skill-pairs" }, el("p", { class: "muted" }, "loading…"));
-  setView(`Skill library of ${name}`,
+  setView(seq, `Skill library of ${name}`,
     el("div", { class: "pager" }, el("label", {}, "motion ", motion), el("label", {}, "object ", object),
       el("span", { class: "muted" }, "answers of GET /primitives")),
     results, el("h2", {}, "Cooperative pairs (GET /actions/{name}/assistive)"), pairsHolder);
@@ -541,7 +547,7 @@ function loadOnce(tag, attrs) {
   });
 }
 let yasgui = null;
-async function sparqlPage() {
+async function sparqlPage(seq) {
   activeNav("sparql");
   const [ex] = await Promise.all([api("/console/examples.json"),
     loadOnce("link", { rel: "stylesheet", href: "/static/vendor/yasgui/yasgui.min.css" }),
@@ -558,7 +564,7 @@ async function sparqlPage() {
   const menu = el("div", { class: "examples", id: "examples" }, el("strong", {}, "examples:"),
     worked.map(([e, i]) => el("button", { title: e.about, dataset: { example: i }, onclick: () => runExample(e) }, e.name)),
     cookbook.length ? pick : null);
-  setView("SPARQL", el("p", { class: "muted" }, "Queries go to this server's ", el("code", {}, "/sparql"),
+  setView(seq, "SPARQL", el("p", { class: "muted" }, "Queries go to this server's ", el("code", {}, "/sparql"),
     " (SPARQL 1.1 Protocol; the union of all graphs). Results as a table, downloadable as CSV from the result bar. The cookbook's questions are explained in docs/queries.md."), menu, holder);
   // Offline: no LOV / prefix.cc look-ups while typing (property and class completion ask the web).
   const Y = window.Yasgui;
@@ -578,7 +584,7 @@ async function sparqlPage() {
   }
   const tab = yasgui.getTab();
   tab.setQuery(full(ex.examples[0]));
-  ready("sparql");
+  ready(seq, "sparql");
 }
 
 // ================= the router =================
@@ -588,6 +594,7 @@ function go(path, params) {
   if (location.hash === h) route(); else location.hash = h;
 }
 async function route() {
+  const seq = ++routeSeq;
   delete document.body.dataset.ready;
   const raw = location.hash.replace(/^#/, "") || "/";
   const [path, query] = raw.split("?");
@@ -595,14 +602,15 @@ async function route() {
   const parts = path.split("/").filter(Boolean).map(decodeURIComponent);
   tip(null);
   try {
-    if (!parts.length) await demosPage(params);
-    else if (parts[0] === "demo" && parts[1]) await demoPage(parts.slice(1).join("/"));
-    else if (parts[0] === "task") await taskPage(parts[1], params);
-    else if (parts[0] === "skills") await skillsPage(parts[1]);
-    else if (parts[0] === "sparql") await sparqlPage();
-    else { setView("Not found", el("p", {}, "No such page: ", el("a", { href: "#/" }, "demonstrations"))); ready("not-found"); }
+    if (!parts.length) await demosPage(seq, params);
+    else if (parts[0] === "demo" && parts[1]) await demoPage(seq, parts.slice(1).join("/"));
+    else if (parts[0] === "task") await taskPage(seq, parts[1], params);
+    else if (parts[0] === "skills") await skillsPage(seq, parts[1]);
+    else if (parts[0] === "sparql") await sparqlPage(seq);
+    else { setView(seq, "Not found", el("p", {}, "No such page: ", el("a", { href: "#/" }, "demonstrations"))); ready(seq, "not-found"); }
   } catch (exc) {
-    setView("Could not load this page", errorBox(exc instanceof ApiError ? exc : new ApiError(0, { error: String(exc) })),
+    if (exc instanceof Stale || seq !== routeSeq) return; // a later route owns the view
+    setView(seq, "Could not load this page", errorBox(exc instanceof ApiError ? exc : new ApiError(0, { error: String(exc) })),
       el("p", {}, el("a", { href: "#/" }, "back to the demonstrations")));
     document.body.dataset.ready = "error";
   }

@@ -118,6 +118,26 @@ def test_set_aside_and_restore_from_the_list(context, console_server: Live) -> N
     assert page.errors == [] and outside.urls == []
 
 
+def test_a_page_still_loading_does_not_draw_over_the_next(context, console_server: Live) -> None:
+    ctx, _ = context
+    page = ctx.new_page()
+    held = []  # the list's request, answered only after the next page has drawn
+    page.route(lambda url: "/demonstrations?" in url, held.append)
+    page.goto(console_server.url + "/#/")
+    for _ in range(600):  # bounded: 30 s
+        if held:
+            break
+        page.wait_for_timeout(50)
+    assert held, "the list was never asked for"
+    page.evaluate("location.hash = '#/demo/lack-sim-01'")
+    _ready(page, "demo")
+    for route in held:
+        route.continue_()
+    page.wait_for_load_state("networkidle")
+    assert page.locator("main h1").inner_text() == "Demonstration lack-sim-01"
+    assert page.evaluate("document.body.dataset.ready") == "demo"
+
+
 def test_timeline_rows_and_segments_equal_the_api(context, console_server: Live) -> None:
     ctx, _ = context
     with httpx.Client(base_url=console_server.url) as c:
