@@ -111,6 +111,8 @@ def main() -> int:
     ap.add_argument("--sizes", default="10,100,1000,10000")
     ap.add_argument("--no-virtuoso", action="store_true")
     ap.add_argument("--best", action="store_true", help="scaling: the fastest warm call instead of the median")
+    ap.add_argument("--scaling", choices=["both", "embedded", "oxigraph"], default="both",
+                    help="which stores the scaling section grows")
     ap.add_argument("--only-scaling", action="store_true", help="skip the ingest and latency sections")
     ap.add_argument("--old-union", action="store_true", help="also time the former union (every graph listed)")
     args = ap.parse_args()
@@ -161,7 +163,7 @@ def main() -> int:
             nq = "".join(f"{line.rstrip()[:-1].rstrip()} <{g0}> .\n"
                          for line in one.serialize(format="nt").splitlines() if line.strip())
             print(f"(each padding graph: a copy of one real demonstration graph, {len(one)} triples)")
-            for name in ("embedded (RocksDB)", "oxigraph server"):
+            for name in [n for n in ("embedded (RocksDB)", "oxigraph server") if args.scaling in ("both", n.split()[0])]:
                 s = stores[name]()
                 fns = lookups(s)
                 have = args.ingest

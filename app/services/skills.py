@@ -38,9 +38,13 @@ def _demo_id(demo: str) -> str:
     return unquote(demo[len(_DEMO_PREFIX):].split("#", 1)[0]) if demo.startswith(_DEMO_PREFIX) else demo
 
 
-def _task_dataset(task: str | None) -> list[str] | None:
-    """The graphs a lookup in ``task`` reads (its named graph), None for every task (the union)."""
-    return None if task is None else [task_graph(task)]
+def _task_dataset(store: Store, task: str | None) -> list[str]:
+    """The graphs a lookup reads: ``task``'s named graph, or every task's for None (found by one
+    cheap query), never the union of all graphs, whose cost grows with the demonstrations (the
+    Oxigraph server joined ``?o tkb:name ?object`` over every demonstration graph first)."""
+    if task is not None:
+        return [task_graph(task)]
+    return [task_graph(str(r["task"])) for r in loader.run(store, "task_names").rows]
 
 
 def _primitive(row: dict[str, Node], name: str, obj: str) -> dict[str, Any]:
@@ -59,7 +63,7 @@ def find_primitives(store: Store, motion: str, object: str, task: str | None = N
     if not re.fullmatch(r"[A-Za-z0-9_.\-]+", motion):
         return []  # not a motion name: no tkb: IRI can match it
     # with a task, its graph only: the cost does not grow with the number of demonstrations
-    res = loader.run(store, "find_primitives", dataset=_task_dataset(task), motion=TKB[motion], object=object, task=task)
+    res = loader.run(store, "find_primitives", dataset=_task_dataset(store, task), motion=TKB[motion], object=object, task=task)
     out = []
     for r in res.rows:
         base = _primitive(r, str(r["name"]), str(r["object"]))
@@ -73,7 +77,7 @@ def find_primitives(store: Store, motion: str, object: str, task: str | None = N
 
 def assistive_pairs(store: Store, action: str, task: str) -> list[AssistivePair]:
     """The cooperative pairs of a main action in a task, best supported first (meantime before prior)."""
-    rows = loader.run(store, "assistive_actions", dataset=_task_dataset(task), action=action, task=task).rows
+    rows = loader.run(store, "assistive_actions", dataset=_task_dataset(store, task), action=action, task=task).rows
     pairs = []
     for r in rows:
         seq = str(r["sequence"])
@@ -96,7 +100,7 @@ def _headline(pairs: list[AssistivePair]) -> AssistivePair | None:
 
 def assistive_for(store: Store, action: str, task: str | None = None) -> AssistiveOut | None:
     """A main action with its assistive actions and their temporal constraint; None if unknown."""
-    rows = loader.run(store, "primitive", dataset=_task_dataset(task), action=action, task=task).rows
+    rows = loader.run(store, "primitive", dataset=_task_dataset(store, task), action=action, task=task).rows
     if not rows:
         return None
     r = rows[0]  # several tasks may name a primitive alike: the first task in name order
