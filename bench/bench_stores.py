@@ -49,7 +49,8 @@ from ontology.backends.oxigraph import OxigraphStore  # noqa: E402
 from ontology.backends.profiles import open_remote  # noqa: E402
 from ontology.backends.remote import RemoteStore  # noqa: E402
 from ontology.store import Store  # noqa: E402
-from ontology.vocab import demo_graph  # noqa: E402
+from ontology.vocab import TKB, demo_graph  # noqa: E402
+from queries import loader  # noqa: E402
 
 TASK = "ikea_lack"
 
@@ -188,8 +189,9 @@ def main() -> int:
                     old = None
                     if args.old_union and name == "oxigraph server" and n <= 100:
                         generic = RemoteStore.from_url(oxi.url)  # the former union: every graph listed
-                        mo = _motion_object(generic)
-                        old = ms(lambda g=generic, mo=mo: find_primitives(g, *mo), 3, best=args.best)[1]
+                        motion, obj = _motion_object(generic)
+                        old = ms(lambda g=generic, m=motion, o=obj: loader.run(  # the former lookup: the union
+                            g, "find_primitives", motion=TKB[m], object=o, task=None), 3, best=args.best)[1]
                     results.append((n, task[1], union[1], old))
                     print(f"{name:22s} {n:6d} graphs: task graph {task[1]:8.2f}   union {union[1]:8.2f}"
                           + (f"   former union (every graph listed) {old:9.2f}" if old is not None else "")

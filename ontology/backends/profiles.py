@@ -51,11 +51,14 @@ def is_remote(spec: str | None) -> bool:
 
     >>> is_remote("virtuoso+http://127.0.0.1:8890"), is_remote("/data/store"), is_remote("memory")
     (True, False, False)
+    >>> is_remote("graphdb+http://127.0.0.1:7200")  # then refused by name, not opened as a directory
+    True
     """
     if not spec:
         return False
     scheme = spec.split("://", 1)[0].lower() if "://" in spec else ""
-    return scheme in ("http", "https") or any(scheme in (f"{k}+http", f"{k}+https") for k in PROFILES)
+    # any <name>+http(s): an unknown name is then refused by :func:`profile`, not taken for a directory
+    return scheme in ("http", "https") or scheme.endswith(("+http", "+https"))
 
 
 def _split(spec: str) -> tuple[str, str, str | None, str | None]:
