@@ -24,7 +24,17 @@ from app.deps import Runtime
 from app.error_handlers import add_error_handlers
 from app.observability import Metrics, ObservabilityMiddleware, configure_logging
 from app.protocol.guards import QueryGuard
-from app.routes import console, demonstrations, docs, graph_store, health, skills, sparql, tasks
+from app.routes import (
+    console,
+    demonstrations,
+    docs,
+    graph_store,
+    health,
+    parser_settings,
+    skills,
+    sparql,
+    tasks,
+)
 from app.services.demonstrations import load_bundled
 from app.services.sparql_pool import QueryPool
 from app.web import STATIC, STATIC_URL
@@ -61,7 +71,10 @@ def open_runtime(settings: Settings, store: Store) -> Runtime:
     arrays = ArrayStore(data.arrays)
     ingestor = Ingestor(store, arrays, min_node_support=settings.min_node_support)
     jobs = open_queue(settings.queue, data.jobs, settings.queue_lease)
-    workers = WorkerPool(jobs, ingestor, processes=settings.worker_processes, max_bytes=settings.max_body_bytes)
+    from app.services.parser_settings import settings_dir
+
+    workers = WorkerPool(jobs, ingestor, processes=settings.worker_processes, max_bytes=settings.max_body_bytes,
+                         parser_dir=settings_dir(data.root))  # PUT /tasks/{task}/parser
     guard = QueryGuard(settings.sparql_workers, settings.sparql_timeout, settings.sparql_max_rows)
     cache = ResponseCache(jobs.version, on_invalidate=jobs.bump_version)
     pool = None
@@ -117,7 +130,7 @@ def create_app(settings: Settings | None = None, store: Store | None = None) -> 
                   docs_url=None, redoc_url=None)
     app.state.runtime = runtime  # read by app.deps only
     add_error_handlers(app)
-    for module in (skills, tasks, demonstrations, sparql, graph_store, health, docs, console):
+    for module in (skills, tasks, parser_settings, demonstrations, sparql, graph_store, health, docs, console):
         app.include_router(module.router)
     app.mount(STATIC_URL, StaticFiles(directory=STATIC), name="static")
     app.openapi = docs.bearer_openapi(app)  # type: ignore[method-assign]

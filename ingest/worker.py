@@ -15,6 +15,7 @@ completes exactly once.
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import multiprocessing
 import os
@@ -92,6 +93,9 @@ class WorkerPool:
         Most jobs written as one batch.
     parser : dict, optional
         The parser settings and rule table of every tracks/1 job (:func:`ingest.pipeline.prepare`).
+    parser_dir : str, optional
+        A directory of per-task settings, ``<task>.json`` (``PUT /tasks/{task}/parser``); a job of a
+        task with a file there is parsed with it, the others with ``parser``.
 
     Attributes
     ----------
@@ -103,9 +107,10 @@ class WorkerPool:
 
     def __init__(self, queue: JobQueue, ingestor: Ingestor, processes: int = 1,
                  max_bytes: int = DEFAULT_MAX_BYTES, poll: float = 0.05, batch: int = BATCH,
-                 parser: dict | None = None):
+                 parser: dict | None = None, parser_dir: str | None = None):
         self.queue = queue
         self.parser = parser
+        self.parser_dir = parser_dir
         self.batch = max(1, int(batch))
         self.claim_ahead = max(self.batch, 2 * max(1, int(processes)))
         self.max_inflight_bytes = MAX_INFLIGHT_BYTES
@@ -283,13 +288,25 @@ class WorkerPool:
 
     # -- the loop ---------------------------------------------------------------------------
 
-    def _submit_parse(self, payload: bytes, filename: str) -> Future[Prepared]:
+    def parser_for(self, task: str) -> dict | None:
+        """The parser settings and rule table a job of ``task`` is parsed with (its file, else ``parser``)."""
+        if self.parser_dir:
+            path = os.path.join(self.parser_dir, f"{task}.json")
+            try:
+                with open(path) as f:
+                    return json.load(f)
+            except FileNotFoundError:
+                pass
+        return self.parser
+
+    def _submit_parse(self, payload: bytes, filename: str, task: str = "") -> Future[Prepared]:
         """``prepare_bytes`` in a parser process (or, without processes, here and now)."""
+        parser = self.parser_for(task)
         if self._pool is not None:
-            return self._pool.submit(prepare_bytes, payload, filename, self.max_bytes, self.parser)
+            return self._pool.submit(prepare_bytes, payload, filename, self.max_bytes, parser)
         fut: Future[Prepared] = Future()
         try:
-            fut.set_result(prepare_bytes(payload, filename, self.max_bytes, self.parser))
+            fut.set_result(prepare_bytes(payload, filename, self.max_bytes, parser))
         except Exception as exc:  # noqa: BLE001 - delivered to the writer like a process failure
             fut.set_exception(exc)
         return fut
@@ -339,7 +356,7 @@ class WorkerPool:
         if len(inflight) < self.claim_ahead:
             claimed = self.queue.claim_many(self.claim_ahead - len(inflight), self.max_inflight_bytes)
             for job, payload, filename in claimed:
-                inflight.append((job, self._submit_parse(payload, filename)))
+                inflight.append((job, self._submit_parse(payload, filename, job.task)))
         if not inflight:
             self._wake.wait(self.poll)
             self._wake.clear()
