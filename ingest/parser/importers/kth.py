@@ -81,7 +81,7 @@ def load_kth(directory: str | Path, baton_length: float = 0.45, demo_id: str = "
     hands (giver/taker x left/right) is one keypoint, the hand segment's origin (null where Motive
     lost it). The baton is the segment of ``baton_length`` along its local x axis, centred on its
     position; the table is a static 3 m x 3 m support rectangle 1.5 cm below the baton's lowest end
-    point. The taker is the main agent, the giver the assistant; times are ``i / FPS``.
+    point at rest. The taker is the main agent, the giver the assistant; times are ``i / FPS``.
 
     Parameters
     ----------

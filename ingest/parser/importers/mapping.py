@@ -118,8 +118,8 @@ class ObjectMap(_Strict):
     size: tuple[float, float] | None = Field(None, description="rectangle edges along axis and the next local axis")
     markers: list[str] | None = Field(None, description="2 (segment) or 4 (rectangle) point streams")
     positions: list[list[float]] | None = Field(None, description="a static pose: 2 or 4 points")
-    below: str | None = Field(None, description="a support plane under this object's lowest point")
-    margin: float = Field(0.015, ge=0, description="with below: how far under the lowest point")
+    below: str | None = Field(None, description="a support plane under this object's lowest point at rest")
+    margin: float = Field(0.015, ge=0, description="with below: how far under that point")
     extent: float = Field(3.0, gt=0, description="with below: the side of the square plane")
 
     @model_validator(mode="after")
@@ -311,10 +311,18 @@ def build_tracks(streams: Streams, mapping: Mapping, source: dict[str, str] | No
             continue
         if o.below not in objects or "positions" not in objects[o.below]:
             raise FormatError(f"objects.{oid}.below", f"no object {o.below!r} with a geometry in the mapping")
-        g = np.asarray(objects[o.below]["positions"], dtype=float).reshape(-1, 3)
+        geo = np.asarray(objects[o.below]["positions"], dtype=float)
+        g = geo.reshape(-1, 3)
         if not np.isfinite(g).all(axis=1).any():
             raise FormatError(f"objects.{oid}.below", f"object {o.below!r} is never tracked")
         z = float(np.nanmin(g[:, 2])) - o.margin
+        if geo.ndim == 3 and geo.shape[0] > 2:
+            # The plane it rests on: its lowest point while at rest (carried, it may dip below the table's edge).
+            low = np.nanmin(geo[:, :, 2], axis=1)
+            step = np.linalg.norm(np.diff(np.nanmean(geo, axis=1), axis=0), axis=1) / np.maximum(np.diff(time), 1e-9)
+            rest = np.r_[step, step[-1:]] < 0.05
+            if rest.sum() >= 3:
+                z = float(np.nanmin(low[rest])) - o.margin
         cx, cy = np.nanmean(g[:, 0]), np.nanmean(g[:, 1])
         e = 0.5 * o.extent
         objects[oid]["static"] = True

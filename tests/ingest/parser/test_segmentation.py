@@ -151,6 +151,8 @@ def test_kth_handover_with_default_settings_matches_the_grip_forces() -> None:
     handover = min(s.start for s in out.segments if s.hand == "giver.right" and s.motion == "handover")
     inside = [s for s in out.segments if s.hand == "giver.right" and s.end > onset + 0.2 and s.start < handover]
     assert inside and all(s.motion != "idle" and s.object == "baton" for s in inside), inside
+    # ... and it starts with the grasp of that grip: grasp, then move, up to the handover.
+    assert [s.motion for s in inside] == ["grasp", "move"] and abs(inside[0].start - onset) < 0.3, inside
     # The calibrated contact distances are recorded with the segments, each from the hand's own carrying.
     contact = (out.parser or {})["contact"]
     for who in ("giver.right", "taker.right"):

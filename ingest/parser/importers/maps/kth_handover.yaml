@@ -2,7 +2,7 @@
 #   taskkb convert --from optitrack DIR --map ingest/parser/importers/maps/kth_handover.yaml -o kth.tracks.json
 # Motive rigid bodies at 120 Hz, metres, quaternions x, y, z, w. Each hand is one point, the hand
 # segment's origin (used as the wrist). The baton is a 0.45 m segment along its local x axis,
-# centred on its pose; the table it rests on is a support plane 1.5 cm under the baton's lowest point.
+# centred on its pose; the table it rests on is a support plane 1.5 cm under the baton's lowest point at rest.
 format: mapping/1
 demo_id: kth-handover-sample
 task: handover
