@@ -205,7 +205,7 @@ class Tracks(_Model):
     length_unit: Literal["m", "cm", "mm"] = Field("m", description="unit of every position (converted to m)")
     time_unit: Literal["s", "ms"] = Field("s", description="unit of time (converted to s)")
     source: dict[str, str] | None = Field(
-        None, description="set by taskkb convert: the importer, the files it read and the mapping's sha256")
+        None, description="set by taskkb convert: the importer, the files it read, their sha256 and the mapping's")
     agents: dict[Id, AgentInfo] = Field(min_length=1)
     time: _array_field(list[float]) = Field(min_length=2, description="seconds, strictly increasing")  # type: ignore[valid-type]
     hands: dict[Id, HandTrack] = Field(min_length=1)

@@ -23,7 +23,7 @@ from pathlib import Path
 from ingest.formats import FormatError, Tracks
 from ingest.parser.importers.mapping import Mapping, Streams, build_tracks, load_mapping
 
-__all__ = ["IMPORTERS", "MAPS", "read", "convert"]
+__all__ = ["IMPORTERS", "MAPS", "read", "convert", "files_sha256"]
 
 #: Format name -> the module whose ``read(inputs) -> Streams`` reads it (imported when used).
 IMPORTERS: dict[str, str] = {
@@ -103,5 +103,29 @@ def convert(fmt: str, inputs: list[str | Path], mapping: Mapping | str | Path) -
     streams = read(fmt, inputs)
     digest = hashlib.sha256(m.model_dump_json().encode()).hexdigest()
     source = {"importer": fmt, "files": streams.source or ", ".join(Path(p).name for p in inputs),
-              "mapping_sha256": digest}
+              "files_sha256": files_sha256(inputs), "mapping_sha256": digest}
     return build_tracks(streams, m, source)
+
+
+def files_sha256(inputs: list[str | Path]) -> str:
+    """One sha256 over the input files (each file's name and bytes, directories walked in name order).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "a.csv").write_text("x")
+    >>> files_sha256([d]) == files_sha256([d / "a.csv"]), len(files_sha256([d]))
+    (True, 64)
+    """
+    import hashlib
+
+    h = hashlib.sha256()
+    for item in inputs:
+        p = Path(item)
+        for f in sorted(x for x in p.rglob("*") if x.is_file()) if p.is_dir() else [p]:
+            h.update(f.name.encode() + b"\0")
+            with open(f, "rb") as fh:
+                for chunk in iter(lambda fh=fh: fh.read(1 << 20), b""):
+                    h.update(chunk)
+    return h.hexdigest()

@@ -76,6 +76,7 @@ def test_ingest_with_parser_settings_records_how_it_was_made(tmp_path: Path, cap
         store.close()
     assert versions == {"taskkb-parser/2"}
     assert json.loads(used["parser settings"])["min_duration"] == 0.25
-    assert json.loads(used["importer optitrack"])["importer"] == "optitrack"
+    importer = json.loads(used["importer optitrack"])
+    assert importer["importer"] == "optitrack" and len(importer["files_sha256"]) == 64
     assert used["rule table lack"].startswith("sha256:") and used["tracks/1"].startswith("sha256:")
     assert json.loads(used["calibrated contact distances"])["giver.right"]["source"] == "own"
