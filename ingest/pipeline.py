@@ -479,7 +479,8 @@ def learn_task(task: str, demos: Collection[DemoVersion], *, tol: float = DEFAUL
     kept = [v for v in ordered if v.segments.demo_id not in excluded]
     set_aside = sorted(v.segments.demo_id for v in ordered if v.segments.demo_id in excluded) if kept else []
     ordered = kept or ordered
-    library = skill_library(task, [v.facts for v in ordered])
+    library = skill_library(task, [v.facts for v in ordered],
+                            statistics=statistics.library() if statistics is not None else None)
     facts = [(v.facts.occurrences, v.facts.pairs) for v in ordered] if tol == DEFAULT_TOL else None
     model = learn_variants([v.segments for v in ordered], min_support=min_support, facts=facts,
                            min_node_support=min_node_support,

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -165,7 +166,7 @@ class SkillLibrary:
     objects: dict[str, ObjectInfo]
 
 
-def skill_library(task: str, demos: list[DemoFacts]) -> SkillLibrary:
+def skill_library(task: str, demos: list[DemoFacts], statistics: Any = None) -> SkillLibrary:
     """The skill library of one task, aggregated over its demonstrations.
 
     Parameters
@@ -174,6 +175,10 @@ def skill_library(task: str, demos: list[DemoFacts]) -> SkillLibrary:
         The task id.
     demos : list of DemoFacts
         Every demonstration of the task.
+    statistics : TaskStatistics, optional
+        Keeps each demonstration's share (its occurrences grouped by primitive, its pairs keyed)
+        between calls, found again while its facts and the task's names are the same objects
+        (``ingest.taskgraph.statistics.TaskStatistics.library()``); the same library either way.
 
     Returns
     -------
@@ -208,19 +213,24 @@ def skill_library(task: str, demos: list[DemoFacts]) -> SkillLibrary:
     >>> pair.main, pair.assistive, pair.constraint, pair.allen, pair.support
     ('screw_table_leg1', ('hold_table_top',), 'meantime', 'contains', 2)
     """
-    names = primitive_names(o.key for d in demos for o in d.occurrences)
+    if statistics is None:
+        names = primitive_names(o.key for d in demos for o in d.occurrences)
+        shares = [_share(d, names) for d in demos]
+    else:
+        keys = [statistics.piece("keys", (d,), lambda d=d: frozenset(o.key for o in d.occurrences)) for d in demos]
+        names = statistics.shared("names", primitive_names(k for ks in keys for k in ks))  # a set's names
+        shares = [statistics.piece("share", (d, names), lambda d=d: _share(d, names)) for d in demos]
+        statistics.finish()
     prims: dict[str, Primitive] = {}
     paths: dict[str, list[np.ndarray]] = defaultdict(list)
-    for d in sorted(demos, key=lambda d: d.demo_id):
-        for o in d.occurrences:
-            name = names[o.key]
+    for d, (by_name, _) in sorted(zip(demos, shares, strict=True), key=lambda ds: ds[0].demo_id):
+        for name, (first, occ_ids, durations, own_paths) in by_name.items():
             p = prims.get(name)
             if p is None:
-                p = prims[name] = Primitive(name, o.role, o.motion, o.object, ACTION_TYPES[o.role], [], [])
-            p.occurrences.append((d.demo_id, o.id))
-            p.durations.append(o.duration)
-            if o.id in d.paths:
-                paths[name].append(d.paths[o.id])
+                p = prims[name] = Primitive(name, first.role, first.motion, first.object, ACTION_TYPES[first.role], [], [])
+            p.occurrences.extend((d.demo_id, oid) for oid in occ_ids)
+            p.durations.extend(durations)
+            paths[name].extend(own_paths)
     for name, ps in paths.items():
         ms = mean_and_std(ps)
         if ms is not None:
@@ -228,9 +238,8 @@ def skill_library(task: str, demos: list[DemoFacts]) -> SkillLibrary:
             prims[name].paths = len(ps)
 
     obs: dict[tuple[str, tuple[str, ...]], list[tuple[str, Pair]]] = defaultdict(list)
-    for d in demos:
-        for pr in d.pairs:
-            key = (names[pr.main.key], tuple(names[a.key] for a in pr.assistive))
+    for d, (_, keyed_pairs) in zip(demos, shares, strict=True):
+        for key, pr in keyed_pairs:
             obs[key].append((d.demo_id, pr))
     pairs = [_aggregate(main, assist, items) for (main, assist), items in sorted(obs.items())]
 
@@ -239,6 +248,24 @@ def skill_library(task: str, demos: list[DemoFacts]) -> SkillLibrary:
         for oid, info in d.objects.items():
             objects.setdefault(oid, info)
     return SkillLibrary(task, sorted(d.demo_id for d in demos), names, dict(sorted(prims.items())), pairs, objects)
+
+
+def _share(d: DemoFacts, names: dict[Key, str]) -> tuple[dict[str, tuple[Occurrence, list[str], list[float], list[np.ndarray]]],
+                                                         list[tuple[tuple[str, tuple[str, ...]], Pair]]]:
+    """One demonstration's share of the library: per primitive (first occurrence, occurrence ids,
+    durations, paths) in occurrence order, and its pairs keyed by primitive names."""
+    by_name: dict[str, tuple[Occurrence, list[str], list[float], list[np.ndarray]]] = {}
+    for o in d.occurrences:
+        name = names[o.key]
+        entry = by_name.get(name)
+        if entry is None:
+            entry = by_name[name] = (o, [], [], [])
+        entry[1].append(o.id)
+        entry[2].append(o.duration)
+        if o.id in d.paths:
+            entry[3].append(d.paths[o.id])
+    pairs = [((names[pr.main.key], tuple(names[a.key] for a in pr.assistive)), pr) for pr in d.pairs]
+    return by_name, pairs
 
 
 def _aggregate(main: str, assist: tuple[str, ...], items: list[tuple[str, Pair]]) -> PairStats:

@@ -88,10 +88,24 @@ class TaskStatistics:
         self._used: set[tuple[str, Hashable]] = set()
         self._shared: dict[str, Any] = {}
         self._variants: dict[str, TaskStatistics] = {}
+        self._library: TaskStatistics | None = None
         self._col: dict[str, int] = {}  # node id -> row/column of the running sums
         self._before = np.zeros((0, 0), dtype=np.int64)
         self._both = np.zeros((0, 0), dtype=np.int64)
         self._counted: dict[tuple[tuple[str, ...], tuple[float, ...]], int] = {}  # contribution -> multiplicity
+
+    def library(self) -> TaskStatistics:
+        """The statistics of the task's skill library (``ingest.semantic.skill_library``), kept apart
+        from the task model's.
+
+        Returns
+        -------
+        TaskStatistics
+            Made on first use, then the same object.
+        """
+        if self._library is None:
+            self._library = TaskStatistics()
+        return self._library
 
     def variant(self, key: str) -> TaskStatistics:
         """The statistics of one variant of the task (its own demonstrations, pieces and sums).

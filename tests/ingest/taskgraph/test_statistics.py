@@ -1,6 +1,7 @@
 """Incremental learning equals learning from scratch, exactly: random sequences of uploads,
-replaces and deletes, the task model learned with the task's kept statistics after each, against
-``learn`` of the same demonstrations without them (and without the facts the ingestor keeps)."""
+replaces and deletes, the task model (and the skill library) learned with the task's kept
+statistics after each, against ``learn`` (``skill_library``) of the same demonstrations without
+them (and without the facts the ingestor keeps)."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from testdata import BUNDLED, EXAMPLES
 from ingest.formats import Segments, parse_document
 from ingest.semantic.occurrences import extract_occurrences
 from ingest.semantic.pairs import find_pairs
+from ingest.semantic.skill_library import DemoFacts, skill_library
 from ingest.taskgraph.model import learn, learn_sequences
 from ingest.taskgraph.precedence import before_counts, positions
 from ingest.taskgraph.statistics import TaskStatistics
@@ -52,7 +54,7 @@ def _facts(demo: Segments) -> tuple[list, list]:
 @settings(max_examples=40, deadline=None)
 @given(OPS, st.sampled_from([1.0, 0.8]))
 def test_incremental_learning_equals_learning_from_scratch(ops, min_support) -> None:
-    stats, variant_stats = TaskStatistics(), TaskStatistics()
+    stats, variant_stats, library_stats = TaskStatistics(), TaskStatistics(), TaskStatistics()
     demos: dict[str, tuple[Segments, tuple[list, list]]] = {}  # demo id -> (segments, kept facts)
     for op, slot, doc in ops:
         did = f"demo-{slot}"
@@ -72,6 +74,9 @@ def test_incremental_learning_equals_learning_from_scratch(ops, min_support) -> 
         assert incremental == learn(segs, min_support=min_support, facts=facts).to_json()
         assert learn_variants(segs, min_support=min_support, facts=facts, statistics=variant_stats) == \
             learn_variants(segs, min_support=min_support)
+        kept = [DemoFacts(seg.demo_id, seg.task, occ, prs, seg.object_catalogue(), {})
+                for seg, (occ, prs) in zip(segs, facts, strict=True)]
+        assert skill_library("ikea_lack", kept, statistics=library_stats) == skill_library("ikea_lack", kept)
 
 
 def test_kept_pieces_are_used() -> None:
