@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/bench_console.py [--rounds 5]
 
-A real ``taskkb serve --load-bundled`` (in memory, a subprocess on a free port) with the bundled
+A real ``taskkb serve --load-bundled`` (a subprocess on a free port, data in a temporary directory) with the bundled
 LACK demonstrations; each page is opened ``--rounds`` times, each time in a fresh browser context
 (no cache), at 1280x800. Time to content is the page's own mark (``window.taskkbReady.ms``: since
 navigation start, once the view has drawn what its JSON endpoints answered); for /docs and /redoc,
@@ -12,10 +12,12 @@ the moment their first operation is drawn. Prints the median and the worst per p
 from __future__ import annotations
 
 import argparse
+import shutil
 import socket
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 import urllib.request
 from pathlib import Path
@@ -44,8 +46,9 @@ def main() -> None:
 
     port = _port()
     base = f"http://127.0.0.1:{port}"
-    server = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--load-bundled", "--no-token"],
-                              cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    data = tempfile.mkdtemp(prefix="taskkb-bench-console-")
+    server = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--data", data, "--load-bundled",
+                               "--no-token"], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 300
         while True:  # up once the bundled demonstrations are in (the lifespan loads them first)
@@ -74,6 +77,7 @@ def main() -> None:
     finally:
         server.terminate()
         server.wait(30)
+        shutil.rmtree(data, ignore_errors=True)
 
 
 if __name__ == "__main__":
