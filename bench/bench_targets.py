@@ -1,5 +1,5 @@
 """The speed targets of issue 15, each as a ratio against its baseline, measured side by side in
-one run (``make bench``; about a minute and a half on 2 cores, sizes scaled down where said):
+one run (``make bench``; under a minute on the shared 2-core machine):
 
 1. upload with wait: median ``POST /demonstrations?wait=true`` of one segments/1 LACK demonstration
    into a task holding ``--demos`` (300) against into an empty task, on a ``taskkb serve`` with an
