@@ -176,6 +176,8 @@ class RemoteStore(Store):
         self.credentials = credentials
         self.union = union
         self.max_update_triples = max_update_triples
+        self._digest: urllib.request.HTTPDigestAuthHandler | None = None
+        self._challenge: dict[str, str] | None = None  # the server's last Digest challenge
         self._opener = self._build_opener(credentials)
 
     def _build_opener(self, cred: Credentials | None) -> urllib.request.OpenerDirector:
@@ -185,7 +187,28 @@ class RemoteStore(Store):
         mgr = urllib.request.HTTPPasswordMgrWithDefaultRealm()
         for url in {self.update_url, self.gsp_url, self.query_url} - {None}:
             mgr.add_password(None, url, cred.user, cred.password or "")
-        return urllib.request.build_opener(urllib.request.HTTPDigestAuthHandler(mgr))
+        self._digest = urllib.request.HTTPDigestAuthHandler(mgr)
+        return urllib.request.build_opener(self._digest)
+
+    def _digest_header(self, req: urllib.request.Request) -> str | None:
+        """A Digest ``Authorization`` for ``req`` from the server's last challenge (asked for once with an
+        empty request): a large body sent unauthenticated is cut off by the 401 (a broken pipe)."""
+        if self._challenge is None:
+            probe = urllib.request.Request(req.full_url, data=b"" if req.data is not None else None,
+                                           method=req.get_method())
+            try:
+                with urllib.request.build_opener().open(probe, timeout=self.timeout):
+                    return None  # no challenge: the endpoint is open
+            except urllib.error.HTTPError as exc:
+                chal = exc.headers.get("WWW-Authenticate", "") if exc.headers else ""
+                exc.close()
+            except (urllib.error.URLError, OSError):
+                return None
+            if not chal.lower().startswith("digest "):
+                return None
+            self._challenge = urllib.request.parse_keqv_list(urllib.request.parse_http_list(chal[len("digest "):]))
+        auth = self._digest.get_authorization(req, self._challenge)
+        return f"Digest {auth}" if auth else None
 
     @classmethod
     def from_url(cls, url: str, *, settings: Settings | None = None) -> RemoteStore:
@@ -215,9 +238,26 @@ class RemoteStore(Store):
         if auth and url.split("?")[0] in (self.update_url, self.gsp_url) and "Authorization" not in headers:
             headers["Authorization"] = auth
         req = urllib.request.Request(url, data=body, method=method, headers=headers)
+        if self._digest is not None and body and url.split("?")[0] in (self.update_url, self.gsp_url):
+            digest = self._digest_header(req)
+            if digest:
+                req.add_unredirected_header("Authorization", digest)
         try:
             return self._opener.open(req, timeout=self.timeout)
         except urllib.error.HTTPError as exc:
+            if exc.code == 401 and self._challenge is not None:
+                self._challenge = None  # a stale nonce: ask again, once
+                exc.close()
+                req = urllib.request.Request(url, data=body, method=method, headers=headers)
+                digest = self._digest_header(req)
+                if digest:
+                    req.add_unredirected_header("Authorization", digest)
+                try:
+                    return self._opener.open(req, timeout=self.timeout)
+                except urllib.error.HTTPError as again:
+                    return again
+                except (urllib.error.URLError, TimeoutError, OSError) as err:
+                    raise StoreError(f"{method} {url}: {getattr(err, 'reason', err)}") from err
             return exc
         except (urllib.error.URLError, TimeoutError, OSError) as exc:
             raise StoreError(f"{method} {url}: {getattr(exc, 'reason', exc)}") from exc

@@ -10,18 +10,23 @@ it is handled here:
   ``graphs`` or ``dump`` either.
 - The default graph without ``default-graph-uri`` is the union of every graph (the native union
   default graph taskkb uses); the store's own default graph is the graph :data:`DEFAULT_GRAPH`, sent
-  as ``default-graph-uri`` (queries) and ``using-graph-uri`` (updates).
+  as ``default-graph-uri`` (queries) and ``using-graph-uri`` (updates). Virtuoso then lets
+  ``GRAPH ?g`` range over every graph but ``GRAPH <iri>`` match nothing: a query naming a graph
+  needs the union (what ``/sparql`` and the canned queries use) or a dataset.
 - Plain and ``xsd:string`` literals are different terms: literals are written and bound plain (RDF
   1.1 makes them the same term; Virtuoso then matches them).
 - Doubles come back with 6 significant digits: whole-graph reads (``get_graph``, ``dump``) ask for
   ``STR(?o)``, which is exact; query answers keep Virtuoso's rounding.
 - Results are cut at ``ResultSetMaxRows`` (``X-SPARQL-MaxRows``): whole-graph reads page with
-  ``ORDER BY``/``LIMIT``/``OFFSET`` below it; another query that is cut raises StoreError.
+  ``LIMIT``/``OFFSET`` below it (not ORDERed: Virtuoso sorts at most that many rows), checked against
+  a ``COUNT`` taken first; another query that is cut raises StoreError.
 - Blank nodes come back as ``nodeID://b1``, which no RDF parser takes: renamed to ``_:b1``.
   ``INSERT DATA`` refuses blank nodes and fails past ~2,000 triples (SQL text limit): graphs are
   written with the Graph Store protocol (N-Triples, no size limit) instead.
 - Its cost-based planner needs seconds to plan a planner lookup's star join: bound queries run in
   their written join order (``DEFINE sql:select-option "order"``).
+- ``DROP ALL`` would drop Virtuoso's own graphs: ``DROP``/``CLEAR`` ``ALL``/``NAMED``/``DEFAULT`` are
+  spelt out as taskkb's graphs.
 - One request is not one transaction (operations are applied one by one): ``put_graphs`` checks the
   data first, keeps the old content of every graph it touches and, if a write fails half-way,
   puts it back before raising (detect and repair).
@@ -38,7 +43,7 @@ from rdflib.namespace import XSD
 from rdflib.term import Identifier, Node
 
 from ontology.backends.remote import FORM, NO_GRAPH, RemoteStore
-from ontology.sparql_text import iri
+from ontology.sparql_text import iri, tokens, top_level_words
 from ontology.store import GraphPatch, QuerySyntaxError, ResultStream, StoreError
 
 __all__ = ["DEFAULT_GRAPH", "PAGE_ROWS", "SYSTEM_GRAPHS", "VirtuosoStore", "is_system_graph", "plain_strings"]
@@ -159,11 +164,18 @@ class VirtuosoStore(RemoteStore):
         sys_filter = " && ".join(f'!STRSTARTS(STR(?g), "{p}")' for p in SYSTEM_GRAPHS)
         where = "GRAPH ?g { ?s ?p ?o }" + ("" if graph is not None else f' FILTER({sys_filter} && !CONTAINS(STR(?g), "/DAV/"))')
         bind: Mapping[str, Identifier] | None = {"g": URIRef(graph)} if graph is not None else None
+        # Virtuoso sorts at most ResultSetMaxRows rows, so pages are not ORDERed: the count taken first
+        # checks that the pages together held every quad once (else StoreError, never a short graph).
+        total = self.query(f"SELECT (COUNT(*) AS ?n) WHERE {{ {where} }}", bind, union_default_graph=True).rows
+        expected = int(total[0]["n"]) if total else 0
+        seen: set[tuple[Node, Node, Node, Node]] = set()
         offset = 0
-        while True:
+        while offset < expected:
             q = (f"SELECT ?g ?s ?p ?o (STR(?o) AS ?lex) (DATATYPE(?o) AS ?dt) (LANG(?o) AS ?lang) "
-                 f"WHERE {{ {where} }} ORDER BY ?g ?s ?p ?o LIMIT {PAGE_ROWS} OFFSET {offset}")
+                 f"WHERE {{ {where} }} LIMIT {PAGE_ROWS} OFFSET {offset}")
             rows = self.query(q, bind, union_default_graph=True).rows
+            if not rows:
+                break
             for r in rows:
                 o = r["o"]
                 if isinstance(o, Literal):
@@ -171,10 +183,12 @@ class VirtuosoStore(RemoteStore):
                     dt = r.get("dt")
                     o = Literal(str(r["lex"]), lang=lang) if lang else (
                         Literal(str(r["lex"]), datatype=dt) if dt is not None and dt != XSD.string else Literal(str(r["lex"])))
-                yield r["g"], r["s"], r["p"], o  # type: ignore[misc]
-            if len(rows) < PAGE_ROWS:
-                return
+                seen.add((r["g"], r["s"], r["p"], o))  # type: ignore[arg-type]
             offset += PAGE_ROWS
+        if len(seen) != expected:
+            raise StoreError(f"reading {graph or 'every graph'} page by page gave {len(seen)} distinct triples of "
+                             f"{expected}: the data changed while it was read, try again")
+        yield from seen  # type: ignore[misc]
 
     def get_graph(self, graph: str | None) -> Graph:
         """See :meth:`Store.get_graph`: exact literals, every triple (paged past ``ResultSetMaxRows``)."""
@@ -197,10 +211,41 @@ class VirtuosoStore(RemoteStore):
 
     # -- writes
 
+    def _graph_set_ops(self, sparql: str) -> str:
+        """``sparql`` with ``DROP``/``CLEAR`` ``ALL``/``NAMED``/``DEFAULT`` spelt out as the data graphs.
+
+        On Virtuoso those would reach its own graphs (``DROP ALL`` drops ``virtrdf#``, which it needs)
+        or fail on the default-graph stand-in; here ALL is every data graph and the default graph,
+        NAMED the data graphs, DEFAULT :data:`DEFAULT_GRAPH`.
+        """
+        words = [t for t in tokens(sparql) if t.kind == "word" and t.depth == 0]
+        spans: list[tuple[int, int, str]] = []
+        for k, t in enumerate(words):
+            if t.text not in ("DROP", "CLEAR"):
+                continue
+            j = k + 1
+            silent = j < len(words) and words[j].text == "SILENT"
+            j += silent
+            if j < len(words) and words[j].text in ("ALL", "NAMED", "DEFAULT"):
+                which = words[j].text
+                targets = [DEFAULT_GRAPH] if which == "DEFAULT" else self.graphs() + ([DEFAULT_GRAPH] if which == "ALL" else [])
+                ops = " ;\n".join(f"DROP SILENT GRAPH {iri(g)}" for g in targets) or f"DROP SILENT GRAPH {iri(NO_GRAPH)}"
+                spans.append((t.pos, words[j].pos + len(which), ops))
+        for start, end, ops in reversed(spans):
+            sparql = sparql[:start] + ops + sparql[end:]
+        return sparql
+
     def update(self, sparql: str, *, base_iri: str | None = None) -> None:
-        """See :meth:`Store.update`: the store's default graph is :data:`DEFAULT_GRAPH` (``using-graph-uri``)."""
-        body = urllib.parse.urlencode({"update": self._text(sparql, base_iri=base_iri),
-                                       "using-graph-uri": DEFAULT_GRAPH}).encode()
+        """See :meth:`Store.update`: the store's default graph is :data:`DEFAULT_GRAPH` (``using-graph-uri``);
+        ``DROP``/``CLEAR ALL|NAMED|DEFAULT`` act on taskkb's graphs only (:meth:`_graph_set_ops`)."""
+        try:
+            sparql = self._graph_set_ops(sparql)
+        except ValueError as exc:  # an unterminated string: the server's parser says it better
+            raise QuerySyntaxError(str(exc)) from exc
+        params = {"update": self._text(sparql, base_iri=base_iri)}
+        if not {w for _, w in top_level_words(sparql)} & {"USING", "WITH"}:  # Virtuoso refuses both at once
+            params["using-graph-uri"] = DEFAULT_GRAPH
+        body = urllib.parse.urlencode(params).encode()
         status, _, out = self._request(self.update_url, "POST", body, FORM, "application/sparql-results+json")
         if status not in (200, 204):
             self._fail(status, out, "update")

@@ -16,11 +16,22 @@ def sparql_server() -> Iterator[Live]:
     live.stop()
 
 
-@pytest.fixture(scope="module", params=["memory", "disk", "remote"])
+@pytest.fixture(scope="module", params=["memory", "disk", "remote", "virtuoso"])
 def protocol_server(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
-    """The same over each backend: in memory, on disk, and a real ``oxigraph serve`` (the remote store)."""
+    """The same over each backend: in memory, on disk, a real ``oxigraph serve`` (the remote store) and a
+    real Virtuoso (``virtuoso+http://``, emptied first)."""
+    def virtuoso() -> str:
+        from ontology.backends.profiles import open_remote
+        from ontology.backends.virtuoso import DEFAULT_GRAPH
+
+        spec = request.getfixturevalue("virtuoso_server").store_url
+        s = open_remote(spec)
+        for g in [*s.graphs(), DEFAULT_GRAPH]:
+            s.update(f"DROP SILENT GRAPH <{g}>")
+        return spec
+
     store = {"memory": lambda: "memory", "disk": lambda: str(tmp_path_factory.mktemp("store") / "store"),
-             "remote": lambda: request.getfixturevalue("oxigraph_server").url}[request.param]()
+             "remote": lambda: request.getfixturevalue("oxigraph_server").url, "virtuoso": virtuoso}[request.param]()
     live = start_server(settings(store=store, sparql_timeout=5.0, sparql_max_rows=1000))
     yield live
     live.stop()
