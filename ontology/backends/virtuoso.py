@@ -17,9 +17,10 @@ it is handled here:
   1.1 makes them the same term; Virtuoso then matches them).
 - Doubles come back with 6 significant digits: whole-graph reads (``get_graph``, ``dump``) ask for
   ``STR(?o)``, which is exact; query answers keep Virtuoso's rounding.
-- Results are cut at ``ResultSetMaxRows`` (``X-SPARQL-MaxRows``): whole-graph reads page with
-  ``LIMIT``/``OFFSET`` below it (not ORDERed: Virtuoso sorts at most that many rows), checked against
-  a ``COUNT`` taken first; another query that is cut raises StoreError.
+- Results are cut at ``ResultSetMaxRows`` (``X-SPARQL-MaxRows``): whole-graph reads are split by
+  ``MD5(STR(?s))`` prefixes until each part fits (Virtuoso sorts at most that many rows, and its
+  unsorted ``OFFSET`` pages overlap), checked against a ``COUNT`` taken first; another query that
+  is cut raises StoreError.
 - Blank nodes come back as ``nodeID://b1``, which no RDF parser takes: renamed to ``_:b1``.
   ``INSERT DATA`` refuses blank nodes and fails past ~2,000 triples (SQL text limit): graphs are
   written with the Graph Store protocol (N-Triples, no size limit) instead.
@@ -53,7 +54,7 @@ DEFAULT_GRAPH = "urn:taskkb:default-graph"
 #: Graphs Virtuoso keeps for itself: never listed, dumped or counted as data.
 SYSTEM_GRAPHS = ("http://www.openlinksw.com/schemas/virtrdf#", "http://www.w3.org/ns/ldp#",
                  "http://localuriqaserver/", "http://www.openlinksw.com/schemas/", "urn:taskkb:probe")
-#: Rows per page of a whole-graph read: below Debian's ``ResultSetMaxRows`` (10,000).
+#: A whole-graph read larger than this is split in parts: below Debian's ``ResultSetMaxRows`` (10,000).
 PAGE_ROWS = 5000
 #: Virtuoso's pragma for "join in the order written" (planner lookups, see :meth:`VirtuosoStore.stream`).
 ORDER_HINT = 'DEFINE sql:select-option "order"\n'
@@ -164,18 +165,30 @@ class VirtuosoStore(RemoteStore):
         sys_filter = " && ".join(f'!STRSTARTS(STR(?g), "{p}")' for p in SYSTEM_GRAPHS)
         where = "GRAPH ?g { ?s ?p ?o }" + ("" if graph is not None else f' FILTER({sys_filter} && !CONTAINS(STR(?g), "/DAV/"))')
         bind: Mapping[str, Identifier] | None = {"g": URIRef(graph)} if graph is not None else None
-        # Virtuoso sorts at most ResultSetMaxRows rows, so pages are not ORDERed: the count taken first
-        # checks that the pages together held every quad once (else StoreError, never a short graph).
+        # Virtuoso sorts at most ResultSetMaxRows rows and its unsorted OFFSET pages overlap, so a large
+        # read is split by the first hex digits of MD5(STR(?s)) until each part fits in one answer (a
+        # cut answer raises StoreError, and that part is split again); a COUNT taken first checks it.
         total = self.query(f"SELECT (COUNT(*) AS ?n) WHERE {{ {where} }}", bind, union_default_graph=True).rows
         expected = int(total[0]["n"]) if total else 0
         seen: set[tuple[Node, Node, Node, Node]] = set()
-        offset = 0
-        while offset < expected:
+        parts = [""]
+        while parts:
+            prefix = parts.pop()
+            part = f'{where} FILTER(STRSTARTS(MD5(STR(?s)), "{prefix}"))' if prefix else where
             q = (f"SELECT ?g ?s ?p ?o (STR(?o) AS ?lex) (DATATYPE(?o) AS ?dt) (LANG(?o) AS ?lang) "
-                 f"WHERE {{ {where} }} LIMIT {PAGE_ROWS} OFFSET {offset}")
-            rows = self.query(q, bind, union_default_graph=True).rows
-            if not rows:
-                break
+                 f"WHERE {{ {part} }}")
+            if not prefix and expected > PAGE_ROWS:
+                rows = None
+            else:
+                try:
+                    rows = self.query(q, bind, union_default_graph=True).rows
+                except StoreError as exc:
+                    if "ResultSetMaxRows" not in str(exc) or len(prefix) >= 6:
+                        raise
+                    rows = None
+            if rows is None:
+                parts.extend(prefix + h for h in "0123456789abcdef")
+                continue
             for r in rows:
                 o = r["o"]
                 if isinstance(o, Literal):
@@ -184,9 +197,8 @@ class VirtuosoStore(RemoteStore):
                     o = Literal(str(r["lex"]), lang=lang) if lang else (
                         Literal(str(r["lex"]), datatype=dt) if dt is not None and dt != XSD.string else Literal(str(r["lex"])))
                 seen.add((r["g"], r["s"], r["p"], o))  # type: ignore[arg-type]
-            offset += PAGE_ROWS
         if len(seen) != expected:
-            raise StoreError(f"reading {graph or 'every graph'} page by page gave {len(seen)} distinct triples of "
+            raise StoreError(f"reading {graph or 'every graph'} in parts gave {len(seen)} distinct triples of "
                              f"{expected}: the data changed while it was read, try again")
         yield from seen  # type: ignore[misc]
 
