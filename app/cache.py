@@ -4,8 +4,8 @@ A write through this server calls :meth:`invalidate`, which also bumps the store
 queue keeps (``on_invalidate``); writes by the ingest workers and by other API processes are seen
 through ``version``, a cheap callable (the queue's write counter, shared by every process on the
 same queue) checked on each lookup.
-Bounded: past ``max_entries`` the cache is cleared rather than tracking recency (answers are small
-and recomputed in milliseconds).
+Bounded by count (``max_entries``) and size (``max_bytes`` of answer bodies; an answer above a
+quarter of it is not kept): past either the cache is cleared rather than tracking recency.
 """
 
 from __future__ import annotations
@@ -21,16 +21,27 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.encoders import jsonable_encoder
 
 
+def _size(value: Any) -> int:
+    """Bytes an answer holds: its body (bytes, or the bytes of a (body, media type) pair); 1 otherwise."""
+    if isinstance(value, bytes | bytearray):
+        return len(value)
+    if isinstance(value, tuple) and value and isinstance(value[0], bytes | bytearray):
+        return len(value[0])
+    return 1
+
+
 class ResponseCache:
     """Answers by key, each stamped with the write generation and ``version()`` it was computed at."""
 
     def __init__(self, version: Callable[[], Hashable] | None = None, max_entries: int = 4096,
-                 on_invalidate: Callable[[], None] | None = None):
+                 on_invalidate: Callable[[], None] | None = None, max_bytes: int = 64 * 2**20):
         self._version = version or (lambda: 0)
         self._on_invalidate = on_invalidate  # tells the other processes (a shared store version)
         self._generation = 0
         self._entries: dict[Hashable, tuple[Hashable, Any]] = {}
         self._max = max_entries
+        self._max_bytes = max_bytes  # answers are bytes (a PNG, an SVG): bounded by size as well as count
+        self._bytes = 0
         self._lock = threading.Lock()
         self._flights: dict[Hashable, asyncio.Lock] = {}  # event-loop only: one computation per key at a time
         self._heavy: asyncio.Semaphore | None = None
@@ -46,10 +57,18 @@ class ResponseCache:
 
     def put(self, key: Hashable, stamp: Hashable, value: Any) -> None:
         """Keep ``value`` under ``key``, computed at ``stamp``."""
+        size = _size(value)
+        if size > self._max_bytes // 4:  # one answer may not push out everything else
+            return
         with self._lock:
-            if len(self._entries) >= self._max:
+            if len(self._entries) >= self._max or self._bytes + size > self._max_bytes:
                 self._entries.clear()
+                self._bytes = 0
+            old = self._entries.get(key)
+            if old is not None:
+                self._bytes -= _size(old[1])
             self._entries[key] = (stamp, value)
+            self._bytes += size
 
     async def once(self, key: Hashable, compute: Callable[[], Any], *, heavy: bool = False) -> Any | None:
         """The current answer under ``key``, or ``compute()`` (in a worker thread) kept under it.
@@ -85,6 +104,7 @@ class ResponseCache:
         with self._lock:
             self._generation += 1
             self._entries.clear()
+            self._bytes = 0
         if self._on_invalidate is not None:
             self._on_invalidate()
 
