@@ -1,0 +1,122 @@
+"""Soak benchmark (not a test): the server's memory over a stream of uploads, and planner lookup
+latency idle vs while uploads are ingested, side by side in one run.
+
+    .venv/bin/python bench/bench_soak.py [--seconds 60] [--readers 4] [--uploaders 1] [--code DIR]
+
+``taskkb serve`` in a subprocess on a fresh on-disk data directory (``--code``: another checkout,
+by PYTHONPATH). Uploads are segments/1 demonstrations (the example truth files under new ids,
+durations jittered), ``?wait=true`` one after another per uploader; readers ask
+``GET /primitives`` on keep-alive connections. RSS of the web process (and with its children) is
+read from /proc at the start, every 5 s and at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import http.client
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_sparql_isolation import LOOKUP, ROOT, TOKEN, _children, _free_port, _rss_mb, _start  # noqa: E402
+
+
+def _docs() -> list[dict]:
+    paths = sorted((ROOT / "tests" / "data" / "examples").glob("*.truth.json"))
+    return [json.loads(p.read_text()) for p in paths]
+
+
+def _uploader(port: int, k: int, stop: threading.Event, done: list[int]) -> None:
+    docs, rng = _docs(), np.random.default_rng(k)
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=300)
+    i = 0
+    while not stop.is_set():
+        d = json.loads(json.dumps(docs[i % len(docs)]))
+        d["demo_id"] = f"soak-{k}-{i:05d}"
+        scale = float(rng.uniform(0.9, 1.1))
+        for s in d["segments"]:
+            s["start"], s["end"] = round(s["start"] * scale, 4), round(s["end"] * scale, 4)
+        conn.request("POST", "/demonstrations?wait=true", body=json.dumps(d).encode(),
+                     headers={"Authorization": f"Bearer {TOKEN}", "Content-Type": "application/json"})
+        r = conn.getresponse()
+        r.read()
+        done.append(r.status)
+        i += 1
+    conn.close()
+
+
+def _reader(port: int, stop: threading.Event, out: list[float]) -> None:
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=300)
+    while not stop.is_set():
+        t = time.perf_counter()
+        conn.request("GET", LOOKUP)
+        conn.getresponse().read()
+        out.append((time.perf_counter() - t) * 1000)
+    conn.close()
+
+
+def _read_for(port: int, readers: int, seconds: float) -> list[float]:
+    stop, out = threading.Event(), []  # type: ignore[var-annotated]
+    threads = [threading.Thread(target=_reader, args=(port, stop, out)) for _ in range(readers)]
+    for t in threads:
+        t.start()
+    time.sleep(seconds)
+    stop.set()
+    for t in threads:
+        t.join()
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--readers", type=int, default=4)
+    ap.add_argument("--uploaders", type=int, default=1)
+    ap.add_argument("--code", type=Path, default=ROOT)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory(prefix="bench-soak-") as tmp:
+        port = _free_port()
+        proc = _start(os.path.join(tmp, "data"), port, args.code, 0)
+        try:
+            idle = _read_for(port, args.readers, 5)
+            rss0 = _rss_mb(proc.pid)
+            stop, statuses, lat = threading.Event(), [], []  # type: ignore[var-annotated]
+            ups = [threading.Thread(target=_uploader, args=(port, k, stop, statuses)) for k in range(args.uploaders)]
+            reads = [threading.Thread(target=_reader, args=(port, stop, lat)) for _ in range(args.readers)]
+            for t in ups + reads:
+                t.start()
+            t0, samples = time.monotonic(), []
+            while time.monotonic() - t0 < args.seconds:
+                time.sleep(5)
+                web = _rss_mb(proc.pid)
+                samples.append((round(time.monotonic() - t0), round(web), len(statuses)))
+            stop.set()
+            for t in ups + reads:
+                t.join()
+            web = _rss_mb(proc.pid)
+            tree = web + sum(_rss_mb(c) for c in _children(proc.pid))
+            n = len(statuses)
+            print(f"code {args.code}: {n} uploads in {args.seconds:g} s ({dict((s, statuses.count(s)) for s in set(statuses))}), "
+                  f"{args.readers} readers")
+            print(f"web RSS {rss0:.0f} -> {web:.0f} MB ({(web - rss0) / max(n, 1):.2f} MB per upload); with children {tree:.0f} MB")
+            print("samples (s, web MB, uploads):", samples)
+            print(f"lookup p99 idle {np.percentile(idle, 99):.1f} ms, under uploads {np.percentile(lat, 99):.1f} ms "
+                  f"(x{np.percentile(lat, 99) / np.percentile(idle, 99):.1f})")
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+
+if __name__ == "__main__":
+    main()
