@@ -25,6 +25,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="on a first start with an empty store, ingest the bundled LACK demonstrations")
     p.add_argument("--sparql-timeout", type=float, default=None, help="seconds per /sparql query (default 10)")
     p.add_argument("--sparql-max-rows", type=int, default=None, help="result rows before 413 (default 100000)")
+    p.add_argument("--sparql-memory-mb", type=int, default=None,
+                   help="address-space limit of each SPARQL worker process (default 2048)")
+    p.add_argument("--sparql-remote-allow", default=None,
+                   help="comma-separated IRI prefixes SERVICE and LOAD may reach (default: none, 400)")
     p.add_argument("--workers", type=int, default=None, help="ingest worker processes (default 1)")
     p.add_argument("--queue", default=None, help="the job queue (env TASKKB_QUEUE): postgresql://... shared "
                    "by several processes; none = SQLite under --data")
@@ -41,6 +45,7 @@ def run(args: argparse.Namespace) -> int:
 
     given = settings(data_dir=args.data, store=args.store, token=args.token, load_bundled=args.load_bundled or None,
                      sparql_timeout=args.sparql_timeout, sparql_max_rows=args.sparql_max_rows,
+                     sparql_memory_mb=args.sparql_memory_mb, sparql_remote_allow=args.sparql_remote_allow,
                      worker_processes=args.workers, queue=args.queue,
                      serve_ingest=False if args.no_ingest else None)
     if args.memory:
