@@ -12,7 +12,8 @@ One batch of uploads goes through these steps, each a function of its own:
    from every demonstration of the task (:func:`rebuild_task`);
 5. write arrays: :func:`write_demo_arrays` (the raw paths) and :func:`write_primitive_arrays` (the
    representative trajectories), before the RDF that references them;
-6. write graphs: the batch's demonstration graphs (:func:`new_demo_graph`) and task graphs
+6. write graphs: the batch's demonstration graphs (:func:`new_demo_graph`, stamped with the commit's
+   time as ``prov:generatedAtTime``: when each was ingested) and task graphs
    (:func:`task_graph_writes`) in ONE ``store.put_graphs``, so the store holds the old state or the
    new one, never half; only once that has committed are the cache updated and the arrays no graph
    references any more dropped (:func:`drop_replaced_demo_arrays`, :func:`drop_stale_primitive_arrays`).
@@ -36,6 +37,7 @@ import json
 import threading
 from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass, field
+from datetime import UTC, datetime
 from typing import Any, TypedDict
 
 import numpy as np
@@ -609,13 +611,15 @@ def drop_stale_primitive_arrays(arrays: ArrayStore, task: str, keep: Collection[
 
 # -- step 6: write graphs ----------------------------------------------------------------------
 
-def new_demo_graph(new: NewDemo) -> Graph:
+def new_demo_graph(new: NewDemo, written_at: datetime | None = None) -> Graph:
     """The named graph of a demonstration a batch writes (``ingest.rdf.demo_triples``).
 
     Parameters
     ----------
     new : NewDemo
         The prepared upload and its version (occurrences, pairs).
+    written_at : datetime, optional
+        The commit's time, recorded as the demonstration's ``prov:generatedAtTime`` (when ingested).
 
     Returns
     -------
@@ -624,7 +628,7 @@ def new_demo_graph(new: NewDemo) -> Graph:
     """
     p, facts = new.prepared, new.version.facts
     return demo_triples(p.segments, p.source_format, p.content_hash, facts.occurrences, facts.pairs,
-                        p.trajectories, p.rate)
+                        p.trajectories, p.rate, written_at=written_at)
 
 
 def task_graph_writes(updates: Iterable[TaskUpdate]) -> tuple[dict[str, Graph], list[str]]:
@@ -829,12 +833,14 @@ class Ingestor:
                 deleted: Collection[str] = ()) -> None:
         """Step 6: ONE ``store.put_graphs``, then (only once it has committed) the cache and the arrays.
 
-        Puts the graphs of ``written`` and the task graphs of ``updates``, deletes the graphs of the
+        Puts the graphs of ``written`` (each stamped with this commit's time, ``prov:generatedAtTime``)
+        and the task graphs of ``updates``, deletes the graphs of the
         ``deleted`` demo ids and of the tasks left empty. A store failure raises before anything else
         changes: the cache and the demonstrations' arrays are as they were (the primitive arrays
         :func:`rebuild_task` wrote under the task's keys hold the new values, as they always have).
         """
-        graphs = {demo_graph(w.demo_id): new_demo_graph(w) for w in written}
+        now = datetime.now(UTC)  # one time for the whole transaction: when these were ingested
+        graphs = {demo_graph(w.demo_id): new_demo_graph(w, now) for w in written}
         patches = {task_graph(u.task): self._patch(u) for u in updates if self._patchable(u)}
         task_graphs, empty_tasks = task_graph_writes(u for u in updates if task_graph(u.task) not in patches)
         graphs.update(task_graphs)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import functools
 import json
 from collections.abc import Iterable
+from datetime import UTC, datetime
 from typing import Any
 from urllib.parse import quote, unquote
 
@@ -164,6 +165,12 @@ def _i(v: int) -> Literal:
     return Literal(int(v), datatype=XSD.integer)
 
 
+def _when(v: datetime) -> Literal:  # an instant as xsd:dateTime in UTC
+    if v.tzinfo is None:
+        raise ValueError("a time written to the store must be timezone-aware")
+    return Literal(v.astimezone(UTC).isoformat(), datatype=XSD.dateTime)
+
+
 def _points(a: np.ndarray) -> Literal:  # an (n, 3) path as compact JSON, rounded to micrometres
     return _s(json.dumps(np.round(a, 6).tolist(), separators=(",", ":")))
 
@@ -178,6 +185,7 @@ def demo_triples(
     pairs: list[Pair],
     trajectories: dict[str, RawTrajectory] | None = None,
     rate: float | None = None,
+    written_at: datetime | None = None,
 ) -> Graph:
     """The named graph of one demonstration.
 
@@ -197,6 +205,10 @@ def demo_triples(
         Occurrence id -> raw wrist path; each gets a ``tkb:Trajectory`` referencing its array key.
     rate : float, optional
         The tracks' frame rate.
+    written_at : datetime, optional
+        When the graph is written (timezone-aware): the demonstration's ``prov:generatedAtTime``
+        (xsd:dateTime, UTC). The writer passes its commit time; None leaves it out, so the rest of
+        the graph stays a function of the upload alone.
 
     Returns
     -------
@@ -215,6 +227,8 @@ def demo_triples(
     g.add((d, TKB.segmentsJson, _s(demo.model_dump_json(exclude_none=True))))
     if demo.parser:
         _provenance(g, d, did, demo.parser, source_format, content_hash)
+    if written_at is not None:
+        g.add((d, PROV.generatedAtTime, _when(written_at)))
     hands = demo.hands or {}
     for aid, info in sorted(demo.agents.items()):
         a = demo_iri(did, f"agent-{aid}")

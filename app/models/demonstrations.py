@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from datetime import datetime
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -62,6 +63,8 @@ class DemoSummary(BaseModel):
     content_hash: str
     duration: float = Field(description="seconds")
     occurrences: int
+    ingested: datetime | None = Field(None, description="when it was ingested (ISO 8601, UTC: its graph's "
+                                      "prov:generatedAtTime); null for graphs written before this was recorded")
 
 
 class DemoPage(BaseModel):
@@ -70,7 +73,8 @@ class DemoPage(BaseModel):
     model_config = ConfigDict(json_schema_extra={"examples": [
         {"total": 1, "offset": 0, "limit": 50, "items": [
             {"demo_id": "lack-example-101-00", "task": "ikea_lack", "format": "segments/1",
-             "content_hash": "5d41...", "duration": 24.1, "occurrences": 12}]}]})
+             "content_hash": "5d41...", "duration": 24.1, "occurrences": 12,
+             "ingested": "2026-12-15T12:30:05.120000Z"}]}]})
 
     total: int
     offset: int
@@ -99,7 +103,7 @@ class DemoDetail(BaseModel):
 
     model_config = ConfigDict(json_schema_extra={"examples": [
         {"demo_id": "lack-example-101-00", "task": "ikea_lack", "format": "segments/1", "content_hash": "5d41...",
-         "duration": 24.1, "agents": {"h1": {"role": "main", "kind": "human"}},
+         "duration": 24.1, "ingested": "2026-12-15T12:30:05.120000Z", "agents": {"h1": {"role": "main", "kind": "human"}},
          "segments": [{"agent": "h1", "hand": "h1.right", "motion": "screw", "object": "table_leg1",
                        "start": 5.33, "end": 9.53}],
          "occurrences": [{"id": "o5", "primitive": "screw_table_leg1", "role": "main", "motion": "screw",
@@ -111,6 +115,8 @@ class DemoDetail(BaseModel):
     format: str = Field(description="tracks/1 or segments/1")
     content_hash: str
     duration: float = Field(description="seconds")
+    ingested: datetime | None = Field(None, description="when it was ingested (ISO 8601, UTC: its graph's "
+                                      "prov:generatedAtTime); null for graphs written before this was recorded")
     agents: dict[str, Any]
     segments: list[dict[str, Any]] = Field(description="the segments/1 segments (what the timeline is drawn from)")
     occurrences: list[OccurrenceOut] = Field(description="per-agent action occurrences (idle dropped, handovers joint)")

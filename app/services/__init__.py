@@ -7,6 +7,7 @@ rows' RDF terms into the plain values the response models (``app/models``) hold.
 from __future__ import annotations
 
 import json
+from datetime import UTC, datetime
 
 from rdflib.term import Node
 
@@ -42,6 +43,16 @@ def number(row: dict[str, Node], key: str) -> float:
 def integer(row: dict[str, Node], key: str) -> int:
     """A row's (bound) numeric literal as an int."""
     return int(row[key].toPython())  # type: ignore[union-attr]
+
+
+def instant(row: dict[str, Node], key: str) -> datetime | None:
+    """A row's xsd:dateTime as a timezone-aware datetime (a time without a zone is UTC, as the writer
+    wrote it); None when unbound or not a date-time."""
+    v = row.get(key)
+    value = v.toPython() if v is not None and hasattr(v, "toPython") else None
+    if not isinstance(value, datetime):
+        return None
+    return value if value.tzinfo is not None else value.replace(tzinfo=UTC)
 
 
 def points(row: dict[str, Node]) -> list[list[float]]:

@@ -10,7 +10,7 @@ import logging
 import os
 
 from app.models.demonstrations import DemoDetail, DemoPage, DemoSummary, OccurrenceOut
-from app.services import integer, local_name, number, role_name, text
+from app.services import instant, integer, local_name, number, role_name, text
 from ingest.export.timeline import timeline_png, timeline_svg
 from ingest.formats import Segments
 from ingest.jobs import JobQueue
@@ -29,7 +29,7 @@ def list_demonstrations(store: Store, offset: int = 0, limit: int = 50, task: st
     rows = loader.run(store, "demonstrations", task=task).rows
     items = [DemoSummary(demo_id=str(r["demo_id"]), task=str(r["task"]), format=str(r["format"]),
                          content_hash=str(r["hash"]), duration=number(r, "duration"),
-                         occurrences=integer(r, "occurrences"))
+                         occurrences=integer(r, "occurrences"), ingested=instant(r, "ingested"))
              for r in rows[offset:offset + limit]]
     return DemoPage(total=len(rows), offset=offset, limit=limit, items=items)
 
@@ -50,7 +50,7 @@ def get_demonstration(store: Store, demo_id: str) -> DemoDetail | None:
         trajectory_id=text(o, "array_id"),
     ) for o in loader.run(store, "demo_occurrences", demo_id=demo_id).rows]
     return DemoDetail(demo_id=demo_id, task=str(r["task"]), format=str(r["format"]), content_hash=str(r["hash"]),
-                      duration=number(r, "duration"), agents=seg.get("agents", {}), segments=seg.get("segments", []),
+                      duration=number(r, "duration"), ingested=instant(r, "ingested"), agents=seg.get("agents", {}), segments=seg.get("segments", []),
                       occurrences=occs)
 
 
