@@ -6,12 +6,15 @@ from __future__ import annotations
 import io
 import json
 from collections.abc import Iterator
+from datetime import UTC, datetime, timedelta
 
 import numpy as np
 import pytest
 from live_server import Live, settings, start_server
+from rdflib import Graph
 
 from ingest.formats import parse_file, to_npz
+from ontology.vocab import PROV
 
 
 @pytest.fixture(scope="module")
@@ -162,3 +165,42 @@ def test_wrong_units_and_implausible_recordings_are_422_with_a_hint(tracks_serve
         assert r.status_code in (200, 201), r.text
         assert c.get("/demonstrations/units-check").status_code == 200
         assert c.delete("/demonstrations/units-check", headers=tracks_server.auth).status_code in (200, 204)
+
+
+def _ingested(c, demo_id: str) -> datetime | None:
+    """The demonstration's ``ingested`` as the list and the detail answer it (the same value)."""
+    listed = [d for d in c.get("/demonstrations", params={"limit": 1000}).json()["items"] if d["demo_id"] == demo_id]
+    detail = c.get(f"/demonstrations/{demo_id}").json()
+    assert len(listed) == 1 and listed[0]["ingested"] == detail["ingested"], (listed, detail.get("ingested"))
+    return None if detail["ingested"] is None else datetime.fromisoformat(detail["ingested"])
+
+
+def test_ingested_is_when_it_was_written_and_a_replace_sets_it_anew(tracks_server: Live, example_pairs):
+    doc = json.loads(example_pairs[0][1].read_text())
+    doc["demo_id"] = "when-ingested"
+    with tracks_server.client() as c:
+        before = datetime.now(UTC)
+        assert c.post("/demonstrations", params={"wait": "true"}, json=doc, headers=tracks_server.auth).status_code == 201
+        after = datetime.now(UTC)
+        first = _ingested(c, "when-ingested")
+        assert first is not None and first.utcoffset() == timedelta(0) and before <= first <= after
+        # the same content again writes nothing: the time stays
+        assert c.post("/demonstrations", params={"wait": "true"}, json=doc, headers=tracks_server.auth).status_code == 201
+        assert _ingested(c, "when-ingested") == first
+        doc["segments"][-1]["end"] += 0.5
+        before = datetime.now(UTC)
+        r = c.post("/demonstrations", params={"wait": "true", "replace": "true"}, json=doc, headers=tracks_server.auth)
+        assert r.status_code == 201, r.text
+        after = datetime.now(UTC)
+        second = _ingested(c, "when-ingested")
+        assert second is not None and first < before <= second <= after
+        # a graph written without it (as before it was recorded, here through the Graph Store): null
+        ttl = c.get("/rdf-graphs/demo/when-ingested", headers={"accept": "text/turtle"}).text
+        g = Graph().parse(data=ttl, format="turtle")
+        assert len(list(g.triples((None, PROV.generatedAtTime, None)))) == 1
+        g.remove((None, PROV.generatedAtTime, None))
+        r = c.put("/rdf-graphs/demo/when-ingested", content=g.serialize(format="turtle"),
+                  headers={**tracks_server.auth, "content-type": "text/turtle"})
+        assert r.status_code == 204, r.text
+        assert _ingested(c, "when-ingested") is None
+        assert c.delete("/demonstrations/when-ingested", headers=tracks_server.auth).status_code == 200

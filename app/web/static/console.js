@@ -40,6 +40,17 @@ function table(headers, rows, attrs) {
     el("tbody", {}, rows));
 }
 function td(v, num) { return el("td", { class: num ? "num" : null }, v); }
+// An API instant (ISO 8601, UTC) in the browser's local time, compact: "2026-12-15 13:30".
+function localTime(iso) {
+  const t = new Date(iso);
+  if (!iso || Number.isNaN(t.getTime())) return "";
+  const p = (n) => String(n).padStart(2, "0");
+  return `${t.getFullYear()}-${p(t.getMonth() + 1)}-${p(t.getDate())} ${p(t.getHours())}:${p(t.getMinutes())}`;
+}
+function whenCell(iso) {
+  // null: a graph written before ingest times were recorded
+  return el("td", { class: "ingested" }, iso ? el("time", { datetime: iso, title: iso }, localTime(iso)) : el("span", { class: "muted", title: "not recorded" }, "—"));
+}
 
 // ---- the token (kept for this tab's session only) ----
 const token = () => sessionStorage.getItem(TOKEN_KEY) || "";
@@ -129,7 +140,7 @@ async function demosPage(seq, params) {
   const rows = page.items.map((d) => el("tr", { dataset: { demo: d.demo_id } },
     el("td", {}, el("a", { href: `#/demo/${encodeURIComponent(d.demo_id)}` }, d.demo_id)),
     el("td", {}, el("a", { href: `#/task/${encodeURIComponent(d.task)}` }, d.task)),
-    td(d.format), td(fmt(d.duration, 1), true), td(d.occurrences, true),
+    td(d.format), td(fmt(d.duration, 1), true), td(d.occurrences, true), whenCell(d.ingested),
     el("td", { class: "model-state" }, aside.has(d.demo_id) ? el("span", { class: "error" }, "set aside") : "in the model"),
     el("td", {}, el("button", { class: "aside", onclick: () => setAside(d.demo_id, !aside.has(d.demo_id)) }, aside.has(d.demo_id) ? "restore" : "set aside"),
       " ", el("button", { class: "danger", onclick: () => removeDemo(d.demo_id) }, "delete"))));
@@ -144,7 +155,7 @@ async function demosPage(seq, params) {
     el("a", { href: `#/skills/${encodeURIComponent(t.task)}` }, "skill library"))));
   setView(seq, "Demonstrations", taskCards,
     el("div", { class: "pager" }, el("label", {}, "task ", filter)),
-    table(["demonstration", "task", "format", "duration (s)", "occurrences", "learned from", ""], rows, { id: "demos" }),
+    table(["demonstration", "task", "format", "duration (s)", "occurrences", "ingested", "learned from", ""], rows, { id: "demos" }),
     pager, uploadCard());
   ready(seq, "demos");
 }
@@ -303,6 +314,7 @@ async function demoPage(seq, id) {
   const pairsHolder = el("div", { id: "pairs" }, el("p", { class: "muted" }, "loading the cooperative pairs…"));
   setView(seq, `Demonstration ${demo.demo_id}`,
     el("p", {}, "task ", el("a", { href: `#/task/${encodeURIComponent(demo.task)}` }, demo.task), ` · ${demo.format} · ${fmt(demo.duration, 1)} s · `,
+      demo.ingested ? [el("span", { id: "demo-ingested" }, "ingested ", el("time", { datetime: demo.ingested, title: demo.ingested }, localTime(demo.ingested))), " · "] : null,
       el("a", { href: `/demonstrations/${encodeURIComponent(demo.demo_id)}/timeline.svg` }, "timeline.svg"), " · ",
       el("a", { href: `/demonstrations/${encodeURIComponent(demo.demo_id)}/timeline.png` }, "timeline.png")),
     el("h2", {}, "Timeline (Figure 4)"),
