@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Any
 
@@ -39,7 +40,8 @@ def answers(live: Live) -> dict[str, Any]:
         model = get(f"/tasks/{TASK}/graph")
         get(f"/tasks/{TASK}/htn")
         get(f"/tasks/{TASK}/prm")
-        get("/demonstrations")
+        for d in get("/demonstrations")["items"]:  # when each was written differs from run to run, not that it was
+            assert datetime.fromisoformat(d.pop("ingested")).utcoffset() == timedelta(0), d
         nodes = model["nodes"]
         assert nodes
         for n in nodes:

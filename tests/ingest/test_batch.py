@@ -38,8 +38,16 @@ def _one_by_one(ing: Ingestor, items: list[tuple[Prepared, bool]]) -> list[tuple
     return out
 
 
+_AT = "<http://www.w3.org/ns/prov#generatedAtTime>"
+
+
 def _quads(store) -> set[str]:
-    return set(store.dump("nquads").decode().splitlines())
+    """The store's quads, each demonstration's ingest time (its commit's, which differs between runs) cut off."""
+    return {q.split(_AT)[0] + _AT if _AT in q else q for q in store.dump("nquads").decode().splitlines()}
+
+
+def _ingest_times(store) -> list[str]:
+    return [q.split(_AT)[1].split('"')[1] for q in store.dump("nquads").decode().splitlines() if _AT in q]
 
 
 def _arrays(arrays: ArrayStore) -> dict[str, np.ndarray]:
@@ -72,7 +80,8 @@ def test_batch_equals_one_by_one(tmp_path: Path, variant, tracks_files):
         ing = Ingestor(store, arrays)
         assert _one_by_one(ing, first) == [("ok", "batch-a", "ikea_lack", True)]
         got = _one_by_one(ing, batch) if mode == "single" else [_outcome(r) for r in ing.ingest_batch(batch)]
-        runs[mode] = (got, _quads(store), _arrays(arrays), assistive_for(store, "screw_table_leg1").model_dump())
+        runs[mode] = (got, _quads(store), _arrays(arrays), assistive_for(store, "screw_table_leg1").model_dump(),
+                      _ingest_times(store))
         store.close()
     single, batched = runs["single"], runs["batch"]
     assert batched[0] == single[0]
@@ -82,6 +91,9 @@ def test_batch_equals_one_by_one(tmp_path: Path, variant, tracks_files):
     assert batched[2].keys() == single[2].keys() and all(np.array_equal(batched[2][key], v, equal_nan=True)
                                                          for key, v in single[2].items())
     assert batched[3] == single[3]
+    # every demonstration graph says when it was written: one time for the batch's one transaction,
+    # one per commit one by one
+    assert len(batched[4]) == len(single[4]) == 4 and len(set(batched[4])) == 1 and len(set(single[4])) == 4
     store = open_store(str(tmp_path / "batch" / "store"))
     try:
         tasks = {t.task: t.demonstrations for t in list_tasks(store)}

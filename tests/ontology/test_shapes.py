@@ -17,7 +17,7 @@ from ingest.pipeline import Ingestor
 from ontology.arrays import ArrayStore
 from ontology.shapes import validate
 from ontology.store import open_store
-from ontology.vocab import TKB, demo_graph, task_graph
+from ontology.vocab import PROV, TKB, demo_graph, task_graph
 
 SIMULATED = [(21, 2, [1, 0], "tracks"), (22, 4, [2, 0, 3, 1], "tracks"), (23, 4, None, "truth"),
              (24, 2, None, "truth")]
@@ -136,3 +136,16 @@ def test_the_shapes_file_parses_and_targets_every_written_class() -> None:
     targets = set(shapes().objects(None, SH.targetClass))
     assert {TKB.Demonstration, TKB.ActionOccurrence, TKB.ObservedPair, TKB.ActionPrimitive, TKB.CooperativePair,
             TKB.PrecedenceEdge, TKB.TaskGraph, TKB.TaskGraphNode} <= targets
+
+
+def test_when_ingested_is_one_xsd_datetime(written: dict[str, Graph]) -> None:
+    g, _ = _demo(written)
+    d = next(g.subjects(RDF.type, TKB.Demonstration))
+    assert g.value(d, PROV.generatedAtTime).datatype == XSD.dateTime  # the writer's commit time
+    g.set((d, PROV.generatedAtTime, Literal("yesterday")))
+    assert "prov:generatedAtTime, an xsd:dateTime" in validate(g).report
+    g.set((d, PROV.generatedAtTime, Literal("2026-12-15T12:00:00Z", datatype=XSD.dateTime)))
+    g.add((d, PROV.generatedAtTime, Literal("2026-12-15T13:00:00Z", datatype=XSD.dateTime)))
+    assert "at most one prov:generatedAtTime" in validate(g).report
+    g.remove((d, PROV.generatedAtTime, None))  # graphs written before it was recorded conform
+    assert validate(g).conforms
