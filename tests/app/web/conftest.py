@@ -19,6 +19,9 @@ ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--d
         "--disable-sync", "--no-first-run"]
 ARTEFACTS = ROOT / "out" / "console"
 VIEWPORT = {"width": 1280, "height": 800}
+# The browser's time zone: not UTC, and with a half-hour offset, so a page that shows the API's UTC
+# times as they come (or converts by whole hours) is caught. Kolkata keeps no daylight saving time.
+TIMEZONE, TIMEZONE_OFFSET_MIN = "Asia/Kolkata", 330
 
 
 def _missing(why: str) -> None:
@@ -49,6 +52,12 @@ def console_server() -> Iterator[Live]:
     live.stop()
 
 
+@pytest.fixture(scope="session")
+def timezone_offset_min() -> int:
+    """Minutes the browser's time zone (``TIMEZONE``) is ahead of UTC."""
+    return TIMEZONE_OFFSET_MIN
+
+
 class Outside:
     """The requests a page tried to send anywhere but our server (each one blocked)."""
 
@@ -60,7 +69,7 @@ class Outside:
 def context(browser, console_server: Live) -> Iterator[tuple[object, Outside]]:
     """A fresh browser context whose network reaches our server only: anything else is aborted and
     recorded (the pages must work offline)."""
-    ctx = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
+    ctx = browser.new_context(viewport=VIEWPORT, accept_downloads=True, timezone_id=TIMEZONE)
     outside = Outside()
     ours = console_server.url
 

@@ -9,6 +9,7 @@ import csv as csvlib
 import io
 import json
 from collections import Counter
+from datetime import datetime, timedelta
 from pathlib import Path
 
 import httpx
@@ -65,6 +66,26 @@ def test_api_docs_render_offline(context, console_server: Live, timings, artefac
         page.wait_for_selector(".auth-container")
         assert "bearerAuth" in page.locator(".auth-container").first.inner_text()
         artefact(page, "docs-authorize")
+
+
+def test_the_list_shows_when_each_demonstration_was_ingested(context, console_server: Live,
+                                                             timezone_offset_min: int) -> None:
+    ctx, outside = context
+    page = _open(ctx, console_server.url + "/#/")
+    _ready(page, "demos")
+    with httpx.Client(base_url=console_server.url) as c:
+        items = c.get("/demonstrations", params={"limit": 20}).json()["items"]  # the list's first page
+    assert items and "ingested" in page.locator("table#demos thead th").all_inner_texts()
+    assert page.evaluate("new Date().getTimezoneOffset()") == -timezone_offset_min  # the context's zone took
+    for d in items:
+        cell = page.locator(f'tr[data-demo="{d["demo_id"]}"] td.ingested time')
+        assert d["ingested"] and cell.get_attribute("datetime") == d["ingested"]
+        local = datetime.fromisoformat(d["ingested"]) + timedelta(minutes=timezone_offset_min)
+        assert cell.inner_text() == local.strftime("%Y-%m-%d %H:%M"), (d, cell.inner_text())
+    page.click(f'tr[data-demo="{items[0]["demo_id"]}"] a')  # the demonstration's page says it too
+    _ready(page, "demo")
+    assert page.locator("#demo-ingested time").get_attribute("datetime") == items[0]["ingested"]
+    assert page.errors == [] and outside.urls == []
 
 
 def test_upload_by_file_input_until_done_then_delete(context, console_server: Live, tmp_path: Path, artefact) -> None:
