@@ -76,13 +76,14 @@ async def task_graph(
     for name, value in supports.items():
         if value is None:
             continue
+        offered = [v for v in MIN_SUPPORT_VALUES if name != "min_support" or v > 0.5]
         steps = round(value / MIN_SUPPORT_STEP)
-        if abs(steps * MIN_SUPPORT_STEP - value) > 1e-9:
-            reason = (f"{value:g} is not a multiple of {MIN_SUPPORT_STEP:g}: relearning costs seconds per value, "
-                      "so the server offers " + ", ".join(f"{v:g}" for v in MIN_SUPPORT_VALUES if name != "min_support"
-                                                           or v > 0.5))
+        normalised = round(steps * MIN_SUPPORT_STEP, 2)  # one cache entry per value, however it is spelled
+        if abs(steps * MIN_SUPPORT_STEP - value) > 1e-9 or normalised not in offered:
+            reason = (f"{value!r} is not one of the values offered: relearning costs seconds per value, "
+                      "so the server offers " + ", ".join(f"{v:g}" for v in offered))
             return error_response(request, 422, f"{name}: {reason}", where=f"query.{name}", reason=reason)
-        supports[name] = round(steps * MIN_SUPPORT_STEP, 2)  # one cache entry per value, however it is spelled
+        supports[name] = normalised
     min_support, min_node_support = supports["min_support"], supports["min_node_support"]
     key = ("graph", task, fmt, part, min_support, min_node_support, variant, picture)
     try:

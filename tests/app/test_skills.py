@@ -149,6 +149,8 @@ def test_min_support_values_are_few_and_cached_by_value(lack_server: Live):
     with lack_server.client() as c:
         r = c.get(f"/tasks/{TASK}/graph", params={"min_support": "0.6000001"})
         assert r.status_code == 422 and "0.55, 0.6" in r.json()["error"] and r.json()["where"] == "query.min_support"
+        r = c.get(f"/tasks/{TASK}/graph", params={"min_support": "0.5000000000000001"})  # > 0.5, yet 0.5 once rounded
+        assert r.status_code == 422, r.text
         a = c.get(f"/tasks/{TASK}/graph", params={"min_support": "0.6"})
         entries = len(cache._entries)
         b = c.get(f"/tasks/{TASK}/graph", params={"min_support": "0.60"})
