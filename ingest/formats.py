@@ -301,6 +301,10 @@ class Segment(_Model):
     start: float = Field(ge=0, description="seconds from the start of the demonstration")
     end: float = Field(description="seconds; a frame at t belongs to the segment when start <= t < end")
     target: Id | None = Field(None, description="for a screw: the base it is screwed into")
+    touching: list[Id] | None = Field(
+        None, max_length=limits.MAX_OBJECTS,
+        description="optional, set by the parser: the objects measured in touch with `object` (Table I "
+        "intouch) on most of the segment's frames; pairing reads them")
 
 
 class Segments(_Model):

@@ -14,7 +14,10 @@ Pipeline, per hand:
 5. an unknown run between two runs of the same label is bridged (the action went on while the tracker
    lost the hand); otherwise it is left out of the segments (a gap in that hand's timeline);
 6. segments are the runs: ``start`` is the time of a run's first frame, ``end`` the next run's first
-   frame (the last run ends at the last time stamp).
+   frame (the last run ends at the last time stamp);
+7. each segment's ``touching``: the objects the parser measured in touch with the segment's object
+   (Table I ``intouch``) on at least :data:`TOUCH_FRACTION` of the segment's frames, which pairing reads
+   for "an object in touch with it" (:func:`~ingest.semantic.pairs.find_pairs`).
 
 Online mode (:class:`OnlineParser`) feeds the same steps frame by frame. A frame's label is final
 once every hand's track is known ``speed_half_window`` seconds past it (the speed window), and a
@@ -43,12 +46,15 @@ from ingest.parser.state_variables import (
 )
 
 __all__ = ["ParserConfig", "RuleTable", "segment", "segment_online", "OnlineParser", "frame_codes", "LabelCodec",
-           "default_rules", "parser_record", "PARSER_VERSION"]
+           "default_rules", "parser_record", "PARSER_VERSION", "TOUCH_FRACTION"]
 
 _DEFAULT_RULES: RuleTable | None = None
 #: Recorded with every parse (``segments/1`` ``parser.version``); bumped when the same input and
 #: settings can give other segments.
 PARSER_VERSION = "taskkb-parser/2"
+#: Share of a segment's frames on which an object must be measured in touch with the segment's object
+#: to be listed in its ``touching`` (a majority: a leg brushing the top at the end of a move is not).
+TOUCH_FRACTION = 0.5
 
 
 def default_rules() -> RuleTable:
@@ -131,7 +137,8 @@ def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable, frames: sl
     carry : ndarray of int, shape (H, 3)
         The grip state after the last frame, for the next chunk.
     extra : dict
-        ``StateVariables.extra``: the contact distances used and their calibration report.
+        ``StateVariables.extra``: the contact distances used and their calibration report, plus
+        ``intouch`` (ndarray of bool, shape (n, O, O)): Table I ``intouch`` at the labelled frames.
 
     Notes
     -----
@@ -154,9 +161,9 @@ def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable, frames: sl
     ((2, 0, -1), [0])
     """
     sv = compute(scene, config, touch_pairs(table, scene.object_roles), contact)
-    extra = sv.extra
     if frames is not None:
         sv = sv.slice(frames.start, frames.stop)
+    extra = dict(sv.extra, intouch=sv.intouch)
     before = None if carry is None else np.asarray(carry).reshape(len(scene.hand_ids), -1)[:, 0]
     inhand, carry = grip(sv.near, sv.handmoving, sv.known, carry, sv.carried, sv.in_contact)
     h2h = hand2hand(sv, inhand, scene.hand_agents, config, scene.object_roles, before)
@@ -272,15 +279,49 @@ def _idle_code(table: RuleTable, codec: LabelCodec) -> int:
     return UNKNOWN
 
 
+class _TouchLog:
+    """The labelled frames' ``intouch`` rows, kept until every hand's segments over them are out."""
+
+    def __init__(self, n_objects: int, n_hands: int):
+        self.t = np.zeros(0)
+        self.rows = np.zeros((0, n_objects, n_objects), bool)
+        self.done = np.full(n_hands, -np.inf)  # per hand: the end of its last segment out
+
+    def append(self, t: np.ndarray, rows: np.ndarray) -> None:
+        self.t = np.concatenate([self.t, t])
+        self.rows = np.concatenate([self.rows, rows])
+
+    def touching(self, obj: int, start: float, end: float, object_ids: list[str]) -> list[str] | None:
+        """Objects in touch with ``obj`` on >= TOUCH_FRACTION of the frames in [start, end). O(n * O)."""
+        sel = (self.t >= start) & (self.t < end)
+        if obj < 0 or not sel.any():
+            return None
+        share = self.rows[sel, obj, :].mean(axis=0)
+        ids = [object_ids[j] for j in np.flatnonzero(share >= TOUCH_FRACTION)]
+        return ids or None
+
+    def trim(self, hand: int, end: float) -> None:
+        """Hand ``hand`` has its segments out up to ``end``: drop the frames no hand needs any more."""
+        if hand < 0:
+            return  # offline: one pass over all frames, nothing to free
+        self.done[hand] = max(self.done[hand], end)
+        keep = self.t >= self.done.min()
+        if not keep.all():
+            self.t, self.rows = self.t[keep], self.rows[keep]
+
+
 def _to_segments(runs: list[tuple[int, float, float]], hand: str, agent: str, object_ids: list[str],
-                 table: RuleTable, codec: LabelCodec) -> list[Segment]:
+                 table: RuleTable, codec: LabelCodec, touch: _TouchLog, h: int) -> list[Segment]:
     out: list[Segment] = []
     for code, start, end in runs:
         if code < 0 or end <= start:
             continue
         m, o, tg = codec.decode(code)
         out.append(Segment(agent=agent, hand=hand, motion=table.motions[m], object=object_ids[o] if o >= 0 else None,
-                           start=round(start, 6), end=round(end, 6), target=object_ids[tg] if tg >= 0 else None))
+                           start=round(start, 6), end=round(end, 6), target=object_ids[tg] if tg >= 0 else None,
+                           touching=touch.touching(o, start, end, object_ids)))
+    if runs:
+        touch.trim(h, runs[-1][2])
     return out
 
 
@@ -403,11 +444,13 @@ def segment(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable
     codes, _, extra = frame_codes(scene, config, table)
     codec = LabelCodec(len(scene.object_ids))
     t = scene.time
+    touch = _TouchLog(len(scene.object_ids), 0)
+    touch.append(t, extra["intouch"])
     segs: list[Segment] = []
     for h, hid in enumerate(scene.hand_ids):
         stream = _HandStream(_idle_code(table, codec), config.min_duration)
         runs = stream.feed(t, codes[:, h]) + stream.finish(float(t[-1]))
-        segs += _to_segments(runs, hid, scene.hand_agents[h], scene.object_ids, table, codec)
+        segs += _to_segments(runs, hid, scene.hand_agents[h], scene.object_ids, table, codec, touch, -1)
     record = parser_record(given, config, table, extra["calibration"])
     if tracks.source:
         record["source"] = dict(tracks.source)
@@ -474,6 +517,7 @@ class OnlineParser:
         self.codec = LabelCodec(len(self.object_ids))
         idle = _idle_code(self.table, self.codec)
         self.streams = [_HandStream(idle, self.config.min_duration) for _ in self.hand_ids]
+        self.touch = _TouchLog(len(self.object_ids), len(self.hand_ids))
         self._cap = 256
         self._n = 0
         self._t = np.zeros(self._cap)
@@ -561,8 +605,9 @@ class OnlineParser:
             hand_points=[h[w0:n] for h in self._hands], object_ids=self.object_ids,
             object_roles=self.roles, object_shapes=self.shapes, object_geoms=[o[w0:n] for o in self._objs],
         )
-        codes, self._carry, _ = frame_codes(scene, self.config, self.table, slice(r0 - w0, r1 - w0), self._carry,
-                                            self.contact)
+        codes, self._carry, extra = frame_codes(scene, self.config, self.table, slice(r0 - w0, r1 - w0), self._carry,
+                                                self.contact)
+        self.touch.append(t[r0:r1].copy(), extra["intouch"])
         self._ready = r1
         self._compact(margin)
         out: list[Segment] = []
@@ -570,7 +615,8 @@ class OnlineParser:
             runs = self.streams[h].feed(t[r0:r1], codes[:, h])
             if final:
                 runs += self.streams[h].finish(float(t[-1]))
-            out += _to_segments(runs, hid, self.hand_agents[h], self.object_ids, self.table, self.codec)
+            out += _to_segments(runs, hid, self.hand_agents[h], self.object_ids, self.table, self.codec,
+                                self.touch, h)
         return out
 
     def _compact(self, margin: float) -> None:
@@ -601,7 +647,8 @@ class OnlineParser:
             out: list[Segment] = []
             for h, hid in enumerate(self.hand_ids):
                 runs = self.streams[h].finish(float(self._t[self._n - 1]))
-                out += _to_segments(runs, hid, self.hand_agents[h], self.object_ids, self.table, self.codec)
+                out += _to_segments(runs, hid, self.hand_agents[h], self.object_ids, self.table, self.codec,
+                                self.touch, h)
             return out
         return self._advance(final=True)
 

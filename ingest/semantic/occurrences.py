@@ -45,6 +45,9 @@ class Occurrence:
         Who took part, sorted.
     target : str or None
         For a screw: the base it goes into.
+    touching : list of str
+        Objects the parser measured in touch with ``object`` during the occurrence (the union of its
+        segments' ``touching``), sorted.
 
     Examples
     --------
@@ -62,6 +65,7 @@ class Occurrence:
     agents: list[str] = field(default_factory=list)
     hands: list[str] = field(default_factory=list)
     target: str | None = None  # for a screw: the base it goes into
+    touching: list[str] = field(default_factory=list)  # measured in touch with `object` (intouch)
 
     @property
     def key(self) -> tuple[str, str, str]:
@@ -95,8 +99,11 @@ def _merge(items: list[Occurrence], join_gap: float) -> list[Occurrence]:
             if o.hands != last.hands:
                 last.hands = sorted(set(last.hands) | set(o.hands))
             last.target = last.target or o.target
+            if o.touching and o.touching != last.touching:
+                last.touching = sorted(set(last.touching) | set(o.touching))
         else:
-            last = Occurrence(o.id, o.role, o.motion, o.object, o.start, o.end, list(o.agents), list(o.hands), o.target)
+            last = Occurrence(o.id, o.role, o.motion, o.object, o.start, o.end, list(o.agents), list(o.hands), o.target,
+                              list(o.touching))
             last_key = key
             out.append(last)
     return out
@@ -157,7 +164,8 @@ def extract_occurrences(demo: Segments, join_gap: float = 0.1) -> list[Occurrenc
         target = s.target
         if s.motion == "screw" and target is None and len(bases) == 1 and bases[0] != s.object:
             target = bases[0]
-        raw.append(Occurrence("", role, s.motion, s.object, s.start, s.end, [s.agent], [s.hand], target))
+        raw.append(Occurrence("", role, s.motion, s.object, s.start, s.end, [s.agent], [s.hand], target,
+                              sorted(set(s.touching or ()) - {s.object})))
     merged = _merge(raw, join_gap)
     merged.sort(key=lambda o: (o.start, o.end, o.role, o.motion, o.object))
     for i, o in enumerate(merged):

@@ -212,7 +212,9 @@ def find_pairs(
         The demonstration's occurrences (:func:`~ingest.semantic.occurrences.extract_occurrences`).
     touching : dict of str to set of str, optional
         Maps a main occurrence id to further objects in touch with its object during it; the
-        main object and a screw's ``target`` (Table II: a screw has intouch(l, b)) always count.
+        main object, a screw's ``target`` (Table II: a screw has intouch(l, b)) and the objects
+        the parser measured in touch with it (``Occurrence.touching``, from the segments'
+        ``touching``) always count.
     tol : float, default DEFAULT_TOL
         Seconds of slack for overlaps, constraints and Allen relations.
     episode_gap : float, default DEFAULT_EPISODE_GAP
@@ -244,6 +246,14 @@ def find_pairs(
     o3 ['o0', 'o1', 'o2'] meets prior
     o5 ['o0', 'o1', 'o2'] before prior
     o5 ['o4'] contains meantime
+
+    A hold on an object the screw does not name, measured in touch with the screwed leg:
+
+    >>> occ = [Occurrence("o0", "assistant", "hold", "bracket", 0.0, 5.0),
+    ...        Occurrence("o1", "main", "screw", "table_leg1", 1.0, 4.0, target="table_top",
+    ...                   touching=["bracket", "table_top"])]
+    >>> [(p.main.id, [a.id for a in p.assistive], p.constraint) for p in find_pairs(occ)]
+    [('o1', ['o0'], 'meantime')]
     """
     mains = sorted((o for o in occurrences if o.role == "main"), key=lambda o: o.start)
     assist = [o for o in occurrences if o.role != "main"]
@@ -253,7 +263,7 @@ def find_pairs(
     used_meantime: set[str] = set()
     pairs: list[Pair] = []
     for m in mains:
-        objs = {m.object} | ({m.target} if m.target else set())
+        objs = {m.object} | ({m.target} if m.target else set()) | set(m.touching)
         if touching and m.id in touching:
             objs |= touching[m.id]
         for obj in sorted(objs):

@@ -97,3 +97,62 @@ def test_segments_validate_against_the_rule_table_motions(example_pairs) -> None
         parse_document(doc)
     custom = parse_document(doc, motions=("idle", "glue", "grasp", "move", "handover", "screw", "hold"))
     assert custom.segments[moving].motion == "glue"
+
+
+def _demo(touching: list[str] | None) -> list:
+    """The main operator screws leg 1 into the top; the assistant holds a bracket the screw does not name."""
+    from ingest.formats import parse_document
+
+    screw = {"agent": "m", "hand": "m_r", "motion": "screw", "object": "table_leg1", "start": 1.0, "end": 4.0,
+             "target": "table_top"}
+    if touching is not None:
+        screw["touching"] = touching
+    doc = {"format": "segments/1", "demo_id": "d1", "task": "lack",
+           "agents": {"m": {"role": "main"}, "a": {"role": "assistant"}},
+           "segments": [screw,
+                        {"agent": "a", "hand": "a_r", "motion": "hold", "object": "bracket", "start": 0.0, "end": 5.0}]}
+    return extract_occurrences(parse_document(doc))
+
+
+def test_pairing_uses_the_contact_the_parser_measured() -> None:
+    # Without a measured contact the hold on the bracket is no partner of the screw (its target is the top) ...
+    assert find_pairs(_demo(None)) == []
+    assert find_pairs(_demo(["table_top"])) == []
+    # ... with the bracket measured in touch with the leg, it is, as a meantime pair.
+    pairs = find_pairs(_demo(["table_top", "bracket"]))
+    assert [(p.main.motion, [a.object for a in p.assistive], p.constraint) for p in pairs] == [
+        ("screw", ["bracket"], "meantime")]
+
+
+def test_segments_without_touching_stay_valid_and_keep_their_pairs(truth_files) -> None:
+    # Documents written before `touching` existed parse and pair as before.
+    for path in truth_files:
+        demo = parse_file(str(path))
+        assert all(s.touching is None for s in demo.segments)
+        assert find_pairs(extract_occurrences(demo))
+
+
+def _pair_keys(pairs) -> list:
+    return sorted((p.main.key, p.main.start, tuple(a.key for a in p.assistive), p.constraint) for p in pairs)
+
+
+@pytest.mark.parametrize("source", ["examples", "simulated"])
+def test_parser_measures_the_touch_and_the_pairs_stay_the_same(source: str, example_pairs) -> None:
+    from ingest.parser.segmentation import segment
+    from ingest.parser.simulate import simulate
+
+    if source == "examples":
+        docs = [parse_file(str(t)) for t, _ in example_pairs]
+    else:
+        from ingest.formats import parse_document
+
+        docs = [parse_document(simulate(seed, legs=legs, noise_mm=10.0)[0]) for seed, legs in ((31, 2), (32, 4))]
+    for tracks in docs:
+        seg = segment(tracks)
+        screws = [s for s in seg.segments if s.motion == "screw"]
+        assert screws and all("table_top" in (s.touching or []) for s in screws), tracks.demo_id
+        occ = extract_occurrences(seg)
+        measured = _pair_keys(find_pairs(occ))
+        for o in occ:
+            o.touching = []
+        assert measured == _pair_keys(find_pairs(occ)), tracks.demo_id
