@@ -58,6 +58,11 @@ def storage_fault(exc: BaseException | None) -> str | None:
     'the disk is full'
     >>> storage_fault(StoreError("IO error: While appending to file: /x/000012.log: No space left on device"))
     'the disk is full'
+    >>> storage_fault(OSError(30, "Read-only file system"))
+    'the data directory is read-only'
+    >>> import sqlite3
+    >>> storage_fault(sqlite3.OperationalError("attempt to write a readonly database"))
+    'the data directory is read-only'
     >>> storage_fault(ValueError("segments[2].motion")) is None
     True
     """
