@@ -52,7 +52,7 @@ from ingest.taskgraph.precedence import (
 )
 from ingest.taskgraph.sequences import Step, sequences
 from ingest.taskgraph.suggestion import grounded_relation, suggest_demonstration
-from ingest.taskgraph.temporal import compound_tree, temporal_model
+from ingest.taskgraph.temporal import compound_tree, demo_votes, sum_votes, temporal_model
 
 if TYPE_CHECKING:
     from ingest.taskgraph.statistics import TaskStatistics
@@ -456,7 +456,8 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
     if not (0.0 <= min_node_support <= 1.0):
         raise ValueError(f"min_node_support must be in [0, 1], got {min_node_support}")
     steps, _ = sequences(demos, facts, statistics)
-    steps, rare = _drop_rare(_harmonise(steps, statistics), min_node_support)
+    harmonised = _harmonise(steps, statistics)
+    steps, rare = _drop_rare(harmonised, min_node_support)
     info: dict[str, dict[str, Any]] = {}
     for seq in steps:
         for s in seq:
@@ -471,25 +472,43 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
     times = [[s.start for s in seq] for seq in steps]
     model = learn_sequences(seqs, info, min_support, method, times=times, task=tasks[0], statistics=statistics,
                             demo_ids=[d.demo_id for d in demos])
-    _add_temporal(model, steps, facts, times)
+    _add_temporal(model, steps, facts, times, statistics, harmonised)
     model.rare_nodes, model.min_node_support = rare, min_node_support
     if statistics is not None:
         statistics.finish()
     return model
 
 
+def _temporal_share(seq: list[Step], ids: list[str], prs: list[Pair]) -> tuple[tuple[str, ...], dict[str, tuple[float, float]],
+                                                                              dict[tuple[str, str], str | None]]:
+    """One demonstration's share of the temporal model: its node ids, node -> (start, end) and its
+    pair votes (:func:`~ingest.taskgraph.temporal.demo_votes`)."""
+    node_of = {s.occurrence: v for s, v in zip(seq, ids, strict=True)}
+    intervals = {v: (s.start, s.end) for s, v in zip(seq, ids, strict=True)}
+    node_pairs = [(node_of[p.main.id], [node_of[a.id] for a in p.assistive if a.id in node_of], p.constraint)
+                  for p in prs if p.main.id in node_of]
+    return tuple(ids), intervals, demo_votes(node_pairs)
+
+
 def _add_temporal(model: TaskModel, steps: list[list[Step]], facts: list[tuple[list[Occurrence], list[Pair]]],
-                  times: list[list[float]]) -> None:
+                  times: list[list[float]], statistics: TaskStatistics | None = None,
+                  harmonised: list[list[Step]] | None = None) -> None:
     """Give a model learned from demonstrations its temporal model (intervals, pair kinds) and, for
-    the Hasse construction, the hierarchical model with meantime pairs as compound nodes."""
-    intervals, node_pairs = [], []
-    for seq, ids, (_, prs) in zip(steps, model.sequences, facts, strict=True):
-        node_of = {s.occurrence: v for s, v in zip(seq, ids, strict=True)}
-        intervals.append({v: (s.start, s.end) for s, v in zip(seq, ids, strict=True)})
-        node_pairs.append([(node_of[p.main.id], [node_of[a.id] for a in p.assistive if a.id in node_of], p.constraint)
-                           for p in prs if p.main.id in node_of])
+    the Hasse construction, the hierarchical model with meantime pairs as compound nodes. With
+    ``statistics``, each demonstration's share is kept while its harmonised steps (``harmonised``,
+    before rare nodes were dropped), its pairs and its node ids are the same: the ids name the kept
+    steps, so equal ids mean the same steps were dropped."""
+    keys = harmonised if harmonised is not None else steps
+    shares = []
+    for seq, ids, (_, prs), key in zip(steps, model.sequences, facts, keys, strict=True):
+        if statistics is None:
+            shares.append(_temporal_share(seq, ids, prs))
+        else:
+            shares.append(statistics.piece("temporal", (key, prs), lambda seq=seq, ids=ids, prs=prs: _temporal_share(seq, ids, prs),
+                                           valid=lambda share, ids=ids: share[0] == tuple(ids)))
     roles = {v: model.info.get(v, {}).get("role") for v in model.nodes}
-    model.temporal = temporal_model(model.nodes, model.order, roles, intervals, node_pairs)
+    model.temporal = temporal_model(model.nodes, model.order, roles, [s[1] for s in shares],
+                                    votes=sum_votes([s[2] for s in shares]))
     if model.temporal["meantime"] and model.method == "hasse":
         model.htn = compound_tree(model.order, model.nodes, model.temporal["meantime"])
         htn.mark_interleaving(model.htn, positions(model.sequences, model.nodes, times), model.nodes)

@@ -146,7 +146,8 @@ class TaskStatistics:
         self._shared[kind] = value
         return value
 
-    def piece(self, kind: str, inputs: tuple[Any, ...], make: Callable[[], Any]) -> Any:
+    def piece(self, kind: str, inputs: tuple[Any, ...], make: Callable[[], Any],
+              valid: Callable[[Any], bool] | None = None) -> Any:
         """``make()``, or what it gave in an earlier learn for the very same ``inputs``.
 
         Parameters
@@ -158,6 +159,9 @@ class TaskStatistics:
             be reused by another object); task-level values go through :meth:`shared` first.
         make : callable
             Computes the piece from ``inputs``.
+        valid : callable, optional
+            Whether a kept piece still holds (for what it depends on that is compared by value,
+            not identity: a demonstration's node ids); a kept piece it refuses is made again.
 
         Returns
         -------
@@ -167,7 +171,8 @@ class TaskStatistics:
         key = (kind, id(inputs[0]))
         self._used.add(key)
         hit = self._memo.get(key)
-        if hit is not None and len(hit[0]) == len(inputs) and all(a is b for a, b in zip(hit[0], inputs, strict=True)):
+        if hit is not None and len(hit[0]) == len(inputs) and all(a is b for a, b in zip(hit[0], inputs, strict=True)) \
+                and (valid is None or valid(hit[1])):
             return hit[1]
         self.recomputed += 1
         value = make()

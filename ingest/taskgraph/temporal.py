@@ -31,7 +31,7 @@ import numpy as np
 from ingest.taskgraph import htn
 from ingest.taskgraph.precedence import transitive_reduction
 
-__all__ = ["KINDS", "AGENTS", "pair_votes", "meantime_partners", "temporal_model", "compound_tree", "holds",
+__all__ = ["KINDS", "AGENTS", "pair_votes", "demo_votes", "sum_votes", "meantime_partners", "temporal_model", "compound_tree", "holds",
            "order_violations", "next_actions"]
 
 #: Constraint kinds, in the order the model lists them.
@@ -72,18 +72,71 @@ def pair_votes(pairs: list[list[NodePair]]) -> dict[tuple[str, str], Counter[str
     >>> dict(v[("h", "s")]), dict(v[("g", "m")])
     ({'meantime': 1, 'prior': 1}, {'prior': 1})
     """
+    return sum_votes([demo_votes(demo) for demo in pairs])
+
+
+def demo_votes(demo: list[NodePair]) -> dict[tuple[str, str], str | None]:
+    """One demonstration's vote per (assistive node, main node): its share of :func:`pair_votes`.
+
+    Parameters
+    ----------
+    demo : list of (str, list of str, str or None)
+        The demonstration's cooperative pairs as node ids.
+
+    Returns
+    -------
+    dict
+        ``(assistive, main)`` -> ``"prior"`` / ``"meantime"`` / None (see :func:`pair_votes`).
+
+    Notes
+    -----
+    O(pair size); kept per demonstration by ``ingest.taskgraph.statistics`` between learns.
+
+    Examples
+    --------
+    >>> demo_votes([("s", ["h"], "prior"), ("s", ["h"], "meantime")])
+    {('h', 's'): 'meantime'}
+    """
+    seen: dict[tuple[str, str], str | None] = {}
+    for main, assistive, constraint in demo:
+        for a in assistive:
+            if a == main:
+                continue
+            vote = constraint if len(assistive) == 1 else ("prior" if constraint == "prior" else None)
+            if seen.get((a, main)) != "meantime":  # a meantime observation wins within one demo
+                seen[(a, main)] = vote
+    return seen
+
+
+def sum_votes(shares: list[dict[tuple[str, str], str | None]]) -> dict[tuple[str, str], Counter[str | None]]:
+    """:func:`pair_votes` from the demonstrations' :func:`demo_votes`.
+
+    Parameters
+    ----------
+    shares : list of dict
+        Per demonstration, :func:`demo_votes`.
+
+    Returns
+    -------
+    dict
+        ``(assistive, main)`` -> Counter of votes, keys in first-seen order.
+
+    Notes
+    -----
+    O(total number of votes).
+
+    Examples
+    --------
+    >>> dict(sum_votes([{("h", "s"): "prior"}, {("h", "s"): "prior"}])[("h", "s")])
+    {'prior': 2}
+    """
     out: dict[tuple[str, str], Counter[str | None]] = {}
-    for demo in pairs:
-        seen: dict[tuple[str, str], str | None] = {}
-        for main, assistive, constraint in demo:
-            for a in assistive:
-                if a == main:
-                    continue
-                vote = constraint if len(assistive) == 1 else ("prior" if constraint == "prior" else None)
-                if seen.get((a, main)) != "meantime":  # a meantime observation wins within one demo
-                    seen[(a, main)] = vote
+    for seen in shares:
         for key, vote in seen.items():
-            out.setdefault(key, Counter())[vote] += 1
+            c = out.get(key)
+            if c is None:
+                c = out[key] = Counter()
+            c[vote] += 1
     return out
 
 
@@ -176,7 +229,8 @@ def holds(kind: str, a: tuple[float, float], b: tuple[float, float], tol: float 
 
 def temporal_model(nodes: list[str], order: np.ndarray, roles: dict[str, str | None],
                    intervals: list[dict[str, tuple[float, float]]] | None = None,
-                   pairs: list[list[NodePair]] | None = None, tol: float = 0.25) -> dict[str, Any]:
+                   pairs: list[list[NodePair]] | None = None, tol: float = 0.25,
+                   votes: dict[tuple[str, str], Counter[str | None]] | None = None) -> dict[str, Any]:
     """The temporal task model: node intervals and kinded constraints (see the module docstring).
 
     Parameters
@@ -195,6 +249,8 @@ def temporal_model(nodes: list[str], order: np.ndarray, roles: dict[str, str | N
         constraint is a precedence.
     tol : float, default 0.25
         Slack (s) when counting where a constraint held (:func:`holds`).
+    votes : dict, optional
+        :func:`pair_votes` of ``pairs`` if already summed (then ``pairs`` is not read).
 
     Returns
     -------
@@ -228,7 +284,8 @@ def temporal_model(nodes: list[str], order: np.ndarray, roles: dict[str, str | N
     """
     order = np.asarray(order, dtype=bool)
     col = {v: j for j, v in enumerate(nodes)}
-    votes = pair_votes(pairs or [])
+    if votes is None:
+        votes = pair_votes(pairs or [])
     meantime = meantime_partners(votes, order, nodes)
     keep = np.array([v not in meantime for v in nodes], dtype=bool)
     idx = np.flatnonzero(keep)

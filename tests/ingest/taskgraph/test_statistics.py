@@ -85,11 +85,27 @@ def test_kept_pieces_are_used() -> None:
     segs = [parse_document({**lack_demo([1, 2, 3, 4][: 1 + k % 4][::-1 if k % 2 else 1], demo_id=f"d{k}"),
                             "task": "ikea_lack"}) for k in range(12)]
     facts = [_facts(s) for s in segs]
+    learn(segs[:11], facts=facts[:11], statistics=stats, min_node_support=0.0)  # no node turns rare or common
+    before = stats.recomputed
+    learn(segs, facts=facts, statistics=stats, min_node_support=0.0)
+    assert stats.recomputed - before == 3  # its steps, its harmonised steps and its temporal share
+    assert stats.learns == 2
+    # At the default support leg 3's nodes stop being rare at 12 demonstrations: the five
+    # demonstrations holding them get new node ids, so their temporal shares are made again.
     learn(segs[:11], facts=facts[:11], statistics=stats)
     before = stats.recomputed
-    learn(segs, facts=facts, statistics=stats)
-    assert stats.recomputed - before == 2  # its steps and its harmonised steps
-    assert stats.learns == 2
+    assert learn(segs, facts=facts, statistics=stats).to_json() == learn(segs).to_json()
+    assert stats.recomputed - before == 3 + 5
+
+
+def test_a_kept_piece_refused_by_valid_is_made_again() -> None:
+    """A piece that also depends on something compared by value (a demonstration's node ids) is
+    made again when that changed, though its inputs are the same objects."""
+    stats, inputs = TaskStatistics(), ([1, 2],)
+    assert stats.piece("k", inputs, lambda: ("a",)) == ("a",)
+    assert stats.piece("k", inputs, lambda: ("b",), valid=lambda v: v == ("a",)) == ("a",)
+    assert stats.piece("k", inputs, lambda: ("b",), valid=lambda v: v == ("b",)) == ("b",)
+    assert stats.recomputed == 2
 
 
 @settings(max_examples=60, deadline=None)
