@@ -218,7 +218,7 @@ def skill_library(task: str, demos: list[DemoFacts], statistics: Any = None) -> 
         shares = [_share(d, names) for d in demos]
     else:
         keys = [statistics.piece("keys", (d,), lambda d=d: frozenset(o.key for o in d.occurrences)) for d in demos]
-        names = statistics.shared("names", primitive_names(k for ks in keys for k in ks))  # a set's names
+        names = statistics.shared("names", primitive_names(frozenset().union(*keys)))  # a set's names
         shares = [statistics.piece("share", (d, names), lambda d=d: _share(d, names)) for d in demos]
         statistics.finish()
     prims: dict[str, Primitive] = {}

@@ -196,9 +196,11 @@ def sequences(
     """
     if facts is None:
         facts = [(os, find_pairs(os)) for os in (extract_occurrences(d) for d in demos)]
-    names = primitive_names(o.key for os, _ in facts for o in os)
     if statistics is None:
+        names = primitive_names(o.key for os, _ in facts for o in os)
         return [demo_steps(os, prs, names) for os, prs in facts], names
-    names = statistics.shared("names", names)
+    # Names depend on the set of keys only: each demonstration's key set is kept, their union taken in C.
+    keys = [statistics.piece("keys", (os,), lambda os=os: frozenset(o.key for o in os)) for os, _ in facts]
+    names = statistics.shared("names", primitive_names(frozenset().union(*keys)))
     return [statistics.piece("steps", (os, prs, names), lambda os=os, prs=prs: demo_steps(os, prs, names))
             for os, prs in facts], names

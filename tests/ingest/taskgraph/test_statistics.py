@@ -88,14 +88,14 @@ def test_kept_pieces_are_used() -> None:
     learn(segs[:11], facts=facts[:11], statistics=stats, min_node_support=0.0)  # no node turns rare or common
     before = stats.recomputed
     learn(segs, facts=facts, statistics=stats, min_node_support=0.0)
-    assert stats.recomputed - before == 3  # its steps, its harmonised steps and its temporal share
+    assert stats.recomputed - before == 4  # its key set, steps, harmonised steps and temporal share
     assert stats.learns == 2
     # At the default support leg 3's nodes stop being rare at 12 demonstrations: the five
     # demonstrations holding them get new node ids, so their temporal shares are made again.
     learn(segs[:11], facts=facts[:11], statistics=stats)
     before = stats.recomputed
     assert learn(segs, facts=facts, statistics=stats).to_json() == learn(segs).to_json()
-    assert stats.recomputed - before == 3 + 5
+    assert stats.recomputed - before == 4 + 5
 
 
 def test_a_kept_piece_refused_by_valid_is_made_again() -> None:
