@@ -148,11 +148,21 @@ def positions(seqs: list[list[str]], nodes: list[str], times: list[list[float]] 
     """
     col = {v: j for j, v in enumerate(nodes)}
     pos = np.full((len(seqs), len(nodes)), np.nan)
-    for k, s in enumerate(seqs):
-        if not s:
-            continue
-        idx = np.fromiter((col[v] for v in s), dtype=np.int64, count=len(s))
-        pos[k, idx] = np.asarray(times[k], dtype=float) if times is not None else np.arange(len(s), dtype=float)
+    lengths = np.fromiter((len(s) for s in seqs), dtype=np.int64, count=len(seqs))
+    total = int(lengths.sum())
+    if not total:
+        return pos
+    # One scatter for all sequences (no numpy call per sequence): row k's steps in order, so a
+    # repeated id keeps its last position as with one assignment per row.
+    idx = np.fromiter((col[v] for s in seqs for v in s), dtype=np.int64, count=total)
+    rows = np.repeat(np.arange(len(seqs)), lengths)
+    if times is not None:
+        if [len(t) for t in times] != lengths.tolist():
+            raise ValueError("times must have one start time per step of every sequence")
+        values = np.fromiter((t for ts in times for t in ts), dtype=float, count=total)
+    else:
+        values = np.arange(total, dtype=float) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+    pos[rows, idx] = values
     return pos
 
 

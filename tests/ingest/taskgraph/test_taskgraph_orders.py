@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from ingest.taskgraph.htn import decompose, leaves, random_execution, realizer, tree_order
 from ingest.taskgraph.model import learn_sequences
 from ingest.taskgraph.paper_algorithm import paper_baseline
+from ingest.taskgraph.precedence import positions
 
 
 def label(shape: object, counter: list[int] | None = None) -> dict:
@@ -202,3 +203,16 @@ def test_a_demonstration_without_a_parallel_nodes_actions_does_not_count_as_inte
     inter = learn_sequences([["x", "g1", "g2", "s1", "s2"], ["x", "g1", "s1", "g2", "s2"],
                              ["x", "g2", "s2", "g1", "s1"], ["x"]])
     assert inter.htn["children"][1]["interleaved_in"] == 1
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.lists(st.sampled_from("abcdef"), max_size=8), max_size=6), st.booleans(), st.data())
+def test_positions_equal_one_assignment_per_sequence(seqs: list[list[str]], timed: bool, data: st.DataObject) -> None:
+    """The one-scatter positions array equals filling it row by row (a repeated id keeps its last place)."""
+    nodes = list("abcdef")
+    times = [data.draw(st.lists(st.floats(-10, 10), min_size=len(s), max_size=len(s))) for s in seqs] if timed else None
+    want = np.full((len(seqs), len(nodes)), np.nan)
+    for k, s in enumerate(seqs):
+        for i, v in enumerate(s):
+            want[k, nodes.index(v)] = times[k][i] if times is not None else float(i)
+    assert np.array_equal(positions(seqs, nodes, times), want, equal_nan=True)
