@@ -68,13 +68,16 @@ def variant_key(parts: tuple[str, ...]) -> str:
     return "+".join(parts) if parts else "none"
 
 
-def variant_groups(demos: list[Segments]) -> list[tuple[str, tuple[str, ...], list[int]]]:
+def variant_groups(demos: list[Segments], statistics: TaskStatistics | None = None
+                   ) -> list[tuple[str, tuple[str, ...], list[int]]]:
     """The demonstrations of a task grouped by part set, the primary variant first.
 
     Parameters
     ----------
     demos : list of Segments
         Demonstrations of one task.
+    statistics : TaskStatistics, optional
+        Keeps each demonstration's part set between calls (found by the demonstration's identity).
 
     Returns
     -------
@@ -99,7 +102,10 @@ def variant_groups(demos: list[Segments]) -> list[tuple[str, tuple[str, ...], li
     """
     groups: dict[tuple[str, ...], list[int]] = {}
     for i, d in enumerate(demos):
-        groups.setdefault(part_set(d), []).append(i)
+        parts = part_set(d) if statistics is None else statistics.piece("parts", (d,), lambda d=d: part_set(d))
+        groups.setdefault(parts, []).append(i)
+    if statistics is not None:
+        statistics.finish()  # forget the part sets of demonstrations gone
     ordered = sorted(groups.items(), key=lambda kv: (-len(kv[1]), -len(kv[0]), variant_key(kv[0])))
     return [(variant_key(p), p, idx) for p, idx in ordered]
 
@@ -165,7 +171,7 @@ def learn_variants(demos: list[Segments], min_support: float = 1.0, method: str 
         raise ValueError(f"demonstrations of different tasks: {', '.join(tasks)}")
     primary: dict[str, Any] | None = None
     summaries = []
-    for key, parts, idx in variant_groups(demos):
+    for key, parts, idx in variant_groups(demos, statistics):
         sub = [demos[i] for i in idx]
         sub_facts = [facts[i] for i in idx] if facts is not None else None
         j = learn(sub, min_support, method, sub_facts, min_node_support=min_node_support,
