@@ -303,20 +303,36 @@ def temporal_model(nodes: list[str], order: np.ndarray, roles: dict[str, str | N
     pairs_out.sort(key=lambda c: (col[c[1]], col[c[0]]))
     pairs_out += [(a, m, "meantime") for a, m in meantime.items()]
 
+    # Every demonstration's intervals as (m, n) start / end arrays, read in one pass; the counts
+    # and durations are then column operations (the same comparisons as :func:`holds`).
     demos = intervals or []
+    cells = [(k, col[v], se) for k, d in enumerate(demos) for v, se in d.items() if v in col]
+    start, end = np.zeros((len(demos), len(nodes))), np.zeros((len(demos), len(nodes)))
+    present = np.zeros((len(demos), len(nodes)), dtype=bool)
+    if cells:
+        rows = np.fromiter((c[0] for c in cells), dtype=np.int64, count=len(cells))
+        cols = np.fromiter((c[1] for c in cells), dtype=np.int64, count=len(cells))
+        start[rows, cols] = np.fromiter((c[2][0] for c in cells), dtype=float, count=len(cells))
+        end[rows, cols] = np.fromiter((c[2][1] for c in cells), dtype=float, count=len(cells))
+        present[rows, cols] = True
     constraints = []
     for a, b, kind in pairs_out:
-        both = [(d[a], d[b]) for d in demos if a in d and b in d]
-        constraints.append({"source": a, "target": b, "kind": kind, "observed": len(both),
-                            "held": sum(holds(kind, x, y, tol) for x, y in both)})
+        i, j = col[a], col[b]
+        both = present[:, i] & present[:, j]
+        if kind == "meantime":
+            held = (start[:, i] <= start[:, j] + tol) & (end[:, j] <= end[:, i] + tol)
+        else:
+            held = end[:, i] <= start[:, j] + tol
+        constraints.append({"source": a, "target": b, "kind": kind, "observed": int(both.sum()),
+                            "held": int((both & held).sum())})
     out_nodes = []
-    for v in nodes:
-        ds = [d[v][1] - d[v][0] for d in demos if v in d]
+    for j, v in enumerate(nodes):
+        ds = (end[:, j] - start[:, j])[present[:, j]]
         role = roles.get(v) or "main"
         out_nodes.append({
             "id": v, "role": role, "agents": AGENTS.get(role, ["main"]), "count": len(ds),
-            "duration": None if not ds else {"mean": round(float(np.mean(ds)), 4), "min": round(float(min(ds)), 4),
-                                             "max": round(float(max(ds)), 4)},
+            "duration": None if not len(ds) else {"mean": round(float(np.mean(ds)), 4), "min": round(float(ds.min()), 4),
+                                                  "max": round(float(ds.max()), 4)},
         })
     return {"unit": "s", "nodes": out_nodes, "constraints": constraints, "meantime": meantime}
 
