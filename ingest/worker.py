@@ -461,7 +461,7 @@ def open_queue(spec: str | None, jobs_path: str, lease: float | None = None) -> 
 
 
 def open_pool(data_dir: str, processes: int = 1, store_spec: str | None = None,
-              parser: dict | None = None) -> WorkerPool:
+              parser: dict | None = None, batch: int = BATCH) -> WorkerPool:
     """A pool over a data directory: oxigraph store, array store and job table under ``data_dir``.
 
     Parameters
@@ -474,6 +474,8 @@ def open_pool(data_dir: str, processes: int = 1, store_spec: str | None = None,
         Another store to open (``ontology.store.open_store``) instead of ``<data_dir>/store``.
     parser : dict, optional
         Parser settings and rule table for tracks/1 jobs (see :class:`WorkerPool`).
+    batch : int, optional
+        Most jobs written as one batch (see :class:`WorkerPool`).
 
     Returns
     -------
@@ -486,7 +488,8 @@ def open_pool(data_dir: str, processes: int = 1, store_spec: str | None = None,
     d = DataDir(data_dir)
     os.makedirs(d.root, exist_ok=True)
     store = open_store(store_spec or d.store)
-    return WorkerPool(JobQueue(d.jobs), Ingestor(store, ArrayStore(d.arrays)), processes, parser=parser)
+    return WorkerPool(JobQueue(d.jobs), Ingestor(store, ArrayStore(d.arrays)), processes, parser=parser,
+                      batch=batch)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -505,8 +508,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m ingest.worker", description="run ingest workers on a data directory")
     ap.add_argument("--data", required=True, help="data directory (store, arrays, jobs.sqlite)")
     ap.add_argument("--processes", type=int, default=1, help="parser processes (0: parse in the writer thread)")
+    ap.add_argument("--batch", type=int, default=BATCH, help=f"most jobs written as one store transaction ({BATCH})")
     args = ap.parse_args(argv)
-    pool = open_pool(args.data, args.processes)
+    pool = open_pool(args.data, args.processes, batch=args.batch)
     done = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: done.set())

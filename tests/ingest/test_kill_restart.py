@@ -23,7 +23,9 @@ N_JOBS = 8
 
 
 def _start(data: Path) -> subprocess.Popen:
-    proc = subprocess.Popen([sys.executable, "-m", "ingest.worker", "--data", str(data), "--processes", "1"],
+    # batches of 2: a fast parser would otherwise write all jobs as one batch before the kill
+    proc = subprocess.Popen([sys.executable, "-m", "ingest.worker", "--data", str(data), "--processes", "1",
+                             "--batch", "2"],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert proc.stdout is not None and proc.stdout.readline().strip() == "ready", proc.stderr.read()
     return proc
