@@ -124,6 +124,10 @@ class WorkerPool:
         self.poll = poll
         self._stop = threading.Event()
         self._wake = threading.Event()
+        # Jobs finished by this process: wait() wakes on it instead of sleeping a whole poll
+        # (another process finishing a job is still seen at the next poll).
+        self._finished = threading.Condition()
+        self._finish_count = 0
         self._thread: threading.Thread | None = None
         self._pool: ProcessPoolExecutor | None = None
         self._write_lock = threading.Lock()
@@ -222,12 +226,22 @@ class WorkerPool:
         """
         deadline = time.monotonic() + timeout
         while True:
+            with self._finished:
+                seen = self._finish_count
             job = self.queue.get(job_id)
             if job is None:
                 raise KeyError(f"no job {job_id!r}")
             if job.state in ("done", "failed") or time.monotonic() >= deadline:
                 return job
-            time.sleep(min(self.poll, max(0.0, deadline - time.monotonic())))
+            with self._finished:  # a finish after the read above is not missed: the count moved
+                if self._finish_count == seen:
+                    self._finished.wait(min(self.poll, max(0.0, deadline - time.monotonic())))
+
+    def _announce_finished(self) -> None:
+        """Wake every :meth:`wait`: jobs were just finished."""
+        with self._finished:
+            self._finish_count += 1
+            self._finished.notify_all()
 
     def drain(self, timeout: float = 600.0) -> bool:
         """Wait until no job is queued or running.
@@ -345,6 +359,7 @@ class WorkerPool:
         inflight.clear()
         if spent:
             self.queue.finish(spent)
+            self._announce_finished()
         self.queue.requeue_running()
         if self._pool is not None:
             self._pool.shutdown(wait=False, cancel_futures=True)
@@ -412,6 +427,7 @@ class WorkerPool:
                 if isinstance(res, Exception):
                     errors[k] = public_error(res)
             self.queue.finish([(job.job, errors.get(k)) for k, (job, _) in enumerate(batch)])
+            self._announce_finished()
         self.degraded = None
         self._backoff = FAULT_BACKOFF[0]
         return True

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import json
+import threading
 from pathlib import Path
 
 import pytest
@@ -136,3 +137,21 @@ def test_same_tracks_as_json_and_as_npz_are_one_demonstration(tmp_path, example_
     first = q.submit(path.read_bytes(), filename=path.name)
     second = q.submit(to_npz(parse_file(str(path))), filename="same.npz")
     assert second.job == first.job and q.depth() == 1
+
+
+def test_wait_wakes_when_the_job_is_finished_not_at_the_next_poll(tmp_path, ingestor, store, segments_doc):
+    """With a poll of an hour and a timeout of an hour, a waiter still returns once its job is done:
+    the writer wakes it when it finishes the job (a liveness check, not a speed threshold)."""
+    q = JobQueue(str(tmp_path / "jobs.sqlite"))
+    pool = WorkerPool(q, ingestor, processes=0, poll=3600.0).start()
+    got: list = []
+    try:
+        job = q.submit(_bytes(_variant(segments_doc, "demo-w")))
+        waiter = threading.Thread(target=lambda: got.append(pool.wait(job.job, timeout=3600)), daemon=True)
+        waiter.start()
+        pool.notify()
+        waiter.join(timeout=120)
+        assert not waiter.is_alive(), "the waiter was not woken when its job finished"
+    finally:
+        pool.stop()
+    assert got[0].state == "done"
