@@ -74,7 +74,8 @@ def open_runtime(settings: Settings, store: Store) -> Runtime:
     from app.services.parser_settings import settings_dir
 
     workers = WorkerPool(jobs, ingestor, processes=settings.worker_processes, max_bytes=settings.max_body_bytes,
-                         parser_dir=settings_dir(data.root))  # PUT /tasks/{task}/parser
+                         parser_dir=settings_dir(data.root),  # PUT /tasks/{task}/parser
+                         recordings_dir=data.recordings)  # POST /tasks/{task}/reparse
     guard = QueryGuard(settings.sparql_workers, settings.sparql_timeout, settings.sparql_max_rows)
     cache = ResponseCache(jobs.version, on_invalidate=jobs.bump_version)
     pool = None

@@ -73,6 +73,8 @@ class Job(BaseModel):
     replace: bool = False
     attempts: int = Field(0, description="how often a worker took the job")
     completions: int = Field(0, description="transitions to done (1 for a done job)")
+    reparse: bool = Field(False, description="a re-parse of the demonstration's kept recording with its task's "
+                          "current parser settings (POST /tasks/{task}/reparse)")
 
 
 _SCHEMA = """
@@ -97,7 +99,7 @@ CREATE TABLE IF NOT EXISTS payloads (job TEXT PRIMARY KEY, data BLOB NOT NULL);
 CREATE TABLE IF NOT EXISTS demos (demo_id TEXT PRIMARY KEY, content_hash TEXT NOT NULL, job TEXT NOT NULL);
 """
 
-_COLS = "job, demo_id, task, state, error, created, updated, content_hash, replace, attempts, completions"
+_COLS = "job, demo_id, task, state, error, created, updated, content_hash, replace, attempts, completions, reparse"
 
 
 class JobQueue:
@@ -120,6 +122,9 @@ class JobQueue:
         self._db.execute("PRAGMA busy_timeout=30000")
         with self._lock:
             self._db.executescript(_SCHEMA)
+            cols = {row[1] for row in self._db.execute("PRAGMA table_info(jobs)")}
+            if "reparse" not in cols:  # a job table made before re-parsing existed
+                self._db.execute("ALTER TABLE jobs ADD COLUMN reparse INTEGER NOT NULL DEFAULT 0")
 
     # -- helpers ----------------------------------------------------------------------------
 
@@ -145,7 +150,7 @@ class JobQueue:
     # -- the API ----------------------------------------------------------------------------
 
     def submit(self, payload: bytes, filename: str = "", replace: bool = False,
-               max_bytes: int = DEFAULT_MAX_BYTES) -> Job:
+               max_bytes: int = DEFAULT_MAX_BYTES, reparse: bool = False) -> Job:
         """Validate an upload and record it as a queued job (durable when this returns).
 
         Parameters
@@ -158,6 +163,9 @@ class JobQueue:
             Overwrite other content under the same demo id.
         max_bytes : int, optional
             Largest upload accepted.
+        reparse : bool, optional
+            Parse again what the demo id holds (its kept recording): a new job that replaces the
+            demonstration even when the content is the same.
 
         Returns
         -------
@@ -176,11 +184,13 @@ class JobQueue:
         digest = content_hash(doc)
         now = time.time()
 
+        replace = replace or reparse
+
         def tx(db: sqlite3.Connection) -> Job:
             expected = self._expected_content(db, doc.demo_id)
             if expected is not None:
                 job_id, existing = expected
-                if existing == digest:
+                if existing == digest and not reparse:
                     found = self._job_from_row(db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", (job_id,)).fetchone())
                     assert found is not None
                     return found
@@ -188,9 +198,9 @@ class JobQueue:
                     raise Conflict(doc.demo_id, existing, digest)
             job_id = uuid.uuid4().hex
             db.execute(
-                "INSERT INTO jobs (job, demo_id, task, content_hash, filename, replace, state, created, updated)"
-                " VALUES (?, ?, ?, ?, ?, ?, 'queued', ?, ?)",
-                (job_id, doc.demo_id, doc.task, digest, filename, int(replace), now, now),
+                "INSERT INTO jobs (job, demo_id, task, content_hash, filename, replace, reparse, state, created, updated)"
+                " VALUES (?, ?, ?, ?, ?, ?, ?, 'queued', ?, ?)",
+                (job_id, doc.demo_id, doc.task, digest, filename, int(replace), int(reparse), now, now),
             )
             db.execute("INSERT INTO payloads (job, data) VALUES (?, ?)", (job_id, sqlite3.Binary(payload)))
             found = self._job_from_row(db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", (job_id,)).fetchone())

@@ -116,6 +116,8 @@ class Prepared:
         Occurrence id -> raw wrist path in the object's frame (empty for ``segments/1``).
     rate : float or None
         Frame rate of the tracks (None for ``segments/1``).
+    reparse : bool
+        A re-parse of what the store holds: written even when the content hash is the same.
     """
 
     segments: Segments
@@ -123,6 +125,7 @@ class Prepared:
     content_hash: str
     trajectories: dict[str, RawTrajectory] = field(default_factory=dict)
     rate: float | None = None
+    reparse: bool = False
 
     @property
     def demo_id(self) -> str:
@@ -414,7 +417,7 @@ def plan_batch(items: Iterable[tuple[Prepared, bool]], stored: Mapping[str, Demo
     for p, replace in items:
         did = p.demo_id
         cur = current.get(did)
-        if cur is not None and cur["hash"] == p.content_hash:
+        if cur is not None and cur["hash"] == p.content_hash and not p.reparse:
             plan.outcomes.append(IngestResult(did, p.task, created=False))
             continue
         if cur is not None and not replace:

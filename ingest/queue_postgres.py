@@ -67,9 +67,10 @@ CREATE TABLE IF NOT EXISTS taskkb_payloads (job TEXT PRIMARY KEY, data BYTEA NOT
 CREATE TABLE IF NOT EXISTS taskkb_demos (demo_id TEXT PRIMARY KEY, content_hash TEXT NOT NULL, job TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS taskkb_version (id INTEGER PRIMARY KEY, version BIGINT NOT NULL);
 INSERT INTO taskkb_version (id, version) VALUES (1, 0) ON CONFLICT (id) DO NOTHING;
+ALTER TABLE taskkb_jobs ADD COLUMN IF NOT EXISTS reparse BOOLEAN NOT NULL DEFAULT false;
 """
 
-_COLS = "job, demo_id, task, state, error, created, updated, content_hash, replace, attempts, completions"
+_COLS = "job, demo_id, task, state, error, created, updated, content_hash, replace, attempts, completions, reparse"
 _NAMES = [c.strip() for c in _COLS.split(",")]
 
 
@@ -117,8 +118,9 @@ class PostgresJobQueue:
     # -- the API's side
 
     def submit(self, payload: bytes, filename: str = "", replace: bool = False,
-               max_bytes: int = DEFAULT_MAX_BYTES) -> Job:
+               max_bytes: int = DEFAULT_MAX_BYTES, reparse: bool = False) -> Job:
         """See :meth:`ingest.jobs.JobQueue.submit`."""
+        replace = replace or reparse
         doc = parse_bytes(payload, filename=filename, max_bytes=max_bytes)
         digest = content_hash(doc)
         now = time.time()
@@ -130,16 +132,16 @@ class PostgresJobQueue:
             if row is None:
                 row = db.execute("SELECT job, content_hash FROM taskkb_demos WHERE demo_id=%s", (doc.demo_id,)).fetchone()
             if row is not None:
-                if row[1] == digest:
+                if row[1] == digest and not reparse:
                     found = self._job(db.execute(f"SELECT {_COLS} FROM taskkb_jobs WHERE job=%s", (row[0],)).fetchone())
                     assert found is not None
                     return found
                 if not replace:
                     raise Conflict(doc.demo_id, row[1], digest)
             job_id = uuid.uuid4().hex
-            db.execute("INSERT INTO taskkb_jobs (job, demo_id, task, content_hash, filename, replace, state, created, updated)"
-                       " VALUES (%s, %s, %s, %s, %s, %s, 'queued', %s, %s)",
-                       (job_id, doc.demo_id, doc.task, digest, filename, bool(replace), now, now))
+            db.execute("INSERT INTO taskkb_jobs (job, demo_id, task, content_hash, filename, replace, reparse, state,"
+                       " created, updated) VALUES (%s, %s, %s, %s, %s, %s, %s, 'queued', %s, %s)",
+                       (job_id, doc.demo_id, doc.task, digest, filename, bool(replace), bool(reparse), now, now))
             db.execute("INSERT INTO taskkb_payloads (job, data) VALUES (%s, %s)", (job_id, payload))
             found = self._job(db.execute(f"SELECT {_COLS} FROM taskkb_jobs WHERE job=%s", (job_id,)).fetchone())
             assert found is not None

@@ -15,6 +15,7 @@ completes exactly once.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import multiprocessing
@@ -31,6 +32,7 @@ from concurrent.futures.process import BrokenProcessPool
 from ingest.formats import DEFAULT_MAX_BYTES
 from ingest.jobs import Job, JobQueue
 from ingest.pipeline import DemoRecord, Ingestor, Prepared, prepare_bytes
+from ingest.recordings import RecordingStore
 from ontology.settings import DataDir
 from ontology.store import storage_fault
 
@@ -96,6 +98,9 @@ class WorkerPool:
     parser_dir : str, optional
         A directory of per-task settings, ``<task>.json`` (``PUT /tasks/{task}/parser``); a job of a
         task with a file there is parsed with it, the others with ``parser``.
+    recordings_dir : str, optional
+        Where the accepted tracks/1 uploads are kept for re-parsing (:class:`ingest.recordings.RecordingStore`):
+        written once the demonstration is stored, removed with it. None keeps none.
 
     Attributes
     ----------
@@ -107,8 +112,10 @@ class WorkerPool:
 
     def __init__(self, queue: JobQueue, ingestor: Ingestor, processes: int = 1,
                  max_bytes: int = DEFAULT_MAX_BYTES, poll: float = 0.05, batch: int = BATCH,
-                 parser: dict | None = None, parser_dir: str | None = None):
+                 parser: dict | None = None, parser_dir: str | None = None, recordings_dir: str | None = None):
         self.queue = queue
+        self.recordings = RecordingStore(recordings_dir) if recordings_dir else None
+        self._payloads: dict[str, tuple[bytes, str]] = {}  # claimed job -> its upload, until written
         self.parser = parser
         self.parser_dir = parser_dir
         self.batch = max(1, int(batch))
@@ -277,7 +284,10 @@ class WorkerPool:
             False when it was not in the store.
         """
         with self._write_lock, self.queue.write_lock():
+            rec = self.ingestor.record(demo_id) if self.recordings else None
             found = self.ingestor.delete(demo_id)
+            if rec is not None and self.recordings:
+                self.recordings.delete(rec["hash"])
             self.queue.forget(demo_id)
             self.queue.bump_version()
             return found
@@ -371,6 +381,8 @@ class WorkerPool:
         if len(inflight) < self.claim_ahead:
             claimed = self.queue.claim_many(self.claim_ahead - len(inflight), self.max_inflight_bytes)
             for job, payload, filename in claimed:
+                if self.recordings:
+                    self._payloads[job.job] = (payload, filename)
                 inflight.append((job, self._submit_parse(payload, filename, job.task)))
         if not inflight:
             self._wake.wait(self.poll)
@@ -404,8 +416,14 @@ class WorkerPool:
             if exc is not None:
                 errors[k] = public_error(exc)
             else:
-                items.append((k, (fut.result(), job.replace)))
+                prepared = fut.result()
+                if job.reparse:
+                    prepared = dataclasses.replace(prepared, reparse=True)
+                items.append((k, (prepared, job.replace)))
         with self._write_lock, self.queue.write_lock():  # one writer across processes too
+            # a replace by other content: the old recording goes once the new one is stored
+            before = (self.ingestor.records([job.demo_id for job, _ in batch if job.replace and not job.reparse])
+                      if self.recordings else {})
             try:
                 results = self.ingestor.ingest_batch([it for _, it in items]) if items else []
             except Exception as exc:  # noqa: BLE001 - the store write failed: nothing of the batch was written
@@ -427,10 +445,25 @@ class WorkerPool:
                 if isinstance(res, Exception):
                     errors[k] = public_error(res)
             self.queue.finish([(job.job, errors.get(k)) for k, (job, _) in enumerate(batch)])
+            if self.recordings:
+                self._keep_recordings(batch, errors, before)
             self._announce_finished()
         self.degraded = None
         self._backoff = FAULT_BACKOFF[0]
         return True
+
+    def _keep_recordings(self, batch: list[tuple[Job, Future[Prepared]]], errors: dict[int, str],
+                         before: dict[str, DemoRecord | None]) -> None:
+        """Keep the stored tracks/1 uploads of ``batch`` (:mod:`ingest.recordings`); drop replaced ones."""
+        assert self.recordings is not None
+        for k, (job, fut) in enumerate(batch):
+            upload = self._payloads.pop(job.job, None)
+            if k in errors or upload is None or fut.result().source_format != "tracks/1":
+                continue
+            self.recordings.put(job.content_hash, *upload)
+            old = before.get(job.demo_id)
+            if old is not None and old["hash"] != job.content_hash:
+                self.recordings.delete(old["hash"])
 
     def _storage_fault(self, fault: StorageFault, inflight: deque[tuple[Job, Future[Prepared]]]) -> None:
         """The disk refused a write: every claimed job back to ``queued`` (attempts not held against
@@ -505,7 +538,7 @@ def open_pool(data_dir: str, processes: int = 1, store_spec: str | None = None,
     os.makedirs(d.root, exist_ok=True)
     store = open_store(store_spec or d.store)
     return WorkerPool(JobQueue(d.jobs), Ingestor(store, ArrayStore(d.arrays)), processes, parser=parser,
-                      batch=batch)
+                      batch=batch, recordings_dir=d.recordings)
 
 
 def main(argv: list[str] | None = None) -> int:

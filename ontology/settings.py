@@ -151,6 +151,11 @@ class DataDir:
         return os.path.join(self.root, "sparql-checkpoints")
 
     @property
+    def recordings(self) -> str:
+        """The accepted tracks/1 uploads, content-addressed, kept for re-parsing (``ingest.recordings``)."""
+        return os.path.join(self.root, "recordings")
+
+    @property
     def token(self) -> str:
         """The generated write token (mode 0600)."""
         return os.path.join(self.root, "token")

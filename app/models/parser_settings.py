@@ -26,3 +26,31 @@ class ParserSettings(BaseModel):
     custom: bool = Field(description="the task has settings of its own (PUT); false: the defaults")
     settings: dict[str, Any] = Field(description="every ParserConfig setting and its value")
     rules: dict[str, Any] = Field(description="the rules/1 table uploads of this task are parsed with")
+
+
+class ReparseJob(BaseModel):
+    """One re-parse job: poll ``GET /jobs/{job}``."""
+
+    job: str = Field(description="job id: poll GET /jobs/{job}")
+    demo_id: str
+    state: str = Field(description="queued | running | done | failed")
+
+
+class NotReparsable(BaseModel):
+    """A demonstration of the task that cannot be parsed again, and why."""
+
+    demo_id: str
+    reason: str
+
+
+class ReparseAccepted(BaseModel):
+    """The 202 answer to ``POST /tasks/{task}/reparse``: one job per kept recording."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{
+        "task": "ikea_lack", "jobs": [{"job": "9c1e4b", "demo_id": "lack-sim-01", "state": "queued"}],
+        "not_reparsable": [{"demo_id": "lack-example-101-00", "reason": "uploaded as segments/1: there is no "
+                            "recording to parse"}]}]})
+
+    task: str
+    jobs: list[ReparseJob] = Field(description="one job per demonstration whose recording is kept")
+    not_reparsable: list[NotReparsable] = Field(description="the task's other demonstrations, each with why")

@@ -1,18 +1,21 @@
-"""A task's parser settings over HTTP: ``GET`` (open) and ``PUT`` (token) ``/tasks/{task}/parser``.
+"""A task's parser settings over HTTP: ``GET`` (open) and ``PUT`` (token) ``/tasks/{task}/parser``,
+and ``POST /tasks/{task}/reparse`` (token).
 
 Uploads of the task (tracks/1) are parsed with them from then on; each demonstration's graph records
-the settings it was made with (PROV-O). Re-parsing the demonstrations already stored is not offered:
-the store keeps their segments, not their recordings.
+the settings it was made with (PROV-O). A reparse parses the task's kept recordings again with them,
+one job per recording.
 """
 
 from __future__ import annotations
 
 from fastapi import APIRouter, Depends, Path, Request, Response
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import JSONResponse
 
 from app.auth import require_token
-from app.deps import RuntimeDep
+from app.deps import CacheDep, JobsDep, RuntimeDep, SettingsDep, StoreDep, WorkersDep
 from app.error_handlers import error_response, responses
-from app.models.parser_settings import ParserSettings, ParserSettingsIn
+from app.models.parser_settings import ParserSettings, ParserSettingsIn, ReparseAccepted
 from app.services import parser_settings as service
 from ingest.formats import FormatError
 
@@ -38,3 +41,19 @@ def put_parser(request: Request, body: ParserSettingsIn, runtime: RuntimeDep, ta
         return service.put(runtime.data.root, task, body)
     except FormatError as exc:
         return error_response(request, 422, f"{exc.where}: {exc.reason}", where=exc.where, reason=exc.reason)
+
+
+@router.post("/tasks/{task}/reparse", response_model=ReparseAccepted, status_code=202,
+             dependencies=[Depends(require_token)], summary="parse a task's kept recordings again (token)",
+             responses=responses(401, 404, 422))
+async def reparse(request: Request, store: StoreDep, jobs: JobsDep, workers: WorkersDep, settings: SettingsDep,
+                  cache: CacheDep, task: str = _TASK) -> Response:
+    """One job per stored tracks/1 recording of the task: parsed again with the task's current settings
+    (`GET /tasks/{task}/parser`), replacing its demonstration; poll each on `GET /jobs/{job}`. The task's
+    demonstrations that cannot be parsed again (uploaded as segments/1, or ingested before recordings
+    were kept) are listed with why. 404 when the task has no demonstration."""
+    out = await run_in_threadpool(service.reparse, store, jobs, workers, task, settings.max_body_bytes)
+    if out is None:
+        return error_response(request, 404, f"task {task!r} has no demonstration: GET /demonstrations lists them")
+    cache.invalidate()
+    return JSONResponse(out.model_dump(), status_code=202)
