@@ -444,9 +444,9 @@ class WorkerPool:
             for (k, _), res in zip(items, results, strict=True):
                 if isinstance(res, Exception):
                     errors[k] = public_error(res)
-            self.queue.finish([(job.job, errors.get(k)) for k, (job, _) in enumerate(batch)])
-            if self.recordings:
+            if self.recordings:  # before the jobs read done: a reparse right after finds the recording
                 self._keep_recordings(batch, errors, before)
+            self.queue.finish([(job.job, errors.get(k)) for k, (job, _) in enumerate(batch)])
             self._announce_finished()
         self.degraded = None
         self._backoff = FAULT_BACKOFF[0]
@@ -460,7 +460,11 @@ class WorkerPool:
             upload = self._payloads.pop(job.job, None)
             if k in errors or upload is None or fut.result().source_format != "tracks/1":
                 continue
-            self.recordings.put(job.content_hash, *upload)
+            try:
+                self.recordings.put(job.content_hash, *upload)
+            except OSError as exc:  # the demonstration is stored; only a later reparse will miss it
+                log.warning("could not keep the recording of %s: %s", job.demo_id, public_error(exc))
+                continue
             old = before.get(job.demo_id)
             if old is not None and old["hash"] != job.content_hash:
                 self.recordings.delete(old["hash"])

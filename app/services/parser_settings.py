@@ -8,14 +8,20 @@ import json
 import os
 import tempfile
 
-from app.models.parser_settings import NotReparsable, ParserSettings, ParserSettingsIn, ReparseAccepted, ReparseJob
+from app.models.parser_settings import (
+    NotReparsable,
+    ParserSettings,
+    ParserSettingsIn,
+    ReparseAccepted,
+    ReparseJob,
+)
 from ingest.formats import FormatError
 from ingest.jobs import JobQueue
+from ingest.parser.rules import RuleTable, load_rules
+from ingest.parser.state_variables import ParserConfig
 from ingest.worker import WorkerPool
 from ontology.store import Store
 from queries import loader
-from ingest.parser.rules import RuleTable, load_rules
-from ingest.parser.state_variables import ParserConfig
 
 __all__ = ["settings_dir", "get", "put", "reparse"]
 
