@@ -155,3 +155,22 @@ def test_wait_wakes_when_the_job_is_finished_not_at_the_next_poll(tmp_path, inge
     finally:
         pool.stop()
     assert got[0].state == "done"
+
+
+def test_reparse_is_a_new_replace_job_even_for_the_same_content(tmp_path: Path, segments_doc):
+    import sqlite3
+
+    db = str(tmp_path / "jobs.sqlite")
+    old = sqlite3.connect(db)  # a job table made before re-parsing existed: no reparse column
+    old.executescript("CREATE TABLE jobs (seq INTEGER PRIMARY KEY AUTOINCREMENT, job TEXT UNIQUE NOT NULL,"
+                      " demo_id TEXT NOT NULL, task TEXT NOT NULL, content_hash TEXT NOT NULL,"
+                      " filename TEXT NOT NULL DEFAULT '', replace INTEGER NOT NULL DEFAULT 0, state TEXT NOT NULL,"
+                      " error TEXT, created REAL NOT NULL, updated REAL NOT NULL,"
+                      " attempts INTEGER NOT NULL DEFAULT 0, completions INTEGER NOT NULL DEFAULT 0)")
+    old.close()
+    q = JobQueue(db)
+    first = q.submit(_bytes(segments_doc))
+    assert first.reparse is False and q.submit(_bytes(segments_doc)).job == first.job
+    again = q.submit(_bytes(segments_doc), reparse=True)
+    assert again.job != first.job and again.reparse and again.replace
+    assert q.get(again.job) == again
