@@ -51,6 +51,29 @@ def _facts(demo: Segments) -> tuple[list, list]:
     return occ, find_pairs(occ)
 
 
+def _learned(*args, **kwargs) -> dict:
+    return learn(*args, **kwargs).to_json()
+
+
+def _outcome(fn, *args, **kwargs):
+    """What ``fn(*args, **kwargs)`` gives, or the ValueError it raises, as a comparable value."""
+    try:
+        return fn(*args, **kwargs)
+    except ValueError as exc:
+        return ("ValueError", str(exc))
+
+
+def test_every_node_rare_is_the_same_refusal_with_statistics() -> None:
+    """Three demonstrations of different legs: every node is in a third of them, all are rare."""
+    segs = [parse_document({**lack_demo(legs, demo_id=f"d{k}"), "task": "ikea_lack"})
+            for k, legs in enumerate([[1], [2], [3, 4]])]
+    stats = TaskStatistics()
+    learn(segs[:1], facts=[_facts(s) for s in segs[:1]], statistics=stats)
+    want = _outcome(_learned, segs)
+    assert want == ("ValueError", "no demonstrations with any action")
+    assert _outcome(_learned, segs, facts=[_facts(s) for s in segs], statistics=stats) == want
+
+
 @settings(max_examples=40, deadline=None)
 @given(OPS, st.sampled_from([1.0, 0.8]))
 def test_incremental_learning_equals_learning_from_scratch(ops, min_support) -> None:
@@ -69,11 +92,12 @@ def test_incremental_learning_equals_learning_from_scratch(ops, min_support) -> 
             continue
         ordered = [demos[k] for k in sorted(demos)]
         segs, facts = [s for s, _ in ordered], [f for _, f in ordered]
-        incremental = learn(segs, min_support=min_support, facts=facts, statistics=stats).to_json()
-        assert incremental == learn(segs, min_support=min_support).to_json()
-        assert incremental == learn(segs, min_support=min_support, facts=facts).to_json()
-        assert learn_variants(segs, min_support=min_support, facts=facts, statistics=variant_stats) == \
-            learn_variants(segs, min_support=min_support)
+        # Equal results, or the same refusal (every node rare: nothing left to learn).
+        incremental = _outcome(_learned, segs, min_support=min_support, facts=facts, statistics=stats)
+        assert incremental == _outcome(_learned, segs, min_support=min_support)
+        assert incremental == _outcome(_learned, segs, min_support=min_support, facts=facts)
+        assert _outcome(learn_variants, segs, min_support=min_support, facts=facts, statistics=variant_stats) == \
+            _outcome(learn_variants, segs, min_support=min_support)
         kept = [DemoFacts(seg.demo_id, seg.task, occ, prs, seg.object_catalogue(), {})
                 for seg, (occ, prs) in zip(segs, facts, strict=True)]
         assert skill_library("ikea_lack", kept, statistics=library_stats) == skill_library("ikea_lack", kept)
