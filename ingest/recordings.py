@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import os
 import re
-import tempfile
+
+from ontology.arrays import write_atomic
 
 __all__ = ["RecordingStore"]
 
@@ -51,17 +52,7 @@ class RecordingStore:
         json_path, npz_path = self._paths(digest)
         path = npz_path if filename.lower().endswith(".npz") else json_path
         os.makedirs(self.root, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=self.root, prefix=".tmp-")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                f.write(payload)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        write_atomic(path, payload)
 
     def get(self, digest: str) -> tuple[bytes, str] | None:
         """The recording's bytes and a file name for the parser (``recording.json`` / ``.npz``), or None."""

@@ -153,17 +153,7 @@ class ArrayStore:
             data = buf.getbuffer()
             if _same_content(path, data):
                 continue
-            fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=_SUFFIX, dir=path.parent)
-            try:
-                with os.fdopen(fd, "wb") as f:
-                    f.write(data)
-                    f.flush()
-                    os.fsync(f.fileno())
-                os.replace(tmp, path)
-            except BaseException:
-                if os.path.exists(tmp):
-                    os.unlink(tmp)
-                raise
+            write_atomic(path, data, suffix=_SUFFIX)
             dirs[path.parent] = None
         for d in dirs:
             _fsync_dir(d)
@@ -259,6 +249,31 @@ class ArrayStore:
                 except OSError:
                     pass
         return n
+
+
+def write_atomic(path: str | os.PathLike[str], data: bytes | memoryview, suffix: str = "") -> None:
+    """Write ``data`` to ``path`` all or nothing: a synced temporary file in the same directory, renamed.
+
+    A reader sees the old content or the new, never part of it; a failure leaves no temporary file.
+    The directory entry itself is not synced (callers that batch writes sync each directory once).
+
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "x.bin"
+    >>> write_atomic(p, b"abc"); p.read_bytes()
+    b'abc'
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=suffix, dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
 
 
 def _same_content(path: Path, data: memoryview) -> bool:
