@@ -21,7 +21,27 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-class OxigraphServer:
+class ServerProcess:
+    """A server the tests run as a child process (``self.proc``): stopped politely, killed if need be."""
+
+    proc: subprocess.Popen[bytes] | None
+    stop_timeout = 10.0  # seconds SIGTERM may take before SIGKILL
+
+    def kill(self) -> None:
+        if self.proc and self.proc.poll() is None:
+            os.kill(self.proc.pid, signal.SIGKILL)
+            self.proc.wait()
+
+    def stop(self) -> None:
+        if self.proc and self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=self.stop_timeout)
+            except subprocess.TimeoutExpired:
+                self.kill()
+
+
+class OxigraphServer(ServerProcess):
     """``oxigraph serve --location DIR --bind 127.0.0.1:PORT`` as a child process."""
 
     def __init__(self, location: Path):
@@ -47,16 +67,3 @@ class OxigraphServer:
             except OSError:
                 time.sleep(0.1)
         raise RuntimeError("oxigraph serve did not come up")
-
-    def kill(self) -> None:
-        if self.proc and self.proc.poll() is None:
-            os.kill(self.proc.pid, signal.SIGKILL)
-            self.proc.wait()
-
-    def stop(self) -> None:
-        if self.proc and self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.kill()

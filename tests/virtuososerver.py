@@ -7,15 +7,13 @@ SPARQL grants go through ``isql-vt``: updates are allowed for the ``dba`` user o
 
 from __future__ import annotations
 
-import os
 import shutil
-import signal
 import subprocess
 import time
 import urllib.request
 from pathlib import Path
 
-from oxiserver import free_port
+from oxiserver import ServerProcess, free_port
 
 VIRTUOSO = shutil.which("virtuoso-t") or "/usr/bin/virtuoso-t"
 ISQL = shutil.which("isql-vt") or "/usr/bin/isql-vt"
@@ -67,8 +65,10 @@ MaxQueryExecutionTime = 60
 """
 
 
-class VirtuosoServer:
+class VirtuosoServer(ServerProcess):
     """One Virtuoso instance in ``location`` on free loopback ports."""
+
+    stop_timeout = 30.0  # a checkpoint on shutdown
 
     def __init__(self, location: Path):
         self.location = location
@@ -115,16 +115,3 @@ class VirtuosoServer:
         self.isql(f"user_set_password('dba', '{PASSWORD}')", password="dba")
         # updates for dba on /sparql-auth only: the anonymous SPARQL user stays read-only
         self.isql("grant SPARQL_UPDATE to \"dba\"")
-
-    def kill(self) -> None:
-        if self.proc and self.proc.poll() is None:
-            os.kill(self.proc.pid, signal.SIGKILL)
-            self.proc.wait()
-
-    def stop(self) -> None:
-        if self.proc and self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                self.kill()
