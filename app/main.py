@@ -71,6 +71,7 @@ def open_runtime(settings: Settings, store: Store) -> Runtime:
     arrays = ArrayStore(data.arrays)
     ingestor = Ingestor(store, arrays, min_node_support=settings.min_node_support)
     jobs = open_queue(settings.queue, data.jobs, settings.queue_lease)
+    store.version_source = jobs.version  # every writer counts there: lookups memoised across processes
     from app.services.parser_settings import settings_dir
 
     workers = WorkerPool(jobs, ingestor, processes=settings.worker_processes, max_bytes=settings.max_body_bytes,

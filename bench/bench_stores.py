@@ -11,8 +11,10 @@ Servers are real processes started here on free loopback ports (``oxigraph serve
    ``--repeat`` calls (warm), in ms;
 3. scaling: ``find_primitives`` (with its task: the task's graph; without: the server's union) after
    padding the store with copies of a real demonstration graph up to 10, 100, 1,000 and 10,000 graphs
-   (embedded and Oxigraph server; bulk-loaded as N-Quads, so generating them costs seconds), warm
-   median in ms, and the ratio 10,000 / 10. ``--old-union`` adds the former union (every graph sent as
+   (embedded and Oxigraph server; bulk-loaded as N-Quads, so generating them costs seconds), cold
+   (first call after the write) / warm median in ms, and the warm ratio 10,000 / 10. The Oxigraph
+   server's handle has the queue's shared write counter, as under ``taskkb serve``, so the task names
+   of a lookup over all tasks are memoised there too (``Store.memo``). ``--old-union`` adds the former union (every graph sent as
    ``default-graph-uri``) up to 100 graphs, for comparison (at 1,000 it passes the 60 s request timeout
    on a loaded machine).
 
@@ -157,7 +159,8 @@ def main() -> int:
 
             sizes = [int(x) for x in args.sizes.split(",")]
             how = "fastest" if args.best else "median"
-            print(f"\n== /primitives vs number of demonstration graphs (warm, {how} of {args.repeat}, ms)")
+            print(f"\n== /primitives vs number of demonstration graphs, ms: cold (first call after the padding "
+                  f"was written) / warm ({how} of {args.repeat})")
             template_store = stores["oxigraph server"]()
             one = template_store.get_graph(demo_graph("bench-0000"))
             g0 = demo_graph("bench-0000")
@@ -166,6 +169,11 @@ def main() -> int:
             print(f"(each padding graph: a copy of one real demonstration graph, {len(one)} triples)")
             for name in [n for n in ("embedded (RocksDB)", "oxigraph server") if args.scaling in ("both", n.split()[0])]:
                 s = stores[name]()
+                # as `taskkb serve` does: the queue's shared write counter says when memoised lookups
+                # (the task names) are stale; the embedded store counts its own writes
+                queue = JobQueue(f"{tmp}/scaling-{name.split()[0]}.sqlite")
+                if not s.exclusive:
+                    s.version_source = queue.version
                 fns = lookups(s)
                 have = args.ingest
                 results = []
@@ -181,6 +189,8 @@ def main() -> int:
                             with urllib.request.urlopen(req, timeout=600):
                                 pass
                         load = time.perf_counter() - t
+                        s.writes += 1  # bulk_load / POST bypass the handle's write counter
+                        queue.bump_version()
                         have = n
                     else:
                         load = 0.0
@@ -193,12 +203,14 @@ def main() -> int:
                         old = ms(lambda g=generic, m=motion, o=obj: loader.run(  # the former lookup: the union
                             g, "find_primitives", motion=TKB[m], object=o, task=None), 3, best=args.best)[1]
                     results.append((n, task[1], union[1], old))
-                    print(f"{name:22s} {n:6d} graphs: task graph {task[1]:8.2f}   union {union[1]:8.2f}"
+                    print(f"{name:22s} {n:6d} graphs: task graph {task[0]:8.2f} / {task[1]:6.2f}   "
+                          f"all tasks {union[0]:8.2f} / {union[1]:6.2f}"
                           + (f"   former union (every graph listed) {old:9.2f}" if old is not None else "")
                           + f"   (padding loaded in {load:.1f} s)", flush=True)
                 first, last = results[0], results[-1]
-                print(f"{name:22s} ratio {last[0]}/{first[0]} graphs: task graph {last[1] / first[1]:.2f}x, "
-                      f"union {last[2] / first[2]:.2f}x")
+                print(f"{name:22s} ratio {last[0]}/{first[0]} graphs (warm): task graph {last[1] / first[1]:.2f}x, "
+                      f"all tasks {last[2] / first[2]:.2f}x")
+                queue.close()
                 s.close()
         finally:
             for srv in servers:

@@ -22,11 +22,11 @@ from __future__ import annotations
 
 import errno
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Hashable, Iterable, Mapping
 from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
 from types import TracebackType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar, cast
 
 import pyoxigraph as ox
 from rdflib import BNode, Graph
@@ -37,6 +37,9 @@ from ontology.terms import OxTerm, from_ox, graph_of
 
 if TYPE_CHECKING:
     from ontology.settings import Settings
+
+
+_T = TypeVar("_T")
 
 
 class StoreError(RuntimeError):
@@ -219,6 +222,37 @@ class Store(ABC):
     #: Writes through this handle so far: a checkpoint taken at the same count is current.
     writes: int = 0
     patch_aware: bool = False
+    #: This handle's writes are every write there is (an embedded store: no other process opens it),
+    #: so ``writes`` alone says when a memoised lookup is stale.
+    exclusive: bool = False
+    #: A write counter every writing process shares (the job queue's ``version``; set by whoever opens
+    #: the queue beside the store): with it, lookups are memoised across processes on a remote store.
+    version_source: Callable[[], Hashable] | None = None
+
+    def version(self) -> Hashable | None:
+        """What changes whenever the store's content may have (this handle's writes, and the shared
+        counter of :attr:`version_source`); None when nothing says so (a remote store without a shared
+        counter, a read-only handle beside a writer): then nothing is memoised."""
+        if self.version_source is not None:
+            return (self.writes, self.version_source())
+        return self.writes if self.exclusive else None
+
+    def memo(self, key: Hashable, compute: Callable[[], _T]) -> _T:
+        """``compute()``, kept under ``key`` until :meth:`version` changes (a per-store lookup such as
+        the task names, asked by every lookup over all tasks). The version is read before computing,
+        so an answer computed during a write is kept under the older version and not reused."""
+        version = self.version()
+        if version is None:
+            return compute()
+        memos: dict[Hashable, tuple[Hashable, object]] = self.__dict__.setdefault("_memos", {})
+        hit = memos.get(key)
+        if hit is not None and hit[0] == version:
+            return cast(_T, hit[1])
+        value = compute()
+        if len(memos) > 256:  # a handful of keys in practice: never let it grow with requests
+            memos.clear()
+        memos[key] = (version, value)
+        return value
 
     @abstractmethod
     def stream(

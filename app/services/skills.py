@@ -40,11 +40,13 @@ def _demo_id(demo: str) -> str:
 
 def _task_dataset(store: Store, task: str | None) -> list[str]:
     """The graphs a lookup reads: ``task``'s named graph, or every task's for None (found by one
-    cheap query), never the union of all graphs, whose cost grows with the demonstrations (the
-    Oxigraph server joined ``?o tkb:name ?object`` over every demonstration graph first)."""
+    cheap query, memoised until the store changes: ``Store.memo``), never the union of all graphs,
+    whose cost grows with the demonstrations (the Oxigraph server joined ``?o tkb:name ?object`` over
+    every demonstration graph first)."""
     if task is not None:
         return [task_graph(task)]
-    return [task_graph(str(r["task"])) for r in loader.run(store, "task_names").rows]
+    names = store.memo("task_names", lambda: [str(r["task"]) for r in loader.run(store, "task_names").rows])
+    return [task_graph(t) for t in names]
 
 
 def _primitive(row: dict[str, Node], name: str, obj: str) -> dict[str, Any]:

@@ -68,6 +68,7 @@ class OxigraphStore(Store):
         self.path = path
         self.read_only = read_only
         self.snapshot_aware = bool(path) and not read_only
+        self.exclusive = not read_only  # RocksDB: one writing process; in memory: this one
         self._reopening = False  # read-only only until a recovery reopens it for writing
         self.writes = 0
         with translated(f"cannot open the store at {path}"):

@@ -373,3 +373,65 @@ def test_task_demo_index_lists_every_demonstration(store: Store) -> None:
     index = loader.run(store, "task_demo_index", t=task_iri("ikea_lack")).rows
     lines = sorted(str(index[0]["index"]).split("\n")) if index else []
     assert lines == sorted(f"{r['demo_id']} {r['hash']}" for r in rows)
+
+
+def _task_names(store: Store, calls: list[int]) -> list[str]:
+    from queries import loader
+
+    def compute() -> list[str]:
+        calls.append(1)
+        return [str(r["task"]) for r in loader.run(store, "task_names").rows]
+
+    return store.memo("task_names", compute)
+
+
+def _task(name: str) -> dict[str, Graph]:
+    from ontology.vocab import task_graph
+
+    g = Graph()
+    t = URIRef(f"https://taskkb.org/data/task/{name}")
+    g.add((t, RDF.type, TKB.AssemblyTask))
+    g.add((t, TKB.name, Literal(name)))
+    return {task_graph(name): g}
+
+
+def test_memo_is_reused_until_a_write_and_never_stale(backend) -> None:
+    """A memoised lookup (the task names) is computed once while nothing is written and again after
+    every write through the handle; a store that cannot tell (a remote one without a shared counter)
+    computes it every time rather than answer from before a write."""
+    store = backend.store
+    calls: list[int] = []
+    store.put_graphs(_task("a"))
+    assert _task_names(store, calls) == ["a"]
+    assert _task_names(store, calls) == ["a"]
+    assert len(calls) == (1 if store.exclusive else 2)
+    store.put_graphs(_task("b"))
+    assert _task_names(store, calls) == ["a", "b"]
+    store.delete_graph(next(iter(_task("a"))))
+    assert _task_names(store, calls) == ["b"]
+
+
+def test_memo_sees_another_process_write_through_the_shared_counter(oxigraph_server, tmp_path) -> None:
+    """Two API processes on one remote store and one queue: each handle memoises the task names under
+    the queue's shared version, so a task written by the other one is seen at once, and nothing is
+    recomputed while nobody writes."""
+    from ingest.jobs import JobQueue
+    from ontology.backends.profiles import open_remote
+
+    url = f"oxigraph+{oxigraph_server.url}"
+    a, b = open_remote(url), open_remote(url)
+    a.update("DROP ALL")
+    qa, qb = JobQueue(str(tmp_path / "jobs.sqlite")), JobQueue(str(tmp_path / "jobs.sqlite"))
+    a.version_source, b.version_source = qa.version, qb.version
+    calls: list[int] = []
+    a.put_graphs(_task("a"))
+    qa.bump_version()
+    assert _task_names(a, calls) == ["a"]
+    assert _task_names(a, calls) == ["a"]
+    assert len(calls) == 1
+    b.put_graphs(_task("b"))  # the other process writes, and counts it where both look
+    qb.bump_version()
+    assert _task_names(a, calls) == ["a", "b"]
+    assert len(calls) == 2
+    qa.close()
+    qb.close()
