@@ -10,6 +10,9 @@ The queue is one SQLite file (WAL, ``synchronous=FULL``: every commit is fsync'd
 - ``demos``: demo id -> content hash of every demonstration a job has put into the store, so a
   second upload of the same content is answered with the done job, and different content under the
   same id is a :class:`Conflict` unless ``replace`` is asked for.
+
+Each queued upload is also kept in a payload spool beside the file (:mod:`ingest.job_spool`), so a
+deleted or damaged database loses no accepted upload (:mod:`ingest.job_repair` re-queues them).
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from typing import Literal, TypeVar
 from pydantic import BaseModel, ConfigDict, Field
 
 from ingest.formats import DEFAULT_MAX_BYTES, content_hash, parse_bytes
+from ingest.job_spool import PayloadSpool, default_spool_dir
 
 JobState = Literal["queued", "running", "done", "failed"]
 STATES: tuple[str, ...] = ("queued", "running", "done", "failed")
@@ -109,10 +113,15 @@ class JobQueue:
     ----------
     db_path : str
         The SQLite file (created with its folder if missing).
+    spool_dir : str, optional
+        Where each queued upload is kept outside the database (:class:`ingest.job_spool.PayloadSpool`;
+        default ``<stem>-payloads`` beside the file).
     """
 
-    def __init__(self, db_path: str):
+    def __init__(self, db_path: str, spool_dir: str | None = None):
         self.path = db_path
+        self.spool = PayloadSpool(spool_dir or default_spool_dir(db_path))
+        self.startup_findings: list[str] = []  #: what the start-up repair found (:func:`ingest.job_repair.open_checked`)
         os.makedirs(os.path.dirname(os.path.abspath(db_path)), exist_ok=True)
         self._lock = threading.RLock()
         self._writer = threading.Lock()  # write_lock's in-process half
@@ -129,7 +138,8 @@ class JobQueue:
     # -- helpers ----------------------------------------------------------------------------
 
     def _tx(self, fn: Callable[[sqlite3.Connection], _T]) -> _T:
-        """``fn`` in one IMMEDIATE transaction: a writer at a time, committed (fsync'd) on return."""
+        """``fn`` in one IMMEDIATE transaction: a writer at a time, committed (fsync'd) on return
+        (also the start-up repair's, :mod:`ingest.job_repair`)."""
         with self._lock:
             self._db.execute("BEGIN IMMEDIATE")
             try:
@@ -205,9 +215,16 @@ class JobQueue:
             db.execute("INSERT INTO payloads (job, data) VALUES (?, ?)", (job_id, sqlite3.Binary(payload)))
             found = self._job_from_row(db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", (job_id,)).fetchone())
             assert found is not None
+            spooled.append(job_id)
+            self.spool.put({**found.model_dump(), "filename": filename}, payload)  # before the commit: never acked unspooled
             return found
 
-        return self._tx(tx)
+        spooled: list[str] = []
+        try:
+            return self._tx(tx)
+        except BaseException:
+            self.spool.discard(spooled)  # rolled back: its copy goes too
+            raise
 
     @staticmethod
     def _expected_content(db: sqlite3.Connection, demo_id: str) -> tuple[str, str] | None:
@@ -363,7 +380,9 @@ class JobQueue:
                 out.append(ok)
             return out
 
-        return self._tx(tx)
+        done = self._tx(tx)
+        self.spool.discard([job_id for (job_id, _), ok in zip(outcomes, done, strict=True) if ok])
+        return done
 
     def requeue_running(self) -> int:
         """Put jobs a crashed worker left ``running`` back in the queue (their order is kept).

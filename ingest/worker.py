@@ -30,6 +30,7 @@ from concurrent.futures import Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
 from ingest.formats import DEFAULT_MAX_BYTES
+from ingest.job_repair import open_checked
 from ingest.jobs import Job, JobQueue
 from ingest.pipeline import DemoRecord, Ingestor, Prepared, prepare_bytes
 from ingest.recordings import RecordingStore
@@ -123,7 +124,8 @@ class WorkerPool:
         self.max_inflight_bytes = MAX_INFLIGHT_BYTES
         self._last_write_seconds = 0.0  # how long the writer lingers for parses behind the head
         self.degraded: str | None = None  #: why the last write failed on the disk (None once one succeeds)
-        self.problems: list[str] = []  #: what the start-up checks found (:meth:`check`)
+        self.problems: list[str] = []  #: what the start-up checks found (:meth:`check`), repaired or not
+        self.unrepaired: list[str] = []  #: what they found and could not repair (``/health`` is degraded)
         self._backoff = FAULT_BACKOFF[0]
         self.ingestor = ingestor
         self.processes = max(0, int(processes))
@@ -173,9 +175,11 @@ class WorkerPool:
         list of str
             What was found (empty: all agree).
         """
-        problems: list[str] = []
+        problems: list[str] = list(getattr(self.queue, "startup_findings", []))  # found (and repaired) when opened
+        unrepaired: list[str] = []
         if (integrity := getattr(self.queue, "integrity", None)) is not None and (found := integrity()):
-            problems.append(f"the job database is damaged: {found}")
+            unrepaired.append(f"the job database is damaged: {found}")
+            problems.append(unrepaired[-1])
         if (dedup := getattr(self.queue, "dedup_records", None)) is not None:
             records = dedup()
             stored = self.ingestor.records(list(records)) if records else {}
@@ -185,9 +189,10 @@ class WorkerPool:
             if stale:
                 problems.append(f"forgot {len(stale)} dedup record(s) of demonstrations the store does not hold "
                                 f"(e.g. {stale[0]!r}): a re-upload is stored again")
-        for p in problems:
+        for p in problems[len(getattr(self.queue, "startup_findings", [])):]:  # open_checked logged its own
             log.warning("start-up check: %s", p)
         self.problems = problems
+        self.unrepaired = unrepaired
         return problems
 
     def stop(self, timeout: float = 30.0) -> None:
@@ -510,7 +515,7 @@ def open_queue(spec: str | None, jobs_path: str, lease: float | None = None) -> 
         return PostgresJobQueue(spec, **({} if lease is None else {"lease": lease}))  # type: ignore[return-value]
     if spec:
         raise ValueError(f"unknown job queue {spec!r}: postgresql://... or none (SQLite under the data directory)")
-    return JobQueue(jobs_path)
+    return open_checked(jobs_path)  # checked and repaired (ingest.job_repair)
 
 
 def open_pool(data_dir: str, processes: int = 1, store_spec: str | None = None,
@@ -541,7 +546,7 @@ def open_pool(data_dir: str, processes: int = 1, store_spec: str | None = None,
     d = DataDir(data_dir)
     os.makedirs(d.root, exist_ok=True)
     store = open_store(store_spec or d.store)
-    return WorkerPool(JobQueue(d.jobs), Ingestor(store, ArrayStore(d.arrays)), processes, parser=parser,
+    return WorkerPool(open_checked(d.jobs), Ingestor(store, ArrayStore(d.arrays)), processes, parser=parser,
                       batch=batch, recordings_dir=d.recordings)
 
 

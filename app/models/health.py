@@ -18,3 +18,5 @@ class Health(BaseModel):
     backend: str = Field(description="the store backend class")
     queue_depth: int = Field(description="ingest jobs waiting or running")
     jobs: dict[str, int] = Field(default_factory=dict, description="jobs by state")
+    checks: list[str] = Field(default_factory=list, description="what the start-up checks found in the job database "
+                              "and the store (repaired, or the `reason` when not); empty when all agreed")

@@ -21,20 +21,22 @@ def _job_counts(jobs: JobQueue) -> tuple[int, dict[str, int]]:
             responses={503: {"model": Health, "description": "degraded: the store does not answer, or writes fail"}})
 def health(store: StoreDep, jobs: JobsDep, runtime: RuntimeDep) -> JSONResponse:
     """200 when the store answers and the data directory takes writes; 503 (`degraded`, with the
-    `reason`) when not, or while the ingest writer is waiting out a storage fault."""
+    `reason`) when not, while the ingest writer is waiting out a storage fault, or when a start-up
+    check found damage it could not repair. `checks` lists what the start-up checks found."""
     ok = store.ping()
     reason = None if ok else "the store does not answer"
     if reason is None:
         reason = runtime.data.write_probe()
-    if reason is None and any("damaged" in p for p in runtime.workers.problems):
-        reason = next(p for p in runtime.workers.problems if "damaged" in p)
+    if reason is None and runtime.workers.unrepaired:
+        reason = runtime.workers.unrepaired[0]
     if reason is None and runtime.workers.degraded is not None:
         reason = runtime.workers.degraded if jobs.depth() else None  # nothing left to retry: cleared below
     if reason is None:
         runtime.workers.degraded = None
     depth, counts = _job_counts(jobs)
     body = Health(status="ok" if reason is None else "degraded", reason=reason,
-                  store="reachable" if ok else "unreachable", backend=type(store).__name__, queue_depth=depth, jobs=counts)
+                  store="reachable" if ok else "unreachable", backend=type(store).__name__, queue_depth=depth, jobs=counts,
+                  checks=list(runtime.workers.problems))
     return JSONResponse(body.model_dump(exclude_none=True), status_code=200 if reason is None else 503)
 
 
