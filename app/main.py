@@ -9,6 +9,7 @@ handlers; routes take what they need from the runtime through the typed dependen
 from __future__ import annotations
 
 import logging
+import os
 import shutil
 import tempfile
 from collections.abc import AsyncIterator
@@ -76,7 +77,7 @@ def open_runtime(settings: Settings, store: Store) -> Runtime:
 
     workers = WorkerPool(jobs, ingestor, processes=settings.worker_processes, max_bytes=settings.max_body_bytes,
                          parser_dir=settings_dir(data.root),  # PUT /tasks/{task}/parser
-                         recordings_dir=data.recordings)  # POST /tasks/{task}/reparse
+                         recordings_dir=settings.recordings_dir(data))  # POST /tasks/{task}/reparse
     guard = QueryGuard(settings.sparql_workers, settings.sparql_timeout, settings.sparql_max_rows)
     cache = ResponseCache(jobs.version, on_invalidate=jobs.bump_version)
     pool = None
@@ -142,3 +143,16 @@ def create_app(settings: Settings | None = None, store: Store | None = None) -> 
     app.add_middleware(ObservabilityMiddleware, metrics=runtime.metrics, max_body=settings.max_body_bytes,
                        log_requests=settings.log_requests)
     return app
+
+
+#: The environment variable through which ``taskkb serve --workers N`` hands its resolved settings
+#: (flags over environment over defaults, the token settled) to each of its API processes.
+SETTINGS_ENV = "TASKKB_SERVE_SETTINGS"
+
+
+def app_from_environment() -> FastAPI:
+    """The app of one API process of ``taskkb serve --workers N`` (uvicorn's factory, imported by name
+    in each process): the settings the command resolved, read from :data:`SETTINGS_ENV` and removed
+    from this process's environment (the parser processes it starts need not carry the token)."""
+    raw = os.environ.pop(SETTINGS_ENV, None)
+    return create_app(Settings.model_validate_json(raw) if raw else Settings())

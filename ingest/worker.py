@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import logging
 import multiprocessing
 import os
@@ -29,6 +28,7 @@ from collections import deque
 from concurrent.futures import Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
+import ingest.task_settings as task_settings
 from ingest.formats import DEFAULT_MAX_BYTES
 from ingest.job_repair import open_checked
 from ingest.jobs import Job, JobQueue
@@ -97,8 +97,9 @@ class WorkerPool:
     parser : dict, optional
         The parser settings and rule table of every tracks/1 job (:func:`ingest.pipeline.prepare`).
     parser_dir : str, optional
-        A directory of per-task settings, ``<task>.json`` (``PUT /tasks/{task}/parser``); a job of a
-        task with a file there is parsed with it, the others with ``parser``.
+        The directory where a deployment from before kept per-task settings files (``<task>.json``),
+        read when the store has no settings of the task; the store's come first
+        (:mod:`ingest.task_settings`, ``PUT /tasks/{task}/parser``), then this, then ``parser``.
     recordings_dir : str, optional
         Where the accepted tracks/1 uploads are kept for re-parsing (:class:`ingest.recordings.RecordingStore`):
         written once the demonstration is stored, removed with it. None keeps none.
@@ -318,14 +319,13 @@ class WorkerPool:
     # -- the loop ---------------------------------------------------------------------------
 
     def parser_for(self, task: str) -> dict | None:
-        """The parser settings and rule table a job of ``task`` is parsed with (its file, else ``parser``)."""
-        if self.parser_dir:
-            path = os.path.join(self.parser_dir, f"{task}.json")
-            try:
-                with open(path) as f:
-                    return json.load(f)
-            except FileNotFoundError:
-                pass
+        """The parser settings and rule table a job of ``task`` is parsed with: the task's own from the
+        store (:mod:`ingest.task_settings`, what ``PUT /tasks/{task}/parser`` wrote through any process),
+        else a settings file of a deployment from before (``parser_dir``), else ``parser``."""
+        if task:
+            own = task_settings.read(self.ingestor.store, task) or task_settings.read_legacy(self.parser_dir, task)
+            if own is not None:
+                return own
         return self.parser
 
     def _submit_parse(self, payload: bytes, filename: str, task: str = "") -> Future[Prepared]:

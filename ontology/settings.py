@@ -13,7 +13,7 @@ import os
 from dataclasses import dataclass
 from typing import Annotated, Literal
 
-from pydantic import Field, field_validator
+from pydantic import AliasChoices, Field, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 DEFAULT_BASE = "https://taskkb.org/data/"
@@ -56,6 +56,9 @@ class Settings(VocabularySettings):
                                "(off when `taskkb worker` processes do the ingest)")
     queue: str | None = Field(None, description="the job queue: None = SQLite under the data directory, "
                               "or `postgresql://...` shared by several hosts")
+    recordings: str | None = Field(None, description="where the kept tracks/1 recordings are (POST /tasks/{task}/reparse):"
+                                   " a directory every API process and worker reads, a shared volume across hosts; "
+                                   "None = <data>/recordings")
     token: str | None = Field(None, description="bearer token required for writes; None = writes open")
     load_bundled: bool = Field(False, description="ingest the bundled LACK demonstrations into an empty store")
     sparql_timeout: float = Field(10.0, gt=0, description="seconds before a /sparql query answers 503")
@@ -73,8 +76,11 @@ class Settings(VocabularySettings):
     max_body_bytes: int = Field(DEFAULT_MAX_BODY, gt=0, description="request bodies above this answer 413")
     cors_origins: Annotated[list[str], NoDecode] = Field(
         default_factory=list, description="allowed CORS origins (comma-separated in the environment); empty = no CORS")
-    worker_processes: int = Field(1, ge=0, validation_alias="TASKKB_WORKERS",
-                                  description="ingest parser processes; 0 = parse in the writer thread")
+    worker_processes: int = Field(1, ge=0, validation_alias=AliasChoices("TASKKB_PARSERS", "TASKKB_WORKERS"),
+                                  description="ingest parser processes; 0 = parse in the writer thread "
+                                  "(TASKKB_PARSERS; TASKKB_WORKERS is its former, deprecated name)")
+    serve_workers: int = Field(1, ge=1, description="API processes of `taskkb serve` on its one port "
+                               "(more than one needs a remote store: the embedded one opens in one process)")
     log_requests: bool = Field(True, description="one JSON log line per request")
     min_node_support: float = Field(0.5, ge=0.0, le=1.0, description="task-graph nodes in fewer than this fraction "
                                     "of a task variant's demonstrations are reported, not planned (0 keeps all)")
@@ -103,6 +109,10 @@ class Settings(VocabularySettings):
     def layout(self) -> DataDir | None:
         """The data directory's layout, or None for a throwaway (in-memory) process."""
         return DataDir(self.data_dir) if self.data_dir else None
+
+    def recordings_dir(self, data: DataDir) -> str:
+        """Where the kept recordings are: ``recordings`` if set, else under the data directory ``data``."""
+        return self.recordings or data.recordings
 
 
 @dataclass(frozen=True)

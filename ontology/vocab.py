@@ -38,6 +38,11 @@ def task_graph(task: str) -> str:
     return f"{BASE}task/{_slug(task)}"
 
 
+def parser_graph(task: str) -> str:
+    """The named graph of one task's parser settings and rule table (``PUT /tasks/{task}/parser``)."""
+    return f"{BASE}parser/{_slug(task)}"
+
+
 def individual(*parts: str) -> str:
     """An individual of this deployment: ``BASE`` + the slugged parts joined by ``/``."""
     return BASE + "/".join(_slug(p) for p in parts)

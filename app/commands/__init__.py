@@ -42,8 +42,13 @@ def read_demonstration(path: str) -> Demonstration:
 def settings(**flags: object) -> Settings:
     """The settings: the flags given (those not None) over ``TASKKB_*`` over the defaults; a bad
     value is a CliError."""
+    import sys
+
     from ontology.settings import Settings
 
+    if os.environ.get("TASKKB_WORKERS") and not os.environ.get("TASKKB_PARSERS"):
+        print("taskkb: TASKKB_WORKERS is deprecated: it still sets the ingest parser processes, under its new name "
+              "TASKKB_PARSERS (`taskkb serve --workers N` now means N API processes)", file=sys.stderr, flush=True)
     try:
         return Settings.from_env(**flags)
     except ValueError as exc:  # pydantic's ValidationError

@@ -27,7 +27,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--store", default=None, help="the store (env TASKKB_STORE), e.g. oxigraph+http://host:7878")
     p.add_argument("--queue", default=None, help="the job queue (env TASKKB_QUEUE): postgresql://... ; "
                    "none = SQLite under --data")
-    p.add_argument("--processes", type=int, default=None, help="parser processes (env TASKKB_WORKERS, default 1)")
+    p.add_argument("--processes", type=int, default=None, help="parser processes (env TASKKB_PARSERS, default 1)")
+    p.add_argument("--recordings", default=None, help="where the kept tracks/1 recordings are, read by the API's "
+                   "re-parse (env TASKKB_RECORDINGS; default DATA/recordings; a shared volume across hosts)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -37,7 +39,8 @@ def run(args: argparse.Namespace) -> int:
     from ontology.arrays import ArrayStore
     from ontology.store import open_store
 
-    given = settings(data_dir=args.data, store=args.store, queue=args.queue, worker_processes=args.processes)
+    given = settings(data_dir=args.data, store=args.store, queue=args.queue, worker_processes=args.processes,
+                     recordings=args.recordings)
     if given.layout is None:
         raise CliError("taskkb worker needs a data directory (--data or TASKKB_DATA) for the trajectory arrays")
     os.makedirs(given.layout.root, exist_ok=True)
@@ -47,8 +50,9 @@ def run(args: argparse.Namespace) -> int:
     except Exception as exc:  # noqa: BLE001 - an unopenable store or queue is a user error (URL, lock)
         raise CliError(f"cannot start: {exc}") from exc
     ingestor = Ingestor(store, ArrayStore(given.layout.arrays), min_node_support=given.min_node_support)
-    pool = WorkerPool(queue, ingestor, processes=given.worker_processes,
-                      max_bytes=given.max_body_bytes)
+    pool = WorkerPool(queue, ingestor, processes=given.worker_processes, max_bytes=given.max_body_bytes,
+                      parser_dir=os.path.join(given.layout.root, "parser"),  # settings files from before
+                      recordings_dir=given.recordings_dir(given.layout))  # shared with the API processes
     done = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: done.set())

@@ -20,3 +20,5 @@ class Health(BaseModel):
     jobs: dict[str, int] = Field(default_factory=dict, description="jobs by state")
     checks: list[str] = Field(default_factory=list, description="what the start-up checks found in the job database "
                               "and the store (repaired, or the `reason` when not); empty when all agreed")
+    process: int | None = Field(None, description="the id of the API process that answered (one of "
+                                "`taskkb serve --workers N`, all on one port)")

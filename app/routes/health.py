@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from fastapi import APIRouter
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse, PlainTextResponse
@@ -36,7 +38,7 @@ def health(store: StoreDep, jobs: JobsDep, runtime: RuntimeDep) -> JSONResponse:
     depth, counts = _job_counts(jobs)
     body = Health(status="ok" if reason is None else "degraded", reason=reason,
                   store="reachable" if ok else "unreachable", backend=type(store).__name__, queue_depth=depth, jobs=counts,
-                  checks=list(runtime.workers.problems))
+                  checks=list(runtime.workers.problems), process=os.getpid())
     return JSONResponse(body.model_dump(exclude_none=True), status_code=200 if reason is None else 503)
 
 

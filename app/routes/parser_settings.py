@@ -27,20 +27,24 @@ _TASK = Path(..., description="the task name", examples=["ikea_lack"], pattern=r
 
 @router.get("/tasks/{task}/parser", response_model=ParserSettings, summary="the parser settings of a task",
             responses=responses(422))
-def get_parser(runtime: RuntimeDep, task: str = _TASK) -> ParserSettings:
+def get_parser(runtime: RuntimeDep, store: StoreDep, task: str = _TASK) -> ParserSettings:
     """Every parser setting and the rule table the task's uploads are parsed with (the defaults until a PUT)."""
-    return service.get(runtime.data.root, task)
+    return service.get(store, runtime.data.root, task)
 
 
 @router.put("/tasks/{task}/parser", response_model=ParserSettings, dependencies=[Depends(require_token)],
             summary="set the parser settings of a task (token)", responses=responses(401, 422))
-def put_parser(request: Request, body: ParserSettingsIn, runtime: RuntimeDep, task: str = _TASK) -> ParserSettings | Response:
+def put_parser(request: Request, body: ParserSettingsIn, runtime: RuntimeDep, store: StoreDep, cache: CacheDep,
+               task: str = _TASK) -> ParserSettings | Response:
     """Store the task's settings (the settings not given keep their defaults) and rule table; later
-    tracks/1 uploads of the task are parsed with them. A bad setting is a 422 naming it; nothing changes."""
+    tracks/1 uploads of the task are parsed with them, by every worker and API process on the store.
+    A bad setting is a 422 naming it; nothing changes."""
     try:
-        return service.put(runtime.data.root, task, body)
+        out = service.put(store, runtime.data.root, task, body)
     except FormatError as exc:
         return error_response(request, 422, f"{exc.where}: {exc.reason}", where=exc.where, reason=exc.reason)
+    cache.invalidate()  # the store changed (its settings graph): every process's cached answers go
+    return out
 
 
 @router.post("/tasks/{task}/reparse", response_model=ReparseAccepted, status_code=202,

@@ -1,13 +1,13 @@
-"""A task's parser settings: read, validated and stored as ``<data>/parser/<task>.json``, which the
-ingest worker reads for every tracks/1 job of that task (:meth:`ingest.worker.WorkerPool.parser_for`);
-and the re-parse of a task's kept recordings with them (:func:`reparse`)."""
+"""A task's parser settings: read, validated and kept in the store (a per-task settings graph,
+:mod:`ingest.task_settings`), which every ingest worker reads for every tracks/1 job of that task
+(:meth:`ingest.worker.WorkerPool.parser_for`), whichever API process took the ``PUT``; and the
+re-parse of a task's kept recordings with them (:func:`reparse`)."""
 
 from __future__ import annotations
 
-import json
 import os
-import tempfile
 
+import ingest.task_settings as task_settings
 from app.models.parser_settings import (
     NotReparsable,
     ParserSettings,
@@ -27,20 +27,14 @@ __all__ = ["settings_dir", "get", "put", "reparse"]
 
 
 def settings_dir(data_root: str) -> str:
-    """The directory of the per-task settings files under a data directory."""
+    """The directory where a deployment from before kept per-task settings files (read until a PUT)."""
     return os.path.join(data_root, "parser")
 
 
-def _path(data_root: str, task: str) -> str:
-    return os.path.join(settings_dir(data_root), f"{task}.json")
-
-
-def get(data_root: str, task: str) -> ParserSettings:
+def get(store: Store, data_root: str, task: str) -> ParserSettings:
     """The settings a task's uploads are parsed with (the defaults when it has none of its own)."""
-    try:
-        with open(_path(data_root, task)) as f:
-            stored = json.load(f)
-    except FileNotFoundError:
+    stored = task_settings.read(store, task) or task_settings.read_legacy(settings_dir(data_root), task)
+    if stored is None:
         return ParserSettings(task=task, custom=False, settings=ParserConfig().as_dict(),
                               rules=load_rules().model_dump(mode="json"))
     rules = stored.get("rules") or load_rules().model_dump(mode="json")
@@ -48,8 +42,8 @@ def get(data_root: str, task: str) -> ParserSettings:
                           rules=rules)
 
 
-def put(data_root: str, task: str, body: ParserSettingsIn) -> ParserSettings:
-    """Validate and store a task's settings (atomically); a FormatError names the bad setting.
+def put(store: Store, data_root: str, task: str, body: ParserSettingsIn) -> ParserSettings:
+    """Validate and store a task's settings (one graph replacement); a FormatError names the bad setting.
 
     Raises
     ------
@@ -72,12 +66,11 @@ def put(data_root: str, task: str, body: ParserSettingsIn) -> ParserSettings:
             err = exc.errors()[0]
             where = ".".join(str(x) for x in err.get("loc", ()))
             raise FormatError(f"rules.{where}" if where else "rules", err.get("msg", "invalid rule table")) from None
-    os.makedirs(settings_dir(data_root), exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=settings_dir(data_root), suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump({"settings": config.as_dict(), "rules": rules}, f, indent=1, sort_keys=True)
-    os.replace(tmp, _path(data_root, task))
-    return get(data_root, task)
+    task_settings.write(store, task, config.as_dict(), rules)
+    legacy = task_settings.legacy_path(settings_dir(data_root), task)
+    if os.path.exists(legacy):  # the graph replaces a file of a deployment from before
+        os.unlink(legacy)
+    return get(store, data_root, task)
 
 
 def reparse(store: Store, jobs: JobQueue, workers: WorkerPool, task: str, max_bytes: int) -> ReparseAccepted | None:
