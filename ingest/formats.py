@@ -494,9 +494,7 @@ def parse_bytes(data: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BY
         raise FormatError("", f"demonstration is {len(data)} bytes; the limit is {max_bytes}")
     if filename.endswith(".npz") or data[:4] == b"PK\x03\x04":
         return parse_npz(data)
-    if (depth := limits.json_depth(data)) > limits.MAX_DEPTH:
-        raise FormatError("", f"JSON nested {depth}+ levels deep; a demonstration needs at most {limits.MAX_DEPTH}")
-    doc = decode_json(data, as_dict=False)
+    doc = decode_json(data, as_dict=False)  # its nesting depth checked on the way
     if isinstance(doc, _SegmentsJson):  # one compiled parse + validation of the whole document
         try:
             return Segments.model_validate_json(doc.data)
@@ -516,12 +514,23 @@ class _SegmentsJson:
 
 def _decode_slow(data: bytes) -> Any:
     # The standard decoder: its messages say where the JSON is broken, and NaN/Infinity get ours.
+    # It recurses, so the depth is checked first.
+    _check_depth(data, 0)
     try:
         return json.loads(data, parse_constant=_reject_constant)
     except FormatError:
         raise
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise FormatError("", f"malformed JSON: {exc}") from None
+
+
+def _check_depth(raw: Any, above: int) -> None:
+    """FormatError if the JSON text ``raw``, found ``above`` levels down in the document, takes it past
+    ``input_limits.MAX_DEPTH`` (a text too short to hold that many brackets is not scanned)."""
+    room = limits.MAX_DEPTH - above
+    if len(raw) > 2 * room and (depth := limits.json_depth(bytes(raw), limit=room)) > room:
+        raise FormatError("", f"JSON nested {depth + above}+ levels deep; a demonstration needs at most "
+                              f"{limits.MAX_DEPTH}")
 
 
 #: The array fields of tracks/1 and their nesting depth (an object's static pose is one level less).
@@ -536,7 +545,9 @@ def decode_json(data: bytes, as_dict: bool = True) -> Any:
     :func:`ingest.numeric_json.nested_array` (no Python float per number), everything else as usual.
     An array that is not a plain numeric array of the expected depth is decoded as usual, so the
     validation names what is wrong with it; a document msgspec refuses goes to the standard decoder
-    for its message.
+    for its message. The nesting depth (``input_limits.MAX_DEPTH``) is checked before anything
+    recursive decodes a piece: msgspec's split is bounded by the interpreter's recursion limit, a
+    numeric array decoded whole has the depth expected, every other piece is scanned.
 
     Parameters
     ----------
@@ -554,7 +565,7 @@ def decode_json(data: bytes, as_dict: bool = True) -> Any:
     Raises
     ------
     FormatError
-        Malformed JSON, or a number JSON does not allow (NaN, Infinity).
+        Malformed JSON, nested too deep, or a number JSON does not allow (NaN, Infinity).
 
     Examples
     --------
@@ -566,40 +577,58 @@ def decode_json(data: bytes, as_dict: bool = True) -> Any:
 
     try:
         top = msgspec.json.decode(data, type=dict[str, msgspec.Raw])
+    except RecursionError:
+        _check_depth(data, 0)
+        raise FormatError("", "JSON nested too deep") from None  # not reached: the scan says how deep
     except (msgspec.DecodeError, msgspec.ValidationError):  # broken JSON, NaN, not an object: the exact message
         return _decode_slow(data)
+    try:
+        return _decode_split(data, top, as_dict)
+    except msgspec.ValidationError:  # a number past float range (JSON allows 1e400): the standard decoder's inf
+        return _decode_slow(data)
+
+
+def _decode_split(data: bytes, top: dict[str, Any], as_dict: bool) -> Any:
+    import msgspec
+
     generic = msgspec.json.Decoder()
+
+    def value(raw: Any, above: int) -> Any:
+        _check_depth(raw, above)
+        return generic.decode(raw)
+
+    def array(raw: Any, depth: int, above: int) -> Any:
+        arr = nested_array(raw, depth)
+        return arr if arr is not None else value(raw, above)
+
     tag = bytes(top.get("format", b""))
     if tag == b'"segments/1"' and not as_dict:
+        for raw in top.values():
+            _check_depth(raw, 1)
         return _SegmentsJson(data)
     if tag != b'"tracks/1"':
-        return {k: generic.decode(v) for k, v in top.items()}
+        return {k: value(v, 1) for k, v in top.items()}
     entries = msgspec.json.Decoder(dict[str, dict[str, msgspec.Raw]])
     doc: dict[str, Any] = {}
     for key, raw in top.items():
         if key == "time":
-            doc[key] = _array_or_value(raw, 1, generic)
+            doc[key] = array(raw, 1, 1)
         elif key in ("hands", "objects"):
             try:
                 group = entries.decode(raw)
             except msgspec.ValidationError:  # not a map of objects: the model says what it should be
-                doc[key] = generic.decode(raw)
+                doc[key] = value(raw, 1)
                 continue
             doc[key] = {}
             for eid, fields in group.items():
-                entry = {k: generic.decode(v) for k, v in fields.items() if k != "positions"}
+                entry = {k: value(v, 3) for k, v in fields.items() if k != "positions"}
                 if "positions" in fields:
                     depth = _ARRAY_DEPTH[key] - (1 if key == "objects" and entry.get("static") is True else 0)
-                    entry["positions"] = _array_or_value(fields["positions"], depth, generic)
+                    entry["positions"] = array(fields["positions"], depth, 3)
                 doc[key][eid] = entry
         else:
-            doc[key] = generic.decode(raw)
+            doc[key] = value(raw, 1)
     return doc
-
-
-def _array_or_value(raw: Any, depth: int, generic: Any) -> Any:
-    arr = nested_array(raw, depth)
-    return arr if arr is not None else generic.decode(raw)
 
 
 def parse_file(path: str, max_bytes: int = DEFAULT_MAX_BYTES) -> Demonstration:

@@ -3,8 +3,8 @@
 A ``tracks/1`` recording is mostly nested arrays of coordinates (N frames x K points x 3); the
 standard decoder builds a Python object for every number and every list, and converting those to
 numpy costs as much again. Here the JSON text of one array (located, and checked to be valid JSON,
-by msgspec's ``Raw``) is scanned with numpy: bracket depth by a cumulative sum, items per list by a
-``bincount``, the numbers by numpy's C number parser. ``null`` stands for a sub-array of NaN (a frame
+by msgspec's ``Raw``) has its structure checked on its skeleton (the text without its numbers), and
+its numbers, brackets removed, parsed by msgspec as one flat list into one array. ``null`` stands for a sub-array of NaN (a frame
 or a keypoint the tracker lost). Anything else (a string, a boolean, a ragged or too-deep array, an
 empty array) is not decided here: :func:`nested_array` returns None and the caller takes the slow,
 precise path, which names the offending element.
@@ -12,6 +12,7 @@ precise path, which names the offending element.
 
 from __future__ import annotations
 
+import msgspec
 import numpy as np
 
 __all__ = ["nested_array"]
@@ -40,8 +41,12 @@ def nested_array(raw: bytes | memoryview, ndim: int) -> np.ndarray | None:
 
     Notes
     -----
-    O(len(raw)) numpy work; numbers are parsed by numpy's text parser (correctly rounded, as
-    Python's ``float``).
+    O(len(raw)). The structure is checked on the skeleton (the text without its numbers): a
+    regular array whose nulls, if any, are whole top-level items (a lost frame) by comparing it
+    with the repetition of its first item, level by level (``bytes`` operations); any other
+    array by bracket depths (a cumulative sum) and items per list (a ``bincount``). The numbers,
+    brackets removed, are parsed in one pass by msgspec's correctly rounded parser (as Python's
+    ``float``) into one flat list, then one numpy array.
 
     Examples
     --------
@@ -52,13 +57,88 @@ def nested_array(raw: bytes | memoryview, ndim: int) -> np.ndarray | None:
     >>> nested_array(b"[[1, 2], [3]]", 2) is None  # ragged: the caller reports where
     True
     """
-    s = bytes(raw).translate(None, _SPACE)
+    s = bytes(raw)
     # The skeleton: brackets, commas and nulls, each number an empty slot (a few bytes per point).
-    skeleton = s.translate(None, _NUMBER)
+    skeleton = s.translate(None, _SPACE + _NUMBER)
     if skeleton.translate(None, b"[],nul"):  # a string, true/false, ...: not ours to decide
         return None
-    has_null = b"n" in skeleton
-    k = np.frombuffer(skeleton.replace(b"null", b"n") if has_null else skeleton, dtype=np.uint8)
+    if b"n" in skeleton:
+        skeleton = skeleton.replace(b"null", b"n")
+    regular = _regular(skeleton, ndim)
+    if regular is None:
+        return _irregular(s, skeleton, ndim)
+    dims, lost = regular
+    values = _numbers(s)
+    if values is None:
+        return None
+    if lost is None:
+        return values.reshape(dims) if values.size == int(np.prod(dims)) else None
+    # the only nulls are whole top-level items: every NaN is one of them
+    out = np.full(dims, np.nan)
+    kept = values[~np.isnan(values)]
+    if kept.size != int(np.prod(dims[1:])) * int((~lost).sum()) or values.size - kept.size != int(lost.sum()):
+        return None
+    out[~lost] = kept.reshape(-1, *dims[1:])
+    return out
+
+
+def _numbers(s: bytes) -> np.ndarray | None:
+    """The numbers (and nulls, as NaN) of JSON text, brackets dropped, as one flat float array."""
+    flat = s.translate(None, b"[]")
+    try:
+        return np.array(_FLAT.decode(b"[" + flat + b"]"), dtype=np.float64)
+    except (msgspec.ValidationError, msgspec.DecodeError):  # past float range (JSON allows 1e400) or ",,"
+        pass
+    try:
+        return np.fromstring(flat.translate(None, _SPACE).replace(b"null", b"nan"), dtype=np.float64, sep=",")
+    except ValueError:
+        return None
+
+
+_FLAT = msgspec.json.Decoder(list[float | None])  # numbers or nulls, one level
+
+
+def _regular(k: bytes, ndim: int) -> tuple[list[int], np.ndarray | None] | None:
+    """(dims, which top-level items are null or None) when the skeleton ``k`` is a regular array
+    whose nulls, if any, are whole top-level items (or numbers, for ``ndim`` 1); else None."""
+    if len(k) < 2 or k[0] != _OPEN or k[-1] != _CLOSE:
+        return None
+    body = k[1:-1]
+    if ndim == 1:
+        return None if b"[" in body or b"]" in body else ([body.count(b",") + 1], None)
+    j = body.find(b"[")  # the first item that is not null
+    if j < 0 or body[:j] != b"n," * (j // 2) or body[j : j + ndim - 1] != b"[" * (ndim - 1):
+        return None
+    # the innermost list of that item, then each level up: the repetition of the level below
+    close = body.find(b"]", j)
+    item = body[j + ndim - 2 : close + 1]
+    if item.count(b",") != len(item) - 2:  # a null or a list inside the innermost list
+        return None
+    dims = [item.count(b",") + 1]
+    for level in range(2, ndim):  # levels below the top, innermost first
+        end = body.find(b"]" * level, j)
+        if end < 0:
+            return None
+        actual = body[j + ndim - 1 - level : end + level]
+        count = (len(actual) - 1) // (len(item) + 1)
+        item = b"[" + b",".join([item] * count) + b"]"
+        if actual != item:
+            return None
+        dims.insert(0, count)
+    items = body.replace(item, b"v")  # each top-level item is now v (the item) or n (null)
+    if len(items) % 2 != 1 or items[1::2] != b"," * (len(items) // 2) or items[::2].translate(None, b"vn"):
+        return None
+    tokens = np.frombuffer(items[::2], dtype=np.uint8)
+    lost = tokens == ord("n")
+    if lost.all():
+        return None
+    return [tokens.size, *dims], (lost if lost.any() else None)
+
+
+def _irregular(s: bytes, skeleton: bytes, ndim: int) -> np.ndarray | None:
+    """:func:`nested_array` of an array with nulls inside its items, or of what is not an array
+    of ``ndim`` levels: bracket depths by a cumulative sum, items per list by a ``bincount``."""
+    k = np.frombuffer(skeleton, dtype=np.uint8)
     if k.size < 2 or k[0] != _OPEN:
         return None
     opens, closes, commas = k == _OPEN, k == _CLOSE, k == _COMMA
@@ -85,14 +165,8 @@ def nested_array(raw: bytes | memoryview, ndim: int) -> np.ndarray | None:
             return None
         dims.append(int(counts[0]))
     token = after != _OPEN  # the slots that hold a value (number or null), in document order
-    flat = s.translate(None, b"[]")
-    if has_null:
-        flat = flat.replace(b"null", b"nan")
-    try:
-        values = np.fromstring(flat, dtype=np.float64, sep=",")
-    except ValueError:  # an empty list left ",," behind
-        return None
-    if values.size != int(token.sum()):  # an empty innermost list, or a short parse
+    values = _numbers(s)
+    if values is None or values.size != int(token.sum()):  # an empty innermost list, or a short parse
         return None
     tdepth = sdepth[token]
     if (tdepth < ndim).any():  # nulls above the last level stand for whole sub-arrays

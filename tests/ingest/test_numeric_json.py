@@ -5,6 +5,7 @@ decoded by ``json.loads`` and validated."""
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -12,7 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from testdata import BUNDLED, EXAMPLES
 
-from ingest.formats import content_hash, decode_json, parse_bytes, parse_document
+from ingest.formats import FormatError, content_hash, decode_json, parse_bytes, parse_document
+from ingest.input_limits import MAX_DEPTH
 from ingest.numeric_json import nested_array
 
 FLOATS = st.floats(allow_nan=False, allow_infinity=False, width=64)
@@ -111,3 +113,68 @@ def test_a_bad_array_still_names_its_element() -> None:
 def test_fast_segments_upload_equals_the_standard_decoder(path) -> None:
     data = path.read_bytes()
     assert parse_bytes(data) == parse_document(json.loads(data))
+
+
+def _hand_json() -> tuple[dict, str]:
+    doc = json.loads((BUNDLED / "lack-sim-01.tracks.json").read_bytes())
+    return doc, next(iter(doc["hands"]))
+
+
+def test_lost_frames_and_keypoints_are_nan_as_the_standard_decoder_says() -> None:
+    doc, hand = _hand_json()
+    pos = doc["hands"][hand]["positions"]
+    k = len(doc["hands"][hand]["keypoints"])
+    for i in (0, 1, 7, len(pos) - 1):  # whole frames lost, at both ends too
+        pos[i] = None
+    text = json.dumps(pos).encode()
+    got = nested_array(text, 3)
+    assert got is not None and got.shape == (len(pos), k, 3)
+    assert np.array_equal(got, _reference(json.loads(text), 3), equal_nan=True)
+    pos[3] = [None] * k  # keypoints lost one by one inside a frame
+    pos[4][1] = None
+    text = json.dumps(pos).encode()
+    assert np.array_equal(nested_array(text, 3), _reference(json.loads(text), 3), equal_nan=True)
+
+
+def _deep(levels: int) -> object:
+    return json.loads("[" * levels + "]" * levels)
+
+
+@pytest.mark.parametrize("where", ["top", "hand field", "positions", "past msgspec's recursion"])
+def test_too_deep_anywhere_in_a_tracks_document_is_refused(where: str) -> None:
+    doc, hand = _hand_json()
+    if where == "top":
+        doc["extra"] = _deep(40)
+    elif where == "hand field":
+        doc["hands"][hand]["keypoints"] = _deep(30)  # 3 levels down: 33 in all
+    elif where == "positions":
+        doc["hands"][hand]["positions"][2] = _deep(30)
+    data = json.dumps(doc).encode()
+    if where == "past msgspec's recursion":
+        data = data[:-1] + b', "extra": ' + b"[" * 5000 + b"]" * 5000 + b"}"
+    with pytest.raises(FormatError) as err:
+        parse_bytes(data)
+    assert "levels deep" in str(err.value)
+
+
+def test_the_deepest_document_allowed_still_decodes() -> None:
+    doc, hand = _hand_json()
+    doc["hands"][hand]["extra"] = _deep(MAX_DEPTH - 3)  # 3 levels down: exactly the limit
+    with pytest.raises(FormatError) as err:  # refused by the model (unknown field), not by depth
+        parse_bytes(json.dumps(doc).encode())
+    assert "levels deep" not in str(err.value) and "extra" in err.value.where
+
+
+@pytest.mark.parametrize("field", ["fps", "time", "positions"])
+def test_a_number_past_float_range_is_a_format_error(field: str) -> None:
+    doc, hand = _hand_json()
+    text = json.dumps(doc)
+    if field == "fps":
+        text = text.replace(f'"fps": {json.dumps(doc["fps"])}', '"fps": 1e400', 1)
+    elif field == "time":
+        text = text.replace('"time": [', '"time": [1e400, ', 1)
+    else:
+        text = re.sub(r'"positions": \[\[\[[-0-9.e]+', '"positions": [[[1e400', text, count=1)
+    assert "1e400" in text
+    with pytest.raises(FormatError):
+        parse_bytes(text.encode())
