@@ -41,7 +41,9 @@ A still wrist 2 cm from a table leg, and another agent's wrist 10 cm further awa
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any
 
 import numpy as np
 from pydantic import ConfigDict, TypeAdapter
@@ -682,6 +684,35 @@ def adapted(config: ParserConfig, scene: Scene) -> ParserConfig:
     return replace(config, speed_half_window=h, adapt_to_noise=False)
 
 
+def _speeds(t: np.ndarray, points: list[np.ndarray], half_window: float) -> np.ndarray:
+    """(N, len(points)): :func:`regression_speed` of each (N, 3) point track; tracks with no lost
+    frame (objects) in one regression over all their columns, which fits each column the same."""
+    p = np.concatenate(points, axis=1)
+    if not np.isfinite(p).all():
+        return np.stack([regression_speed(t, q, half_window) for q in points], axis=1)
+    return np.linalg.norm(regression_slope(t, p, half_window).reshape(t.size, len(points), 3), axis=2)
+
+
+class _Batches:
+    """Geometry work gathered per kind (a shape, a pair of shapes) and done in one vector call per
+    kind: the per-call overhead of numpy paid once, not once per hand-object or object pair."""
+
+    def __init__(self) -> None:
+        self._parts: dict[tuple, list[tuple[Any, np.ndarray, np.ndarray]]] = {}
+
+    def add(self, kind: tuple, tag: Any, x: np.ndarray, y: np.ndarray) -> None:
+        """Queue the rows ``x``, ``y`` (same length) of one pair, known by ``tag``."""
+        self._parts.setdefault(kind, []).append((tag, x, y))
+
+    def run(self, f: Callable[[tuple, np.ndarray, np.ndarray], np.ndarray]) -> Iterator[tuple[tuple, Any, np.ndarray]]:
+        """(kind, tag, f's result on that pair's rows) for every pair queued, ``f`` called once per kind."""
+        for kind, parts in self._parts.items():
+            d = f(kind, np.concatenate([x for _, x, _ in parts]), np.concatenate([y for _, _, y in parts]))
+            bounds = np.cumsum([0, *(x.shape[0] for _, x, _ in parts)])
+            for (tag, _, _), lo, hi in zip(parts, bounds[:-1], bounds[1:], strict=True):
+                yield kind, tag, d[lo:hi]
+
+
 def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | None = None,
             contact: np.ndarray | None = None) -> StateVariables:
     """The state variables of Table I over all frames of a scene.
@@ -737,7 +768,8 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
     n, nh, no = t.size, len(scene.hand_ids), len(scene.object_ids)
     points = [interpolate_gaps(t, hp, config.max_gap) for hp in scene.hand_points]
     known = np.stack([~np.isnan(hp[:, 0, :]).any(axis=1) for hp in points], axis=1) if nh else np.zeros((n, 0), bool)
-    speed = np.stack([regression_speed(t, hp[:, 0, :], config.speed_half_window) for hp in points], axis=1)
+    speed = (np.stack([regression_speed(t, hp[:, 0, :], config.speed_half_window) for hp in points], axis=1)
+             if nh else np.zeros((n, 0)))
     handmoving = np.stack([hysteresis(t, s, config.moving_speed, config.moving_speed_low, config.onset_window)
                            for s in speed.T], axis=1) if nh else np.zeros((n, 0), bool)
 
@@ -746,21 +778,23 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
     cap = 10 * config.inhand_distance
     hand_object = np.full((n, nh, no), np.inf)
     reach = [np.sqrt(np.nan_to_num(((hp - hp[:, :1]) ** 2).sum(-1), nan=0.0).max(axis=1)) for hp in points]
+    # Each object's bounding sphere per frame: its vertices' mean and the farthest vertex from it.
+    centres = [g.mean(axis=1) for g in scene.object_geoms]
+    radii = [np.sqrt(((g - c[:, None]) ** 2).sum(-1)).max(axis=1) for g, c in zip(scene.object_geoms, centres, strict=True)]
+    held = _Batches()  # the distances of every hand-object pair, one geometry call per kind of shape
     for o in range(no):
         if scene.object_roles[o] == "support":
             continue
-        geom = scene.object_geoms[o]
-        centre = geom.mean(axis=1)
-        radius = np.sqrt(((geom - centre[:, None]) ** 2).sum(-1)).max(axis=1)
+        centre, radius = centres[o], radii[o]
         for h in range(nh):
             lower = np.sqrt(((points[h][:, 0] - centre) ** 2).sum(-1)) - radius - reach[h]
             rows = np.flatnonzero(~(lower > cap))  # NaN wrists included: they give NaN -> inf below
-            if rows.size == 0:
-                continue
-            d = geometry.points_shape(points[h][rows], scene.object_shapes[o], geom[rows])
-            hand_object[rows, h, o] = np.where(np.isnan(d), np.inf, d)
-    object_speed = (np.stack([regression_speed(t, g.mean(axis=1), config.speed_half_window)
-                              for g in scene.object_geoms], axis=1) if no else np.zeros((n, 0)))
+            if rows.size:
+                held.add((scene.object_shapes[o], points[h].shape[1]), (rows, h, o), points[h][rows],
+                         scene.object_geoms[o][rows])
+    for _, (rows, h, o), d in held.run(lambda key, p, g: geometry.points_shape(p, key[0], g)):
+        hand_object[rows, h, o] = np.where(np.isnan(d), np.inf, d)
+    object_speed = _speeds(t, centres, config.speed_half_window) if no else np.zeros((n, 0))
     object_speed = np.nan_to_num(object_speed, nan=0.0)
     object_moving = object_speed > config.moving_speed
 
@@ -806,16 +840,20 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
     # where one of them is near a hand (False elsewhere): most object pairs are far from every hand.
     intouch = np.zeros((n, no, no), bool)
     near_any = in_contact.any(axis=1)  # (N, O): a held object need not be the nearest
+    touch = _Batches()
     for a in range(no):
         for b in range(a + 1, no):
             if pairs is not None and (a, b) not in pairs:
                 continue
             rows = np.flatnonzero(near_any[:, a] | near_any[:, b])
-            if rows.size == 0:
-                continue
-            d = geometry.shape_shape(scene.object_shapes[a], scene.object_geoms[a][rows],
-                                     scene.object_shapes[b], scene.object_geoms[b][rows])
-            intouch[rows, a, b] = intouch[rows, b, a] = d < config.intouch_distance
+            # and where the bounding spheres come within intouch_distance (convex shapes lie inside theirs)
+            apart = np.sqrt(((centres[a][rows] - centres[b][rows]) ** 2).sum(-1)) - radii[a][rows] - radii[b][rows]
+            rows = rows[~(apart > config.intouch_distance + 1e-9)]
+            if rows.size:
+                touch.add((scene.object_shapes[a], scene.object_shapes[b]), (rows, a, b),
+                          scene.object_geoms[a][rows], scene.object_geoms[b][rows])
+    for _, (rows, a, b), d in touch.run(lambda key, ga, gb: geometry.shape_shape(key[0], ga, key[1], gb)):
+        intouch[rows, a, b] = intouch[rows, b, a] = d < config.intouch_distance
 
     hand_hand = np.full((n, nh, nh), np.inf)
     for h1 in range(nh):
