@@ -684,13 +684,35 @@ def adapted(config: ParserConfig, scene: Scene) -> ParserConfig:
     return replace(config, speed_half_window=h, adapt_to_noise=False)
 
 
-def _speeds(t: np.ndarray, points: list[np.ndarray], half_window: float) -> np.ndarray:
-    """(N, len(points)): :func:`regression_speed` of each (N, 3) point track; tracks with no lost
-    frame (objects) in one regression over all their columns, which fits each column the same."""
-    p = np.concatenate(points, axis=1)
-    if not np.isfinite(p).all():
-        return np.stack([regression_speed(t, q, half_window) for q in points], axis=1)
-    return np.linalg.norm(regression_slope(t, p, half_window).reshape(t.size, len(points), 3), axis=2)
+def _speeds(t: np.ndarray, points: np.ndarray, half_window: float) -> np.ndarray:
+    """(N, G): :func:`regression_speed` of each of G point tracks, ``points`` (N, G, 3); tracks with
+    no lost frame (objects) in one regression over all their columns, which fits each column alike."""
+    n, g = points.shape[:2]
+    if not np.isfinite(points).all():
+        return np.stack([regression_speed(t, points[:, k], half_window) for k in range(g)], axis=1).reshape(n, g)
+    return np.linalg.norm(regression_slope(t, points.reshape(n, 3 * g), half_window).reshape(n, g, 3), axis=2)
+
+
+def _bounding_spheres(geoms: list[np.ndarray], n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(centres (N, O, 3), radii (N, O)): per frame, each object's vertex mean and its farthest vertex
+    from it; objects with the same number of vertices in one vector operation."""
+    centres, radii = np.empty((n, len(geoms), 3)), np.empty((n, len(geoms)))
+    for size in sorted({g.shape[1] for g in geoms}):
+        idx = [o for o, g in enumerate(geoms) if g.shape[1] == size]
+        g = np.stack([geoms[o] for o in idx], axis=1)  # (N, G, P, 3)
+        # sums over the small axes written out: numpy's reductions over them are slow (same result)
+        c = g[:, :, 0].copy()
+        for k in range(1, size):
+            c += g[:, :, k]
+        c /= size
+        d = g - c[:, :, None]
+        far = d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] + d[..., 2] * d[..., 2]  # (N, G, P)
+        r = far[:, :, 0].copy()
+        for k in range(1, size):
+            np.maximum(r, far[:, :, k], out=r)
+        centres[:, idx] = c
+        radii[:, idx] = np.sqrt(r)
+    return centres, radii
 
 
 class _Batches:
@@ -779,22 +801,20 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
     hand_object = np.full((n, nh, no), np.inf)
     reach = [np.sqrt(np.nan_to_num(((hp - hp[:, :1]) ** 2).sum(-1), nan=0.0).max(axis=1)) for hp in points]
     # Each object's bounding sphere per frame: its vertices' mean and the farthest vertex from it.
-    centres = [g.mean(axis=1) for g in scene.object_geoms]
-    radii = [np.sqrt(((g - c[:, None]) ** 2).sum(-1)).max(axis=1) for g, c in zip(scene.object_geoms, centres, strict=True)]
+    centres, radii = _bounding_spheres(scene.object_geoms, n)
     held = _Batches()  # the distances of every hand-object pair, one geometry call per kind of shape
-    for o in range(no):
-        if scene.object_roles[o] == "support":
-            continue
-        centre, radius = centres[o], radii[o]
-        for h in range(nh):
-            lower = np.sqrt(((points[h][:, 0] - centre) ** 2).sum(-1)) - radius - reach[h]
-            rows = np.flatnonzero(~(lower > cap))  # NaN wrists included: they give NaN -> inf below
+    parts = [o for o in range(no) if scene.object_roles[o] != "support"]
+    for h in range(nh):
+        d = points[h][:, None, 0] - centres[:, parts]
+        lower = np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] + d[..., 2] * d[..., 2]) - radii[:, parts] - reach[h][:, None]
+        for c, o in enumerate(parts):
+            rows = np.flatnonzero(~(lower[:, c] > cap))  # NaN wrists included: they give NaN -> inf below
             if rows.size:
                 held.add((scene.object_shapes[o], points[h].shape[1]), (rows, h, o), points[h][rows],
                          scene.object_geoms[o][rows])
     for _, (rows, h, o), d in held.run(lambda key, p, g: geometry.points_shape(p, key[0], g)):
         hand_object[rows, h, o] = np.where(np.isnan(d), np.inf, d)
-    object_speed = _speeds(t, centres, config.speed_half_window) if no else np.zeros((n, 0))
+    object_speed = _speeds(t, centres, config.speed_half_window)
     object_speed = np.nan_to_num(object_speed, nan=0.0)
     object_moving = object_speed > config.moving_speed
 
@@ -847,7 +867,7 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
                 continue
             rows = np.flatnonzero(near_any[:, a] | near_any[:, b])
             # and where the bounding spheres come within intouch_distance (convex shapes lie inside theirs)
-            apart = np.sqrt(((centres[a][rows] - centres[b][rows]) ** 2).sum(-1)) - radii[a][rows] - radii[b][rows]
+            apart = np.sqrt(((centres[rows, a] - centres[rows, b]) ** 2).sum(-1)) - radii[rows, a] - radii[rows, b]
             rows = rows[~(apart > config.intouch_distance + 1e-9)]
             if rows.size:
                 touch.add((scene.object_shapes[a], scene.object_shapes[b]), (rows, a, b),

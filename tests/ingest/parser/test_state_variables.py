@@ -89,3 +89,40 @@ def test_noise_estimate_and_adapted_window() -> None:
         still = np.zeros((t.size, 3)) + rng.normal(0, sigma, (t.size, 3))
         assert np.nanmax(regression_speed(t, still, h)[10:-10]) < 0.15
     assert noise_window(0.001, 30.0, ParserConfig()) == ParserConfig().speed_half_window
+
+
+def test_intouch_skips_only_frames_it_can_prove_apart() -> None:
+    """intouch is tested on the frames where a hand is near one of the two objects and their bounding
+    spheres come close: it equals the exact distance test on every frame where a hand is near."""
+    from testdata import BUNDLED
+
+    from ingest.formats import parse_file
+    from ingest.parser import geometry
+    from ingest.parser.state_variables import compute, scene_from_tracks
+
+    scene = scene_from_tracks(parse_file(str(BUNDLED / "lack-sim-02.tracks.json")))
+    config = ParserConfig()
+    sv = compute(scene, config)
+    near_any = sv.in_contact.any(axis=1)
+    checked = 0
+    for a in range(len(scene.object_ids)):
+        for b in range(a + 1, len(scene.object_ids)):
+            rows = np.flatnonzero(near_any[:, a] | near_any[:, b])
+            d = geometry.shape_shape(scene.object_shapes[a], scene.object_geoms[a][rows],
+                                     scene.object_shapes[b], scene.object_geoms[b][rows])
+            assert np.array_equal(sv.intouch[rows, a, b], d < config.intouch_distance)
+            checked += int((d < config.intouch_distance).sum())
+    assert checked > 0  # some pairs do touch
+
+
+def test_a_scene_with_no_hands_or_no_objects() -> None:
+    from ingest.parser.state_variables import Scene, compute
+
+    n = 30
+    t = np.arange(n) / 30
+    leg = np.tile([[-0.2, 0.0, 0.0], [0.2, 0.0, 0.0]], (n, 1, 1))
+    wrist = np.tile([0.0, 0.02, 0.0], (n, 1, 1))
+    no_hands = compute(Scene(t, [], [], [], ["leg"], ["part"], ["segment"], [leg]), ParserConfig())
+    assert no_hands.near.shape == (n, 0) and no_hands.object_moving.shape == (n, 1)
+    no_objects = compute(Scene(t, ["a.right"], ["a"], [wrist], [], [], [], []), ParserConfig())
+    assert no_objects.near.shape == (n, 1) and (no_objects.near == -1).all()
