@@ -8,7 +8,8 @@ with legs of its own (``table_leg1`` .. ``table_leg16`` for four tables, 18 obje
 the platform), a table's legs kept far away (10 m) outside its own demonstration; cut to
 ``--seconds``. Prints the size, the seconds of each step (best of 3, in process: start-up is not
 counted) and the real-time factor of the whole (recording seconds per second of decode + validate +
-segment + encode), which the issue's target (>= 500x) is about.
+segment + encode), which the issue's target (>= 500x) is about, by the wall clock and by the
+process's CPU time (the same work, without the time other processes took the cores).
 """
 
 from __future__ import annotations
@@ -76,13 +77,13 @@ def recording(seconds: float, fps: float = 30.0) -> dict:
     return out
 
 
-def best(f, repeat: int = 3) -> float:
-    """Best of ``repeat`` wall-clock seconds of ``f()``."""
+def best(f, repeat: int = 3, clock=time.perf_counter) -> float:
+    """Best of ``repeat`` seconds of ``f()`` by ``clock`` (wall by default)."""
     runs = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = clock()
         f()
-        runs.append(time.perf_counter() - t0)
+        runs.append(clock() - t0)
     return min(runs)
 
 
@@ -107,10 +108,13 @@ def main() -> None:
         t_seg = best(lambda: segment(tracks))
         t_out = best(lambda: encode(segs))
         t_all = best(lambda: encode(segment(parse_file(path))))
+        cpu_all = best(lambda: encode(segment(parse_file(path))), clock=time.process_time)
     print(f"recording: {duration:.0f} s, {tracks.arrays.time.size} frames, {len(tracks.hands)} hands, "
           f"{len(tracks.objects)} objects, {size / 1e6:.1f} MB JSON, {len(segs.segments)} segments")
     print(f"decode+validate {t_in:.3f} s, segment {t_seg:.3f} s, encode {t_out:.3f} s; whole {t_all:.3f} s")
-    print(f"taskkb segment real-time factor incl. JSON in and out: {duration / t_all:.0f}x (target >= 500x)")
+    print(f"taskkb segment real-time factor incl. JSON in and out: {duration / t_all:.0f}x wall, "
+          f"{duration / cpu_all:.0f}x by this process's CPU time ({cpu_all:.3f} s; what other processes on "
+          "the machine do not change) (target >= 500x)")
 
 
 if __name__ == "__main__":

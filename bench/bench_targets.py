@@ -75,11 +75,12 @@ def segment_rtf(tmp: str) -> list[str]:
     duration = float(tracks.arrays.time[-1] - tracks.arrays.time[0])
     t_in = best(lambda: parse_file(path), repeat=2)
     t_all = best(lambda: encode(segment(parse_file(path))), repeat=2)
+    cpu_all = best(lambda: encode(segment(parse_file(path))), repeat=2, clock=time.process_time)
     t_cmd = _median_run([*TASKKB, "segment", path], runs=1)
     return [f"recording {duration:.0f} s, {os.path.getsize(path) / 1e6:.1f} MB JSON, {len(tracks.objects)} objects: "
-            f"decode+validate {t_in:.3f} s, whole {t_all:.3f} s",
-            f"taskkb segment real-time factor, in process: {duration / t_all:.0f}x; as a command (start-up "
-            f"included): {duration / t_cmd:.0f}x (target >= 500x)"]
+            f"decode+validate {t_in:.3f} s, whole {t_all:.3f} s ({cpu_all:.3f} s of CPU)",
+            f"taskkb segment real-time factor, in process: {duration / t_all:.0f}x wall, {duration / cpu_all:.0f}x "
+            f"by its CPU time; as a command (start-up included): {duration / t_cmd:.0f}x (target >= 500x)"]
 
 
 def _graph_files(tmp: str, m: int, n: int = 100) -> tuple[list[str], list[list[str]]]:
