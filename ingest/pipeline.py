@@ -529,29 +529,40 @@ def rebuild_task(arrays: ArrayStore, task: str, demos: Collection[DemoVersion], 
 
 # -- step 5: write arrays ----------------------------------------------------------------------
 
-def write_demo_arrays(arrays: ArrayStore, p: Prepared) -> list[str]:
-    """Put a prepared demonstration's raw wrist paths in the array store, under its content hash.
+def _demo_array_items(p: Prepared) -> list[tuple[str, np.ndarray, dict[str, Any]]]:
+    return [(demo_array_key(p.demo_id, p.content_hash, oid), tr.as_array(),
+             {"demo_id": p.demo_id, "occurrence": oid, "hand": tr.hand, "frame": tr.object,
+              "keypoint": "wrist", "layout": "frames x (t, x, y, z)", "rate": p.rate})
+            for oid, tr in p.trajectories.items()]
 
-    A replace writes beside the old content's arrays (see :func:`drop_replaced_demo_arrays`).
+
+def write_demo_arrays(arrays: ArrayStore, *prepared: Prepared) -> list[str]:
+    """Put prepared demonstrations' raw wrist paths in the array store, under their content hashes.
+
+    Each demonstration's paths are one group (:meth:`ontology.arrays.ArrayStore.put_group`): one
+    durable file per demonstration, not one per occurrence. A replace writes beside the old
+    content's arrays (see :func:`drop_replaced_demo_arrays`).
 
     Parameters
     ----------
     arrays : ArrayStore
         The array store.
-    p : Prepared
-        The demonstration.
+    *prepared : Prepared
+        The demonstrations (``segments/1`` ones have no paths and write nothing).
 
     Returns
     -------
     list of str
-        The keys written (one per occurrence with a trajectory; none for ``segments/1``).
+        The keys written (one per occurrence with a trajectory).
+
+    Notes
+    -----
+    O(total frames), one fsync per demonstration with paths plus one per directory.
     """
-    items = [(demo_array_key(p.demo_id, p.content_hash, oid), tr.as_array(),
-              {"demo_id": p.demo_id, "occurrence": oid, "hand": tr.hand, "frame": tr.object,
-               "keypoint": "wrist", "layout": "frames x (t, x, y, z)", "rate": p.rate})
-             for oid, tr in p.trajectories.items()]
-    arrays.put_many(items)  # one directory sync for all of them
-    return [key for key, _, _ in items]
+    groups = [(demo_version_array_prefix(p.demo_id, p.content_hash), items)
+              for p in prepared if (items := _demo_array_items(p))]
+    arrays.put_groups(groups)
+    return [key for _, items in groups for key, _, _ in items]
 
 
 def write_primitive_arrays(arrays: ArrayStore, library: SkillLibrary) -> set[str]:
@@ -573,7 +584,8 @@ def write_primitive_arrays(arrays: ArrayStore, library: SkillLibrary) -> set[str
               {"primitive": p.name, "task": library.task, "samples": N_SAMPLES, "occurrences": p.paths,
                "layout": "[mean, std] x samples x (x, y, z)", "frame": p.object})
              for p in library.primitives.values() if p.mean_path is not None and p.std_path is not None]
-    arrays.put_many(items)  # unchanged ones are not rewritten; one directory sync for the rest
+    # one file for the task's primitives (it replaces the stale ones); unchanged: not rewritten
+    arrays.put_group(task_array_prefix(library.task), items)
     return {key for key, _, _ in items}
 
 
@@ -590,9 +602,9 @@ def drop_replaced_demo_arrays(arrays: ArrayStore, demo_id: str, digest: str) -> 
         The content hash the store now holds for it.
     """
     current = demo_version_array_prefix(demo_id, digest)
-    for key in arrays.keys(demo_array_prefix(demo_id)):
-        if not key.startswith(current + "/"):
-            arrays.delete(key)
+    versions = {key.rsplit("/", 1)[0] for key in arrays.keys(demo_array_prefix(demo_id))}
+    for prefix in sorted(versions - {current}):
+        arrays.delete_prefix(prefix)  # a whole content: its group file at once
 
 
 def drop_stale_primitive_arrays(arrays: ArrayStore, task: str, keep: Collection[str]) -> None:
@@ -962,8 +974,8 @@ class Ingestor:
         with self._lock:
             plan = plan_batch(items, self.records({p.demo_id for p, _ in items}), self.tol)
             if plan.written:
-                for w in plan.written.values():  # arrays before the RDF that references them
-                    write_demo_arrays(self.arrays, w.prepared)
+                # arrays before the RDF that references them
+                write_demo_arrays(self.arrays, *(w.prepared for w in plan.written.values()))
                 updates = [self._rebuild_task(task, exclude=plan.written.keys(), added=plan.versions_of(task))
                            for task in sorted(plan.tasks)]
                 self._commit(updates, written=plan.written.values())

@@ -3,8 +3,13 @@ beside its ontology. The ontology references each array by key (``tkb:arrayId``)
 (frames, rate, keypoint, frame of reference) as triples; the numbers live here.
 
 Layout: ``<root>/<key>.npz`` holding ``data`` (the array) and ``meta`` (a JSON string), one file per
-key, so the array and its metadata change together. Writes are atomic: a temporary file in the same
-directory, fsync, ``os.replace``, fsync of the directory; a crash leaves the old file or the new.
+key, so the array and its metadata change together; or a *group*: every array under one prefix in
+one file ``<root>/<prefix>#group.npz`` (one entry per key below the prefix and one JSON ``.meta``
+entry), written by :meth:`ArrayStore.put_group` so that the arrays one write produces together (a
+demonstration's trajectories, a task's primitives) cost one durable file, not one each. ``#`` is not
+a key character, so a group file never collides with a key's file. Writes are atomic: a temporary
+file in the same directory, fsync, ``os.replace``, fsync of the directory; a crash leaves the old
+file or the new.
 Keys are ``/``-separated safe path components (``demo/<demo_id>/o3``); ``..``, absolute paths and
 hidden components are rejected. Prefix operations match whole components: ``demo/d1`` covers
 ``demo/d1/o3`` but not ``demo/d10/o3``.
@@ -21,7 +26,10 @@ Examples
 ...     store.put("demo/d1/o3", np.arange(6.0).reshape(2, 3), {"frames": 2, "rate": 30.0})
 ...     arr, meta = store.get("demo/d1/o3")
 ...     print(arr.shape, meta["rate"], store.keys("demo/d1"), store.keys("demo/d"))
+...     store.put_group("demo/d2", [("demo/d2/o1", np.zeros(2), {}), ("demo/d2/o2", np.ones(3), {"k": 2})])
+...     print(store.keys("demo/d2"), store.get("demo/d2/o2")[0].tolist(), store.delete_prefix("demo/d2"))
 (2, 3) 30.0 ['demo/d1/o3'] []
+['demo/d2/o1', 'demo/d2/o2'] [1.0, 1.0, 1.0] 2
 """
 
 from __future__ import annotations
@@ -38,6 +46,8 @@ import numpy as np
 
 _COMPONENT = re.compile(r"^[A-Za-z0-9_~%@+=,-][A-Za-z0-9._~%@+=,-]*$")
 _SUFFIX = ".npz"
+_GROUP = "#group.npz"  # '#' is not a key character: a group file is never a key's file
+_META = ".meta"  # the group entry holding every member's metadata ('.' cannot start a key)
 
 
 class ArrayKeyError(ValueError):
@@ -87,9 +97,10 @@ class ArrayStore:
 
     Notes
     -----
-    Not a cache: each call reads or writes the file system. Writes are atomic per key and durable
-    (file and directory fsynced); there is no cross-key transaction, which the write order of
-    the module docstring makes unnecessary.
+    Not a cache: each call reads or writes the file system. Writes are atomic per key (per group
+    for :meth:`put_group`) and durable (file and directory fsynced); there is no cross-key
+    transaction, which the write order of the module docstring makes unnecessary. A key held both
+    in its own file and in a group reads from its own file (the later :meth:`put`).
     """
 
     def __init__(self, root: str | os.PathLike[str]):
@@ -158,6 +169,72 @@ class ArrayStore:
         for d in dirs:
             _fsync_dir(d)
 
+    def put_group(self, prefix: str, items: list[tuple[str, np.ndarray, dict[str, Any]]]) -> None:
+        """Replace every array under ``prefix`` by ``items``, all in ONE file (one fsync, not one per key).
+
+        Afterwards the keys under ``prefix`` are exactly those of ``items`` (arrays stored there one
+        by one are removed, after the group file is durable). An unchanged group is not rewritten.
+
+        Parameters
+        ----------
+        prefix : str
+            The group's prefix (see :func:`check_key`).
+        items : list of (str, array_like, dict)
+            Key (below ``prefix``, component-wise), array and metadata of each, as for :meth:`put`.
+
+        Raises
+        ------
+        ArrayKeyError
+            If ``prefix`` or a key is not safe, or a key is not below ``prefix``.
+        TypeError, OSError
+            As :meth:`put`; the previous values are then intact.
+
+        Notes
+        -----
+        O(total size), two fsyncs (the file and its directory).
+        """
+        self.put_groups([(prefix, items)])
+
+    def put_groups(self, groups: list[tuple[str, list[tuple[str, np.ndarray, dict[str, Any]]]]]) -> None:
+        """:meth:`put_group` of several groups: each file synced, each directory synced once.
+
+        Parameters
+        ----------
+        groups : list of (str, list of (str, array_like, dict))
+            Each group's prefix and items.
+
+        Raises
+        ------
+        ArrayKeyError, TypeError, OSError
+            As :meth:`put_group`; the groups already replaced stay replaced (each one atomically).
+
+        Notes
+        -----
+        O(total size), one fsync per group written plus one per directory.
+        """
+        dirs: dict[Path, None] = {}
+        singles: list[Path] = []
+        for prefix, items in groups:
+            path = self._group_path(prefix)
+            members = {_member(prefix, key): (np.asarray(arr), meta) for key, arr, meta in items}
+            buf = io.BytesIO()
+            metas = json.dumps({m: meta for m, (_, meta) in sorted(members.items())}, sort_keys=True)
+            np.savez(buf, **{m: arr for m, (arr, _) in sorted(members.items())}, **{_META: np.array(metas)})
+            singles += [p for key, _, _ in items if (p := self._path(key)).is_file()]
+            singles += [self._path(k) for k in self._single_keys(prefix) if _member(prefix, k) not in members]
+            singles += [self._group_path(g) for g in self._groups_under(prefix) if g != prefix]
+            data = buf.getbuffer()
+            if _same_content(path, data):
+                continue
+            path.parent.mkdir(parents=True, exist_ok=True)
+            write_atomic(path, data, suffix=_SUFFIX)
+            dirs[path.parent] = None
+        for d in dirs:
+            _fsync_dir(d)
+        for single in singles:  # superseded by the group, now durable
+            single.unlink(missing_ok=True)
+            _fsync_dir(single.parent)
+
     def get(self, key: str) -> tuple[np.ndarray, dict[str, Any]]:
         """The array and metadata under ``key``.
 
@@ -177,17 +254,27 @@ class ArrayStore:
             with np.load(path, allow_pickle=False) as z:
                 return z["data"], json.loads(str(z["meta"]))
         except FileNotFoundError:
-            raise KeyError(key) from None
+            pass
+        for prefix, member in _ancestors(key):
+            try:
+                with np.load(self._group_path(prefix), allow_pickle=False) as z:
+                    if member in z.files:
+                        return z[member], json.loads(str(z[_META]))[member]
+            except FileNotFoundError:
+                continue
+        raise KeyError(key)
 
     def has(self, key: str) -> bool:
         """Whether an array is stored under ``key`` (ArrayKeyError if the key is not safe)."""
-        return self._path(key).is_file()
+        if self._path(key).is_file():
+            return True
+        return any(member in self._members(prefix) for prefix, member in _ancestors(key))
 
     def keys(self, prefix: str = "") -> list[str]:
         """Sorted keys equal to ``prefix`` or under it, component-wise; every key for ``""``.
 
         ``demo/d1`` covers ``demo/d1`` and ``demo/d1/o3`` but not ``demo/d10/o3``; temporary and
-        hidden files are not keys.
+        hidden files are not keys. Keys held in groups are listed like the others.
 
         Raises
         ------
@@ -196,30 +283,34 @@ class ArrayStore:
 
         Notes
         -----
-        O(files under the prefix's directory).
+        O(files under the prefix's directory), plus one read of each group's member list.
         """
-        base = self.root.joinpath(*check_key(prefix)) if prefix else self.root
-        found: list[str] = []
-        if prefix and base.with_name(base.name + _SUFFIX).is_file():
-            found.append(prefix)
-        if base.is_dir():
-            for dirpath, dirnames, filenames in os.walk(base):
-                dirnames[:] = [d for d in dirnames if not d.startswith(".")]
-                rel = Path(dirpath).relative_to(self.root)
-                for fn in filenames:
-                    if fn.endswith(_SUFFIX) and not fn.startswith("."):
-                        found.append((rel / fn[: -len(_SUFFIX)]).as_posix())
+        found = set(self._single_keys(prefix))
+        for group in self._groups_under(prefix):
+            found.update(f"{group}/{m}" for m in self._members(group))
+        if prefix:
+            for group, member in _ancestors(prefix):  # a group above the prefix holding keys under it
+                found.update(f"{group}/{m}" for m in self._members(group) if m == member or m.startswith(member + "/"))
         return sorted(found)
 
     def delete(self, key: str) -> bool:
-        """Delete the array under ``key``; whether there was one (the directory is fsynced)."""
+        """Delete the array under ``key``; whether there was one (the directory is fsynced).
+
+        A key held in a group rewrites the group without it (an emptied group file goes away).
+        """
         path = self._path(key)
+        found = False
         try:
             path.unlink()
+            found = True
+            _fsync_dir(path.parent)
         except FileNotFoundError:
-            return False
-        _fsync_dir(path.parent)
-        return True
+            pass
+        for prefix, member in _ancestors(key):
+            if member in (members := self._members(prefix)):
+                self._drop_members(prefix, {member}, members)
+                found = True
+        return found
 
     def delete_prefix(self, prefix: str) -> int:
         """Delete every key equal to or under ``prefix``, and the directories left empty.
@@ -240,7 +331,23 @@ class ArrayStore:
         """
         if not prefix:
             raise ArrayKeyError("refusing to delete every array: give a prefix")
-        n = sum(self.delete(k) for k in self.keys(prefix))
+        n = 0
+        for key in self._single_keys(prefix):
+            path = self._path(key)
+            path.unlink(missing_ok=True)
+            _fsync_dir(path.parent)
+            n += 1
+        for group in self._groups_under(prefix):
+            path = self._group_path(group)
+            n += len(self._members(group))
+            path.unlink(missing_ok=True)
+            _fsync_dir(path.parent)
+        for group, member in _ancestors(prefix):
+            members = self._members(group)
+            drop = {m for m in members if m == member or m.startswith(member + "/")}
+            if drop:
+                self._drop_members(group, drop, members)
+                n += len(drop)
         base = self.root.joinpath(*check_key(prefix))
         if base.is_dir():
             for dirpath, _, _ in sorted(os.walk(base), key=lambda t: -len(t[0])):
@@ -249,6 +356,73 @@ class ArrayStore:
                 except OSError:
                     pass
         return n
+
+    # -- groups ----------------------------------------------------------------------------
+
+    def _group_path(self, prefix: str) -> Path:
+        parts = check_key(prefix)
+        return self.root.joinpath(*parts).with_name(parts[-1] + _GROUP)
+
+    def _members(self, prefix: str) -> list[str]:
+        """The member keys (relative to ``prefix``) of the group at ``prefix``; [] if none."""
+        try:
+            with np.load(self._group_path(prefix), allow_pickle=False) as z:
+                return [f for f in z.files if f != _META]
+        except FileNotFoundError:
+            return []
+
+    def _drop_members(self, prefix: str, drop: set[str], members: list[str]) -> None:
+        path = self._group_path(prefix)
+        keep = [m for m in members if m not in drop]
+        if not keep:
+            path.unlink(missing_ok=True)
+            _fsync_dir(path.parent)
+            return
+        with np.load(path, allow_pickle=False) as z:
+            metas = json.loads(str(z[_META]))
+            items = [(f"{prefix}/{m}", z[m], metas[m]) for m in keep]
+        self.put_group(prefix, items)
+
+    def _single_keys(self, prefix: str) -> list[str]:
+        """Keys stored in their own file, equal to or under ``prefix``."""
+        base = self.root.joinpath(*check_key(prefix)) if prefix else self.root
+        found: list[str] = []
+        if prefix and base.with_name(base.name + _SUFFIX).is_file():
+            found.append(prefix)
+        for rel, fn in self._files_under(base):
+            if not fn.endswith(_GROUP):
+                found.append((rel / fn[: -len(_SUFFIX)]).as_posix())
+        return found
+
+    def _groups_under(self, prefix: str) -> list[str]:
+        """The prefixes of the groups equal to or under ``prefix``."""
+        base = self.root.joinpath(*check_key(prefix)) if prefix else self.root
+        found = [prefix] if prefix and base.with_name(base.name + _GROUP).is_file() else []
+        found += [(rel / fn[: -len(_GROUP)]).as_posix() for rel, fn in self._files_under(base) if fn.endswith(_GROUP)]
+        return found
+
+    def _files_under(self, base: Path) -> list[tuple[Path, str]]:
+        out = []
+        if base.is_dir():
+            for dirpath, dirnames, filenames in os.walk(base):
+                dirnames[:] = [d for d in dirnames if not d.startswith(".")]
+                rel = Path(dirpath).relative_to(self.root)
+                out += [(rel, fn) for fn in filenames if fn.endswith(_SUFFIX) and not fn.startswith(".")]
+        return out
+
+
+def _ancestors(key: str) -> list[tuple[str, str]]:
+    """Each strict prefix of ``key`` that could hold it as a group, with the rest: nearest first."""
+    parts = check_key(key)
+    return [("/".join(parts[:k]), "/".join(parts[k:])) for k in range(len(parts) - 1, 0, -1)]
+
+
+def _member(prefix: str, key: str) -> str:
+    """``key`` relative to ``prefix`` (ArrayKeyError unless strictly below it)."""
+    check_key(key)
+    if not key.startswith(prefix + "/"):
+        raise ArrayKeyError(f"array key {key!r} is not under its group's prefix {prefix!r}")
+    return key[len(prefix) + 1:]
 
 
 def write_atomic(path: str | os.PathLike[str], data: bytes | memoryview, suffix: str = "") -> None:

@@ -99,3 +99,42 @@ def test_put_many_writes_each_and_skips_what_is_unchanged(tmp_path: Path) -> Non
     store.put_many([("task/t/p1", np.full((2, 3), 1.0), {"k": 1}), ("task/t/p2", np.zeros((2, 3)), {"k": 2})])
     assert path.stat().st_ino == inode  # the same value: the file was not replaced
     assert np.array_equal(store.get("task/t/p2")[0], np.zeros((2, 3)))
+
+
+def test_a_group_is_one_file_whose_keys_read_list_and_delete_like_the_others(tmp_path: Path) -> None:
+    store = ArrayStore(tmp_path)
+    items = [("task/t/p1/trajectory", np.full((2, 3), 1.0), {"k": 1}),
+             ("task/t/p2/trajectory", np.full((2, 3), 2.0), {"k": 2}),
+             ("task/t/p10/trajectory", np.full((2, 3), 3.0), {"k": 3})]
+    store.put_group("task/t", items)
+    assert [p.name for p in tmp_path.rglob("*.npz")] == ["t#group.npz"]
+    for key, arr, meta in items:
+        got, got_meta = store.get(key)
+        assert np.array_equal(got, arr) and got_meta == meta and store.has(key)
+    assert store.keys() == store.keys("task") == store.keys("task/t") == sorted(k for k, _, _ in items)
+    assert store.keys("task/t/p1") == ["task/t/p1/trajectory"]  # whole components, through the group
+    assert not store.has("task/t/p3/trajectory") and store.keys("task/t/p3") == []
+    with pytest.raises(KeyError):
+        store.get("task/t/p3/trajectory")
+    assert store.delete("task/t/p2/trajectory") and not store.has("task/t/p2/trajectory")
+    assert store.keys("task/t") == ["task/t/p1/trajectory", "task/t/p10/trajectory"]
+    assert store.delete_prefix("task/t/p1") == 1 and store.keys("task") == ["task/t/p10/trajectory"]
+    assert store.delete_prefix("task") == 1 and store.keys() == [] and not list(tmp_path.rglob("*.npz"))
+
+
+def test_a_group_replaces_what_its_prefix_held_and_an_unchanged_group_is_not_rewritten(tmp_path: Path) -> None:
+    store = ArrayStore(tmp_path)
+    store.put_many([("demo/d1/h/o1", np.zeros(2), {}), ("demo/d1/h/o2", np.zeros(2), {}), ("demo/d10/h/o1", np.zeros(2), {})])
+    items = [("demo/d1/h/o1", np.ones(2), {"v": 2}), ("demo/d1/h/o3", np.ones(3), {"v": 3})]
+    store.put_group("demo/d1/h", items)
+    assert store.keys("demo/d1") == ["demo/d1/h/o1", "demo/d1/h/o3"]  # o2 went with the single files
+    assert store.get("demo/d1/h/o1")[1] == {"v": 2} and store.keys("demo/d10") == ["demo/d10/h/o1"]
+    path = tmp_path / "demo" / "d1" / "h#group.npz"
+    inode = path.stat().st_ino
+    store.put_group("demo/d1/h", items)
+    assert path.stat().st_ino == inode
+    with pytest.raises(ArrayKeyError):
+        store.put_group("demo/d1/h", [("demo/d1/hx/o1", np.zeros(1), {})])
+    with pytest.raises(ArrayKeyError):
+        store.put_group("demo/d1/h", [("demo/d1/h", np.zeros(1), {})])
+    assert store.keys("demo/d1") == ["demo/d1/h/o1", "demo/d1/h/o3"]
