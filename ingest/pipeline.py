@@ -584,9 +584,12 @@ def write_primitive_arrays(arrays: ArrayStore, library: SkillLibrary) -> set[str
               {"primitive": p.name, "task": library.task, "samples": N_SAMPLES, "occurrences": p.paths,
                "layout": "[mean, std] x samples x (x, y, z)", "frame": p.object})
              for p in library.primitives.values() if p.mean_path is not None and p.std_path is not None]
-    # one file for the task's primitives (it replaces the stale ones); unchanged: not rewritten
-    arrays.put_group(task_array_prefix(library.task), items)
-    return {key for key, _, _ in items}
+    # one file for the task's primitives; unchanged: not rewritten. The stale ones stay until the
+    # store commit (drop_stale_primitive_arrays), so a failed commit leaves no reference dangling.
+    new = {key for key, _, _ in items}
+    stale = [(key, *arrays.get(key)) for key in arrays.keys(task_array_prefix(library.task)) if key not in new]
+    arrays.put_group(task_array_prefix(library.task), items + stale)
+    return new
 
 
 def drop_replaced_demo_arrays(arrays: ArrayStore, demo_id: str, digest: str) -> None:
@@ -619,9 +622,7 @@ def drop_stale_primitive_arrays(arrays: ArrayStore, task: str, keep: Collection[
     keep : collection of str
         The keys the task graph references (:attr:`TaskUpdate.array_keys`).
     """
-    for key in arrays.keys(task_array_prefix(task)):
-        if key not in keep:
-            arrays.delete_prefix(key)  # component-wise: this key only
+    arrays.delete_many([key for key in arrays.keys(task_array_prefix(task)) if key not in keep])
 
 
 # -- step 6: write graphs ----------------------------------------------------------------------

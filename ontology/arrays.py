@@ -312,6 +312,31 @@ class ArrayStore:
                 found = True
         return found
 
+    def delete_many(self, keys: list[str]) -> int:
+        """:meth:`delete` of several keys: each group holding some of them rewritten once.
+
+        Returns
+        -------
+        int
+            How many of ``keys`` had an array.
+        """
+        found: set[str] = set()
+        drop: dict[str, set[str]] = {}
+        for key in keys:
+            path = self._path(key)
+            if path.is_file():
+                path.unlink(missing_ok=True)
+                _fsync_dir(path.parent)
+                found.add(key)
+            for prefix, member in _ancestors(key):
+                drop.setdefault(prefix, set()).add(member)
+        for prefix, members in drop.items():
+            held = self._members(prefix)
+            if gone := members & set(held):
+                self._drop_members(prefix, gone, held)
+                found.update(f"{prefix}/{m}" for m in gone)
+        return len(found)
+
     def delete_prefix(self, prefix: str) -> int:
         """Delete every key equal to or under ``prefix``, and the directories left empty.
 

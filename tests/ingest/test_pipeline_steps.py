@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import random
 
 import numpy as np
@@ -123,6 +124,12 @@ def test_primitive_arrays_and_stale_ones(arrays, tracks_files):
     arrays.put(stale, np.zeros((2, 50, 3)), {})
     drop_stale_primitive_arrays(arrays, "ikea_lack", keys)
     assert set(arrays.keys(task_array_prefix("ikea_lack"))) == keys
+    # a primitive gone from the library stays in the task's group file until the commit drops it
+    fewer = dataclasses.replace(lib, primitives={k: v for k, v in lib.primitives.items() if k != "hold_table_top"})
+    assert write_primitive_arrays(arrays, fewer) == keys - {primitive_array_key("ikea_lack", "hold_table_top")}
+    assert set(arrays.keys(task_array_prefix("ikea_lack"))) == keys
+    drop_stale_primitive_arrays(arrays, "ikea_lack", keys - {primitive_array_key("ikea_lack", "hold_table_top")})
+    assert not arrays.has(primitive_array_key("ikea_lack", "hold_table_top"))
 
 
 def test_rebuild_task_and_the_graph_writes(arrays, truth_files):

@@ -138,3 +138,13 @@ def test_a_group_replaces_what_its_prefix_held_and_an_unchanged_group_is_not_rew
     with pytest.raises(ArrayKeyError):
         store.put_group("demo/d1/h", [("demo/d1/h", np.zeros(1), {})])
     assert store.keys("demo/d1") == ["demo/d1/h/o1", "demo/d1/h/o3"]
+
+
+def test_delete_many_rewrites_each_group_once_and_counts_what_was_there(tmp_path: Path) -> None:
+    store = ArrayStore(tmp_path)
+    store.put_group("task/t", [(f"task/t/p{k}/trajectory", np.full(2, float(k)), {"k": k}) for k in range(4)])
+    store.put("task/u/p0/trajectory", np.zeros(2), {})
+    gone = ["task/t/p1/trajectory", "task/t/p3/trajectory", "task/u/p0/trajectory", "task/t/nope/trajectory"]
+    assert store.delete_many(gone) == 3
+    assert store.keys("task") == ["task/t/p0/trajectory", "task/t/p2/trajectory"]
+    assert store.get("task/t/p2/trajectory")[1] == {"k": 2}
