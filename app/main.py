@@ -98,7 +98,7 @@ def create_app(settings: Settings | None = None, store: Store | None = None) -> 
     configure_logging()
     owns_store = store is None
     if store is None:
-        store = open_store(settings.store, settings.data_dir, settings=settings)
+        store = open_store(settings.store, settings.data_dir, settings=settings, check=True)  # damaged files found now
     runtime = open_runtime(settings, store)
 
     @asynccontextmanager

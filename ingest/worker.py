@@ -35,7 +35,7 @@ from ingest.jobs import Job, JobQueue
 from ingest.pipeline import DemoRecord, Ingestor, Prepared, prepare_bytes
 from ingest.recordings import RecordingStore
 from ontology.settings import DataDir
-from ontology.store import storage_fault
+from ontology.store import REPAIR_HINT, StoreError, storage_fault
 
 log = logging.getLogger("taskkb.ingest")
 
@@ -166,7 +166,9 @@ class WorkerPool:
 
     def check(self) -> list[str]:
         """Start-up checks, each reported (``problems``, the log) and repaired where it can be: the
-        job database's integrity, and that every dedup record names content the store holds (a record
+        job database's integrity (repaired when it was opened, :mod:`ingest.job_repair`), the store's
+        own files (:meth:`ontology.store.Store.verify`: damage is reported with what to do, in
+        ``unrepaired``, and ``/health`` is degraded), and that every dedup record names content the store holds (a record
         whose demonstration is missing, after a store was lost or restored, is forgotten, so a
         re-upload is written again instead of answered "done"). A queue without these checks (another
         backend) is skipped.
@@ -181,9 +183,20 @@ class WorkerPool:
         if (integrity := getattr(self.queue, "integrity", None)) is not None and (found := integrity()):
             unrepaired.append(f"the job database is damaged: {found}")
             problems.append(unrepaired[-1])
-        if (dedup := getattr(self.queue, "dedup_records", None)) is not None:
+        for damage in self.ingestor.store.verify():  # found now, not at the next upload
+            unrepaired.append(f"the store is damaged: {damage}")
+            problems.append(unrepaired[-1])
+        dedup = getattr(self.queue, "dedup_records", None)
+        if dedup is not None and not unrepaired:  # a damaged store would make every record look stale
             records = dedup()
-            stored = self.ingestor.records(list(records)) if records else {}
+            try:
+                stored = self.ingestor.records(list(records)) if records else {}
+            except StoreError as exc:
+                if "Corruption" not in str(exc):
+                    raise
+                unrepaired.append(f"the store is damaged: reading it failed ({exc}): {REPAIR_HINT.format(path='the store')}")
+                problems.append(unrepaired[-1])
+                records, stored = {}, {}
             stale = [d for d, h in records.items() if (stored.get(d) or {}).get("hash") != h]
             for demo_id in stale:
                 self.queue.forget(demo_id)
@@ -191,7 +204,7 @@ class WorkerPool:
                 problems.append(f"forgot {len(stale)} dedup record(s) of demonstrations the store does not hold "
                                 f"(e.g. {stale[0]!r}): a re-upload is stored again")
         for p in problems[len(getattr(self.queue, "startup_findings", [])):]:  # open_checked logged its own
-            log.warning("start-up check: %s", p)
+            (log.error if p in unrepaired else log.warning)("start-up check: %s", p)
         self.problems = problems
         self.unrepaired = unrepaired
         return problems
@@ -545,7 +558,7 @@ def open_pool(data_dir: str, processes: int = 1, store_spec: str | None = None,
 
     d = DataDir(data_dir)
     os.makedirs(d.root, exist_ok=True)
-    store = open_store(store_spec or d.store)
+    store = open_store(store_spec or d.store, check=True)
     return WorkerPool(open_checked(d.jobs), Ingestor(store, ArrayStore(d.arrays)), processes, parser=parser,
                       batch=batch, recordings_dir=d.recordings)
 

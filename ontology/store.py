@@ -42,6 +42,11 @@ if TYPE_CHECKING:
 _T = TypeVar("_T")
 
 
+#: What to do about a damaged on-disk store (pyoxigraph 0.5 offers no repair; :meth:`Store.verify`).
+REPAIR_HINT = ("stop the server and restore {path} from a backup copied while it was stopped (or move it aside "
+               "and upload the demonstrations again); the damaged files are not repaired")
+
+
 class StoreError(RuntimeError):
     """The store could not answer (unreachable, timed out, refused)."""
 
@@ -355,6 +360,11 @@ class Store(ABC):
         open (read-only, or writable without touching this store); only when ``snapshot_aware``."""
         raise NotImplementedError(f"{type(self).__name__} cannot write checkpoints")
 
+    def verify(self) -> list[str]:
+        """Start-up check: what is damaged in the store's own files, each with what to do (empty:
+        nothing found). A store without such a check answers []."""
+        return []
+
     def recover(self) -> None:  # noqa: B027 - optional hook
         """Make writes possible again after a storage fault was cleared (space freed, remounted
         writable); a store that needs nothing does nothing. Raises StoreError if it cannot yet."""
@@ -419,7 +429,7 @@ def graph_update(graph: str | None, data: Graph, *, replace: bool) -> str:
 
 
 def open_store(spec: str | None, data_dir: str | None = None, *, read_only: bool = False,
-               settings: Settings | None = None) -> Store:
+               settings: Settings | None = None, check: bool = False) -> Store:
     """``memory``, a directory (oxigraph on disk), or a SPARQL server: ``oxigraph+http://``,
     ``fuseki+http://host:3030/ds``, ``virtuoso+http://``, ``sparql+http://`` (profiles,
     ``ontology.backends.profiles``) or a plain ``http(s)://`` URL. A remote store is probed
@@ -431,6 +441,9 @@ def open_store(spec: str | None, data_dir: str | None = None, *, read_only: bool
     ``settings.store_timeout`` seconds per request (``ontology.backends.remote``); without
     ``settings``, a ``Settings()`` read from the environment (``TASKKB_STORE_*``). ``read_only``
     opens an on-disk store without taking the write lock (a CLI reading while the server runs).
+    ``check`` (a serving or ingesting process) reads every table file of an on-disk store back
+    against its recorded checksum before opening it (``ontology.backends.table_sums``; see
+    :meth:`Store.verify`).
     """
     from ontology.backends.profiles import is_remote
 
@@ -450,4 +463,4 @@ def open_store(spec: str | None, data_dir: str | None = None, *, read_only: bool
     from ontology.settings import DataDir
 
     path = spec or DataDir(data_dir or ".").store
-    return OxigraphStore(path, read_only=read_only)
+    return OxigraphStore(path, read_only=read_only, check=check)

@@ -13,9 +13,11 @@ from contextlib import contextmanager
 import pyoxigraph as ox
 from rdflib import Graph
 
+from ontology.backends.table_sums import check_and_record
 from ontology.bindings import bind_values
 from ontology.settings import DataDir
 from ontology.store import (
+    REPAIR_HINT,
     GraphPatch,
     QuerySyntaxError,
     ResultStream,
@@ -56,6 +58,10 @@ def _dataset(default_graph: Iterable[str] | None, named_graphs: Iterable[str] | 
     return {}
 
 
+#: Quads :meth:`OxigraphStore.verify` reads back at start-up.
+VERIFY_SAMPLE = 200_000
+
+
 class OxigraphStore(Store):
     """The embedded store: pyoxigraph on disk at ``path``, or in memory for None."""
 
@@ -64,13 +70,24 @@ class OxigraphStore(Store):
     transaction_aware = True  # one SPARQL update is one transaction in Oxigraph
     patch_aware = True  # DELETE DATA + INSERT DATA in the same update
 
-    def __init__(self, path: str | None, read_only: bool = False):
+    def __init__(self, path: str | None, read_only: bool = False, check: bool = False):
         self.path = path
         self.read_only = read_only
         self.snapshot_aware = bool(path) and not read_only
         self.exclusive = not read_only  # RocksDB: one writing process; in memory: this one
         self._reopening = False  # read-only only until a recovery reopens it for writing
         self.writes = 0
+        #: table files found damaged before the store was opened (``check``; see :meth:`verify`)
+        self.damaged = check_and_record(path) if check and path and not read_only else []
+        try:
+            self._open(path, read_only)
+        except StoreError as exc:
+            if "Corruption" not in str(exc):
+                raise
+            found = "; ".join(self.damaged) + "; " if self.damaged else ""
+            raise StoreError(f"{exc} (the store's files are damaged: {found}{REPAIR_HINT.format(path=path)})") from exc
+
+    def _open(self, path: str | None, read_only: bool) -> None:
         with translated(f"cannot open the store at {path}"):
             if path and read_only:
                 self._s = ox.Store.read_only(path)
@@ -177,6 +194,20 @@ class OxigraphStore(Store):
                         raise
                     time.sleep(0.2)
             self.writes += 1
+
+    def verify(self, sample: int = VERIFY_SAMPLE) -> list[str]:
+        """See :meth:`Store.verify`: the table files found changed at opening (every recorded file read
+        back, :func:`ontology.backends.table_sums.check_and_record`), then the first ``sample`` quads
+        read and decoded (blocks of files not recorded yet)."""
+        found = [f"{d}: {REPAIR_HINT.format(path=self.path)}" for d in self.damaged]
+        try:
+            with translated():
+                for n, _ in enumerate(self._s.quads_for_pattern(None, None, None, None)):
+                    if n + 1 >= sample:
+                        break
+        except StoreError as exc:
+            found.append(f"reading the store failed ({exc}): {REPAIR_HINT.format(path=self.path)}")
+        return found
 
     def close(self) -> None:
         """Flush an on-disk store and release it."""

@@ -45,3 +45,69 @@ def test_a_lost_store_does_not_leave_stale_dedup_records(tmp_path: Path):
             assert c.get("/demonstrations/lost-b").status_code == 200  # stored again, not just "done"
     finally:
         live.stop()
+
+
+def _flip(path: Path, at: float) -> None:
+    with open(path, "r+b") as f:
+        f.seek(int(path.stat().st_size * at))
+        chunk = f.read(16)
+        f.seek(int(path.stat().st_size * at))
+        f.write(bytes(b ^ 0xFF for b in chunk))
+
+
+def test_a_damaged_store_block_is_reported_at_start_not_at_the_next_upload(tmp_path: Path, caplog):
+    data = tmp_path / "data"
+    data.mkdir()
+    for demo_id in ("first", None):  # the second start records the table files the first one wrote
+        live = start_server(settings(store=None, data_dir=str(data)))
+        try:
+            if demo_id:
+                assert _upload(live, _doc(demo_id)).status_code == 201
+                assert _upload(live, _doc("second")).status_code == 201
+            with live.client() as c:
+                assert c.get("/health").json()["checks"] == []
+        finally:
+            live.stop()
+    recorded = json.loads((data / "store.sums").read_text())["files"]
+    name = max((n for n in recorded if (data / "store" / n).exists()), key=lambda n: (data / "store" / n).stat().st_size)
+    _flip(data / "store" / name, 0.3)  # a data block: RocksDB opens the file without reading it
+    live = start_server_degraded(data)
+    try:
+        with live.client() as c:
+            r = c.get("/health")
+        assert r.status_code == 503, r.text
+        body = r.json()
+        assert body["status"] == "degraded" and f"table file {name}" in body["reason"], body
+        assert "restore" in body["reason"] and body["checks"], body
+        assert any(f"table file {name}" in m and "restore" in m for m in caplog.messages), caplog.messages
+    finally:
+        live.stop()
+
+
+def start_server_degraded(data: Path):
+    """A server whose /health is 503 from the start (``start_server`` waits for a 200)."""
+    import threading
+    import time
+
+    import httpx
+    import uvicorn
+    from live_server import Live, free_port
+
+    from app.main import create_app
+
+    app = create_app(settings(store=None, data_dir=str(data)))
+    port = free_port()
+    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", access_log=False))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        try:
+            if server.started and httpx.get(f"{url}/health", timeout=5).status_code in (200, 503):
+                return Live(url, app, server, thread)
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.05)
+    server.should_exit = True
+    raise RuntimeError("the server did not start")

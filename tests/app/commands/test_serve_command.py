@@ -112,3 +112,20 @@ def test_bad_starts_exit_2_and_say_why(tmp_path: Path) -> None:
         r = subprocess.run([sys.executable, "-m", "app.cli", "serve", "--port", str(free_port()), *flags],
                            cwd=tmp_path, capture_output=True, text=True, timeout=120)
         assert r.returncode == 2 and says in r.stderr, (flags, r.stderr)
+
+
+def test_a_damaged_store_manifest_stops_the_start_and_says_what_to_do(tmp_path: Path) -> None:
+    from ontology.backends.oxigraph import OxigraphStore
+
+    (tmp_path / "data").mkdir()
+    store = OxigraphStore(str(tmp_path / "data" / "store"))
+    store.update("INSERT DATA { GRAPH <http://ex.org/g> { <http://ex.org/s> <http://ex.org/p> 'o' } }")
+    store.close()
+    manifest = next((tmp_path / "data" / "store").glob("MANIFEST-*"))
+    raw = bytearray(manifest.read_bytes())
+    raw[len(raw) // 2] ^= 0xFF
+    manifest.write_bytes(bytes(raw))
+    r = subprocess.run([sys.executable, "-m", "app.cli", "serve", "--port", str(free_port()), "--data",
+                        str(tmp_path / "data")], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert "the store's files are damaged" in r.stderr and "restore" in r.stderr and "MANIFEST" in r.stderr, r.stderr

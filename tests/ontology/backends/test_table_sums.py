@@ -1,0 +1,80 @@
+"""A flipped block in any table file of the on-disk store is found when the store is opened, before
+any upload touches it; a damaged MANIFEST makes the open fail with what to do."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+from ontology.backends.oxigraph import OxigraphStore
+from ontology.backends.table_sums import sums_path
+from ontology.store import StoreError
+
+
+def _flip(path: Path, at: float = 0.5) -> None:
+    with open(path, "r+b") as f:
+        f.seek(int(path.stat().st_size * at))
+        chunk = f.read(16)
+        f.seek(int(path.stat().st_size * at))
+        f.write(bytes(b ^ 0xFF for b in chunk))
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A data directory whose store has table files in every index, recorded by one checked open."""
+    root = tmp_path_factory.mktemp("sums") / "data"
+    root.mkdir()
+    store = OxigraphStore(str(root / "store"))
+    rows = " ".join(f"<http://ex.org/s{i}> <http://ex.org/p{i % 7}> \"value {i} {'x' * 40}\" ." for i in range(6000))
+    store.update(f"INSERT DATA {{ GRAPH <http://ex.org/g1> {{ {rows} }} {rows} }}")
+    store.close()
+    OxigraphStore(str(root / "store"), check=True).close()  # the files' first sight: recorded
+    return root
+
+
+def _tables(root: Path) -> list[str]:
+    return sorted(n for n in os.listdir(root / "store") if n.endswith(".sst"))
+
+
+def test_an_undamaged_store_reports_nothing(written: Path, tmp_path: Path):
+    copy = tmp_path / "data"
+    shutil.copytree(written, copy)
+    store = OxigraphStore(str(copy / "store"), check=True)
+    try:
+        assert store.verify() == []
+    finally:
+        store.close()
+
+
+def test_a_flipped_block_in_any_table_file_is_found_at_opening(written: Path, tmp_path: Path):
+    tables = _tables(written)
+    assert len(tables) >= 10, tables  # the indexes' files, not one file
+    recorded = Path(sums_path(str(written / "store"))).read_text()
+    for name in tables:
+        assert name in recorded
+        copy = tmp_path / name / "data"
+        shutil.copytree(written, copy)
+        _flip(copy / "store" / name)
+        try:
+            store = OxigraphStore(str(copy / "store"), check=True)
+        except StoreError as exc:  # a block RocksDB reads at opening (table properties): the open fails
+            found = [str(exc)]
+        else:
+            try:
+                found = store.verify()
+            finally:
+                store.close()
+        assert any(f"table file {name} does not read back" in f and "restore" in f for f in found), (name, found)
+        shutil.rmtree(copy.parent)
+
+
+def test_a_damaged_manifest_fails_the_open_with_what_to_do(written: Path, tmp_path: Path):
+    copy = tmp_path / "data"
+    shutil.copytree(written, copy)
+    manifest = next((copy / "store").glob("MANIFEST-*"))
+    _flip(manifest, 0.3)
+    with pytest.raises(StoreError, match="files are damaged: stop the server and restore"):
+        OxigraphStore(str(copy / "store"), check=True)
