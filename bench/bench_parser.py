@@ -1,9 +1,16 @@
-"""Parser speed: frames per second on a 10-minute, 4-hand recording, offline and online, one core.
+"""Parser speed: frames per second on a 10-minute, 4-hand recording, offline and online, one core; and
+the online parser's latency per demonstration.
 
 The recording is simulated LACK demonstrations (4 legs, so 6 objects: 4 legs, the top and the
 platform; the brief's 5 is exceeded) played back to back to 10 minutes at 30 fps. Prints the frame
 rates and the real-time factors (recording seconds per processing second), measured in this run.
 Online is measured on the first 2 minutes (the per-frame work does not depend on the length).
+
+Latency (``--latency`` runs only this part): the causal online parser replayed on the issue's
+conditions (seeds 100-101) and the KTH handover, default settings. Per condition: the worst
+demonstration's largest provisional latency in frames and in seconds of stream time (not wall time),
+the median, the worst agreement of the provisional timeline with the final one (frame accuracy), and
+whether every final pass equals the offline parse.
 """
 
 from __future__ import annotations
@@ -14,11 +21,23 @@ import time
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
 import numpy as np  # noqa: E402
 
 from ingest.formats import Tracks, parse_document  # noqa: E402
-from ingest.parser.segmentation import segment, segment_online  # noqa: E402
+from ingest.parser.metrics import evaluate  # noqa: E402
+from ingest.parser.online import segment_online  # noqa: E402
+from ingest.parser.segmentation import segment  # noqa: E402
 from ingest.parser.simulate import simulate  # noqa: E402
+
+CONDITIONS = {
+    "4 legs, flip, 10 mm": {"legs": 4, "noise_mm": 10.0, "flip": True},
+    "8% tracker dropout": {"legs": 4, "noise_mm": 3.0, "lost_fraction": 0.08},
+    "2 legs, 12 mm": {"legs": 2, "noise_mm": 12.0},
+}
+KTH = Path(__file__).resolve().parents[1] / "tests" / "data" / "kth_handovers_sample" / "handover_sample"
 
 
 def long_recording(minutes: float = 10.0) -> Tracks:
@@ -93,5 +112,32 @@ def main() -> None:
     print(f"offline / online speed ratio: {(n / off) / (n_on / on):.1f}")
 
 
+def latency_row(name: str, recordings: list[Tracks]) -> None:
+    worst_f, worst_s, agree, lats, same = 0, 0.0, 1.0, [], True
+    for tr in recordings:
+        replay = segment_online(tr)
+        offline = segment(tr)
+        same &= [s.model_dump() for s in replay.segments.segments] == [s.model_dump() for s in offline.segments]
+        worst_f = max(worst_f, max(replay.latency_frames))
+        worst_s = max(worst_s, max(replay.latency))
+        lats += replay.latency
+        agree = min(agree, evaluate(replay.parser.provisional(), offline, tr.arrays.time).accuracy)
+    print(f"{name:<22} {len(recordings):>5} {worst_f:>10} {worst_s:>10.3f} {np.median(lats):>9.3f} "
+          f"{agree:>11.3f} {str(same):>9}")
+
+
+def latency() -> None:
+    from ingest.parser.importers.kth import load_kth
+
+    print(f"online latency         {'demos':>5} {'max frames':>10} {'max s':>10} {'median s':>9} "
+          f"{'prov. agree':>11} {'== offline':>9}")
+    for name, kw in CONDITIONS.items():
+        docs = [parse_document(simulate(seed, **kw)[0]) for seed in (100, 101)]
+        latency_row(name, [d for d in docs if isinstance(d, Tracks)])
+    latency_row("KTH handover (120 Hz)", [load_kth(KTH)])
+
+
 if __name__ == "__main__":
-    main()
+    if "--latency" not in sys.argv:
+        main()
+    latency()

@@ -3,8 +3,8 @@
 The two recordings of tests/data/examples (another simulator), the conditions of the tests
 (tests/ingest/parser/test_segmentation.py) on seeds the tests do not use (100-109), and the real KTH handover against its grip forces. Prints one table row per condition
 (worst frame accuracy, worst F1@50, pooled frame accuracy, mean F1@50) and, for KTH, each hand's
-handover IoU with the both-hold force window and its calibrated contact distance; then the online
-parser's latency (seconds of recording after a segment's end) without and with dropouts. About 20 s.
+handover IoU with the both-hold force window and its calibrated contact distance (the online parser's
+latency: bench/bench_parser.py). About 20 s.
 
     .venv/bin/python bench/bench_parser_quality.py
 """
@@ -86,22 +86,6 @@ def kth() -> None:
               f"contact distance {c['contact_distance']:.4f} m ({c['source']}, {c['frames']} co-motion frames)")
 
 
-def latency() -> None:
-    from ingest.parser.segmentation import segment_online
-
-    for name, kw in (("no dropouts", {"noise_mm": 3.0, "dropouts": False}),
-                     ("8% tracker dropout", {"noise_mm": 3.0, "legs": 4, "lost_fraction": 0.08})):
-        lats, same = [], True
-        for seed in (7, 8):
-            tr = parse_document(simulate(seed, **kw)[0])
-            online, lat = segment_online(tr)
-            same &= [x.model_dump() for x in online.segments] == [x.model_dump() for x in segment(tr).segments]
-            lats += lat
-        print(f"online latency, {name}: max {max(lats):.2f} s, median {np.median(lats):.2f} s; "
-              f"online == offline: {same}")
-
-
 if __name__ == "__main__":
     quality()
     kth()
-    latency()

@@ -18,15 +18,16 @@ HELP = "segment a tracks/1 recording into per-hand actions (segments/1 JSON on s
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The recording and the parser to run."""
     p.add_argument("file", help="tracks/1 file (.json or .npz)")
-    p.add_argument("--online", action="store_true", help="run the frame-by-frame parser (same result)")
+    p.add_argument("--online", action="store_true", help="replay through the causal frame-by-frame parser (its final pass: the same result)")
     add_parser_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
     """Segment a tracks/1 recording and print its segments/1 document."""
     from ingest.formats import FormatError, Tracks, parse_file
+    from ingest.parser.online import segment_online
     from ingest.parser.rules import load_rules
-    from ingest.parser.segmentation import segment, segment_online
+    from ingest.parser.segmentation import segment
 
     config = parser_settings(args.config, args.sets)
     try:
@@ -39,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     if not isinstance(doc, Tracks):
         raise CliError(f"{args.file}: expected a tracks/1 recording, got {doc.format}")
     try:
-        result = segment_online(doc, config, rules)[0] if args.online else segment(doc, config, rules)
+        result = segment_online(doc, config, rules).segments if args.online else segment(doc, config, rules)
     except ValueError as exc:
         raise CliError(f"{args.file}: {exc}") from None
     sys.stdout.buffer.write(encode(result))

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["comotion", "calibrate_contact"]
+__all__ = ["comotion", "calibrate_contact", "contact_rule"]
 
 
 def _long_runs(t: np.ndarray, mask: np.ndarray, min_duration: float) -> np.ndarray:
@@ -159,18 +159,66 @@ def calibrate_contact(hand_object: np.ndarray, comoving: np.ndarray, hand_ids: l
     sel = [hand_object[:, h][comoving[:, h]] for h in range(nh)]
     sel = [d[np.isfinite(d)] for d in sel]
     pooled = np.concatenate(sel) if sel else np.zeros(0)
+
+    def q90(d: np.ndarray) -> float | None:
+        return float(np.percentile(d, 90)) if d.size else None
+
+    return contact_rule([q90(d) for d in sel], [d.size for d in sel], q90(pooled), pooled.size, hand_ids,
+                        inhand_distance, margin, contact_max, min_frames)
+
+
+def contact_rule(offsets: list[float | None], frames: list[int], pooled_offset: float | None, pooled_frames: int,
+                 hand_ids: list[str], inhand_distance: float, margin: float, contact_max: float,
+                 min_frames: int = 10) -> tuple[np.ndarray, dict]:
+    """The contact distances from each hand's co-motion offset (the rule of :func:`calibrate_contact`).
+
+    ``contact_h = clip(offset_h + margin, inhand_distance, contact_max)``, with ``offset_h`` the hand's
+    own when it has ``min_frames`` co-motion frames, else the pooled one, else ``inhand_distance``.
+    Shared by :func:`calibrate_contact` (offsets from the whole recording) and the online parser's
+    running estimate (:class:`~ingest.parser.running.RunningContact`, offsets from the frames seen so far).
+
+    Parameters
+    ----------
+    offsets : list of float or None
+        Per hand, the 90th percentile of its co-motion distances, m (None without frames).
+    frames : list of int
+        Per hand, how many co-motion frames the offset is from.
+    pooled_offset : float or None
+        The same over all hands' frames.
+    pooled_frames : int
+    hand_ids : list of str
+    inhand_distance, margin, contact_max : float
+        As for :func:`calibrate_contact`.
+    min_frames : int
+
+    Returns
+    -------
+    contact : ndarray, shape (H,)
+    report : dict
+        As for :func:`calibrate_contact`.
+
+    Notes
+    -----
+    O(H).
+
+    Examples
+    --------
+    >>> contact, report = contact_rule([0.045, None], [30, 0], 0.045, 30, ["a", "b"], 0.05, 0.015, 0.12)
+    >>> contact.round(3).tolist(), report["b"]["source"]
+    ([0.06, 0.06], 'recording')
+    """
+    nh = len(hand_ids)
     contact = np.full(nh, float(inhand_distance))
     report: dict[str, dict] = {}
     for h in range(nh):
-        d, source = sel[h], "own"
-        if d.size < min_frames:
-            d, source = pooled, "recording"
-        if d.size < min_frames:
+        offset, n, source = offsets[h], frames[h], "own"
+        if n < min_frames:
+            offset, n, source = pooled_offset, pooled_frames, "recording"
+        if n < min_frames or offset is None:
             report[hand_ids[h]] = {"contact_distance": round(float(inhand_distance), 4), "offset": None,
                                    "frames": 0, "source": "default"}
             continue
-        offset = float(np.percentile(d, 90))
         contact[h] = min(max(offset + margin, inhand_distance), max(contact_max, inhand_distance))
         report[hand_ids[h]] = {"contact_distance": round(float(contact[h]), 4), "offset": round(offset, 4),
-                               "frames": int(d.size), "source": source}
+                               "frames": int(n), "source": source}
     return contact, report

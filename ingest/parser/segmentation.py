@@ -1,4 +1,4 @@
-"""Tracks -> per-hand action segments (paper section III.A): offline and online (frame by frame).
+"""Tracks -> per-hand action segments (paper section III.A), offline; the steps the online parser shares.
 
 Pipeline, per hand:
 
@@ -19,12 +19,9 @@ Pipeline, per hand:
    (Table I ``intouch``) on at least :data:`TOUCH_FRACTION` of the segment's frames, which pairing reads
    for "an object in touch with it" (:func:`~ingest.semantic.pairs.find_pairs`).
 
-Online mode (:class:`OnlineParser`) feeds the same steps frame by frame. A frame's label is final
-once every hand's track is known ``speed_half_window`` seconds past it (the speed window), and a
-segment is emitted once the label after it has lasted ``min_duration``: with continuous tracking the
-latency of a finished segment is at most ``speed_half_window + onset_window + min_duration`` plus the
-online batch (0.1 + 0 + 0.2 + 0.1 = 0.4 s by default) after its end; while a hand is lost, the decision waits until the dropout ends or exceeds ``max_gap``.
-Because the same functions run on the same frames, online and offline give the same segments.
+The online parser (:mod:`ingest.parser.online`) feeds steps 3-7 frame by frame through the same
+per-hand stream (:class:`_HandStream`), and its final pass is :func:`segment_scene` on the frames it
+was pushed.
 """
 
 from __future__ import annotations
@@ -45,7 +42,7 @@ from ingest.parser.state_variables import (
     scene_from_tracks,
 )
 
-__all__ = ["ParserConfig", "RuleTable", "segment", "segment_online", "OnlineParser", "frame_codes", "LabelCodec",
+__all__ = ["ParserConfig", "RuleTable", "segment", "segment_scene", "frame_codes", "LabelCodec",
            "default_rules", "parser_record", "PARSER_VERSION", "TOUCH_FRACTION"]
 
 _DEFAULT_RULES: RuleTable | None = None
@@ -137,8 +134,10 @@ def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable, frames: sl
     carry : ndarray of int, shape (H, 3)
         The grip state after the last frame, for the next chunk.
     extra : dict
-        ``StateVariables.extra``: the contact distances used and their calibration report, plus
-        ``intouch`` (ndarray of bool, shape (n, O, O)): Table I ``intouch`` at the labelled frames.
+        ``StateVariables.extra``: the contact distances used and their calibration report, plus, at
+        the labelled frames, ``intouch`` (ndarray of bool, shape (n, O, O), Table I ``intouch``),
+        ``hand_object`` (distances, (n, H, O)) and ``carried`` (co-motion, (n, H, O)): what the online
+        parser's running contact calibration reads.
 
     Notes
     -----
@@ -160,10 +159,10 @@ def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable, frames: sl
     >>> LabelCodec(2).decode(int(codes[0, 0])), carry[:, 0].tolist()  # held: object 0
     ((2, 0, -1), [0])
     """
-    sv = compute(scene, config, touch_pairs(table, scene.object_roles), contact)
+    sv = compute(scene, config, touch_pairs(table, scene.object_roles), contact, frames)
     if frames is not None:
         sv = sv.slice(frames.start, frames.stop)
-    extra = dict(sv.extra, intouch=sv.intouch)
+    extra = dict(sv.extra, intouch=sv.intouch, hand_object=sv.hand_object, carried=sv.carried)
     before = None if carry is None else np.asarray(carry).reshape(len(scene.hand_ids), -1)[:, 0]
     inhand, carry = grip(sv.near, sv.handmoving, sv.known, carry, sv.carried, sv.in_contact)
     h2h = hand2hand(sv, inhand, scene.hand_agents, config, scene.object_roles, before)
@@ -173,9 +172,12 @@ def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable, frames: sl
 
 class _HandStream:
     """Steps 3-6 for one hand, fed chunks of frames in time order; the same code serves offline (one
-    chunk) and online (one frame at a time). Emits finished runs (code, start, end). O(frames + runs)."""
+    chunk) and online (one frame at a time). Emits finished runs (code, start, end). O(frames + runs).
+    With ``bridge`` off (the online parser's provisional stream) a run before a dropout is emitted at
+    once instead of being held until the hand is back (step 5 then leaves the gap)."""
 
-    def __init__(self, idle_code: int, min_duration: float):
+    def __init__(self, idle_code: int, min_duration: float, bridge: bool = True):
+        self.bridge = bridge  # hold back a run that a later one may bridge over a dropout (step 5)
         self.carry = idle_code  # last matched label (step 3)
         self.min_duration = min_duration
         self.last_label: int | None = None  # label of the last frame fed (after step 3)
@@ -249,7 +251,7 @@ class _HandStream:
             else:
                 merged.append(run)
         keep = 0
-        if self.cur is not None and merged:
+        if self.bridge and self.cur is not None and merged:
             if self.cur == UNKNOWN and merged[-1][0] != UNKNOWN:
                 keep = 1
             elif merged[-1][0] == UNKNOWN and len(merged) >= 2:
@@ -437,8 +439,46 @@ def segment(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable
     >>> [(s.motion, s.object, round(s.start, 2), round(s.end, 2)) for s in segment(tracks).segments]
     [('idle', None, 0.0, 1.57), ('grasp', 'leg', 1.57, 2.57), ('move', 'leg', 2.57, 3.97)]
     """
+    return segment_scene(scene_from_tracks(tracks), _header(tracks), config, rules, tracks.source)
+
+
+def segment_scene(scene: Scene, header: dict, config: ParserConfig | None = None, rules: RuleTable | None = None,
+                  source: dict | None = None) -> Segments:
+    """:func:`segment` on a scene's arrays: what it runs after :func:`scene_from_tracks
+    <ingest.parser.state_variables.scene_from_tracks>`, and what the online parser's final pass runs
+    on the frames it was pushed (:mod:`ingest.parser.online`).
+
+    Parameters
+    ----------
+    scene : Scene
+    header : dict
+        ``demo_id``, ``task``, ``agents``, ``hands``, ``objects`` of the ``segments/1`` document.
+    config : ParserConfig, optional
+    rules : RuleTable, optional
+        As for :func:`segment`.
+    source : dict, optional
+        The recording's ``source`` (an importer's record), copied into ``parser.source``.
+
+    Returns
+    -------
+    ingest.formats.Segments
+
+    Raises
+    ------
+    ValueError
+        As :func:`segment`.
+
+    Notes
+    -----
+    As :func:`segment`.
+
+    Examples
+    --------
+    >>> tracks = _example_tracks()
+    >>> segment_scene(scene_from_tracks(tracks), _header(tracks)) == segment(tracks)
+    True
+    """
     table = rules or default_rules()
-    scene = scene_from_tracks(tracks)
     given = config or ParserConfig()
     config = adapted(given, scene)
     codes, _, extra = frame_codes(scene, config, table)
@@ -452,262 +492,6 @@ def segment(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable
         runs = stream.feed(t, codes[:, h]) + stream.finish(float(t[-1]))
         segs += _to_segments(runs, hid, scene.hand_agents[h], scene.object_ids, table, codec, touch, -1)
     record = parser_record(given, config, table, extra["calibration"])
-    if tracks.source:
-        record["source"] = dict(tracks.source)
-    return _build(_header(tracks), segs, table.motions, record)
-
-
-class OnlineParser:
-    """Incremental parser: :meth:`push` one frame at a time, get back the segments that finished.
-
-    Latency (continuous tracking): a segment is returned at most ``speed_half_window + onset_window +
-    min_duration + batch`` seconds (0.4 s by default) of recording time after its end. Equal to :func:`segment` on the same
-    frames. Frames no later window needs are dropped, so memory is bounded by the window (about
-    ``2 * speed_half_window + onset_window + max_gap`` seconds plus the unlabelled tail), not by the
-    recording; work per frame is that window.
-
-    Parameters
-    ----------
-    tracks_header : ingest.formats.Tracks
-        Gives the agents, hands (with their keypoint counts) and objects; its frames are used only to
-        measure the keypoint noise (in a live setting, a calibration clip).
-    config : ParserConfig, optional
-        As for :func:`segment`.
-    rules : RuleTable, optional
-        As for :func:`segment`.
-    batch : float
-        Seconds: ready frames are labelled once they span this long (fewer window passes).
-
-    Notes
-    -----
-    The paper's parser is "capable of real-time segment[ing]" demonstrations (section I). Amortised
-    O(window * H * O) per labelled batch.
-
-    Examples
-    --------
-    >>> tracks = _example_tracks()  # one hand reaches for a leg, grasps it, lifts it (4 s)
-    >>> parser = OnlineParser(tracks)
-    >>> a = tracks.arrays
-    >>> done = []
-    >>> for i, ti in enumerate(a.time):
-    ...     new = parser.push(float(ti), {"a.right": a.hands["a.right"][i]}, {o: a.objects[o][i] for o in a.objects})
-    ...     done += [(round(float(ti), 2), s.motion, round(s.end, 2)) for s in new]
-    >>> done  # (time of the push that returned it, motion, end)
-    [(1.93, 'idle', 1.57), (2.87, 'grasp', 2.57)]
-    >>> [s.motion for s in parser.finish()]
-    ['move']
-    """
-
-    def __init__(self, tracks_header: Tracks, config: ParserConfig | None = None, rules: RuleTable | None = None,
-                 batch: float = 0.1):
-        base = scene_from_tracks(tracks_header)
-        # The noise estimate comes from the recording given here (in a live setting, a calibration clip).
-        self.given = config or ParserConfig()
-        self.config = adapted(self.given, base)
-        self.batch = batch  # s: label ready frames once they span this long (fewer window passes)
-        self.table = rules or default_rules()
-        # ... and so do the contact distances (co-motion calibration over the same frames).
-        extra = compute(base, self.config, set()).extra
-        self.contact, self.calibration = extra["contact"], extra["calibration"]
-        self.header = _header(tracks_header)
-        self.hand_ids, self.hand_agents = base.hand_ids, base.hand_agents
-        self.object_ids, self.roles, self.shapes = base.object_ids, base.object_roles, base.object_shapes
-        self.n_kp = [p.shape[1] for p in base.hand_points]
-        self.n_pts = [g.shape[1] for g in base.object_geoms]
-        self.codec = LabelCodec(len(self.object_ids))
-        idle = _idle_code(self.table, self.codec)
-        self.streams = [_HandStream(idle, self.config.min_duration) for _ in self.hand_ids]
-        self.touch = _TouchLog(len(self.object_ids), len(self.hand_ids))
-        self._cap = 256
-        self._n = 0
-        self._t = np.zeros(self._cap)
-        self._hands = [np.full((self._cap, k, 3), np.nan) for k in self.n_kp]
-        self._objs = [np.zeros((self._cap, p, 3)) for p in self.n_pts]
-        self._ready = 0  # frames [0, _ready) have final labels
-        self._last_valid = [-1] * len(self.hand_ids)
-        self._carry: np.ndarray | None = None  # grip state after the last labelled frame
-
-    def _grow(self) -> None:
-        self._cap *= 2
-        self._t = np.resize(self._t, self._cap)
-        self._hands = [np.concatenate([h, np.full_like(h, np.nan)]) for h in self._hands]
-        self._objs = [np.concatenate([o, np.zeros_like(o)]) for o in self._objs]
-
-    def push(self, t: float, hands: dict[str, np.ndarray | None], objects: dict[str, np.ndarray]) -> list[Segment]:
-        """Add one frame; returns the segments it finished.
-
-        Parameters
-        ----------
-        t : float
-            The frame's time, seconds, after the previous frame's.
-        hands : dict of str to ndarray or None
-            Hand id -> keypoints (K, 3); NaN, None or a missing id when lost.
-        objects : dict of str to ndarray
-            Object id -> points (P, 3), for every object of the header.
-
-        Returns
-        -------
-        list of ingest.formats.Segment
-            The segments whose labels became final (often none).
-
-        Raises
-        ------
-        ValueError
-            If ``t`` does not follow the previous frame's time.
-        KeyError
-            If an object of the header is missing from ``objects``.
-        """
-        if self._n and not t > self._t[self._n - 1]:
-            raise ValueError(f"time {t} does not follow {self._t[self._n - 1]}")
-        if self._n == self._cap:
-            self._grow()
-        i = self._n
-        self._t[i] = t
-        for h, hid in enumerate(self.hand_ids):
-            p = hands.get(hid)
-            self._hands[h][i] = np.nan if p is None else np.asarray(p, dtype=float)
-            if p is not None and not np.isnan(self._hands[h][i, 0]).any():
-                self._last_valid[h] = i
-        for o, oid in enumerate(self.object_ids):
-            self._objs[o][i] = np.asarray(objects[oid], dtype=float)
-        self._n += 1
-        return self._advance(final=False)
-
-    def _resolved_until(self) -> float:
-        """Time up to which every hand's interpolation is decided."""
-        now = self._t[self._n - 1]
-        lim = now
-        for h in range(len(self.hand_ids)):
-            p = self._last_valid[h]
-            if p == self._n - 1:
-                continue
-            if p < 0 or now - self._t[p] > self.config.max_gap + 1e-9:
-                continue  # never seen, or a long gap: the frames after p are unknown whatever comes
-            lim = min(lim, self._t[p])
-        return lim
-
-    def _advance(self, final: bool) -> list[Segment]:
-        n = self._n
-        t = self._t[:n]
-        if final:
-            r1 = n
-        else:
-            horizon = self._resolved_until() - self.config.speed_half_window - self.config.onset_window
-            r1 = int(np.searchsorted(t, horizon + 1e-9, side="right"))
-        r0 = self._ready
-        if r1 <= r0 or (not final and t[r1 - 1] - t[r0] < self.batch - 1e-9):
-            return []
-        margin = 2 * self.config.speed_half_window + self.config.onset_window + self.config.max_gap + 1e-6
-        w0 = int(np.searchsorted(t, t[r0] - margin, side="left"))
-        w0 = max(0, w0 - 1)
-        scene = Scene(
-            time=t[w0:n].copy(), hand_ids=self.hand_ids, hand_agents=self.hand_agents,
-            hand_points=[h[w0:n] for h in self._hands], object_ids=self.object_ids,
-            object_roles=self.roles, object_shapes=self.shapes, object_geoms=[o[w0:n] for o in self._objs],
-        )
-        codes, self._carry, extra = frame_codes(scene, self.config, self.table, slice(r0 - w0, r1 - w0), self._carry,
-                                                self.contact)
-        self.touch.append(t[r0:r1].copy(), extra["intouch"])
-        self._ready = r1
-        self._compact(margin)
-        out: list[Segment] = []
-        for h, hid in enumerate(self.hand_ids):
-            runs = self.streams[h].feed(t[r0:r1], codes[:, h])
-            if final:
-                runs += self.streams[h].finish(float(t[-1]))
-            out += _to_segments(runs, hid, self.hand_agents[h], self.object_ids, self.table, self.codec,
-                                self.touch, h)
-        return out
-
-    def _compact(self, margin: float) -> None:
-        """Drop the frames before the next window's start (amortised: only once they fill half the buffer)."""
-        n, ready = self._n, self._ready
-        start = self._t[min(ready, n - 1)] - margin  # the next window starts at or after this
-        k = max(0, int(np.searchsorted(self._t[:n], start, side="left")) - 1)
-        if k <= self._cap // 2:
-            return
-        self._t[: n - k] = self._t[k:n]
-        for arr in self._hands + self._objs:
-            arr[: n - k] = arr[k:n]
-        self._n, self._ready = n - k, ready - k
-        # A hand last seen before the kept frames is in a long gap: the same as never seen (-1).
-        self._last_valid = [p - k if p >= k else -1 for p in self._last_valid]
-
-    def finish(self) -> list[Segment]:
-        """End of the recording: label the remaining frames and return every segment not yet returned.
-
-        Returns
-        -------
-        list of ingest.formats.Segment
-            Empty when no frame was pushed.
-        """
-        if self._n == 0:
-            return []
-        if self._ready >= self._n:
-            out: list[Segment] = []
-            for h, hid in enumerate(self.hand_ids):
-                runs = self.streams[h].finish(float(self._t[self._n - 1]))
-                out += _to_segments(runs, hid, self.hand_agents[h], self.object_ids, self.table, self.codec,
-                                self.touch, h)
-            return out
-        return self._advance(final=True)
-
-    def result(self, segments: list[Segment]) -> Segments:
-        """Wrap collected segments as a ``segments/1`` document (the header's agents, hands, objects).
-
-        Raises
-        ------
-        ValueError
-            If ``segments`` is empty.
-        """
-        return _build(self.header, segments, self.table.motions,
-                      parser_record(self.given, self.config, self.table, self.calibration))
-
-
-def segment_online(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable | None = None) -> tuple[Segments, list[float]]:
-    """Replay a recording through :class:`OnlineParser` frame by frame.
-
-    Parameters
-    ----------
-    tracks : ingest.formats.Tracks
-    config : ParserConfig, optional
-    rules : RuleTable, optional
-        As for :func:`segment`.
-
-    Returns
-    -------
-    segments : ingest.formats.Segments
-        The same as :func:`segment` gives.
-    latency : list of float
-        For each segment in the order returned: recording time of the frame whose push returned it
-        minus the segment's end (the last segments, returned by ``finish``, count from the last frame).
-
-    Raises
-    ------
-    ValueError
-        As :func:`segment`.
-
-    Notes
-    -----
-    O(N * window * H * O) numpy work in batches (see :class:`OnlineParser`). The latencies are what
-    ``tests/ingest/parser/test_segmentation.py`` holds to the bound of :class:`OnlineParser`.
-
-    Examples
-    --------
-    >>> tracks = _example_tracks()  # one hand reaches for a leg, grasps it, lifts it (4 s)
-    >>> online, latency = segment_online(tracks)
-    >>> online.segments == segment(tracks).segments, [round(x, 2) for x in latency]
-    (True, [0.37, 0.3, 0.0])
-    """
-    parser = OnlineParser(tracks, config, rules)
-    a = tracks.arrays
-    collected: list[Segment] = []
-    latency: list[float] = []
-    for i, ti in enumerate(a.time):
-        got = parser.push(float(ti), {h: a.hands[h][i] for h in parser.hand_ids}, {o: a.objects[o][i] for o in parser.object_ids})
-        collected += got
-        latency += [float(ti) - s.end for s in got]
-    last = parser.finish()
-    collected += last
-    latency += [max(0.0, float(a.time[-1]) - s.end) for s in last]
-    return parser.result(collected), latency
+    if source:
+        record["source"] = dict(source)
+    return _build(header, segs, table.motions, record)

@@ -736,7 +736,7 @@ class _Batches:
 
 
 def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | None = None,
-            contact: np.ndarray | None = None) -> StateVariables:
+            contact: np.ndarray | None = None, frames: slice | None = None) -> StateVariables:
     """The state variables of Table I over all frames of a scene.
 
     Per hand: gaps interpolated (:func:`interpolate_gaps`), the wrist speed (:func:`regression_speed`)
@@ -755,6 +755,11 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
     pairs : set of (int, int), optional
         Object index pairs ``(a, b)``, ``a < b``, for which ``intouch`` is computed: the ones the
         rules read (:func:`ingest.parser.rules.touch_pairs`). All pairs by default.
+    contact : ndarray, shape (H,), optional
+        Each hand's contact distance, m; calibrated on the scene by default.
+    frames : slice, optional
+        The frames whose ``intouch`` and ``hand_hand`` are wanted (all by default; elsewhere False and
+        inf): the online parser labels only part of its window, and both are per frame.
 
     Returns
     -------
@@ -861,6 +866,9 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
     intouch = np.zeros((n, no, no), bool)
     near_any = in_contact.any(axis=1)  # (N, O): a held object need not be the nearest
     touch = _Batches()
+    wanted = np.zeros(n, bool)
+    wanted[frames if frames is not None else slice(None)] = True  # intouch and hand_hand are per frame
+    near_any &= wanted[:, None]
     for a in range(no):
         for b in range(a + 1, no):
             if pairs is not None and (a, b) not in pairs:
@@ -880,7 +888,7 @@ def compute(scene: Scene, config: ParserConfig, pairs: set[tuple[int, int]] | No
         for h2 in range(h1 + 1, nh):
             if scene.hand_agents[h1] != scene.hand_agents[h2]:
                 wrists = np.sqrt(((points[h1][:, 0] - points[h2][:, 0]) ** 2).sum(-1))
-                rows = np.flatnonzero(~(wrists - reach[h1] - reach[h2] > config.hand2hand_distance))
+                rows = np.flatnonzero(~(wrists - reach[h1] - reach[h2] > config.hand2hand_distance) & wanted)
                 if rows.size == 0:
                     continue
                 d = geometry.points_points(points[h1][rows], points[h2][rows])

@@ -1,5 +1,5 @@
-"""The parser on recordings it did not make (tests/data/examples), on its simulator, online vs offline,
-and on the real KTH handover."""
+"""The parser on recordings it did not make (tests/data/examples), on its simulator and on the real
+KTH handover (the online parser: test_online.py)."""
 
 from __future__ import annotations
 
@@ -13,9 +13,8 @@ from ingest.formats import Segments, parse_document, parse_file
 from ingest.parser.importers.kth import grip_forces, load_kth
 from ingest.parser.metrics import evaluate
 from ingest.parser.rules import RuleTable, load_rules
-from ingest.parser.segmentation import OnlineParser, segment, segment_online
+from ingest.parser.segmentation import segment
 from ingest.parser.simulate import simulate
-from ingest.parser.state_variables import ParserConfig, adapted, scene_from_tracks
 
 
 def test_examples_accuracy_and_f1(example_pairs: list[tuple[Path, Path]]) -> None:
@@ -62,33 +61,6 @@ def test_output_references_and_screw_targets(example_pairs: list[tuple[Path, Pat
     for hand in tr.hands:  # each hand's segments tile its timeline in order
         segs = [s for s in out.segments if s.hand == hand]
         assert all(a.end <= b.start + 1e-9 for a, b in zip(segs, segs[1:], strict=False))
-
-
-def test_online_equals_offline(example_pairs: list[tuple[Path, Path]]) -> None:
-    docs = [parse_file(str(t)) for t, _ in example_pairs]
-    docs.append(parse_document(simulate(5, legs=4, noise_mm=10.0, flip=True, lost_fraction=0.08)[0]))
-    for tr in docs:
-        online, _ = segment_online(tr)
-        assert [s.model_dump() for s in online.segments] == [s.model_dump() for s in segment(tr).segments], tr.demo_id
-
-
-def test_online_latency_bound() -> None:
-    tr = parse_document(simulate(7, noise_mm=3.0, dropouts=False)[0])
-    config = adapted(ParserConfig(), scene_from_tracks(tr))
-    _, latency = segment_online(tr, config)
-    dt = float(np.diff(tr.arrays.time).max())
-    bound = config.speed_half_window + config.onset_window + config.min_duration + 0.1 + 2 * dt
-    assert bound <= 0.5 + 2 * dt
-    assert max(latency) <= bound, (max(latency), bound)
-
-
-def test_online_parser_rejects_time_going_back(example_pairs: list[tuple[Path, Path]]) -> None:
-    tr = parse_file(str(example_pairs[0][0]))
-    p = OnlineParser(tr)
-    frame = {h: tr.arrays.hands[h][0] for h in tr.hands}, {o: tr.arrays.objects[o][0] for o in tr.objects}
-    p.push(0.0, *frame)
-    with pytest.raises(ValueError):
-        p.push(0.0, *frame)
 
 
 def test_long_dropout_leaves_a_gap_unless_bridged() -> None:
@@ -157,19 +129,3 @@ def test_kth_handover_with_default_settings_matches_the_grip_forces() -> None:
     contact = (out.parser or {})["contact"]
     for who in ("giver.right", "taker.right"):
         assert contact[who]["source"] == "own" and 0.03 < contact[who]["offset"] < 0.07, contact[who]
-
-
-def test_online_memory_is_bounded_by_the_window_not_the_recording() -> None:
-    tr = parse_document(simulate(11, legs=4, noise_mm=3.0)[0])
-    parser = OnlineParser(tr)
-    a = tr.arrays
-    segs = []
-    for i, ti in enumerate(a.time):
-        segs += parser.push(float(ti), {h: a.hands[h][i] for h in parser.hand_ids},
-                            {o: a.objects[o][i] for o in parser.object_ids})
-    segs += parser.finish()
-    n = len(a.time)
-    window = (2 * parser.config.speed_half_window + parser.config.onset_window + parser.config.max_gap) / float(
-        np.median(np.diff(a.time)))
-    assert n > 1000 and parser._cap <= max(512, 8 * window) < n / 2, (parser._cap, window, n)
-    assert [s.model_dump() for s in parser.result(segs).segments] == [s.model_dump() for s in segment(tr).segments]
