@@ -32,6 +32,7 @@ each demonstration's facts (keyed by content hash) only saves reading and re-der
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import threading
@@ -207,11 +208,17 @@ class TaskUpdate:
         Its new task graph's triples; None when no demonstration is left (the graph is dropped).
     array_keys : set of str
         The primitive array keys the new graph references (every other key of the task is stale).
+    demos : dict of str to str
+        Demo id -> content hash of every demonstration the task has once the write commits.
+    excluded : list of str
+        The demo ids the new task model lists as set aside (its ``excluded``).
     """
 
     task: str
     triples: set[tuple] | None
     array_keys: set[str]
+    demos: dict[str, str] = dataclasses.field(default_factory=dict, compare=False)
+    excluded: list[str] = dataclasses.field(default_factory=list, compare=False)
 
     @functools.cached_property
     def graph(self) -> Graph | None:
@@ -524,7 +531,8 @@ def rebuild_task(arrays: ArrayStore, task: str, demos: Collection[DemoVersion], 
     library, model = learn_task(task, demos, tol=tol, min_support=min_support, min_node_support=min_node_support,
                                 excluded=excluded, statistics=statistics)
     keys = write_primitive_arrays(arrays, library)
-    return TaskUpdate(task, task_triple_set(library, model), keys)
+    return TaskUpdate(task, task_triple_set(library, model), keys,
+                      {v.segments.demo_id: v.hash for v in demos}, list(model["excluded"]))
 
 
 # -- step 5: write arrays ----------------------------------------------------------------------
@@ -713,7 +721,30 @@ class Ingestor:
         self._written: dict[str, set[tuple]] = {}
         # task -> what its learns keep between writes (incremental learning, same result)
         self._statistics: dict[str, TaskStatistics] = {}
+        # What this writer knows the store holds without asking it, valid while the store's handle
+        # counts no write since this writer's last commit (an exclusive store: every write of the
+        # store goes through that handle): task -> {demo id: hash}, task -> its model's excluded.
+        self._known_at: int | None = None
+        self._index: dict[str, dict[str, str]] = {}
+        self._aside: dict[str, set[str]] = {}
+        self._start: tuple[int, bool] = (0, False)
         self._lock = threading.RLock()
+
+    def _begin(self) -> None:
+        """At the start of each write (under the lock): the store's write count and whether this
+        writer's knowledge of it holds, for :meth:`_commit`."""
+        self._start = (self.store.writes, self._own_state())
+
+    def _own_state(self) -> bool:
+        """Whether the store holds exactly what this writer committed last (no other write since):
+        then its task graphs, demo index and set-aside lists are known here and not read. Forgets
+        them otherwise."""
+        if self.store.exclusive and self._known_at is not None and self.store.writes == self._known_at:
+            return True
+        self._known_at = None
+        self._index.clear()
+        self._aside.clear()
+        return False
 
     # -- reads of the store ----------------------------------------------------------------
 
@@ -761,9 +792,12 @@ class Ingestor:
         One cheap query for (demo id, hash), as one row; segments JSON and arrays are read only for demonstrations
         missing from the in-process cache (or cached under another hash). O(n) rows plus O(m) reads
         for m misses: one per-demo query each for a few, one task query for many (a new process)."""
-        index = loader.run(self.store, "task_demo_index", t=task_iri(task)).rows
-        lines = str(index[0]["index"]).split("\n") if index and "index" in index[0] else []
-        rows = sorted(tuple(line.split(" ", 1)) for line in lines if line)  # (demo id, hash)
+        if self._own_state() and task in self._index:
+            rows = sorted(self._index[task].items())
+        else:
+            index = loader.run(self.store, "task_demo_index", t=task_iri(task)).rows
+            lines = str(index[0]["index"]).split("\n") if index and "index" in index[0] else []
+            rows = sorted(tuple(line.split(" ", 1)) for line in lines if line)  # (demo id, hash)
         rows = [(did, digest) for did, digest in rows if did not in exclude]
         missing = [did for did, digest in rows if (c := self._cache.get(did)) is None or c.hash != digest]
         if missing:
@@ -797,6 +831,8 @@ class Ingestor:
         set of str
             Demo ids; empty for an unknown task.
         """
+        if self._own_state() and task in self._aside:
+            return set(self._aside[task])
         rows = loader.run(self.store, "task_model", task=task).rows
         return set(json.loads(str(rows[0]["model"])).get("excluded", [])) if rows else set()
 
@@ -833,6 +869,7 @@ class Ingestor:
             The store write failed (nothing changed).
         """
         with self._lock:
+            self._begin()
             rec = self.record(demo_id)
             if rec is None:
                 return None
@@ -860,13 +897,29 @@ class Ingestor:
         patches = {task_graph(u.task): self._patch(u) for u in updates if self._patchable(u)}
         task_graphs, empty_tasks = task_graph_writes(u for u in updates if task_graph(u.task) not in patches)
         graphs.update(task_graphs)
-        self.store.put_graphs(graphs, delete=[*(demo_graph(did) for did in deleted), *empty_tasks],
-                              **({"patches": patches} if patches else {}))  # only patch_aware stores get them
+        writes, known = self._start
+        wrote = bool(graphs or deleted or empty_tasks or any(len(p.removed) or len(p.added) for p in patches.values()))
+        try:
+            self.store.put_graphs(graphs, delete=[*(demo_graph(did) for did in deleted), *empty_tasks],
+                                  **({"patches": patches} if patches else {}))  # only patch_aware stores get them
+        except BaseException:
+            self._known_at = None  # a failed update may still have been applied: ask the store again
+            raise
         for u in updates:
             if u.triples is None:
                 self._written.pop(u.task, None)
             else:
                 self._written[u.task] = u.triples
+        if self.store.exclusive and self.store.writes == writes + wrote:
+            # no other write since this operation read the store: what it wrote is what the store
+            # holds for these tasks (and for the others, if they were known when it began)
+            if not known:
+                self._index.clear()
+                self._aside.clear()
+            self._known_at = self.store.writes
+            for u in updates:
+                self._index[u.task] = dict(u.demos)
+                self._aside[u.task] = set(u.excluded)
         for w in written:
             self._cache[w.demo_id] = w.version
             drop_replaced_demo_arrays(self.arrays, w.demo_id, w.version.hash)
@@ -883,6 +936,8 @@ class Ingestor:
         old = self._written.get(u.task)
         if u.triples is None or old is None or not self.store.patch_aware:
             return False
+        if self._own_state():
+            return True  # nothing but this writer's commits since it wrote ``old``
         rows = loader.run(self.store, "graph_size", g=URIRef(task_graph(u.task))).rows
         return bool(rows) and int(rows[0]["n"]) == len(old)
 
@@ -973,6 +1028,7 @@ class Ingestor:
         one by one.
         """
         with self._lock:
+            self._begin()
             plan = plan_batch(items, self.records({p.demo_id for p, _ in items}), self.tol)
             if plan.written:
                 # arrays before the RDF that references them
@@ -1001,6 +1057,7 @@ class Ingestor:
             The store write failed (nothing changed).
         """
         with self._lock:
+            self._begin()
             old = self.record(demo_id)
             if old is None:
                 return False
@@ -1021,6 +1078,7 @@ class Ingestor:
             The store write failed (the old graph stays).
         """
         with self._lock:
+            self._begin()
             self._written.pop(task, None)  # a recompute learns from scratch and rewrites the whole graph
             self._statistics.pop(task, None)
             self._commit([self._rebuild_task(task)])

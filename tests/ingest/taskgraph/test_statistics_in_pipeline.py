@@ -1,7 +1,9 @@
 """The writer's incremental path (kept task statistics, task graphs written as patches) leaves the
 store exactly as learning every task from scratch and rewriting its graph would: random sequences
 of uploads, replaces and deletes through one Ingestor, against a second store where each step is
-followed by a full recompute of the task."""
+followed by a full recompute of the task by a new Ingestor (which reads everything from the store).
+Writes behind the writer's back (a task graph or a demonstration graph dropped) must make it read
+the store again instead of trusting what it wrote last."""
 
 from __future__ import annotations
 
@@ -16,12 +18,12 @@ from ingest.formats import parse_document
 from ingest.pipeline import Ingestor, IngestResult, prepare
 from ontology.arrays import ArrayStore
 from ontology.store import open_store
-from ontology.vocab import task_graph
+from ontology.vocab import demo_graph, task_graph
 
 TASK = "ikea_lack"
 
 OPS = st.lists(
-    st.tuples(st.sampled_from(["upload", "replace", "delete", "drop graph"]), st.integers(0, 3),
+    st.tuples(st.sampled_from(["upload", "replace", "delete", "drop graph", "drop demo"]), st.integers(0, 3),
               st.lists(st.integers(1, 4), min_size=1, max_size=4, unique=True), st.integers(0, 1)),
     min_size=1, max_size=8)
 
@@ -40,6 +42,11 @@ def test_incremental_writes_equal_full_recomputes(ops) -> None:
                 store.put_graphs({}, delete=[task_graph(TASK)])
                 dropped = True
                 continue
+            if op == "drop demo":  # in both stores: the writer's next learn must not count it
+                for s in (store, ref_store):
+                    s.put_graphs({}, delete=[demo_graph(did)])
+                dropped = True
+                continue
             if op == "delete":
                 wrote = ing.delete(did)
                 ref.delete(did)
@@ -51,7 +58,7 @@ def test_incremental_writes_equal_full_recomputes(ops) -> None:
             dropped = dropped and not wrote
             if dropped:
                 continue
-            ref.recompute_task(TASK)  # a full learn and a full rewrite
+            Ingestor(ref_store, ArrayStore(f"{tmp}/b")).recompute_task(TASK)  # a full learn and a full rewrite
             got, want = store.get_graph(task_graph(TASK)), ref_store.get_graph(task_graph(TASK))
             assert len(got) == len(want) and got.isomorphic(want), json.dumps([op, slot, legs, flips])
         store.close()
