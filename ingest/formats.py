@@ -528,7 +528,7 @@ def _check_depth(raw: Any, above: int) -> None:
     """FormatError if the JSON text ``raw``, found ``above`` levels down in the document, takes it past
     ``input_limits.MAX_DEPTH`` (a text too short to hold that many brackets is not scanned)."""
     room = limits.MAX_DEPTH - above
-    if len(raw) > 2 * room and (depth := limits.json_depth(bytes(raw), limit=room)) > room:
+    if len(raw) > 2 * room and (depth := limits.json_depth(bytes(raw))) > room:
         raise FormatError("", f"JSON nested {depth + above}+ levels deep; a demonstration needs at most "
                               f"{limits.MAX_DEPTH}")
 

@@ -19,69 +19,46 @@ MAX_OBJECTS = 64
 MAX_SEGMENTS = 20_000
 MAX_DECOMPRESSED = 512 * 2**20  # bytes of an .npz's arrays once inflated
 
-_QUOTE, _BACKSLASH = 34, 92
 _OPEN = (91, 123)  # [ {
-_CLOSE = (93, 125)  # ] }
+#: Every byte but a quote and the four brackets: what the depth scan drops.
+_NOT_STRUCTURE = bytes(b for b in range(256) if b not in b'"[]{}')
 
 
-def json_depth(data: bytes, limit: int = MAX_DEPTH, chunk: int = 1 << 22) -> int:
+def json_depth(data: bytes) -> int:
     """The deepest nesting of ``[`` / ``{`` in JSON text, brackets inside strings not counted.
 
     Scans without decoding, so a document nested a million levels deep costs one pass, not a
-    recursion error; the scan stops at the first chunk that goes past ``limit``.
+    recursion error.
 
     Parameters
     ----------
     data : bytes
         JSON text (need not be valid: only quotes, backslashes and brackets are looked at).
-    limit : int, optional
-        Past this depth the scan stops and returns the depth reached (greater than ``limit``).
-    chunk : int, optional
-        Bytes scanned per numpy pass (bounds the scan's memory).
 
     Returns
     -------
     int
-        The maximum depth (0 for a scalar), or a value above ``limit``.
+        The maximum depth (0 for a scalar).
 
     Notes
     -----
-    O(len(data)), vectorised per chunk: a quote counts unless an odd run of backslashes precedes
-    it (runs that cross a chunk boundary are carried); a bracket counts when an even number of
-    counted quotes precedes it.
+    O(len(data)) in compiled byte operations and a few numpy calls (a small document costs
+    microseconds): escaped backslashes, then escaped quotes are removed (JSON reads a run of
+    backslashes in pairs from the left), everything but quotes and brackets is dropped, the
+    pieces between quotes alternate outside and inside strings, and the depth is the running sum
+    of the brackets outside.
 
     Examples
     --------
     >>> json_depth(b'{"a": [1, [2, "[[["], {"b": "\\\\"]"}]}')
     3
-    >>> json_depth(b"[" * 100000, limit=32) > 32
-    True
+    >>> json_depth(b"[" * 100000)
+    100000
     """
-    depth = deepest = 0
-    in_string = 0
-    carried = 0  # backslashes ending the previous chunk
-    n = len(data)
-    for start in range(0, n, chunk):
-        a = np.frombuffer(data, np.uint8, count=min(chunk, n - start), offset=start)
-        quotes = np.flatnonzero(a == _QUOTE)
-        plain = np.flatnonzero(a != _BACKSLASH)
-        if quotes.size:
-            k = np.searchsorted(plain, quotes) - 1  # the last non-backslash before each quote
-            prev = np.where(k >= 0, plain[np.maximum(k, 0)], -1)
-            run = quotes - prev - 1 + np.where(prev < 0, carried, 0)
-            quotes = quotes[run % 2 == 0]
-        brackets = np.flatnonzero(np.isin(a, _OPEN + _CLOSE))
-        if brackets.size:
-            outside = (np.searchsorted(quotes, brackets) + in_string) % 2 == 0
-            b = brackets[outside]
-            steps = np.where(np.isin(a[b], _OPEN), 1, -1)
-            levels = depth + np.cumsum(steps)
-            if levels.size:
-                deepest = max(deepest, int(levels.max()))
-                depth = int(levels[-1])
-            if deepest > limit:
-                return deepest
-        in_string = (in_string + int(quotes.size)) % 2
-        tail = a.size - 1 - (int(plain[-1]) if plain.size else -1)
-        carried = tail + (carried if tail == a.size else 0)
-    return deepest
+    text = data.replace(b"\\\\", b"").replace(b'\\"', b"").translate(None, _NOT_STRUCTURE)
+    outside = b"".join(text.split(b'"')[::2])  # the pieces outside strings
+    if not outside:
+        return 0
+    a = np.frombuffer(outside, dtype=np.uint8)
+    levels = np.cumsum(np.where((a == _OPEN[0]) | (a == _OPEN[1]), 1, -1), dtype=np.int64)
+    return max(int(levels.max()), 0)
