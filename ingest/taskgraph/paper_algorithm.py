@@ -14,7 +14,7 @@ import numpy as np
 
 from ingest.taskgraph.precedence import immediate_successors
 
-__all__ = ["paper_algorithm1", "paper_baseline"]
+__all__ = ["paper_algorithm1", "paper_baseline", "paper_literal"]
 
 
 def paper_algorithm1(prm: np.ndarray) -> np.ndarray:
@@ -153,3 +153,71 @@ def paper_baseline(seqs: list[list[str]]) -> nx.DiGraph:
                 end.append(a2)
         head = [v for v in dict.fromkeys(end) if v not in done]
     return g
+
+
+def paper_literal(seqs: list[list[str]]) -> dict[str, list[str]]:
+    """The paper's method word for word, in plain Python: the ``bench/`` baseline of Algorithm 1.
+
+    generationPRM as section III.B describes it: "to identify that a_j is the pre-order action of
+    a_i, all action sequences are going through to check the occurrence of a_i, a_j. If a_j occurs
+    before the occurrence of a_i in all sequences, a_j is the pre-order action of a_i" (sequences
+    that hold only one of the two say nothing about the pair; at least one must hold both). Then
+    Algorithm 1: the initial actions are those with an empty pre-order set, ``findFollowupAction(a1)``
+    is every action a2 with ``Phi_2 = Phi_1 + a1`` (the ISA rule), and the end set becomes the head
+    set until it is empty. No index is built beforehand: the occurrence of an action in a sequence
+    is looked up in the sequence (``in``, ``list.index``), as the text says.
+
+    Parameters
+    ----------
+    seqs : list of list of str
+        One sequence of action ids per demonstration; no id repeats within a sequence.
+
+    Returns
+    -------
+    dict of str to list of str
+        Every action -> the actions Algorithm 1 links it to (its edges), in the order found.
+
+    See Also
+    --------
+    paper_baseline : the same graph with one position map per sequence built first.
+
+    Notes
+    -----
+    O(m n^3) Python steps for m sequences of n actions (n^2 pairs, m sequences, an O(n) lookup
+    each; a pair stops at its first counter-example), plus O(n^2) set comparisons for the ISAs.
+
+    References
+    ----------
+    Paper section III.B, generationPRM, the ISA definition and Algorithm 1.
+
+    Examples
+    --------
+    >>> paper_literal([["a", "b", "c"], ["a", "c", "b"]])
+    {'a': ['b', 'c'], 'b': [], 'c': []}
+    >>> paper_literal([["g1", "s1", "g2", "s2", "top"], ["g2", "s2", "g1", "s1", "top"]])["s1"]
+    []
+    """
+    actions = sorted({a for xi in seqs for a in xi})
+    phi: dict[str, set[str]] = {}
+    for ai in actions:  # generationPRM: the pre-order set of every action
+        phi[ai] = set()
+        for aj in actions:
+            if aj == ai:
+                continue
+            both = [xi for xi in seqs if ai in xi and aj in xi]
+            if both and all(xi.index(aj) < xi.index(ai) for xi in both):
+                phi[ai].add(aj)
+    graph: dict[str, list[str]] = {a: [] for a in actions}
+    head = [a for a in actions if not phi[a]]  # findInitAction: Phi_i is empty
+    while True:
+        end: list[str] = []
+        for a1 in head:
+            follow = [a2 for a2 in actions if phi[a2] == phi[a1] | {a1}]  # findFollowupAction: the ISAs
+            end.extend(follow)
+            for a2 in follow:
+                if a2 not in graph[a1]:
+                    graph[a1].append(a2)
+        if not end:
+            break
+        head = list(dict.fromkeys(end))
+    return graph

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from ingest.taskgraph.htn import decompose, leaves, random_execution, realizer, tree_order
 from ingest.taskgraph.model import learn_sequences
-from ingest.taskgraph.paper_algorithm import paper_baseline
+from ingest.taskgraph.paper_algorithm import paper_baseline, paper_literal
 from ingest.taskgraph.precedence import positions
 
 
@@ -55,6 +55,8 @@ def test_graph_is_the_hasse_diagram_of_what_the_demonstrations_determine(shape: 
     # The paper's baseline (pure Python) and our vectorised Algorithm 1 agree.
     p = learn_sequences(seqs, method="paper")
     assert set(p.graph.edges) == set(paper_baseline(seqs).edges)
+    # The bench's word-for-word transcription gives the same graph.
+    assert {(a, b) for a, bs in paper_literal(seqs).items() for b in bs} == set(p.graph.edges)
 
 
 @settings(max_examples=60, deadline=None)
