@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 from typing import TYPE_CHECKING
@@ -60,14 +61,19 @@ def run(args: argparse.Namespace) -> int:
     if args.format in _PLANNING and not args.output:
         ext = "hddl" if args.format == "hddl" else "pddl"
         raise CliError(f"--format {args.format} needs -o DIR (it writes DIR/domain.{ext} and DIR/problem.{ext})")
-    demos = [_load(p) for p in args.files]
+    # Reading and learning make a few objects per segment and keep them all, none in a cycle: the
+    # cyclic collector would only rescan them (40% of a 1000-file run), so it waits until the end.
+    gc.disable()
     try:
+        demos = [_load(p) for p in args.files]
         model = variant_model(learn_variants(demos, min_support=args.min_support, method=args.method,
                                              min_node_support=args.min_node_support), args.variant)
     except ValueError as exc:
         raise CliError(str(exc)) from None
     except KeyError as exc:  # an unknown --variant
         raise CliError(f"--variant: {exc.args[0]}") from None
+    finally:
+        gc.enable()
     from ingest import export  # networkx; matplotlib only inside export.png
 
     if args.format in _PLANNING:

@@ -82,16 +82,17 @@ def _merge(items: list[Occurrence], join_gap: float) -> list[Occurrence]:
     """Union of same-key intervals that overlap or nearly touch. O(k log k).
 
     One sort by (key, start); a run of one key goes on while the next start is within ``join_gap``
-    of the run's end. New occurrences are made only for the runs (the items are not modified).
+    of the run's end. The first item of each run is extended in place and returned (the items are
+    the caller's own, made for this call).
     """
-    order = sorted(range(len(items)), key=lambda i: (items[i].role, items[i].motion, items[i].object, items[i].start))
+    keys = [(o.role, o.motion, o.object, o.start) for o in items]
     out: list[Occurrence] = []
     last: Occurrence | None = None
-    last_key: tuple[str, str, str] | None = None
-    for i in order:
+    last_key: tuple[str, str, str, float] = ("", "", "", 0.0)
+    for i in sorted(range(len(items)), key=keys.__getitem__):
         o = items[i]
-        key = (o.role, o.motion, o.object)
-        if last is not None and key == last_key and o.start <= last.end + join_gap:
+        key = keys[i]
+        if last is not None and key[:3] == last_key[:3] and o.start <= last.end + join_gap:
             if o.end > last.end:
                 last.end = o.end
             if o.agents != last.agents:
@@ -102,10 +103,8 @@ def _merge(items: list[Occurrence], join_gap: float) -> list[Occurrence]:
             if o.touching and o.touching != last.touching:
                 last.touching = sorted(set(last.touching) | set(o.touching))
         else:
-            last = Occurrence(o.id, o.role, o.motion, o.object, o.start, o.end, list(o.agents), list(o.hands), o.target,
-                              list(o.touching))
-            last_key = key
-            out.append(last)
+            last, last_key = o, key
+            out.append(o)
     return out
 
 
@@ -156,16 +155,19 @@ def extract_occurrences(demo: Segments, join_gap: float = 0.1) -> list[Occurrenc
     """
     catalogue = demo.object_catalogue()
     bases = [oid for oid, info in catalogue.items() if info.role == "base"]
+    base = bases[0] if len(bases) == 1 else None
+    roles = {agent: info.role for agent, info in demo.agents.items()}
     raw: list[Occurrence] = []
     for s in demo.segments:
-        if s.motion == "idle" or s.object is None:
+        motion, obj = s.motion, s.object
+        if motion == "idle" or obj is None:
             continue
-        role = JOINT if s.motion == "handover" else demo.agents[s.agent].role
+        role = JOINT if motion == "handover" else roles[s.agent]
         target = s.target
-        if s.motion == "screw" and target is None and len(bases) == 1 and bases[0] != s.object:
-            target = bases[0]
-        raw.append(Occurrence("", role, s.motion, s.object, s.start, s.end, [s.agent], [s.hand], target,
-                              sorted(set(s.touching or ()) - {s.object})))
+        if target is None and motion == "screw" and base is not None and base != obj:
+            target = base
+        raw.append(Occurrence("", role, motion, obj, s.start, s.end, [s.agent], [s.hand], target,
+                              sorted(set(s.touching) - {obj}) if s.touching else []))
     merged = _merge(raw, join_gap)
     merged.sort(key=lambda o: (o.start, o.end, o.role, o.motion, o.object))
     for i, o in enumerate(merged):

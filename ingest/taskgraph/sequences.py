@@ -118,30 +118,33 @@ def demo_steps(occurrences: list[Occurrence], pairs: list[Pair], names: dict[Key
     >>> [s.node for s in demo_steps(occ, [], names)]
     ['hold_table_top#1', 'screw_table_leg1', 'hold_table_top#2', 'screw_table_leg2']
     """
-    counts = Counter(names[o.key] for o in occurrences)
-    partner = _partners(occurrences, pairs)
+    prim = {o.id: names[(o.role, o.motion, o.object)] for o in occurrences}
+    counts = Counter(prim.values())
+    partner = _partners(occurrences, pairs) if pairs else dict.fromkeys(prim)
 
     base_id: dict[str, str] = {}
     seen: Counter[str] = Counter()
+    repeated = False
     for o in sorted(occurrences, key=lambda o: (o.start, o.end)):
-        prim = names[o.key]
-        if counts[prim] == 1:
-            base_id[o.id] = prim
+        name = prim[o.id]
+        if counts[name] == 1:
+            base_id[o.id] = name
             continue
+        repeated = True
         p = partner[o.id]
-        node = f"{prim}@{names[p.key]}" if p is not None else prim
+        node = f"{name}@{names[p.key]}" if p is not None else name
         seen[node] += 1
         base_id[o.id] = node if seen[node] == 1 else f"{node}#{seen[node]}"
-    # A context that still repeats (paired with the same action twice) is numbered from the first.
-    totals = Counter(v.split("#")[0] for v in base_id.values())
-    for oid, v in base_id.items():
-        if totals[v] > 1 and "#" not in v:
-            base_id[oid] = f"{v}#1"
-    steps = [
-        Step(base_id[o.id], names[o.key], o.role, o.motion, o.object,
-             base_id[partner[o.id].id] if partner[o.id] is not None else None, o.start, o.end, o.id)
-        for o in occurrences
-    ]
+    if repeated:  # a context that still repeats (paired with the same action twice) is numbered from the first
+        totals = Counter(v.split("#")[0] for v in base_id.values())
+        for oid, v in base_id.items():
+            if totals[v] > 1 and "#" not in v:
+                base_id[oid] = f"{v}#1"
+    steps = []
+    for o in occurrences:
+        p = partner[o.id]
+        steps.append(Step(base_id[o.id], prim[o.id], o.role, o.motion, o.object,
+                          base_id[p.id] if p is not None else None, o.start, o.end, o.id))
     return sorted(steps, key=lambda s: (s.start, s.end, s.node))
 
 
