@@ -360,8 +360,13 @@ class Segments(_Model):
         """
         if self.objects is not None:
             return dict(self.objects)
-        refs = dict.fromkeys(ref for s in self.segments for ref in (s.object, s.target) if ref)
-        return {ref: infer_object(ref) for ref in refs}
+        refs: dict[str, ObjectInfo] = {}
+        for s in self.segments:
+            if s.object and s.object not in refs:
+                refs[s.object] = _inferred(s.object)
+            if s.target and s.target not in refs:
+                refs[s.target] = _inferred(s.target)
+        return refs
 
 
 #: Object types of the LACK task and their roles in the rule table (part l, base b, support f).

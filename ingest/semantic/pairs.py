@@ -255,8 +255,10 @@ def find_pairs(
     >>> [(p.main.id, [a.id for a in p.assistive], p.constraint) for p in find_pairs(occ)]
     [('o1', ['o0'], 'meantime')]
     """
-    mains = sorted((o for o in occurrences if o.role == "main"), key=lambda o: o.start)
     assist = [o for o in occurrences if o.role != "main"]
+    if not assist:  # nobody to pair with
+        return []
+    mains = sorted((o for o in occurrences if o.role == "main"), key=lambda o: o.start)
     by_object: dict[str, list[list[Occurrence]]] = {}
     for obj in {o.object for o in assist}:
         by_object[obj] = _episodes([o for o in assist if o.object == obj], episode_gap)

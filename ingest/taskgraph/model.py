@@ -465,9 +465,14 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
                                      "object": s.object, "paired_with": s.paired_with})
     # An id still repeated inside one demonstration gets ``#k`` from learn_sequences; carry its info over.
     seqs = [[s.node for s in seq] for seq in steps]
-    for v, c in Counter(v for s in seqs for v in set(s) if s.count(v) > 1).items():
-        del c
-        for k in range(1, max(s.count(v) for s in seqs) + 1):
+    most: dict[str, int] = {}  # id -> the most times one demonstration repeats it (one count per sequence)
+    for s in seqs:
+        counts = Counter(s)
+        for v in set(s):
+            if counts[v] > 1:
+                most[v] = max(most.get(v, 0), counts[v])
+    for v, top in most.items():
+        for k in range(1, top + 1):
             info[f"{v}#{k}"] = {**info[v], "paired_with": None}
     times = [[s.start for s in seq] for seq in steps]
     model = learn_sequences(seqs, info, min_support, method, times=times, task=tasks[0], statistics=statistics,
