@@ -8,8 +8,10 @@ one run (``make bench``; under a minute on the shared 2-core machine):
    factor, JSON decoded, validated, segmented and encoded, in process (start-up not counted) and
    end to end as a command (target >= 500x);
 3. ``taskkb graph`` over ``--graph-m`` (1000) segments/1 files x 100 nodes (random series-parallel orders), start-up removed
-   (the command's own work: read, validate, learn, encode JSON), against the paper's Algorithm 1 in
-   plain Python (``paper_baseline``) on the same sequences (target >= 30x);
+   (the command's own work: read, validate, learn the whole model, encode JSON), against the
+   paper's Algorithm 1 in plain Python on the same files: read with ``json``, generationPRM as the
+   paper describes it (``paper_literal``), then Algorithm 1 (target >= 30x); and against the same
+   with a position map per sequence (``paper_baseline``), a faster baseline than the paper's text;
 4. ``taskkb --help`` and ``taskkb segment --help`` against ``python -c "import numpy"`` (medians of
    7 runs; target <= 3x);
 5. tracks/1 ingest end to end (durable job -> worker -> on-disk store), demonstrations per second
@@ -107,25 +109,52 @@ def _graph_files(tmp: str, m: int, n: int = 100) -> tuple[list[str], list[list[s
     return paths, seqs
 
 
+def _paper_sequences(paths: list[str]) -> list[list[str]]:
+    """The baseline's reading, plain Python: each file by the standard library's ``json``, its
+    segments by start, idle left out, each action unit ``motion_object`` (the paper's
+    ``[motion, object]``): the sequences Xi of section III.B."""
+    seqs = []
+    for path in paths:
+        with open(path) as f:
+            doc = json.load(f)
+        segs = sorted(doc["segments"], key=lambda s: s["start"])
+        seqs.append([f"{s['motion']}_{s['object']}" for s in segs if s["motion"] != "idle"])
+    return seqs
+
+
 def graph_ratio(tmp: str, m: int) -> list[str]:
+    """``taskkb graph`` on m files (its own work: read, validate, learn the whole model, encode
+    JSON; start-up removed) against the paper's Algorithm 1 in plain Python on the same files
+    (read as :func:`_paper_sequences` does, then ``paper_literal``: generationPRM looking every
+    action up in every sequence, as the paper describes it, then Algorithm 1), and against the
+    same with one position map per sequence built first (``paper_baseline``)."""
     import argparse as ap
 
     from app.commands import graph as cmd
-    from ingest.taskgraph.paper_algorithm import paper_baseline
+    from ingest.taskgraph.paper_algorithm import paper_baseline, paper_literal
 
     paths, seqs = _graph_files(tmp, m)
     parser = ap.ArgumentParser()
     cmd.add_arguments(parser)  # the command's own defaults
     args = parser.parse_args([*paths, "-o", os.path.join(tmp, "model.json")])
     cmd.run(parser.parse_args([*paths[:5], "-o", os.path.join(tmp, "warm.json")]))  # imports, caches
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     cmd.run(args)
-    ours = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    paper_baseline(seqs)
-    paper = time.perf_counter() - t0
-    return [f"{m} files x 100 nodes: taskkb graph (start-up removed) {ours:.2f} s, Algorithm 1 in plain Python "
-            f"{paper:.2f} s: {paper / ours:.1f}x (target >= 30x)"]
+    ours, ours_cpu = time.perf_counter() - t0, time.process_time() - c0
+    t0, c0 = time.perf_counter(), time.process_time()
+    read = _paper_sequences(paths)
+    assert read == seqs
+    literal = paper_literal(read)
+    paper, paper_cpu = time.perf_counter() - t0, time.process_time() - c0
+    t0, c0 = time.perf_counter(), time.process_time()
+    mapped = paper_baseline(_paper_sequences(paths))
+    maps, maps_cpu = time.perf_counter() - t0, time.process_time() - c0
+    assert {(a, b) for a, bs in literal.items() for b in bs} == set(mapped.edges)
+    return [f"{m} files x 100 nodes: taskkb graph (start-up removed) {ours:.2f} s ({ours_cpu:.2f} s CPU)",
+            f"Algorithm 1 in plain Python, files read with json, generationPRM as written: {paper:.2f} s "
+            f"({paper_cpu:.2f} s CPU): {paper / ours:.1f}x wall, {paper_cpu / ours_cpu:.1f}x CPU (target >= 30x)",
+            f"the same with a position map per sequence first: {maps:.2f} s ({maps_cpu:.2f} s CPU): "
+            f"{maps / ours:.1f}x wall, {maps_cpu / ours_cpu:.1f}x CPU"]
 
 
 def tracks_ingest(n: int) -> list[str]:

@@ -4,8 +4,9 @@ Measures, on the same input in one run:
 - ``hasse``: our graph construction (positions -> vectorised pairwise counts -> precedence ->
   closure -> transitive reduction), and the whole ``learn_sequences`` (plus PRM, ISA, HTN tree,
   interleaving, suggestion);
-- ``paper``: the paper's method as published in plain Python (generationPRM going through all
-  sequences for every pair, then Algorithm 1), and our vectorised Algorithm 1.
+- ``paper``: the paper's method in plain Python (generationPRM going through all sequences for
+  every pair, with one position map per sequence built first: ``paper_baseline``; the word-for-word
+  ``paper_literal`` is O(n) slower and is timed by ``bench_targets.py``), and our vectorised Algorithm 1.
 Prints seconds (best of 3) and ratios. Usage: ``python bench/bench_taskgraph.py [--m 1000] [--n 200] [--seed 0]``.
 """
 
@@ -90,7 +91,7 @@ def main() -> None:
     print(f"hasse graph construction (ours, numpy):        {t_graph:8.3f} s   {model.graph.number_of_edges()} edges")
     print(f"learn_sequences, full model (graph+PRM+HTN):    {t_learn:8.3f} s")
     print(f"paper Algorithm 1, vectorised PRM (ours):       {t_vpaper:8.3f} s   {vpaper.graph.number_of_edges()} edges")
-    print(f"paper method as published, plain Python:        {t_paper:8.3f} s   {paper.number_of_edges()} edges")
+    print(f"paper method, plain Python, position maps:      {t_paper:8.3f} s   {paper.number_of_edges()} edges")
     print(f"ratio paper-as-published / hasse graph:         {t_paper / t_graph:8.1f} x")
     print(f"ratio paper-as-published / full learn:          {t_paper / t_learn:8.1f} x")
     orphans = [v for v in paper.nodes if paper.in_degree(v) == 0]
