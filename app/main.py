@@ -36,7 +36,7 @@ from app.routes import (
     sparql,
     tasks,
 )
-from app.services.demonstrations import load_bundled
+from app.services.demonstrations import input_caps, load_bundled
 from app.services.sparql_pool import QueryPool
 from app.web import STATIC, STATIC_URL
 from ingest.pipeline import Ingestor
@@ -77,7 +77,8 @@ def open_runtime(settings: Settings, store: Store) -> Runtime:
 
     workers = WorkerPool(jobs, ingestor, processes=settings.worker_processes, max_bytes=settings.max_body_bytes,
                          parser_dir=settings_dir(data.root),  # PUT /tasks/{task}/parser
-                         recordings_dir=settings.recordings_dir(data))  # POST /tasks/{task}/reparse
+                         recordings_dir=settings.recordings_dir(data),  # POST /tasks/{task}/reparse
+                         caps=input_caps(settings))  # checked in the parser processes
     guard = QueryGuard(settings.sparql_workers, settings.sparql_timeout, settings.sparql_max_rows)
     cache = ResponseCache(jobs.version, on_invalidate=jobs.bump_version)
     pool = None

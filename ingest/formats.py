@@ -84,6 +84,10 @@ class FormatError(ValueError):
         self.reason = reason
         super().__init__(f"{where}: {reason}" if where else reason)
 
+    def __reduce__(self) -> tuple[type[FormatError], tuple[str, str]]:
+        # raised in a parser process, it crosses back to the writer with where and reason intact
+        return (type(self), (self.where, self.reason))
+
     def as_dict(self) -> dict[str, str]:
         """``{"where", "reason"}``: the error body of a 4xx answer."""
         return {"where": self.where, "reason": self.reason}
@@ -302,7 +306,7 @@ class Segment(_Model):
     end: float = Field(description="seconds; a frame at t belongs to the segment when start <= t < end")
     target: Id | None = Field(None, description="for a screw: the base it is screwed into")
     touching: list[Id] | None = Field(
-        None, max_length=limits.MAX_OBJECTS,
+        None,
         description="optional, set by the parser: the objects measured in touch with `object` (Table I "
         "intouch) on most of the segment's frames; pairing reads them")
 
@@ -316,7 +320,7 @@ class Segments(_Model):
     demo_id: Id
     task: Id
     agents: dict[Id, AgentInfo] = Field(min_length=1)
-    segments: list[Segment] = Field(min_length=1, max_length=limits.MAX_SEGMENTS)
+    segments: list[Segment] = Field(min_length=1)
     hands: dict[Id, HandInfo] | None = Field(None, description="optional; hand ids are checked against it")
     objects: dict[Id, ObjectInfo] | None = Field(None, description="optional; types and roles of objects")
     parser: dict[str, Any] | None = Field(
@@ -414,7 +418,8 @@ def _first_error(exc: ValidationError) -> FormatError:
     return FormatError(where, err.get("msg", "invalid"))
 
 
-def parse_document(doc: Any, motions: tuple[str, ...] | None = None) -> Demonstration:
+def parse_document(doc: Any, motions: tuple[str, ...] | None = None,
+                   caps: limits.InputLimits | None = None) -> Demonstration:
     """Validate a decoded JSON document as tracks/1 or segments/1 (by its ``format`` tag).
 
     Parameters
@@ -423,6 +428,8 @@ def parse_document(doc: Any, motions: tuple[str, ...] | None = None) -> Demonstr
         The decoded JSON.
     motions : tuple of str, optional
         The motion names of the task's rule table (default: the LACK table's).
+    caps : InputLimits, optional
+        What one upload may hold (default: :class:`ingest.input_limits.InputLimits`'s defaults).
 
     Returns
     -------
@@ -444,34 +451,46 @@ def parse_document(doc: Any, motions: tuple[str, ...] | None = None) -> Demonstr
         model = Segments
     else:
         raise FormatError("format", f"unknown format tag {fmt!r}; expected 'tracks/1' or 'segments/1'")
-    _check_sizes(doc)
+    _check_sizes(doc, caps or limits.InputLimits())
     try:
-        return model.model_validate(doc, context={"motions": motions} if motions else None)
+        out = model.model_validate(doc, context={"motions": motions} if motions else None)
     except FormatError:
         raise
     except ValidationError as exc:
         raise _first_error(exc) from None
     except ValueError as exc:  # numpy conversion of pathological input
         raise FormatError("", str(exc)) from None
+    if isinstance(out, Segments):
+        _check_touching(out, caps or limits.InputLimits())
+    return out
 
 
-def _check_sizes(doc: dict[str, Any]) -> None:
+def _check_sizes(doc: dict[str, Any], caps: limits.InputLimits) -> None:
     """FormatError if the document holds more frames, hands, objects or segments than one upload may
-    (``ingest.input_limits``), before the model validates (and copies) any of it."""
-    caps = {"time": (limits.MAX_FRAMES, "frames"), "hands": (limits.MAX_HANDS, "hands"),
-            "objects": (limits.MAX_OBJECTS, "objects"), "segments": (limits.MAX_SEGMENTS, "segments")}
-    for key, (cap, what) in caps.items():
+    (``caps``), before the model validates (and copies) any of it."""
+    sizes = {"time": (caps.frames, "frames"), "hands": (caps.hands, "hands"),
+             "objects": (caps.objects, "objects"), "segments": (caps.segments, "segments")}
+    for key, (cap, what) in sizes.items():
         value = doc.get(key)
         size = len(value) if isinstance(value, list | dict | np.ndarray) else 0
         if size > cap:
             raise FormatError(key, f"{size} {what}; one upload may hold at most {cap}: split the recording")
 
 
+def _check_touching(doc: Segments, caps: limits.InputLimits) -> None:
+    """FormatError if a segment lists more objects in touch than one upload may hold objects."""
+    for i, seg in enumerate(doc.segments):
+        if seg.touching is not None and len(seg.touching) > caps.objects:
+            raise FormatError(f"segments[{i}].touching", f"{len(seg.touching)} objects; one upload may hold at "
+                              f"most {caps.objects}")
+
+
 def _reject_constant(name: str) -> float:
     raise FormatError("", f"{name} is not a number JSON allows; use null where the tracker lost a hand")
 
 
-def parse_bytes(data: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BYTES) -> Demonstration:
+def parse_bytes(data: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BYTES,
+                caps: limits.InputLimits | None = None) -> Demonstration:
     """Decode and validate raw upload bytes: JSON, or ``.npz`` (by name or by its zip magic).
 
     Parameters
@@ -482,6 +501,8 @@ def parse_bytes(data: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BY
         Its name; ``.npz`` selects the npz reader.
     max_bytes : int, optional
         Largest upload accepted.
+    caps : InputLimits, optional
+        What one upload may hold (default: the settings' defaults).
 
     Returns
     -------
@@ -497,17 +518,22 @@ def parse_bytes(data: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BY
         raise FormatError("", "empty demonstration: the upload has no content")
     if len(data) > max_bytes:
         raise FormatError("", f"demonstration is {len(data)} bytes; the limit is {max_bytes}")
+    caps = caps or limits.InputLimits()
     if filename.endswith(".npz") or data[:4] == b"PK\x03\x04":
-        return parse_npz(data)
-    doc = decode_json(data, as_dict=False)  # its nesting depth checked on the way
+        return parse_npz(data, caps)
+    doc = decode_json(data, as_dict=False, max_depth=caps.depth)  # its nesting depth checked on the way
     if isinstance(doc, _SegmentsJson):  # one compiled parse + validation of the whole document
         try:
-            return Segments.model_validate_json(doc.data)
+            out = Segments.model_validate_json(doc.data)
         except FormatError:
             raise
         except ValidationError as exc:
             raise _first_error(exc) from None
-    return parse_document(doc)
+        # counted once validated: pydantic built the lists in compiled code, a count is cheap
+        _check_sizes({"segments": out.segments, "hands": out.hands, "objects": out.objects}, caps)
+        _check_touching(out, caps)
+        return out
+    return parse_document(doc, caps=caps)
 
 
 @dataclass
@@ -517,10 +543,10 @@ class _SegmentsJson:
     data: bytes
 
 
-def _decode_slow(data: bytes) -> Any:
+def _decode_slow(data: bytes, cap: int = limits.MAX_DEPTH) -> Any:
     # The standard decoder: its messages say where the JSON is broken, and NaN/Infinity get ours.
     # It recurses, so the depth is checked first.
-    _check_depth(data, 0)
+    _check_depth(data, 0, cap)
     try:
         return json.loads(data, parse_constant=_reject_constant)
     except FormatError:
@@ -529,20 +555,20 @@ def _decode_slow(data: bytes) -> Any:
         raise FormatError("", f"malformed JSON: {exc}") from None
 
 
-def _check_depth(raw: Any, above: int) -> None:
+def _check_depth(raw: Any, above: int, cap: int = limits.MAX_DEPTH) -> None:
     """FormatError if the JSON text ``raw``, found ``above`` levels down in the document, takes it past
-    ``input_limits.MAX_DEPTH`` (a text too short to hold that many brackets is not scanned)."""
-    room = limits.MAX_DEPTH - above
+    ``cap`` levels (the ``max_json_depth`` setting; a text too short to hold that many brackets is
+    not scanned)."""
+    room = cap - above
     if len(raw) > 2 * room and (depth := limits.json_depth(bytes(raw))) > room:
-        raise FormatError("", f"JSON nested {depth + above}+ levels deep; a demonstration needs at most "
-                              f"{limits.MAX_DEPTH}")
+        raise FormatError("", f"JSON nested {depth + above}+ levels deep; a demonstration needs at most {cap}")
 
 
 #: The array fields of tracks/1 and their nesting depth (an object's static pose is one level less).
 _ARRAY_DEPTH = {"time": 1, "hands": 3, "objects": 3}
 
 
-def decode_json(data: bytes, as_dict: bool = True) -> Any:
+def decode_json(data: bytes, as_dict: bool = True, max_depth: int = limits.MAX_DEPTH) -> Any:
     """Decode an upload's JSON; tracks/1's numeric arrays straight into numpy.
 
     The document is split by msgspec (compiled; every value checked to be JSON, the arrays kept as
@@ -561,6 +587,8 @@ def decode_json(data: bytes, as_dict: bool = True) -> Any:
     as_dict : bool, default True
         False: a segments/1 document is not decoded but handed back for pydantic's JSON parser
         (what :func:`parse_bytes` does).
+    max_depth : int, optional
+        Deepest nesting accepted (the ``max_json_depth`` setting).
 
     Returns
     -------
@@ -583,23 +611,23 @@ def decode_json(data: bytes, as_dict: bool = True) -> Any:
     try:
         top = msgspec.json.decode(data, type=dict[str, msgspec.Raw])
     except RecursionError:
-        _check_depth(data, 0)
+        _check_depth(data, 0, max_depth)
         raise FormatError("", "JSON nested too deep") from None  # not reached: the scan says how deep
     except (msgspec.DecodeError, msgspec.ValidationError):  # broken JSON, NaN, not an object: the exact message
-        return _decode_slow(data)
+        return _decode_slow(data, max_depth)
     try:
-        return _decode_split(data, top, as_dict)
+        return _decode_split(data, top, as_dict, max_depth)
     except msgspec.ValidationError:  # a number past float range (JSON allows 1e400): the standard decoder's inf
-        return _decode_slow(data)
+        return _decode_slow(data, max_depth)
 
 
-def _decode_split(data: bytes, top: dict[str, Any], as_dict: bool) -> Any:
+def _decode_split(data: bytes, top: dict[str, Any], as_dict: bool, cap: int = limits.MAX_DEPTH) -> Any:
     import msgspec
 
     generic = msgspec.json.Decoder()
 
     def value(raw: Any, above: int) -> Any:
-        _check_depth(raw, above)
+        _check_depth(raw, above, cap)
         return generic.decode(raw)
 
     def array(raw: Any, depth: int, above: int) -> Any:
@@ -609,7 +637,7 @@ def _decode_split(data: bytes, top: dict[str, Any], as_dict: bool) -> Any:
     tag = bytes(top.get("format", b""))
     if tag == b'"segments/1"' and not as_dict:
         for raw in top.values():
-            _check_depth(raw, 1)
+            _check_depth(raw, 1, cap)
         return _SegmentsJson(data)
     if tag != b'"tracks/1"':
         return {k: value(v, 1) for k, v in top.items()}
@@ -636,7 +664,7 @@ def _decode_split(data: bytes, top: dict[str, Any], as_dict: bool) -> Any:
     return doc
 
 
-def parse_file(path: str, max_bytes: int = DEFAULT_MAX_BYTES) -> Demonstration:
+def parse_file(path: str, max_bytes: int = DEFAULT_MAX_BYTES, caps: limits.InputLimits | None = None) -> Demonstration:
     """:func:`parse_bytes` of a file, checking its size before reading it.
 
     Parameters
@@ -645,6 +673,8 @@ def parse_file(path: str, max_bytes: int = DEFAULT_MAX_BYTES) -> Demonstration:
         The file (``.json`` or ``.npz``).
     max_bytes : int, optional
         Largest file accepted.
+    caps : InputLimits, optional
+        What one upload may hold (default: the settings' defaults).
 
     Returns
     -------
@@ -664,16 +694,18 @@ def parse_file(path: str, max_bytes: int = DEFAULT_MAX_BYTES) -> Demonstration:
     if size > max_bytes:
         raise FormatError("", f"{path} is {size} bytes; the limit is {max_bytes}")
     with open(path, "rb") as f:
-        return parse_bytes(f.read(), filename=path, max_bytes=max_bytes)
+        return parse_bytes(f.read(), filename=path, max_bytes=max_bytes, caps=caps)
 
 
-def parse_npz(data: bytes) -> Tracks:
+def parse_npz(data: bytes, caps: limits.InputLimits | None = None) -> Tracks:
     """Decode and validate ``.npz`` tracks: header JSON + arrays; NaN in hand arrays means lost.
 
     Parameters
     ----------
     data : bytes
         The npz file's bytes.
+    caps : InputLimits, optional
+        What one upload may hold (default: the settings' defaults).
 
     Returns
     -------
@@ -685,7 +717,8 @@ def parse_npz(data: bytes) -> Tracks:
     FormatError
         Unreadable, an array missing, an infinite coordinate, not tracks/1, or invalid.
     """
-    _check_inflated(data)
+    caps = caps or limits.InputLimits()
+    _check_inflated(data, caps.inflated)
     try:
         z = np.load(io.BytesIO(data), allow_pickle=False)
         header = json.loads(str(z["header"]))
@@ -708,15 +741,15 @@ def parse_npz(data: bytes) -> Tracks:
                 entry["positions"] = np.asarray(arrays[name], dtype=float)  # no copy when already float64
             except (TypeError, ValueError):
                 raise FormatError(f"{group}.{key}.positions", f"array {name!r} is not numeric") from None
-    result = parse_document(doc)
+    result = parse_document(doc, caps=caps)
     if not isinstance(result, Tracks):
         raise FormatError("format", "an .npz upload must be tracks/1")
     return result
 
 
-def _check_inflated(data: bytes) -> None:
-    """FormatError if the zip's members inflate past ``MAX_DECOMPRESSED`` (read from its directory,
-    before any member is inflated)."""
+def _check_inflated(data: bytes, cap: int = limits.MAX_DECOMPRESSED) -> None:
+    """FormatError if the zip's members inflate past ``cap`` bytes (read from its directory, before
+    any member is inflated)."""
     import zipfile
 
     try:
@@ -724,9 +757,8 @@ def _check_inflated(data: bytes) -> None:
             inflated = sum(i.file_size for i in z.infolist())
     except (zipfile.BadZipFile, ValueError, OSError) as exc:
         raise FormatError("", f"unreadable .npz: {exc}") from None
-    if inflated > limits.MAX_DECOMPRESSED:
-        raise FormatError("", f"the .npz inflates to {inflated} bytes; one upload may inflate to at most "
-                              f"{limits.MAX_DECOMPRESSED}")
+    if inflated > cap:
+        raise FormatError("", f"the .npz inflates to {inflated} bytes; one upload may inflate to at most {cap}")
 
 
 def to_npz(doc: Tracks) -> bytes:

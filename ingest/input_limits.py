@@ -2,22 +2,71 @@
 decoder recurses), frames, hands, objects, segments, and an ``.npz``'s decompressed size (before
 its arrays are inflated: compressed zeros amplify a thousandfold within the body limit).
 
-The caps are far above a real recording (a LACK demonstration has a few thousand frames at 120 Hz,
-four hands, a dozen objects, a few hundred segments) and far below what costs the server seconds.
+The caps are settings (``ontology.settings.Settings``: ``max_frames``, ``max_hands``,
+``max_objects``, ``max_segments``, ``max_inflated_bytes``, ``max_json_depth``; ``TASKKB_MAX_FRAMES``
+and so on, ``taskkb serve --limits FILE``), carried to the parser processes as one
+:class:`InputLimits`. The defaults are far above a real recording (a LACK demonstration has a few
+thousand frames at 120 Hz, four hands, a dozen objects, a few hundred segments) and far below what
+costs the server seconds.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 
-__all__ = ["MAX_DEPTH", "MAX_FRAMES", "MAX_HANDS", "MAX_OBJECTS", "MAX_SEGMENTS", "MAX_DECOMPRESSED", "json_depth"]
+import ontology.settings as _settings
 
-MAX_DEPTH = 32  # tracks/1 needs 5 (document, hands, hand, frames, keypoints, xyz)
-MAX_FRAMES = 100_000  # 14 minutes at 120 Hz
-MAX_HANDS = 16
-MAX_OBJECTS = 64
-MAX_SEGMENTS = 20_000
-MAX_DECOMPRESSED = 512 * 2**20  # bytes of an .npz's arrays once inflated
+__all__ = ["MAX_DEPTH", "MAX_FRAMES", "MAX_HANDS", "MAX_OBJECTS", "MAX_SEGMENTS", "MAX_DECOMPRESSED", "InputLimits",
+           "json_depth"]
+
+MAX_DEPTH = _settings.DEFAULT_MAX_DEPTH
+MAX_FRAMES = _settings.DEFAULT_MAX_FRAMES
+MAX_HANDS = _settings.DEFAULT_MAX_HANDS
+MAX_OBJECTS = _settings.DEFAULT_MAX_OBJECTS
+MAX_SEGMENTS = _settings.DEFAULT_MAX_SEGMENTS
+MAX_DECOMPRESSED = _settings.DEFAULT_MAX_INFLATED
+
+
+@dataclass(frozen=True)
+class InputLimits:
+    """The caps of one upload (picklable: it travels to the parser processes with each job).
+
+    Attributes
+    ----------
+    frames, hands, objects, segments : int
+        Most frames (tracks/1), hands, objects and segments (segments/1) one upload may hold.
+    inflated : int
+        Most bytes an ``.npz`` may inflate to.
+    depth : int
+        Deepest JSON nesting.
+
+    Examples
+    --------
+    >>> InputLimits().frames
+    100000
+    >>> InputLimits.from_settings({"max_frames": 500}).frames
+    500
+    """
+
+    frames: int = MAX_FRAMES
+    hands: int = MAX_HANDS
+    objects: int = MAX_OBJECTS
+    segments: int = MAX_SEGMENTS
+    inflated: int = MAX_DECOMPRESSED
+    depth: int = MAX_DEPTH
+
+    @classmethod
+    def from_settings(cls, settings: Any) -> InputLimits:
+        """The caps of a :class:`ontology.settings.Settings` (or a mapping with its field names)."""
+        get = settings.get if isinstance(settings, dict) else (lambda k, d: getattr(settings, k, d))
+        d = cls()
+        return cls(frames=int(get("max_frames", d.frames)), hands=int(get("max_hands", d.hands)),
+                   objects=int(get("max_objects", d.objects)), segments=int(get("max_segments", d.segments)),
+                   inflated=int(get("max_inflated_bytes", d.inflated)), depth=int(get("max_json_depth", d.depth)))
+
 
 _OPEN = (91, 123)  # [ {
 #: Every byte but a quote and the four brackets: what the depth scan drops.

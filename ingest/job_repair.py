@@ -294,9 +294,9 @@ def reconcile(queue: JobQueue) -> list[str]:
             if job not in rows:
                 db.execute(
                     "INSERT INTO jobs (job, demo_id, task, content_hash, filename, replace, reparse, state, created,"
-                    " updated) VALUES (?, ?, ?, ?, ?, ?, ?, 'queued', ?, ?)",
+                    " updated, upload_hash) VALUES (?, ?, ?, ?, ?, ?, ?, 'queued', ?, ?, ?)",
                     (job, meta["demo_id"], meta["task"], meta["content_hash"], meta["filename"], int(meta["replace"]),
-                     int(meta["reparse"]), meta["created"], now))
+                     int(meta["reparse"]), meta["created"], now, meta.get("upload_hash") or ""))
                 db.execute("INSERT OR REPLACE INTO payloads (job, data) VALUES (?, ?)", (job, sqlite3.Binary(payload)))
                 restored.append(meta["demo_id"])
             elif not rows[job][1]:
@@ -307,11 +307,11 @@ def reconcile(queue: JobQueue) -> list[str]:
             if job in have:
                 continue
             if has_payload:  # queued before the spool existed: spool it now
-                demo = db.execute("SELECT job, demo_id, task, content_hash, filename, replace, reparse, created"
-                                  " FROM jobs WHERE job=?", (job,)).fetchone()
+                demo = db.execute("SELECT job, demo_id, task, content_hash, filename, replace, reparse, created,"
+                                  " upload_hash FROM jobs WHERE job=?", (job,)).fetchone()
                 data = db.execute("SELECT data FROM payloads WHERE job=?", (job,)).fetchone()[0]
                 spool.put(dict(zip(("job", "demo_id", "task", "content_hash", "filename", "replace", "reparse",
-                                    "created"), demo, strict=True)), bytes(data))
+                                    "created", "upload_hash"), demo, strict=True)), bytes(data))
             else:
                 db.execute("UPDATE jobs SET state='failed', error=?, updated=? WHERE job=?",
                            ("the upload was lost with a damaged job database: upload it again", now, job))

@@ -26,7 +26,7 @@ _MAGIC = b"taskkb-spool/1 "
 _JOB = re.compile(r"^[0-9a-f]{32}$")
 _SUFFIX = ".upload"
 #: The row fields a spool header keeps (enough to queue the job again).
-FIELDS = ("job", "demo_id", "task", "content_hash", "filename", "replace", "reparse", "created")
+FIELDS = ("job", "demo_id", "task", "content_hash", "filename", "replace", "reparse", "created", "upload_hash")
 
 
 class SpoolError(ValueError):
@@ -91,7 +91,7 @@ class PayloadSpool:
         OSError
             The disk refused the write (full, read-only): the caller's transaction is rolled back.
         """
-        header = json.dumps({k: row[k] for k in FIELDS}, separators=(",", ":")).encode()
+        header = json.dumps({k: row.get(k, "") for k in FIELDS}, separators=(",", ":")).encode()
         os.makedirs(self.root, exist_ok=True)
         write_atomic(self._path(row["job"]), b"".join((_MAGIC, header, b"\n", payload)), suffix=_SUFFIX + ".tmp")
         _fsync_dir(self.root)
@@ -116,7 +116,7 @@ class PayloadSpool:
             meta = json.loads(data[len(_MAGIC):end])
         except ValueError as exc:
             raise SpoolError(f"spool file of job {job_id} has a damaged header: {exc}") from None
-        if not isinstance(meta, dict) or meta.get("job") != job_id or set(FIELDS) - set(meta):
+        if not isinstance(meta, dict) or meta.get("job") != job_id or set(FIELDS) - set(meta) - {"upload_hash"}:
             raise SpoolError(f"spool file of job {job_id} has a header for another job or lacks fields")
         return meta, data[end + 1:]
 

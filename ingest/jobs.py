@@ -1,15 +1,24 @@
-"""Durable ingest jobs: an upload is validated, then recorded in SQLite before it is acknowledged.
+"""Durable ingest jobs: an upload is looked at, then recorded in SQLite before it is acknowledged.
 
-The queue is one SQLite file (WAL, ``synchronous=FULL``: every commit is fsync'd before
+:meth:`JobQueue.submit` reads only the upload's header (:mod:`ingest.upload_header`: format, demo id,
+task, declared counts) and hashes its bytes; the one full decode and validation runs in a parser
+process of the worker (:mod:`ingest.worker`), whose error a failed job carries (``problem``: status,
+where, reason). The queue is one SQLite file (WAL, ``synchronous=FULL``: every commit is fsync'd before
 :meth:`JobQueue.submit` returns), so an accepted job survives a crash of the service. Tables:
 
 - ``jobs``: one row per accepted upload, states ``queued`` -> ``running`` -> ``done`` | ``failed``,
   taken in submission order (``seq``); ``completions`` counts transitions to done (the kill test
   checks it is 1) and ``attempts`` how often a worker took the job;
 - ``payloads``: the upload bytes of jobs not yet done (dropped on completion);
-- ``demos``: demo id -> content hash of every demonstration a job has put into the store, so a
-  second upload of the same content is answered with the done job, and different content under the
-  same id is a :class:`Conflict` unless ``replace`` is asked for.
+- ``demos``: demo id -> content hash (and upload hash) of every demonstration a job has put into
+  the store.
+
+Dedup, exactly once: an upload whose bytes (``upload_hash``, sha256 of the raw upload) equal those of
+what its demo id holds or will hold is answered with that job at submit. Other bytes become a job,
+and the writer compares the parsed content (``content_hash``, :func:`ingest.formats.content_hash`,
+the hash the store records) with the stored one: the same content (the same recording as JSON and
+as ``.npz``, re-indented JSON) is done without a write; other content is a :class:`Conflict` (the
+job fails with status 409) unless ``replace`` is asked for.
 
 Each queued upload is also kept in a payload spool beside the file (:mod:`ingest.job_spool`), so a
 deleted or damaged database loses no accepted upload (:mod:`ingest.job_repair` re-queues them).
@@ -18,23 +27,36 @@ deleted or damaged database loses no accepted upload (:mod:`ingest.job_repair` r
 from __future__ import annotations
 
 import fcntl
+import hashlib
+import json
 import os
 import sqlite3
 import threading
 import time
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from typing import Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from ingest.formats import DEFAULT_MAX_BYTES, content_hash, parse_bytes
+from ingest.formats import DEFAULT_MAX_BYTES
+from ingest.input_limits import InputLimits
 from ingest.job_spool import PayloadSpool, default_spool_dir
+from ingest.upload_header import read_header
 
 JobState = Literal["queued", "running", "done", "failed"]
 STATES: tuple[str, ...] = ("queued", "running", "done", "failed")
 _T = TypeVar("_T")
+
+
+def upload_hash(payload: bytes) -> str:
+    """sha256 of an upload's bytes (hashlib lets other threads run meanwhile).
+
+    >>> upload_hash(b"{}")[:12]
+    '44136fa355b3'
+    """
+    return hashlib.sha256(payload).hexdigest()
 
 
 class Conflict(Exception):
@@ -57,13 +79,21 @@ class Conflict(Exception):
         super().__init__(f"demonstration {demo_id!r} exists with different content; ask for replace to overwrite it")
 
 
+class JobProblem(BaseModel):
+    """Why a job failed, as the synchronous answer would have said it (``?wait=true`` answers it)."""
+
+    status: int = Field(description="the HTTP status of the failure: 422 invalid upload, 409 conflict")
+    where: str | None = Field(None, description="the field or JSON path at fault")
+    reason: str | None = Field(None, description="the reason for `where`")
+
+
 class Job(BaseModel):
     """One ingest job, as the API reports it."""
 
     model_config = ConfigDict(json_schema_extra={"examples": [{
         "job": "9f1c2e0a4b7d4e21a3c5d6e7f8091a2b", "demo_id": "lack-example-101-00", "task": "ikea_lack",
         "state": "done", "error": None, "created": 1718000000.0, "updated": 1718000001.5,
-        "content_hash": "3b4f...", "replace": False,
+        "content_hash": "3b4f...", "upload_hash": "9a1c...", "replace": False,
     }]})
 
     job: str = Field(description="job id")
@@ -71,9 +101,12 @@ class Job(BaseModel):
     task: str
     state: JobState
     error: str | None = Field(None, description="why the job failed")
+    problem: JobProblem | None = Field(None, description="a failed job: the status, field and reason of its error")
     created: float = Field(description="unix time the job was accepted")
     updated: float = Field(description="unix time of the last state change")
-    content_hash: str = Field(description="sha256 of the canonical JSON of the upload")
+    content_hash: str = Field(description="sha256 of the demonstration's canonical content (what the store "
+                              "records); empty until the worker has parsed the upload")
+    upload_hash: str = Field("", description="sha256 of the upload's bytes")
     replace: bool = False
     attempts: int = Field(0, description="how often a worker took the job")
     completions: int = Field(0, description="transitions to done (1 for a done job)")
@@ -103,7 +136,9 @@ CREATE TABLE IF NOT EXISTS payloads (job TEXT PRIMARY KEY, data BLOB NOT NULL);
 CREATE TABLE IF NOT EXISTS demos (demo_id TEXT PRIMARY KEY, content_hash TEXT NOT NULL, job TEXT NOT NULL);
 """
 
-_COLS = "job, demo_id, task, state, error, created, updated, content_hash, replace, attempts, completions, reparse"
+_COLS = ("job, demo_id, task, state, error, created, updated, content_hash, replace, attempts, completions, reparse,"
+         " upload_hash, problem")
+_NAMES = [c.strip() for c in _COLS.split(",")]
 
 
 class JobQueue:
@@ -134,6 +169,11 @@ class JobQueue:
             cols = {row[1] for row in self._db.execute("PRAGMA table_info(jobs)")}
             if "reparse" not in cols:  # a job table made before re-parsing existed
                 self._db.execute("ALTER TABLE jobs ADD COLUMN reparse INTEGER NOT NULL DEFAULT 0")
+            if "upload_hash" not in cols:  # ... before uploads were parsed in the worker only
+                self._db.execute("ALTER TABLE jobs ADD COLUMN upload_hash TEXT NOT NULL DEFAULT ''")
+                self._db.execute("ALTER TABLE jobs ADD COLUMN problem TEXT")
+            if "upload_hash" not in {row[1] for row in self._db.execute("PRAGMA table_info(demos)")}:
+                self._db.execute("ALTER TABLE demos ADD COLUMN upload_hash TEXT")
 
     # -- helpers ----------------------------------------------------------------------------
 
@@ -155,13 +195,18 @@ class JobQueue:
         """The :class:`Job` of a ``SELECT {_COLS}`` row (None for no row)."""
         if row is None:
             return None
-        return Job(**dict(zip([c.strip() for c in _COLS.split(",")], row, strict=True)))
+        fields = dict(zip(_NAMES, row, strict=True))
+        fields["problem"] = json.loads(fields["problem"]) if fields["problem"] else None
+        return Job(**fields)
 
     # -- the API ----------------------------------------------------------------------------
 
     def submit(self, payload: bytes, filename: str = "", replace: bool = False,
-               max_bytes: int = DEFAULT_MAX_BYTES, reparse: bool = False) -> Job:
-        """Validate an upload and record it as a queued job (durable when this returns).
+               max_bytes: int = DEFAULT_MAX_BYTES, reparse: bool = False, caps: InputLimits | None = None) -> Job:
+        """Look at an upload's header and record it as a queued job (durable when this returns).
+
+        Only the header is read here (:func:`ingest.upload_header.read_header`); the worker decodes
+        and validates the upload, and a job whose upload is invalid fails with the error (``problem``).
 
         Parameters
         ----------
@@ -176,41 +221,36 @@ class JobQueue:
         reparse : bool, optional
             Parse again what the demo id holds (its kept recording): a new job that replaces the
             demonstration even when the content is the same.
+        caps : InputLimits, optional
+            What one upload may hold (the header's declared counts are checked here).
 
         Returns
         -------
         Job
-            The new queued job; for content identical to what the demo id holds (or will hold),
-            the job that already holds it (done, or still queued / running).
+            The new queued job; for the same bytes as what the demo id holds (or will hold), the job
+            that already holds it (done, or still queued / running).
 
         Raises
         ------
         ingest.formats.FormatError
-            Bad input (nothing recorded).
-        Conflict
-            The demo id is taken by different content and ``replace`` is false.
+            The header is plainly bad (nothing recorded).
         """
-        doc = parse_bytes(payload, filename=filename, max_bytes=max_bytes)
-        digest = content_hash(doc)
+        head = read_header(payload, filename=filename, max_bytes=max_bytes, caps=caps)
+        raw = upload_hash(payload)
         now = time.time()
-
         replace = replace or reparse
 
         def tx(db: sqlite3.Connection) -> Job:
-            expected = self._expected_content(db, doc.demo_id)
-            if expected is not None:
-                job_id, existing = expected
-                if existing == digest and not reparse:
-                    found = self._job_from_row(db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", (job_id,)).fetchone())
-                    assert found is not None
+            expected = self._expected_upload(db, head.demo_id, replace)
+            if expected is not None and expected[1] == raw and not reparse:
+                found = self._job_from_row(db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", (expected[0],)).fetchone())
+                if found is not None:
                     return found
-                if not replace:
-                    raise Conflict(doc.demo_id, existing, digest)
             job_id = uuid.uuid4().hex
             db.execute(
-                "INSERT INTO jobs (job, demo_id, task, content_hash, filename, replace, reparse, state, created, updated)"
-                " VALUES (?, ?, ?, ?, ?, ?, ?, 'queued', ?, ?)",
-                (job_id, doc.demo_id, doc.task, digest, filename, int(replace), int(reparse), now, now),
+                "INSERT INTO jobs (job, demo_id, task, content_hash, upload_hash, filename, replace, reparse, state,"
+                " created, updated) VALUES (?, ?, ?, '', ?, ?, ?, ?, 'queued', ?, ?)",
+                (job_id, head.demo_id, head.task, raw, filename, int(replace), int(reparse), now, now),
             )
             db.execute("INSERT INTO payloads (job, data) VALUES (?, ?)", (job_id, sqlite3.Binary(payload)))
             found = self._job_from_row(db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", (job_id,)).fetchone())
@@ -227,15 +267,20 @@ class JobQueue:
             raise
 
     @staticmethod
-    def _expected_content(db: sqlite3.Connection, demo_id: str) -> tuple[str, str] | None:
-        """(job, hash) of what the demo id will hold once the queue drains: the latest pending job, else the store's."""
+    def _expected_upload(db: sqlite3.Connection, demo_id: str, replace: bool) -> tuple[str, str | None] | None:
+        """(job, upload hash) of what the demo id will hold once the queue drains: the latest pending
+        job, else the stored demonstration's (None for one stored before uploads were hashed). A
+        pending job that does not replace does not stand for a ``replace`` upload (it may yet fail
+        as a conflict)."""
         row = db.execute(
-            "SELECT job, content_hash FROM jobs WHERE demo_id=? AND state IN ('queued','running')"
+            "SELECT job, upload_hash, replace FROM jobs WHERE demo_id=? AND state IN ('queued','running')"
             " ORDER BY seq DESC LIMIT 1", (demo_id,),
         ).fetchone()
+        if row is not None and replace and not row[2]:
+            return None
         if row is None:
-            row = db.execute("SELECT job, content_hash FROM demos WHERE demo_id=?", (demo_id,)).fetchone()
-        return (row[0], row[1]) if row else None
+            row = db.execute("SELECT job, upload_hash FROM demos WHERE demo_id=?", (demo_id,)).fetchone()
+        return (row[0], row[1] or None) if row else None
 
     def get(self, job_id: str) -> Job | None:
         """The job ``job_id``, or None if there is none."""
@@ -336,20 +381,25 @@ class JobQueue:
         """
         return self.finish([(job_id, None)])[0]
 
-    def fail(self, job_id: str, error: str) -> None:
+    def fail(self, job_id: str, error: str, problem: JobProblem | None = None) -> None:
         """Mark a running job failed with ``error`` (see :meth:`finish`)."""
-        self.finish([(job_id, error)])
+        self.finish([(job_id, error)], problems={job_id: problem} if problem else None)
 
-    def finish(self, outcomes: list[tuple[str, str | None]]) -> list[bool]:
+    def finish(self, outcomes: list[tuple[str, str | None]], hashes: Mapping[str, str] | None = None,
+               problems: Mapping[str, JobProblem] | None = None) -> list[bool]:
         """Mark running jobs done or failed, in the order given, in ONE transaction (one fsync).
 
-        A done job records its demonstration (demo id -> content hash); each finished job's payload
-        is dropped.
+        A done job records its demonstration (demo id -> content hash, upload hash); each finished
+        job's payload is dropped.
 
         Parameters
         ----------
         outcomes : list of (str, str or None)
             Job id and error: None for done, the error message for failed.
+        hashes : mapping of str to str, optional
+            Job id -> the content hash the worker parsed (recorded on the job and its demonstration).
+        problems : mapping of str to JobProblem, optional
+            Job id -> the status, field and reason of a failed job's error.
 
         Returns
         -------
@@ -361,19 +411,24 @@ class JobQueue:
             now = time.time()
             out = []
             for job_id, error in outcomes:
+                if (hashes or {}).get(job_id):
+                    db.execute("UPDATE jobs SET content_hash=? WHERE job=? AND state='running'",
+                               (hashes[job_id], job_id))  # type: ignore[index]
                 if error is None:
                     cur = db.execute(
-                        "UPDATE jobs SET state='done', error=NULL, completions=completions+1, updated=?"
+                        "UPDATE jobs SET state='done', error=NULL, problem=NULL, completions=completions+1, updated=?"
                         " WHERE job=? AND state='running'", (now, job_id))
                     ok = cur.rowcount == 1
                     if ok:
-                        demo_id, digest = db.execute("SELECT demo_id, content_hash FROM jobs WHERE job=?",
-                                                     (job_id,)).fetchone()
-                        db.execute("INSERT OR REPLACE INTO demos (demo_id, content_hash, job) VALUES (?, ?, ?)",
-                                   (demo_id, digest, job_id))
+                        demo_id, digest, raw = db.execute("SELECT demo_id, content_hash, upload_hash FROM jobs WHERE job=?",
+                                                          (job_id,)).fetchone()
+                        db.execute("INSERT OR REPLACE INTO demos (demo_id, content_hash, job, upload_hash)"
+                                   " VALUES (?, ?, ?, ?)", (demo_id, digest, job_id, raw or None))
                 else:
-                    cur = db.execute("UPDATE jobs SET state='failed', error=?, updated=? WHERE job=? AND state='running'",
-                                     (error, now, job_id))
+                    problem = (problems or {}).get(job_id)
+                    cur = db.execute("UPDATE jobs SET state='failed', error=?, problem=?, updated=?"
+                                     " WHERE job=? AND state='running'",
+                                     (error, problem.model_dump_json() if problem else None, now, job_id))
                     ok = cur.rowcount == 1
                 if ok:
                     db.execute("DELETE FROM payloads WHERE job=?", (job_id,))

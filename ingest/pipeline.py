@@ -45,6 +45,7 @@ import numpy as np
 from rdflib import Graph, URIRef
 
 from ingest.formats import DEFAULT_MAX_BYTES, Segments, Tracks, content_hash, parse_bytes
+from ingest.input_limits import InputLimits
 from ingest.jobs import Conflict
 from ingest.rdf import (
     demo_array_key,
@@ -266,7 +267,7 @@ def prepare(doc: Tracks | Segments, parser: dict | None = None) -> Prepared:
 
 
 def prepare_bytes(payload: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BYTES,
-                  parser: dict | None = None) -> Prepared:
+                  parser: dict | None = None, caps: InputLimits | None = None) -> Prepared:
     """Validate and :func:`prepare` raw upload bytes (the process-pool entry point).
 
     Parameters
@@ -279,6 +280,8 @@ def prepare_bytes(payload: bytes, filename: str = "", max_bytes: int = DEFAULT_M
         Largest upload accepted.
     parser : dict, optional
         See :func:`prepare`.
+    caps : InputLimits, optional
+        What one upload may hold (default: the settings' defaults).
 
     Returns
     -------
@@ -290,7 +293,7 @@ def prepare_bytes(payload: bytes, filename: str = "", max_bytes: int = DEFAULT_M
     ingest.formats.FormatError
         The upload is not a valid demonstration.
     """
-    return prepare(parse_bytes(payload, filename=filename, max_bytes=max_bytes), parser)
+    return prepare(parse_bytes(payload, filename=filename, max_bytes=max_bytes, caps=caps), parser)
 
 
 # -- step 3: semantic facts --------------------------------------------------------------------

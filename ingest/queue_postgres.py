@@ -4,9 +4,10 @@
 interface and the guarantees of the SQLite :class:`ingest.jobs.JobQueue`:
 
 - durable before the 202 (one committed transaction per submit);
-- content-hash dedup: the same content for a demo id answers with the job that holds it, other
-  content is a :class:`~ingest.jobs.Conflict` unless ``replace`` (per demo id, under a transaction
-  advisory lock, so two API processes cannot both accept);
+- dedup as :class:`ingest.jobs.JobQueue`'s: the same upload bytes for a demo id answer with the job
+  that holds it (per demo id, under a transaction advisory lock, so two API processes cannot both
+  accept); other bytes are a job, and the writer answers the same content "done" and other content
+  a :class:`~ingest.jobs.Conflict` (409) unless ``replace``;
 - guarded completion: ``running`` -> ``done`` only by the worker that holds the job, once;
 - retry on worker death: a claim is a lease (``lease_until``) that the holder's heartbeat thread
   extends; a job whose lease ran out (its worker was killed) is queued again by the next claim, and
@@ -22,17 +23,20 @@ the response caches of every process.
 
 from __future__ import annotations
 
+import json
 import threading
 import time
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from typing import TypeVar
 
 import psycopg
 
-from ingest.formats import DEFAULT_MAX_BYTES, content_hash, parse_bytes
-from ingest.jobs import STATES, Conflict, Job
+from ingest.formats import DEFAULT_MAX_BYTES
+from ingest.input_limits import InputLimits
+from ingest.jobs import STATES, Job, JobProblem, upload_hash
+from ingest.upload_header import read_header
 
 __all__ = ["LEASE_SECONDS", "MAX_ATTEMPTS", "PostgresJobQueue"]
 
@@ -68,9 +72,13 @@ CREATE TABLE IF NOT EXISTS taskkb_demos (demo_id TEXT PRIMARY KEY, content_hash 
 CREATE TABLE IF NOT EXISTS taskkb_version (id INTEGER PRIMARY KEY, version BIGINT NOT NULL);
 INSERT INTO taskkb_version (id, version) VALUES (1, 0) ON CONFLICT (id) DO NOTHING;
 ALTER TABLE taskkb_jobs ADD COLUMN IF NOT EXISTS reparse BOOLEAN NOT NULL DEFAULT false;
+ALTER TABLE taskkb_jobs ADD COLUMN IF NOT EXISTS upload_hash TEXT NOT NULL DEFAULT '';
+ALTER TABLE taskkb_jobs ADD COLUMN IF NOT EXISTS problem TEXT;
+ALTER TABLE taskkb_demos ADD COLUMN IF NOT EXISTS upload_hash TEXT;
 """
 
-_COLS = "job, demo_id, task, state, error, created, updated, content_hash, replace, attempts, completions, reparse"
+_COLS = ("job, demo_id, task, state, error, created, updated, content_hash, replace, attempts, completions, reparse,"
+         " upload_hash, problem")
 _NAMES = [c.strip() for c in _COLS.split(",")]
 
 
@@ -110,7 +118,11 @@ class PostgresJobQueue:
 
     @staticmethod
     def _job(row: tuple | None) -> Job | None:
-        return None if row is None else Job(**dict(zip(_NAMES, row, strict=True)))
+        if row is None:
+            return None
+        fields = dict(zip(_NAMES, row, strict=True))
+        fields["problem"] = json.loads(fields["problem"]) if fields["problem"] else None
+        return Job(**fields)
 
     def _bump(self, db: psycopg.Connection) -> None:
         db.execute("UPDATE taskkb_version SET version = version + 1 WHERE id = 1")
@@ -118,30 +130,29 @@ class PostgresJobQueue:
     # -- the API's side
 
     def submit(self, payload: bytes, filename: str = "", replace: bool = False,
-               max_bytes: int = DEFAULT_MAX_BYTES, reparse: bool = False) -> Job:
+               max_bytes: int = DEFAULT_MAX_BYTES, reparse: bool = False, caps: InputLimits | None = None) -> Job:
         """See :meth:`ingest.jobs.JobQueue.submit`."""
         replace = replace or reparse
-        doc = parse_bytes(payload, filename=filename, max_bytes=max_bytes)
-        digest = content_hash(doc)
+        head = read_header(payload, filename=filename, max_bytes=max_bytes, caps=caps)
+        raw = upload_hash(payload)
         now = time.time()
 
         def tx(db: psycopg.Connection) -> Job:
-            db.execute("SELECT pg_advisory_xact_lock(hashtext(%s))", (doc.demo_id,))
-            row = db.execute("SELECT job, content_hash FROM taskkb_jobs WHERE demo_id=%s AND state IN ('queued','running')"
-                             " ORDER BY seq DESC LIMIT 1", (doc.demo_id,)).fetchone()
-            if row is None:
-                row = db.execute("SELECT job, content_hash FROM taskkb_demos WHERE demo_id=%s", (doc.demo_id,)).fetchone()
-            if row is not None:
-                if row[1] == digest and not reparse:
-                    found = self._job(db.execute(f"SELECT {_COLS} FROM taskkb_jobs WHERE job=%s", (row[0],)).fetchone())
-                    assert found is not None
+            db.execute("SELECT pg_advisory_xact_lock(hashtext(%s))", (head.demo_id,))
+            row = db.execute("SELECT job, upload_hash, replace FROM taskkb_jobs WHERE demo_id=%s"
+                             " AND state IN ('queued','running') ORDER BY seq DESC LIMIT 1", (head.demo_id,)).fetchone()
+            if row is not None and replace and not row[2]:  # it may yet fail as a conflict: not ours
+                row = (None, None)
+            elif row is None:
+                row = db.execute("SELECT job, upload_hash FROM taskkb_demos WHERE demo_id=%s", (head.demo_id,)).fetchone()
+            if row is not None and row[1] == raw and not reparse:
+                found = self._job(db.execute(f"SELECT {_COLS} FROM taskkb_jobs WHERE job=%s", (row[0],)).fetchone())
+                if found is not None:
                     return found
-                if not replace:
-                    raise Conflict(doc.demo_id, row[1], digest)
             job_id = uuid.uuid4().hex
-            db.execute("INSERT INTO taskkb_jobs (job, demo_id, task, content_hash, filename, replace, reparse, state,"
-                       " created, updated) VALUES (%s, %s, %s, %s, %s, %s, %s, 'queued', %s, %s)",
-                       (job_id, doc.demo_id, doc.task, digest, filename, bool(replace), bool(reparse), now, now))
+            db.execute("INSERT INTO taskkb_jobs (job, demo_id, task, content_hash, upload_hash, filename, replace, reparse,"
+                       " state, created, updated) VALUES (%s, %s, %s, '', %s, %s, %s, %s, 'queued', %s, %s)",
+                       (job_id, head.demo_id, head.task, raw, filename, bool(replace), bool(reparse), now, now))
             db.execute("INSERT INTO taskkb_payloads (job, data) VALUES (%s, %s)", (job_id, payload))
             found = self._job(db.execute(f"SELECT {_COLS} FROM taskkb_jobs WHERE job=%s", (job_id,)).fetchone())
             assert found is not None
@@ -279,28 +290,36 @@ class PostgresJobQueue:
         """Mark a job this process holds failed."""
         self.finish([(job_id, error)])
 
-    def finish(self, outcomes: list[tuple[str, str | None]]) -> list[bool]:
+    def finish(self, outcomes: list[tuple[str, str | None]], hashes: Mapping[str, str] | None = None,
+               problems: Mapping[str, JobProblem] | None = None) -> list[bool]:
         """Mark jobs done (error None) or failed, in one transaction; per job False if this process
-        does not hold it running (the guard that makes completion happen once)."""
+        does not hold it running (the guard that makes completion happen once). ``hashes`` and
+        ``problems`` as in :meth:`ingest.jobs.JobQueue.finish`."""
 
         def tx(db: psycopg.Connection) -> list[bool]:
             now = time.time()
             out = []
             for job_id, error in outcomes:
+                if (digest := (hashes or {}).get(job_id)):
+                    db.execute("UPDATE taskkb_jobs SET content_hash=%s WHERE job=%s AND state='running' AND owner=%s",
+                               (digest, job_id, self.owner))
                 if error is None:
-                    cur = db.execute("UPDATE taskkb_jobs SET state='done', error=NULL, completions=completions+1,"
-                                     " updated=%s, owner=NULL, lease_until=NULL WHERE job=%s AND state='running'"
-                                     " AND owner=%s RETURNING demo_id, content_hash", (now, job_id, self.owner))
+                    cur = db.execute("UPDATE taskkb_jobs SET state='done', error=NULL, problem=NULL,"
+                                     " completions=completions+1, updated=%s, owner=NULL, lease_until=NULL"
+                                     " WHERE job=%s AND state='running' AND owner=%s"
+                                     " RETURNING demo_id, content_hash, upload_hash", (now, job_id, self.owner))
                     row = cur.fetchone()
                     if row is not None:
-                        db.execute("INSERT INTO taskkb_demos (demo_id, content_hash, job) VALUES (%s, %s, %s)"
-                                   " ON CONFLICT (demo_id) DO UPDATE SET content_hash = EXCLUDED.content_hash,"
-                                   " job = EXCLUDED.job", (row[0], row[1], job_id))
+                        db.execute("INSERT INTO taskkb_demos (demo_id, content_hash, job, upload_hash)"
+                                   " VALUES (%s, %s, %s, %s) ON CONFLICT (demo_id) DO UPDATE SET"
+                                   " content_hash = EXCLUDED.content_hash, job = EXCLUDED.job,"
+                                   " upload_hash = EXCLUDED.upload_hash", (row[0], row[1], job_id, row[2] or None))
                     ok = row is not None
                 else:
-                    cur = db.execute("UPDATE taskkb_jobs SET state='failed', error=%s, updated=%s, owner=NULL,"
-                                     " lease_until=NULL WHERE job=%s AND state='running' AND owner=%s",
-                                     (error, now, job_id, self.owner))
+                    problem = (problems or {}).get(job_id)
+                    cur = db.execute("UPDATE taskkb_jobs SET state='failed', error=%s, problem=%s, updated=%s,"
+                                     " owner=NULL, lease_until=NULL WHERE job=%s AND state='running' AND owner=%s",
+                                     (error, problem.model_dump_json() if problem else None, now, job_id, self.owner))
                     ok = (cur.rowcount or 0) == 1
                 if ok:
                     db.execute("DELETE FROM taskkb_payloads WHERE job=%s", (job_id,))

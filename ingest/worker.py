@@ -29,9 +29,10 @@ from concurrent.futures import Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
 import ingest.task_settings as task_settings
-from ingest.formats import DEFAULT_MAX_BYTES
+from ingest.formats import DEFAULT_MAX_BYTES, FormatError
+from ingest.input_limits import InputLimits
 from ingest.job_repair import open_checked
-from ingest.jobs import Job, JobQueue
+from ingest.jobs import Conflict, Job, JobProblem, JobQueue
 from ingest.pipeline import DemoRecord, Ingestor, Prepared, prepare_bytes
 from ingest.recordings import RecordingStore
 from ontology.settings import DataDir
@@ -72,6 +73,34 @@ def public_error(exc: BaseException) -> str:
     return _ABSOLUTE_PATH.sub("<path>", f"{type(exc).__name__}: {exc}")
 
 
+def job_failure(exc: BaseException) -> tuple[str, JobProblem]:
+    """The error message and problem a job fails with, as the synchronous answer says them: an
+    invalid upload is 422 naming the field, other content under a taken id 409 on ``demo_id``,
+    anything else 422 with the (path-free) error.
+
+    >>> job_failure(FormatError("segments[2].motion", "'teleport' is not a motion"))[1].where
+    'segments[2].motion'
+    >>> job_failure(Conflict("d1", "a", "b"))[1].status
+    409
+    """
+    if isinstance(exc, FormatError):
+        return (public_error_text(f"invalid demonstration: {exc}"),
+                JobProblem(status=422, where=exc.where, reason=public_error_text(exc.reason)))
+    if isinstance(exc, Conflict):
+        return public_error(exc), JobProblem(status=409, where="demo_id", reason="exists with different content")
+    text = public_error(exc)
+    return text, JobProblem(status=422, where="", reason=text)
+
+
+def public_error_text(text: str) -> str:
+    """``text`` with every absolute path replaced by ``<path>``.
+
+    >>> public_error_text("cannot read /srv/x.json")
+    'cannot read <path>'
+    """
+    return _ABSOLUTE_PATH.sub("<path>", text)
+
+
 class WorkerPool:
     """Takes jobs from ``queue`` in order; ``processes`` parse in parallel (0: parse in the writer thread).
 
@@ -103,6 +132,8 @@ class WorkerPool:
     recordings_dir : str, optional
         Where the accepted tracks/1 uploads are kept for re-parsing (:class:`ingest.recordings.RecordingStore`):
         written once the demonstration is stored, removed with it. None keeps none.
+    caps : InputLimits, optional
+        What one upload may hold (the settings' ``max_frames`` ...), checked by the parser processes.
 
     Attributes
     ----------
@@ -114,8 +145,10 @@ class WorkerPool:
 
     def __init__(self, queue: JobQueue, ingestor: Ingestor, processes: int = 1,
                  max_bytes: int = DEFAULT_MAX_BYTES, poll: float = 0.05, batch: int = BATCH,
-                 parser: dict | None = None, parser_dir: str | None = None, recordings_dir: str | None = None):
+                 parser: dict | None = None, parser_dir: str | None = None, recordings_dir: str | None = None,
+                 caps: InputLimits | None = None):
         self.queue = queue
+        self.caps = caps or InputLimits()
         self.recordings = RecordingStore(recordings_dir) if recordings_dir else None
         self._payloads: dict[str, tuple[bytes, str]] = {}  # claimed job -> its upload, until written
         self.parser = parser
@@ -128,6 +161,7 @@ class WorkerPool:
         self.problems: list[str] = []  #: what the start-up checks found (:meth:`check`), repaired or not
         self.unrepaired: list[str] = []  #: what they found and could not repair (``/health`` is degraded)
         self._backoff = FAULT_BACKOFF[0]
+        self._requeue_owed = False  # a storage fault's re-queue failed: retried before the next claim
         self.ingestor = ingestor
         self.processes = max(0, int(processes))
         self.max_bytes = max_bytes
@@ -345,10 +379,10 @@ class WorkerPool:
         """``prepare_bytes`` in a parser process (or, without processes, here and now)."""
         parser = self.parser_for(task)
         if self._pool is not None:
-            return self._pool.submit(prepare_bytes, payload, filename, self.max_bytes, parser)
+            return self._pool.submit(prepare_bytes, payload, filename, self.max_bytes, parser, self.caps)
         fut: Future[Prepared] = Future()
         try:
-            fut.set_result(prepare_bytes(payload, filename, self.max_bytes, parser))
+            fut.set_result(prepare_bytes(payload, filename, self.max_bytes, parser, self.caps))
         except Exception as exc:  # noqa: BLE001 - delivered to the writer like a process failure
             fut.set_exception(exc)
         return fut
@@ -396,6 +430,11 @@ class WorkerPool:
 
     def _claim_and_write(self, inflight: deque[tuple[Job, Future[Prepared]]]) -> bool:
         """Claim jobs up to ``claim_ahead``, start parsing them, write one batch; False to stop."""
+        if self._requeue_owed:
+            self._requeue()
+            if self._requeue_owed:
+                self._stop.wait(self._backoff)
+                return True
         if len(inflight) < self.claim_ahead:
             claimed = self.queue.claim_many(self.claim_ahead - len(inflight), self.max_inflight_bytes)
             for job, payload, filename in claimed:
@@ -427,20 +466,22 @@ class WorkerPool:
 
     def _write_batch(self, batch: list[tuple[Job, Future[Prepared]]]) -> bool:
         """Write one batch and finish its jobs in submission order; False to stop (shutting down)."""
-        errors: dict[int, str] = {}  # position in batch -> why that job failed
+        errors: dict[int, BaseException] = {}  # position in batch -> why that job failed
         items: list[tuple[int, tuple[Prepared, bool]]] = []  # (position in batch, what to write)
+        hashes: dict[str, str] = {}  # job -> the content hash its parse gave
         for k, (job, fut) in enumerate(batch):
             exc = fut.exception()
             if exc is not None:
-                errors[k] = public_error(exc)
+                errors[k] = exc
             else:
                 prepared = fut.result()
+                hashes[job.job] = prepared.content_hash
                 if job.reparse:
                     prepared = dataclasses.replace(prepared, reparse=True)
                 items.append((k, (prepared, job.replace)))
         with self._write_lock, self.queue.write_lock():  # one writer across processes too
             # a replace by other content: the old recording goes once the new one is stored
-            before = (self.ingestor.records([job.demo_id for job, _ in batch if job.replace and not job.reparse])
+            before = (self.ingestor.records([job.demo_id for job, _ in batch if job.replace])
                       if self.recordings else {})
             try:
                 results = self.ingestor.ingest_batch([it for _, it in items]) if items else []
@@ -461,16 +502,18 @@ class WorkerPool:
                         results.append(exc)
             for (k, _), res in zip(items, results, strict=True):
                 if isinstance(res, Exception):
-                    errors[k] = public_error(res)
+                    errors[k] = res
             if self.recordings:  # before the jobs read done: a reparse right after finds the recording
                 self._keep_recordings(batch, errors, before)
-            self.queue.finish([(job.job, errors.get(k)) for k, (job, _) in enumerate(batch)])
+            failures = {batch[k][0].job: job_failure(exc) for k, exc in errors.items()}
+            self.queue.finish([(job.job, failures[job.job][0] if job.job in failures else None) for job, _ in batch],
+                              hashes=hashes, problems={j: f[1] for j, f in failures.items()})
             self._announce_finished()
         self.degraded = None
         self._backoff = FAULT_BACKOFF[0]
         return True
 
-    def _keep_recordings(self, batch: list[tuple[Job, Future[Prepared]]], errors: dict[int, str],
+    def _keep_recordings(self, batch: list[tuple[Job, Future[Prepared]]], errors: dict[int, BaseException],
                          before: dict[str, DemoRecord | None]) -> None:
         """Keep the stored tracks/1 uploads of ``batch`` (:mod:`ingest.recordings`); drop replaced ones."""
         assert self.recordings is not None
@@ -478,14 +521,25 @@ class WorkerPool:
             upload = self._payloads.pop(job.job, None)
             if k in errors or upload is None or fut.result().source_format != "tracks/1":
                 continue
+            digest = fut.result().content_hash
             try:
-                self.recordings.put(job.content_hash, *upload)
+                self.recordings.put(digest, *upload)
             except OSError as exc:  # the demonstration is stored; only a later reparse will miss it
                 log.warning("could not keep the recording of %s: %s", job.demo_id, public_error(exc))
                 continue
             old = before.get(job.demo_id)
-            if old is not None and old["hash"] != job.content_hash:
+            if old is not None and old["hash"] != digest:
                 self.recordings.delete(old["hash"])
+
+    def _requeue(self) -> None:
+        """Put the jobs a storage fault left ``running`` back in the queue; when the job table is on
+        the same full disk, this is owed and tried again before the next claim (else those jobs
+        would stay ``running`` with nothing in flight, and never be written)."""
+        try:
+            self.queue.requeue_running()
+            self._requeue_owed = False
+        except Exception:  # noqa: BLE001 - the job table may be on the same full disk: retried before the next claim
+            log.warning("ingest writer: could not re-queue yet (%s)", self.degraded)
 
     def _storage_fault(self, fault: StorageFault, inflight: deque[tuple[Job, Future[Prepared]]]) -> None:
         """The disk refused a write: every claimed job back to ``queued`` (attempts not held against
@@ -493,10 +547,8 @@ class WorkerPool:
         self.degraded = str(fault)
         log.warning("ingest writer: %s; jobs stay queued, retrying in %.1f s", fault, self._backoff)
         inflight.clear()
-        try:
-            self.queue.requeue_running()
-        except Exception:  # noqa: BLE001 - the job table may be on the same full disk: retried next time
-            log.warning("ingest writer: could not re-queue yet (%s)", self.degraded)
+        self._requeue_owed = True
+        self._requeue()
         self._stop.wait(self._backoff)
         self._backoff = min(FAULT_BACKOFF[1], self._backoff * 2)
         try:

@@ -18,6 +18,15 @@ from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 DEFAULT_BASE = "https://taskkb.org/data/"
 DEFAULT_MAX_BODY = 200 * 1024 * 1024
+# What one upload may hold (``ingest.input_limits`` checks them): far above a real recording (a LACK
+# demonstration has a few thousand frames at 120 Hz, four hands, a dozen objects, a few hundred
+# segments) and far below what costs the server seconds.
+DEFAULT_MAX_FRAMES = 100_000  # 14 minutes at 120 Hz
+DEFAULT_MAX_HANDS = 16
+DEFAULT_MAX_OBJECTS = 64
+DEFAULT_MAX_SEGMENTS = 20_000
+DEFAULT_MAX_INFLATED = 512 * 2**20  # bytes of an .npz's arrays once inflated
+DEFAULT_MAX_DEPTH = 32  # JSON nesting; tracks/1 needs 5 (document, hands, hand, frames, keypoints, xyz)
 
 
 class VocabularySettings(BaseSettings):
@@ -74,6 +83,15 @@ class Settings(VocabularySettings):
         default_factory=list, description="IRI prefixes SERVICE and LOAD may reach (comma-separated in the "
         "environment); empty = no remote SERVICE or LOAD (400)")
     max_body_bytes: int = Field(DEFAULT_MAX_BODY, gt=0, description="request bodies above this answer 413")
+    max_frames: int = Field(DEFAULT_MAX_FRAMES, gt=0, description="frames one tracks/1 upload may hold (more: 422)")
+    max_hands: int = Field(DEFAULT_MAX_HANDS, gt=0, description="hands one upload may hold (more: 422)")
+    max_objects: int = Field(DEFAULT_MAX_OBJECTS, gt=0, description="objects one upload may hold (more: 422)")
+    max_segments: int = Field(DEFAULT_MAX_SEGMENTS, gt=0, description="segments one segments/1 upload may hold "
+                              "(more: 422)")
+    max_inflated_bytes: int = Field(DEFAULT_MAX_INFLATED, gt=0, description="bytes an .npz upload's arrays may "
+                                    "inflate to (read from its zip directory before any is inflated; more: 422)")
+    max_json_depth: int = Field(DEFAULT_MAX_DEPTH, ge=5, le=512, description="JSON nesting depth of an upload "
+                                "(checked before decoding; deeper: 422)")
     cors_origins: Annotated[list[str], NoDecode] = Field(
         default_factory=list, description="allowed CORS origins (comma-separated in the environment); empty = no CORS")
     worker_processes: int = Field(1, ge=0, validation_alias=AliasChoices("TASKKB_PARSERS", "TASKKB_WORKERS"),

@@ -89,6 +89,50 @@ def open_for_reading(args: argparse.Namespace) -> Store:
         raise CliError(str(exc)) from exc
 
 
+#: The settings that cap one upload (``ontology.settings.Settings``; ``ingest.input_limits``).
+LIMIT_NAMES = ("max_frames", "max_hands", "max_objects", "max_segments", "max_inflated_bytes", "max_json_depth")
+
+
+def add_limit_arguments(p: argparse.ArgumentParser) -> None:
+    """``--limits FILE`` and ``--set-limit NAME=VALUE``: what one upload may hold."""
+    p.add_argument("--limits", metavar="FILE", default=None,
+                   help=f"upload caps file (JSON or YAML of {', '.join(LIMIT_NAMES)}; env TASKKB_MAX_FRAMES ...)")
+    p.add_argument("--set-limit", dest="set_limits", action="append", default=[], metavar="NAME=VALUE",
+                   help="one upload cap, over --limits (repeatable), e.g. --set-limit max_frames=200000")
+
+
+def limit_flags(path: str | None, sets: list[str]) -> dict[str, str]:
+    """The caps of ``--limits`` and ``--set-limit`` as settings overrides (validated by the settings
+    class), or a CliError naming the unknown cap or the unreadable file."""
+    import json
+
+    data: dict = {}
+    if path:
+        try:
+            with open(path) as f:
+                text = f.read()
+            if path.endswith((".yaml", ".yml")):
+                import yaml
+
+                loaded = yaml.safe_load(text)
+            else:
+                loaded = json.loads(text)
+        except (OSError, ValueError) as exc:
+            raise CliError(f"{path}: cannot read the upload caps: {exc}") from None
+        if not isinstance(loaded, dict):
+            raise CliError(f"{path}: upload caps are an object of names ({', '.join(LIMIT_NAMES)}) to numbers")
+        data.update(loaded)
+    for item in sets:
+        name, eq, value = item.partition("=")
+        if not eq or not name.strip():
+            raise CliError(f"--set-limit {item!r}: expected NAME=VALUE, e.g. --set-limit max_frames=200000")
+        data[name.strip()] = value.strip()
+    unknown = sorted(set(data) - set(LIMIT_NAMES))
+    if unknown:
+        raise CliError(f"{path or '--set-limit'}: unknown upload cap {unknown[0]!r}; the caps are {', '.join(LIMIT_NAMES)}")
+    return data
+
+
 def add_parser_arguments(p: argparse.ArgumentParser) -> None:
     """``--config FILE``, ``--set NAME=VALUE`` and ``--rules RULES.json`` of the commands that parse tracks."""
     p.add_argument("--config", metavar="FILE",

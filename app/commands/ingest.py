@@ -91,8 +91,9 @@ def run(args: argparse.Namespace) -> int:
                         pending.discard(jid)
                         bar.update(1)
                         if job.state == "failed":
-                            bad.append(f"{jobs[jid]}: {job.error}")
-                            tqdm.write(f"{jobs[jid]}: {job.error}", file=sys.stderr)
+                            line = f"{jobs[jid]}: {_failure(job)}"
+                            bad.append(line)
+                            tqdm.write(line, file=sys.stderr)
                 if pending:
                     time.sleep(0.05)
     finally:
@@ -101,3 +102,13 @@ def run(args: argparse.Namespace) -> int:
     done = len(jobs) - sum(1 for j in jobs if pool.queue.get(j).state != "done")  # type: ignore[union-attr]
     print(f"{done} of {len(args.files)} demonstration(s) in {args.data}", file=sys.stderr)
     return 2 if bad else 0
+
+
+def _failure(job: object) -> str:
+    """A failed job's error as this command prints bad input: ``where: reason`` (and the hint for a conflict)."""
+    problem = getattr(job, "problem", None)
+    if problem is None:
+        return str(getattr(job, "error", ""))
+    if problem.status == 409:
+        return f"demo_id: {getattr(job, 'error', '')} (use --replace)"
+    return f"{problem.where or '(document)'}: {problem.reason}"

@@ -7,7 +7,7 @@ import os
 import sys
 from typing import TYPE_CHECKING
 
-from app.commands import DEFAULT_DATA, CliError, settings
+from app.commands import DEFAULT_DATA, CliError, add_limit_arguments, limit_flags, settings
 
 if TYPE_CHECKING:
     from ontology.settings import Settings
@@ -45,6 +45,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "default DATA/recordings): every API process and `taskkb worker` must read the same directory")
     p.add_argument("--no-ingest", action="store_true",
                    help="accept uploads but leave the ingest to `taskkb worker` processes (env TASKKB_SERVE_INGEST=false)")
+    add_limit_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -59,7 +60,8 @@ def run(args: argparse.Namespace) -> int:
                      sparql_memory_mb=args.sparql_memory_mb, sparql_remote_allow=args.sparql_remote_allow,
                      worker_processes=args.parsers, serve_workers=args.workers, queue=args.queue,
                      recordings=args.recordings,
-                     serve_ingest=False if args.no_ingest else None)
+                     serve_ingest=False if args.no_ingest else None,
+                     **limit_flags(args.limits, args.set_limits))
     if args.memory:
         given.store, given.data_dir = "memory", None
     elif given.store == "memory":

@@ -15,7 +15,7 @@ import signal
 import sys
 import threading
 
-from app.commands import CliError, settings
+from app.commands import CliError, add_limit_arguments, limit_flags, settings
 
 HELP = "run ingest workers on the shared store and job queue until stopped"
 
@@ -30,6 +30,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--processes", type=int, default=None, help="parser processes (env TASKKB_PARSERS, default 1)")
     p.add_argument("--recordings", default=None, help="where the kept tracks/1 recordings are, read by the API's "
                    "re-parse (env TASKKB_RECORDINGS; default DATA/recordings; a shared volume across hosts)")
+    add_limit_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -40,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     from ontology.store import open_store
 
     given = settings(data_dir=args.data, store=args.store, queue=args.queue, worker_processes=args.processes,
-                     recordings=args.recordings)
+                     recordings=args.recordings, **limit_flags(args.limits, args.set_limits))
     if given.layout is None:
         raise CliError("taskkb worker needs a data directory (--data or TASKKB_DATA) for the trajectory arrays")
     os.makedirs(given.layout.root, exist_ok=True)
@@ -50,9 +51,12 @@ def run(args: argparse.Namespace) -> int:
     except Exception as exc:  # noqa: BLE001 - an unopenable store or queue is a user error (URL, lock)
         raise CliError(f"cannot start: {exc}") from exc
     ingestor = Ingestor(store, ArrayStore(given.layout.arrays), min_node_support=given.min_node_support)
+    from ingest.input_limits import InputLimits
+
     pool = WorkerPool(queue, ingestor, processes=given.worker_processes, max_bytes=given.max_body_bytes,
                       parser_dir=os.path.join(given.layout.root, "parser"),  # settings files from before
-                      recordings_dir=given.recordings_dir(given.layout))  # shared with the API processes
+                      recordings_dir=given.recordings_dir(given.layout),  # shared with the API processes
+                      caps=InputLimits.from_settings(given))
     done = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: done.set())

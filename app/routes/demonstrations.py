@@ -1,7 +1,9 @@
 """Upload, list, inspect, draw and delete demonstrations; poll ingest jobs.
 
-An upload is validated and recorded durably (``ingest.jobs``) before the 202; the worker pool then
-segments it, writes its named graph and recomputes its task. ``?wait=true`` answers 201 once done.
+An upload's header is checked and the upload recorded durably (``ingest.jobs``) before the 202; the
+worker pool then decodes and validates it (once, in a parser process), segments it, writes its named
+graph and recomputes its task. ``?wait=true`` answers 201 once done, or the job's error (422 naming
+the field, 409 for other content under a taken id) as the synchronous answer would.
 """
 
 from __future__ import annotations
@@ -18,10 +20,20 @@ from app.error_handlers import error_response, responses
 from app.models.demonstrations import Deleted, DemoDetail, DemoPage, DemoPatch, DemoPatched, JobAccepted
 from app.services import demonstrations as service
 from app.services import tasks as task_service
+from app.services.demonstrations import input_caps
 from ingest.formats import FormatError
 from ingest.jobs import Conflict, Job
 
 router = APIRouter(tags=["demonstrations"])
+
+
+def failed_job_response(request: Request, job: Job) -> Response:
+    """A failed job's error as the synchronous answer: its problem's status, field and reason."""
+    if job.problem is not None:
+        return error_response(request, job.problem.status, job.error or "failed", where=job.problem.where,
+                              reason=job.problem.reason)
+    return error_response(request, 422, f"the demonstration could not be ingested: {job.error}",
+                          where="", reason=job.error or "failed")
 
 _DEMO = Path(..., description="the demonstration id", examples=["lack-example-101-00"])
 _UPLOAD_DOC = {"requestBody": {"required": True, "content": {
@@ -66,17 +78,20 @@ async def upload(
     replace: bool = Query(False, description="replace a stored demonstration with the same id"),
     timeout: float = Query(120.0, gt=0, le=600, description="with wait: seconds to wait before answering 202"),
 ) -> Response:
-    """A tracks/1 or segments/1 document (JSON body, multipart `file`, or `.npz`). Validated before the
-    answer: 422 names the field and reason; 409 when the id is taken by other content."""
+    """A tracks/1 or segments/1 document (JSON body, multipart `file`, or `.npz`). Its header (format,
+    ids, declared counts) is checked before the answer; the worker validates the rest. A bad upload is
+    422 naming the field and reason, other content under a taken id 409: at once with `?wait=true`,
+    else as the failed job's `error` and `problem` on `GET /jobs/{id}`."""
     got = await _payload(request)
     if isinstance(got, Response):
         return got
     payload, filename = got
     try:
-        job = await run_in_threadpool(jobs.submit, payload, filename, replace, settings.max_body_bytes)
+        job = await run_in_threadpool(jobs.submit, payload, filename, replace, settings.max_body_bytes,
+                                      caps=input_caps(settings))
     except FormatError as exc:
         return error_response(request, 422, f"invalid demonstration: {exc}", where=exc.where, reason=exc.reason)
-    except Conflict as exc:
+    except Conflict as exc:  # a queue that still decides at submit
         return error_response(request, 409, str(exc), where="demo_id", reason="exists with different content")
     location = {"Location": f"/jobs/{job.job}"}
     workers.notify()
@@ -86,8 +101,7 @@ async def upload(
             cache.invalidate()
             return JSONResponse(jsonable_encoder(job), status_code=201, headers=location)
         if job.state == "failed":
-            return error_response(request, 422, f"the demonstration could not be ingested: {job.error}",
-                                  where="", reason=job.error or "failed")
+            return failed_job_response(request, job)
     return JSONResponse(JobAccepted(job=job.job, demo_id=job.demo_id, state=job.state).model_dump(),
                         status_code=202, headers=location)
 

@@ -13,6 +13,7 @@ from app.models.demonstrations import DemoDetail, DemoPage, DemoSummary, Occurre
 from app.services import instant, integer, local_name, number, role_name, text
 from ingest.export.timeline import timeline_png, timeline_svg
 from ingest.formats import Segments
+from ingest.input_limits import InputLimits
 from ingest.jobs import JobQueue
 from ingest.worker import WorkerPool
 from ontology.store import Store
@@ -20,6 +21,11 @@ from ontology.vocab import demo_graph
 from queries import loader
 
 log = logging.getLogger("taskkb.demonstrations")
+
+
+def input_caps(settings: object) -> InputLimits:
+    """What one upload may hold, from the settings (``max_frames``, ``max_hands``, ...)."""
+    return InputLimits.from_settings(settings)
 
 
 def list_demonstrations(store: Store, offset: int = 0, limit: int = 50, task: str | None = None) -> DemoPage:

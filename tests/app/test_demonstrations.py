@@ -78,16 +78,35 @@ def test_trajectories_json_and_npy(tracks_server: Live, example_pairs):
         assert c.get("/trajectories/no/such/thing").status_code == 404
 
 
+def _finished(c, job_id: str) -> dict:
+    """The job once done or failed (polled)."""
+    import time
+
+    for _ in range(1200):
+        job = c.get(f"/jobs/{job_id}").json()
+        if job["state"] in ("done", "failed"):
+            return job
+        time.sleep(0.05)
+    raise AssertionError(f"job {job_id} did not finish: {job}")
+
+
 def test_bad_uploads_name_the_field_and_change_nothing(tracks_server: Live, example_pairs):
     doc = json.loads(example_pairs[0][1].read_text())
     doc["demo_id"] = "broken"
     doc["segments"][2]["motion"] = "teleport"
     with tracks_server.client() as c:
         before = _count_graphs(c)
-        r = c.post("/demonstrations", json=doc, headers=tracks_server.auth)
+        r = c.post("/demonstrations", json=doc, headers=tracks_server.auth, params={"wait": "true"})
         assert r.status_code == 422
         err = r.json()
         assert err["where"] == "segments[2].motion" and "teleport" in err["reason"]
+        # without wait: accepted (the header is fine), and the job fails with the same error body
+        r = c.post("/demonstrations", json=doc, headers=tracks_server.auth)
+        assert r.status_code == 202, r.text
+        job = _finished(c, r.json()["job"])
+        assert job["state"] == "failed" and job["error"] == err["error"], job
+        assert job["problem"] == {"status": 422, "where": err["where"], "reason": err["reason"]}
+        assert "/" not in job["error"].replace("segments/1", "")  # no server paths
         assert c.post("/demonstrations", content=b"{not json", headers={**tracks_server.auth,
                       "content-type": "application/json"}).status_code == 422
         assert c.post("/demonstrations", content=b"x", headers={**tracks_server.auth,

@@ -26,10 +26,13 @@ def server() -> Iterator[Live]:
 
 
 def _state(live: Live) -> tuple[str, str, str]:
+    """The graphs, the jobs not failed, the demonstrations. An upload the web process cannot refuse
+    from its header is refused by the worker: a failed job, nothing else."""
     with live.client() as c:
         graphs = c.get("/sparql", params={"query": "SELECT ?g (COUNT(*) AS ?n) { GRAPH ?g { ?s ?p ?o } } GROUP BY ?g ORDER BY ?g"},
                        headers={"accept": "text/csv"}).text
-        return graphs, json.dumps(c.get("/health").json()["jobs"], sort_keys=True), c.get("/demonstrations").text
+        jobs = {k: v for k, v in c.get("/health").json()["jobs"].items() if k != "failed"}
+        return graphs, json.dumps(jobs, sort_keys=True), c.get("/demonstrations").text
 
 
 def _segments() -> dict:

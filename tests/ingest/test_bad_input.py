@@ -1,4 +1,8 @@
-"""Bad uploads: a FormatError naming the field and the reason, and nothing recorded (job table, store)."""
+"""Bad uploads: a FormatError naming the field and the reason, and nothing recorded (job table, store).
+
+What the web process can tell from the header (empty, too large, not JSON, a bad format tag or id) is
+refused at submit; the rest is found by the one full validation in the worker, and the job fails
+with the same field and reason (``problem``) while the store stays empty."""
 
 from __future__ import annotations
 
@@ -10,6 +14,25 @@ import pytest
 
 from ingest.formats import FormatError
 from ingest.jobs import JobQueue
+from ingest.worker import WorkerPool
+
+
+def _refusal(q: JobQueue, ingestor, payload: bytes, **kw) -> tuple[str, str]:
+    """(where, reason) of the upload's refusal: at submit (nothing queued), or by the worker (the job
+    failed with a 422 problem; nothing else in the table)."""
+    try:
+        job = q.submit(payload, filename="upload.json", **kw)
+    except FormatError as exc:
+        assert sum(q.counts().values()) == 0
+        return exc.where, exc.reason
+    pool = WorkerPool(q, ingestor, processes=0).start()
+    try:
+        got = pool.wait(job.job, timeout=60)
+    finally:
+        pool.stop()
+    assert got.state == "failed" and got.problem is not None and got.problem.status == 422, got
+    assert q.counts() == {"queued": 0, "running": 0, "done": 0, "failed": 1}
+    return got.problem.where or "", got.problem.reason or ""
 
 
 def _tracks_doc() -> dict:
@@ -96,14 +119,14 @@ CASES = [
 
 
 @pytest.mark.parametrize("name,make,where,reason", CASES, ids=[c[0] for c in CASES])
-def test_bad_input_is_rejected_and_nothing_recorded(tmp_path: Path, segments_doc, name, make, where, reason):
+def test_bad_input_is_rejected_and_nothing_recorded(tmp_path: Path, ingestor, store, segments_doc, name, make,
+                                                    where, reason):
     q = JobQueue(str(tmp_path / "jobs.sqlite"))
     payload = make(segments_doc, _tracks_doc())
-    with pytest.raises(FormatError) as err:
-        q.submit(payload, filename="upload.json")
-    assert where in err.value.where, err.value
-    assert reason in err.value.reason, err.value
-    assert sum(q.counts().values()) == 0
+    got_where, got_reason = _refusal(q, ingestor, payload)
+    assert where in got_where, (got_where, got_reason)
+    assert reason in got_reason, (got_where, got_reason)
+    assert store.graphs() == []
 
 
 def test_good_tracks_doc_is_accepted(tmp_path: Path):

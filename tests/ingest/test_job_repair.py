@@ -10,8 +10,9 @@ from pathlib import Path
 
 import pytest
 
+from ingest.formats import FormatError
 from ingest.job_repair import open_checked
-from ingest.jobs import Conflict, JobQueue
+from ingest.jobs import JobQueue
 
 
 def _bytes(doc: dict, demo_id: str) -> bytes:
@@ -36,11 +37,10 @@ def test_a_refused_upload_leaves_no_spool_file(tmp_path: Path, segments_doc):
     q = JobQueue(str(tmp_path / "jobs.sqlite"))
     q.submit(_bytes(segments_doc, "a"))
     other = copy.deepcopy(segments_doc)
-    other["demo_id"] = "a"
-    other["segments"] = other["segments"][:-1]
-    with pytest.raises(Conflict):
+    other["demo_id"] = ".."  # refused at submit (the header): nothing queued, nothing spooled
+    with pytest.raises(FormatError):
         q.submit(json.dumps(other).encode())
-    assert len(q.spool.jobs()) == 1
+    assert len(q.spool.jobs()) == 1 and q.depth() == 1
 
 
 def test_a_spool_the_disk_refuses_refuses_the_upload(tmp_path: Path, segments_doc, monkeypatch):

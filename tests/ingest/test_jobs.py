@@ -7,8 +7,6 @@ import json
 import threading
 from pathlib import Path
 
-import pytest
-
 from app.services.demonstrations import get_demonstration
 from app.services.skills import find_primitives
 from app.services.tasks import list_tasks
@@ -42,16 +40,26 @@ def test_submit_is_durable_and_idempotent(tmp_path: Path, segments_doc):
     assert claimed[2] == "a.json" and again.claim() is None
 
 
-def test_conflict_and_replace(tmp_path: Path, segments_doc):
+def test_conflict_and_replace(tmp_path: Path, ingestor, store, segments_doc):
+    # other bytes under a taken id are a job; the writer finds other content and fails it with 409
     q = JobQueue(str(tmp_path / "jobs.sqlite"))
     first = q.submit(_bytes(segments_doc))
     changed = copy.deepcopy(segments_doc)
     changed["segments"][2]["end"] += 0.01
-    with pytest.raises(Conflict):
-        q.submit(_bytes(changed))
-    assert q.depth() == 1
+    refused = q.submit(_bytes(changed))
+    assert refused.job != first.job and not refused.replace and q.depth() == 2
     second = q.submit(_bytes(changed), replace=True)
-    assert second.job != first.job and second.replace and q.depth() == 2
+    assert second.job not in (first.job, refused.job) and second.replace and q.depth() == 3
+    pool = WorkerPool(q, ingestor, processes=0).start()
+    try:
+        got = [pool.wait(j.job, timeout=60) for j in (first, refused, second)]
+    finally:
+        pool.stop()
+    assert [j.state for j in got] == ["done", "failed", "done"]
+    assert got[1].problem is not None and (got[1].problem.status, got[1].problem.where) == (409, "demo_id")
+    assert "Conflict" in got[1].error and segments_doc["demo_id"] in got[1].error
+    assert ingestor.record(segments_doc["demo_id"])["hash"] == got[2].content_hash != got[0].content_hash
+    assert Conflict.__name__ in got[1].error
 
 
 def test_pool_ingests_in_order_and_answers_identical_uploads_with_the_done_job(tmp_path, ingestor, store, segments_doc):
@@ -129,14 +137,26 @@ def test_start_requeues_jobs_a_crash_left_running(tmp_path, ingestor, store, seg
     assert got.state == "done" and got.attempts == 2 and got.completions == 1
 
 
-def test_same_tracks_as_json_and_as_npz_are_one_demonstration(tmp_path, example_pairs):
-    from ingest.formats import parse_file, to_npz
+def test_same_tracks_as_json_and_as_npz_are_one_demonstration(tmp_path, ingestor, store, example_pairs):
+    from ingest.formats import content_hash, parse_file, to_npz
 
     q = JobQueue(str(tmp_path / "jobs.sqlite"))
     path = example_pairs[0][0]
+    doc = parse_file(str(path))
     first = q.submit(path.read_bytes(), filename=path.name)
-    second = q.submit(to_npz(parse_file(str(path))), filename="same.npz")
-    assert second.job == first.job and q.depth() == 1
+    assert q.submit(path.read_bytes(), filename=path.name).job == first.job  # the same bytes: the same job
+    npz = to_npz(doc)
+    second = q.submit(npz, filename="same.npz")  # other bytes: the writer compares the content
+    assert q.submit(npz, filename="same.npz").job == second.job and q.depth() == 2
+    pool = WorkerPool(q, ingestor, processes=0).start()
+    try:
+        got = [pool.wait(j.job, timeout=120) for j in (first, second)]
+    finally:
+        pool.stop()
+    assert [j.state for j in got] == ["done", "done"] and all(j.completions == 1 for j in got)
+    assert got[0].content_hash == got[1].content_hash == content_hash(doc) == ingestor.record(doc.demo_id)["hash"]
+    assert len([g for g in store.graphs() if g.endswith(doc.demo_id)]) == 1
+    assert q.submit(npz, filename="same.npz").job == second.job  # now the stored demonstration's bytes
 
 
 def test_wait_wakes_when_the_job_is_finished_not_at_the_next_poll(tmp_path, ingestor, store, segments_doc):

@@ -41,16 +41,24 @@ def test_open_queue_picks_postgres(dsn: str, tmp_path) -> None:
         open_queue("redis://127.0.0.1", str(tmp_path / "jobs.sqlite"))
 
 
-def test_dedup_conflict_and_replace(dsn: str, segments_doc) -> None:
+def test_dedup_conflict_and_replace(dsn: str, ingestor, segments_doc) -> None:
     api1, api2 = PostgresJobQueue(dsn), PostgresJobQueue(dsn)  # two API processes
     first = api1.submit(_bytes(segments_doc), filename="a.json")
     assert first.state == "queued" and api2.submit(_bytes(segments_doc)).job == first.job
     changed = copy.deepcopy(segments_doc)
     changed["segments"][2]["end"] += 0.01
-    with pytest.raises(Conflict):
-        api2.submit(_bytes(changed))
+    refused = api2.submit(_bytes(changed))  # other bytes: a job; the writer finds the conflict
+    assert refused.job != first.job and api1.depth() == 2
     second = api2.submit(_bytes(changed), replace=True)
-    assert second.job != first.job and api1.depth() == 2
+    assert second.job not in (first.job, refused.job) and api1.depth() == 3
+    pool = WorkerPool(api1, ingestor, processes=0).start()
+    try:
+        got = [pool.wait(j.job, timeout=60) for j in (first, refused, second)]
+    finally:
+        pool.stop()
+    assert [j.state for j in got] == ["done", "failed", "done"]
+    assert got[1].problem is not None and got[1].problem.status == 409 and Conflict.__name__ in got[1].error
+    assert api2.submit(_bytes(changed), replace=True).job == second.job  # stored bytes: the done job
     api1.close()
     api2.close()
 

@@ -205,7 +205,10 @@ async function uploadOne(file, replace, list) {
       }
       if (j.state === "failed") {
         li.dataset.state = "failed"; state.className = "state error";
-        li.append(errorBox(new ApiError(422, { error: j.error, where: "job " + j.job }), "ingest failed"));
+        // the worker's validation: the same status, field and reason a synchronous answer gives
+        const p = j.problem || {};
+        li.append(errorBox(new ApiError(p.status || 422, { error: j.error, where: p.where || "job " + j.job, reason: p.reason }),
+          "ingest failed"));
         return;
       }
       await new Promise((res) => setTimeout(res, i < 20 ? 250 : 1000));
