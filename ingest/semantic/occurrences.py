@@ -15,6 +15,7 @@ Role is the agent's role (``main`` / ``assistant``), ``joint`` for handovers.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from operator import attrgetter
 
 from ingest.formats import Segments
 
@@ -169,7 +170,7 @@ def extract_occurrences(demo: Segments, join_gap: float = 0.1) -> list[Occurrenc
         raw.append(Occurrence("", role, motion, obj, s.start, s.end, [s.agent], [s.hand], target,
                               sorted(set(s.touching) - {obj}) if s.touching else []))
     merged = _merge(raw, join_gap)
-    merged.sort(key=lambda o: (o.start, o.end, o.role, o.motion, o.object))
+    merged.sort(key=attrgetter("start", "end", "role", "motion", "object"))
     for i, o in enumerate(merged):
         o.id = f"o{i}"
     return merged

@@ -9,6 +9,7 @@ relations are numpy comparisons, O(m n^2) time (the paper states O(m^2 n^2)).
 from __future__ import annotations
 
 from collections import Counter
+from itertools import chain
 
 import numpy as np
 
@@ -154,12 +155,12 @@ def positions(seqs: list[list[str]], nodes: list[str], times: list[list[float]] 
         return pos
     # One scatter for all sequences (no numpy call per sequence): row k's steps in order, so a
     # repeated id keeps its last position as with one assignment per row.
-    idx = np.fromiter((col[v] for s in seqs for v in s), dtype=np.int64, count=total)
+    idx = np.fromiter(map(col.__getitem__, chain.from_iterable(seqs)), dtype=np.int64, count=total)
     rows = np.repeat(np.arange(len(seqs)), lengths)
     if times is not None:
         if [len(t) for t in times] != lengths.tolist():
             raise ValueError("times must have one start time per step of every sequence")
-        values = np.fromiter((t for ts in times for t in ts), dtype=float, count=total)
+        values = np.fromiter(chain.from_iterable(times), dtype=float, count=total)
     else:
         values = np.arange(total, dtype=float) - np.repeat(np.cumsum(lengths) - lengths, lengths)
     pos[rows, idx] = values

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass
+from operator import attrgetter
 from typing import TYPE_CHECKING
 
 from ingest.formats import Segments
@@ -125,7 +126,7 @@ def demo_steps(occurrences: list[Occurrence], pairs: list[Pair], names: dict[Key
     base_id: dict[str, str] = {}
     seen: Counter[str] = Counter()
     repeated = False
-    for o in sorted(occurrences, key=lambda o: (o.start, o.end)):
+    for o in sorted(occurrences, key=attrgetter("start", "end")):
         name = prim[o.id]
         if counts[name] == 1:
             base_id[o.id] = name
@@ -145,7 +146,7 @@ def demo_steps(occurrences: list[Occurrence], pairs: list[Pair], names: dict[Key
         p = partner[o.id]
         steps.append(Step(base_id[o.id], prim[o.id], o.role, o.motion, o.object,
                           base_id[p.id] if p is not None else None, o.start, o.end, o.id))
-    return sorted(steps, key=lambda s: (s.start, s.end, s.node))
+    return sorted(steps, key=attrgetter("start", "end", "node"))
 
 
 def sequences(
