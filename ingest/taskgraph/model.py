@@ -363,6 +363,8 @@ def _harmonise(steps: list[list[Step]], statistics: TaskStatistics | None = None
 
 def _harmonise_one(seq: list[Step], contextual: frozenset[str]) -> list[Step]:
     """One demonstration's steps with context ids for the ``contextual`` primitives."""
+    if not contextual:  # nothing to rename
+        return list(seq)
     prim_of = {s.node: s.primitive for s in seq}
     rows = []
     for s in seq:
