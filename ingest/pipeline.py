@@ -3,7 +3,7 @@
 One batch of uploads goes through these steps, each a function of its own:
 
 1. validate: ``ingest.formats.parse_bytes`` (upload bytes -> ``Tracks`` | ``Segments``);
-2. parse: :func:`prepare` segments tracks (``ingest.parser.segmentation``) and cuts each occurrence's
+2. parse: :func:`ingest.prepare.prepare` (re-exported here) segments tracks (``ingest.parser.segmentation``) and cuts each occurrence's
    wrist path in its object's frame -> :class:`Prepared` (CPU-heavy: runs in a worker process);
 3. semantic facts: :func:`plan_batch` applies the items in order against the stored records
    (unchanged, conflict or new content) and derives each new content's occurrences, pairs and
@@ -44,9 +44,9 @@ from typing import Any, TypedDict
 import numpy as np
 from rdflib import Graph, URIRef
 
-from ingest.formats import DEFAULT_MAX_BYTES, Segments, Tracks, content_hash, parse_bytes
-from ingest.input_limits import InputLimits
+from ingest.formats import Segments, Tracks
 from ingest.jobs import Conflict
+from ingest.prepare import Prepared, prepare
 from ingest.rdf import (
     demo_array_key,
     demo_array_prefix,
@@ -62,7 +62,7 @@ from ingest.rdf import (
 from ingest.semantic.occurrences import extract_occurrences
 from ingest.semantic.pairs import DEFAULT_TOL, find_pairs
 from ingest.semantic.skill_library import DemoFacts, SkillLibrary, skill_library
-from ingest.semantic.trajectories import N_SAMPLES, RawTrajectory, occurrence_trajectories, resample
+from ingest.semantic.trajectories import N_SAMPLES, resample
 from ingest.taskgraph.model import DEFAULT_MIN_NODE_SUPPORT
 from ingest.taskgraph.statistics import TaskStatistics
 from ingest.taskgraph.variants import learn_variants
@@ -100,44 +100,6 @@ class DemoRecord(TypedDict):
     hash: str
     task: str
     format: str
-
-
-@dataclass
-class Prepared:
-    """A validated demonstration ready to be written (picklable: crosses the process pool).
-
-    Attributes
-    ----------
-    segments : Segments
-        The demonstration as segments (given, or segmented from its tracks).
-    source_format : str
-        ``"segments/1"`` or ``"tracks/1"``: what was uploaded.
-    content_hash : str
-        :func:`ingest.formats.content_hash` of the upload.
-    trajectories : dict of str to RawTrajectory
-        Occurrence id -> raw wrist path in the object's frame (empty for ``segments/1``).
-    rate : float or None
-        Frame rate of the tracks (None for ``segments/1``).
-    reparse : bool
-        A re-parse of what the store holds: written even when the content hash is the same.
-    """
-
-    segments: Segments
-    source_format: str
-    content_hash: str
-    trajectories: dict[str, RawTrajectory] = field(default_factory=dict)
-    rate: float | None = None
-    reparse: bool = False
-
-    @property
-    def demo_id(self) -> str:
-        """The demonstration's id."""
-        return self.segments.demo_id
-
-    @property
-    def task(self) -> str:
-        """The demonstration's task."""
-        return self.segments.task
 
 
 @dataclass(frozen=True)
@@ -225,75 +187,6 @@ class TaskUpdate:
     def graph(self) -> Graph | None:
         """The new task graph as an rdflib Graph (None: dropped), built once when asked for."""
         return None if self.triples is None else graph_of_triples(self.triples)
-
-
-# -- steps 1 and 2: validate and parse (in a worker process) ---------------------------------
-
-def prepare(doc: Tracks | Segments, parser: dict | None = None) -> Prepared:
-    """Turn a validated demonstration into what the writer needs.
-
-    Parameters
-    ----------
-    doc : Tracks or Segments
-        A validated upload.
-    parser : dict, optional
-        The parser's ``settings`` (``ParserConfig`` fields) and ``rules`` (a ``rules/1`` table, or
-        None for the default) for tracks; the defaults when None.
-
-    Returns
-    -------
-    Prepared
-        Its segments (segmented from tracks if need be) and, for tracks, each occurrence's raw
-        wrist path in its object's frame.
-
-    Notes
-    -----
-    O(frames) for tracks; O(1) beyond hashing for segments.
-    """
-    digest = content_hash(doc)
-    if isinstance(doc, Segments):
-        return Prepared(doc, "segments/1", digest)
-    from ingest.parser.segmentation import segment  # the parser's step: only tracks need it
-
-    config = rules = None
-    if parser:
-        from ingest.parser.rules import RuleTable
-        from ingest.parser.state_variables import ParserConfig
-
-        config = ParserConfig.from_dict(parser.get("settings") or {})
-        rules = RuleTable.model_validate(parser["rules"]) if parser.get("rules") else None
-    segs = segment(doc, config, rules)
-    return Prepared(segs, "tracks/1", digest, occurrence_trajectories(doc, extract_occurrences(segs)), doc.fps)
-
-
-def prepare_bytes(payload: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BYTES,
-                  parser: dict | None = None, caps: InputLimits | None = None) -> Prepared:
-    """Validate and :func:`prepare` raw upload bytes (the process-pool entry point).
-
-    Parameters
-    ----------
-    payload : bytes
-        The upload: JSON, or ``.npz`` tracks.
-    filename : str, optional
-        The upload's file name (``.npz`` selects the npz reader).
-    max_bytes : int, optional
-        Largest upload accepted.
-    parser : dict, optional
-        See :func:`prepare`.
-    caps : InputLimits, optional
-        What one upload may hold (default: the settings' defaults).
-
-    Returns
-    -------
-    Prepared
-        See :func:`prepare`.
-
-    Raises
-    ------
-    ingest.formats.FormatError
-        The upload is not a valid demonstration.
-    """
-    return prepare(parse_bytes(payload, filename=filename, max_bytes=max_bytes, caps=caps), parser)
 
 
 # -- step 3: semantic facts --------------------------------------------------------------------

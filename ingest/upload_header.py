@@ -2,7 +2,7 @@
 counts it declares, without decoding or validating its arrays.
 
 An upload is decoded and validated once, in a parser process of the worker pool
-(:func:`ingest.pipeline.prepare_bytes`); the web process only needs to know which demonstration it
+(:func:`ingest.prepare.prepare_bytes`); the web process only needs to know which demonstration it
 is (for the job row and the 202) and to refuse at once what is plainly not one. So a 485 KiB
 ``.npz`` of 200,000 zero frames or a 9 MB JSON costs the web process milliseconds, not seconds
 and gigabytes:

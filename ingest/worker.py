@@ -33,7 +33,8 @@ from ingest.formats import DEFAULT_MAX_BYTES, FormatError
 from ingest.input_limits import InputLimits
 from ingest.job_repair import open_checked
 from ingest.jobs import Conflict, Job, JobProblem, JobQueue
-from ingest.pipeline import DemoRecord, Ingestor, Prepared, prepare_bytes
+from ingest.pipeline import DemoRecord, Ingestor
+from ingest.prepare import Prepared, prepare_bytes, warm
 from ingest.recordings import RecordingStore
 from ontology.settings import DataDir
 from ontology.store import REPAIR_HINT, StoreError, storage_fault
@@ -124,7 +125,7 @@ class WorkerPool:
     batch : int, optional
         Most jobs written as one batch.
     parser : dict, optional
-        The parser settings and rule table of every tracks/1 job (:func:`ingest.pipeline.prepare`).
+        The parser settings and rule table of every tracks/1 job (:func:`ingest.prepare.prepare`).
     parser_dir : str, optional
         The directory where a deployment from before kept per-task settings files (``<task>.json``),
         read when the store has no settings of the task; the store's come first
@@ -193,6 +194,7 @@ class WorkerPool:
             log.exception("start-up checks could not run")
         if self.processes:
             self._pool = self._new_pool()
+            self._pool.submit(warm)  # the process starts and imports now, not at the first upload
         self._stop.clear()
         self._thread = threading.Thread(target=self._run, name="taskkb-ingest-writer", daemon=True)
         self._thread.start()

@@ -1,0 +1,139 @@
+"""Steps 1 and 2 of the ingest flow (:mod:`ingest.pipeline`): validate an upload and parse it into
+what the writer needs, :class:`Prepared`. This is what a parser process runs, so it imports only
+the input formats, the parser and the per-occurrence paths, not the store, the RDF or the task
+learning, which a new parser process would otherwise import before its first parse.
+
+Examples
+--------
+>>> from ingest.formats import parse_document
+>>> doc = parse_document({"format": "segments/1", "demo_id": "d1", "task": "t",
+...                       "agents": {"a": {"role": "main"}},
+...                       "segments": [{"agent": "a", "hand": "a.right", "motion": "move",
+...                                     "object": "leg", "start": 0.0, "end": 1.0}]})
+>>> p = prepare(doc)
+>>> p.demo_id, p.source_format, p.trajectories
+('d1', 'segments/1', {})
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from ingest.formats import DEFAULT_MAX_BYTES, Segments, Tracks, content_hash, parse_bytes
+from ingest.input_limits import InputLimits
+from ingest.semantic.occurrences import extract_occurrences
+from ingest.semantic.trajectories import RawTrajectory, occurrence_trajectories
+
+__all__ = ["Prepared", "prepare", "prepare_bytes", "warm"]
+
+
+@dataclass
+class Prepared:
+    """A validated demonstration ready to be written (picklable: crosses the process pool).
+
+    Attributes
+    ----------
+    segments : Segments
+        The demonstration as segments (given, or segmented from its tracks).
+    source_format : str
+        ``"segments/1"`` or ``"tracks/1"``: what was uploaded.
+    content_hash : str
+        :func:`ingest.formats.content_hash` of the upload.
+    trajectories : dict of str to RawTrajectory
+        Occurrence id -> raw wrist path in the object's frame (empty for ``segments/1``).
+    rate : float or None
+        Frame rate of the tracks (None for ``segments/1``).
+    reparse : bool
+        A re-parse of what the store holds: written even when the content hash is the same.
+    """
+
+    segments: Segments
+    source_format: str
+    content_hash: str
+    trajectories: dict[str, RawTrajectory] = field(default_factory=dict)
+    rate: float | None = None
+    reparse: bool = False
+
+    @property
+    def demo_id(self) -> str:
+        """The demonstration's id."""
+        return self.segments.demo_id
+
+    @property
+    def task(self) -> str:
+        """The demonstration's task."""
+        return self.segments.task
+
+
+
+def prepare(doc: Tracks | Segments, parser: dict | None = None) -> Prepared:
+    """Turn a validated demonstration into what the writer needs.
+
+    Parameters
+    ----------
+    doc : Tracks or Segments
+        A validated upload.
+    parser : dict, optional
+        The parser's ``settings`` (``ParserConfig`` fields) and ``rules`` (a ``rules/1`` table, or
+        None for the default) for tracks; the defaults when None.
+
+    Returns
+    -------
+    Prepared
+        Its segments (segmented from tracks if need be) and, for tracks, each occurrence's raw
+        wrist path in its object's frame.
+
+    Notes
+    -----
+    O(frames) for tracks; O(1) beyond hashing for segments.
+    """
+    digest = content_hash(doc)
+    if isinstance(doc, Segments):
+        return Prepared(doc, "segments/1", digest)
+    from ingest.parser.segmentation import segment  # the parser's step: only tracks need it
+
+    config = rules = None
+    if parser:
+        from ingest.parser.rules import RuleTable
+        from ingest.parser.state_variables import ParserConfig
+
+        config = ParserConfig.from_dict(parser.get("settings") or {})
+        rules = RuleTable.model_validate(parser["rules"]) if parser.get("rules") else None
+    segs = segment(doc, config, rules)
+    return Prepared(segs, "tracks/1", digest, occurrence_trajectories(doc, extract_occurrences(segs)), doc.fps)
+
+
+def prepare_bytes(payload: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BYTES,
+                  parser: dict | None = None, caps: InputLimits | None = None) -> Prepared:
+    """Validate and :func:`prepare` raw upload bytes (the process-pool entry point).
+
+    Parameters
+    ----------
+    payload : bytes
+        The upload: JSON, or ``.npz`` tracks.
+    filename : str, optional
+        The upload's file name (``.npz`` selects the npz reader).
+    max_bytes : int, optional
+        Largest upload accepted.
+    parser : dict, optional
+        See :func:`prepare`.
+    caps : InputLimits, optional
+        What one upload may hold (default: the settings' defaults).
+
+    Returns
+    -------
+    Prepared
+        See :func:`prepare`.
+
+    Raises
+    ------
+    ingest.formats.FormatError
+        The upload is not a valid demonstration.
+    """
+    return prepare(parse_bytes(payload, filename=filename, max_bytes=max_bytes, caps=caps), parser)
+
+
+def warm() -> None:
+    """Import what a parse needs: submitted once to a new parser process, so that it does so before
+    the first upload arrives, not while that upload waits."""
+    import ingest.parser.segmentation  # noqa: F401 - prepare imports it lazily (segments/1 needs none)
