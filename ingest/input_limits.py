@@ -68,6 +68,7 @@ class InputLimits:
                    inflated=int(get("max_inflated_bytes", d.inflated)), depth=int(get("max_json_depth", d.depth)))
 
 
+_QUOTE = 34
 _OPEN = (91, 123)  # [ {
 #: Every byte but a quote and the four brackets: what the depth scan drops.
 _NOT_STRUCTURE = bytes(b for b in range(256) if b not in b'"[]{}')
@@ -93,8 +94,8 @@ def json_depth(data: bytes) -> int:
     -----
     O(len(data)) in compiled byte operations and a few numpy calls (a small document costs
     microseconds): escaped backslashes, then escaped quotes are removed (JSON reads a run of
-    backslashes in pairs from the left), everything but quotes and brackets is dropped, the
-    pieces between quotes alternate outside and inside strings, and the depth is the running sum
+    backslashes in pairs from the left), everything but quotes and brackets is dropped, a bracket
+    with an even number of quotes before it is outside strings, and the depth is the running sum
     of the brackets outside.
 
     Examples
@@ -104,10 +105,13 @@ def json_depth(data: bytes) -> int:
     >>> json_depth(b"[" * 100000)
     100000
     """
-    text = data.replace(b"\\\\", b"").replace(b'\\"', b"").translate(None, _NOT_STRUCTURE)
-    outside = b"".join(text.split(b'"')[::2])  # the pieces outside strings
-    if not outside:
+    if b"\\" in data:  # escapes: an escaped backslash first, then an escaped quote, is no delimiter
+        data = data.replace(b"\\\\", b"").replace(b'\\"', b"")
+    a = np.frombuffer(data.translate(None, _NOT_STRUCTURE), dtype=np.uint8)
+    quote = a == _QUOTE
+    outside = ~quote & (np.cumsum(quote) % 2 == 0)  # an even number of quotes before: not in a string
+    b = a[outside]
+    if not b.size:
         return 0
-    a = np.frombuffer(outside, dtype=np.uint8)
-    levels = np.cumsum(np.where((a == _OPEN[0]) | (a == _OPEN[1]), 1, -1), dtype=np.int64)
+    levels = np.cumsum(np.where((b == _OPEN[0]) | (b == _OPEN[1]), 1, -1), dtype=np.int64)
     return max(int(levels.max()), 0)

@@ -463,8 +463,9 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
     info: dict[str, dict[str, Any]] = {}
     for seq in steps:
         for s in seq:
-            info.setdefault(s.node, {"primitive": s.primitive, "role": s.role, "motion": s.motion,
-                                     "object": s.object, "paired_with": s.paired_with})
+            if s.node not in info:  # the first step of each node (no dict made for the others)
+                info[s.node] = {"primitive": s.primitive, "role": s.role, "motion": s.motion,
+                                "object": s.object, "paired_with": s.paired_with}
     # An id still repeated inside one demonstration gets ``#k`` from learn_sequences; carry its info over.
     seqs = [[s.node for s in seq] for seq in steps]
     most: dict[str, int] = {}  # id -> the most times one demonstration repeats it (one count per sequence)
