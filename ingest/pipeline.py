@@ -48,6 +48,7 @@ from ingest.formats import Segments, Tracks
 from ingest.jobs import Conflict
 from ingest.prepare import Prepared, prepare
 from ingest.rdf import (
+    TaskTriples,
     demo_array_key,
     demo_array_prefix,
     demo_triples,
@@ -57,7 +58,7 @@ from ingest.rdf import (
     task_array_prefix,
     task_iri,
     task_name,
-    task_triple_set,
+    task_triple_parts,
 )
 from ingest.semantic.occurrences import extract_occurrences
 from ingest.semantic.pairs import DEFAULT_TOL, find_pairs
@@ -167,8 +168,9 @@ class TaskUpdate:
     ----------
     task : str
         The task name.
-    triples : set of tuple or None
-        Its new task graph's triples; None when no demonstration is left (the graph is dropped).
+    triples : TaskTriples or None
+        Its new task graph's triples (:func:`ingest.rdf.task_triple_parts`); None when no
+        demonstration is left (the graph is dropped).
     array_keys : set of str
         The primitive array keys the new graph references (every other key of the task is stale).
     demos : dict of str to str
@@ -178,7 +180,7 @@ class TaskUpdate:
     """
 
     task: str
-    triples: set[tuple] | None
+    triples: TaskTriples | None
     array_keys: set[str]
     demos: dict[str, str] = dataclasses.field(default_factory=dict, compare=False)
     excluded: list[str] = dataclasses.field(default_factory=list, compare=False)
@@ -186,7 +188,7 @@ class TaskUpdate:
     @functools.cached_property
     def graph(self) -> Graph | None:
         """The new task graph as an rdflib Graph (None: dropped), built once when asked for."""
-        return None if self.triples is None else graph_of_triples(self.triples)
+        return None if self.triples is None else graph_of_triples(self.triples.all())
 
 
 # -- step 3: semantic facts --------------------------------------------------------------------
@@ -427,7 +429,7 @@ def rebuild_task(arrays: ArrayStore, task: str, demos: Collection[DemoVersion], 
     library, model = learn_task(task, demos, tol=tol, min_support=min_support, min_node_support=min_node_support,
                                 excluded=excluded, statistics=statistics)
     keys = write_primitive_arrays(arrays, library)
-    return TaskUpdate(task, task_triple_set(library, model), keys,
+    return TaskUpdate(task, task_triple_parts(library, model), keys,
                       {v.segments.demo_id: v.hash for v in demos}, list(model["excluded"]))
 
 
@@ -614,7 +616,7 @@ class Ingestor:
         self._cache: dict[str, DemoVersion] = {}  # demo id -> the version last read or written
         # task -> the triples of its graph as this writer last committed them: the next write of
         # the task sends only what changed (a patch) instead of the whole graph
-        self._written: dict[str, set[tuple]] = {}
+        self._written: dict[str, TaskTriples] = {}
         # task -> what its learns keep between writes (incremental learning, same result)
         self._statistics: dict[str, TaskStatistics] = {}
         # What this writer knows the store holds without asking it, valid while the store's handle
@@ -841,7 +843,8 @@ class Ingestor:
         """The triples of the task graph that go and those that come, against the last write."""
         old, new = self._written[u.task], u.triples
         assert new is not None
-        return GraphPatch(graph_of_triples(old - new), graph_of_triples(new - old))
+        removed, added = new.diff(old)  # only the link families that changed are expanded
+        return GraphPatch(graph_of_triples(removed), graph_of_triples(added))
 
     # -- writes -----------------------------------------------------------------------------
 

@@ -15,7 +15,8 @@ from hypothesis import strategies as st
 from lackgen import lack_demo
 
 from ingest.formats import parse_document
-from ingest.pipeline import Ingestor, IngestResult, prepare
+from ingest.pipeline import Ingestor, IngestResult, learn_task, new_demo_version, prepare
+from ingest.rdf import task_triple_parts
 from ontology.arrays import ArrayStore
 from ontology.store import open_store
 from ontology.vocab import demo_graph, task_graph
@@ -63,3 +64,22 @@ def test_incremental_writes_equal_full_recomputes(ops) -> None:
             assert len(got) == len(want) and got.isomorphic(want), json.dumps([op, slot, legs, flips])
         store.close()
         ref_store.close()
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.lists(st.tuples(st.lists(st.integers(1, 4), min_size=1, max_size=4, unique=True), st.integers(0, 1)),
+                min_size=2, max_size=6),
+       st.data())
+def test_task_triple_parts_diff_is_the_set_difference(demos, data) -> None:
+    versions = [new_demo_version(prepare(parse_document({**lack_demo(legs, demo_id=f"d{k}", flips=flips), "task": "t"})))
+                for k, (legs, flips) in enumerate(demos)]
+    a = data.draw(st.lists(st.sampled_from(versions), min_size=1, unique_by=lambda v: v.hash))
+    b = data.draw(st.lists(st.sampled_from(versions), min_size=1, unique_by=lambda v: v.hash))
+    try:
+        old, new = (task_triple_parts(*learn_task("t", vs)) for vs in (a, b))
+    except ValueError:  # every node rare: learn refuses (tested elsewhere)
+        return
+    removed, added = new.diff(old)
+    assert len(removed) == len(set(removed)) and len(added) == len(set(added))
+    assert set(removed) == old.all() - new.all() and set(added) == new.all() - old.all()
+    assert len(old) == len(old.all()) and len(new) == len(new.all())
