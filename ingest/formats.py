@@ -312,9 +312,10 @@ class Segment(_Model):
 
 
 class Segments(_Model):
-    """``segments/1``: one segment per hand and action."""
+    """``segments/1``: one segment per hand and action. Unknown top-level fields are an error (as in
+    ``tracks/1``): a misspelt field is refused with a hint, not silently dropped."""
 
-    model_config = ConfigDict(extra="allow", allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     format: Literal["segments/1"]
     demo_id: Id
@@ -326,6 +327,10 @@ class Segments(_Model):
     parser: dict[str, Any] | None = Field(
         None, description="set by the parser: its version, the settings and rule table used, and the per-hand "
         "contact distances it calibrated from the recording")
+    leg_order: list[Id] | None = Field(
+        None, max_length=limits.MAX_OBJECTS,
+        description="optional ground truth of a labelled or simulated demonstration: the part ids in the order "
+        "they were mounted (the bundled and example truth files carry it); the pipeline does not read it")
 
     @model_validator(mode="after")
     def _check(self, info: ValidationInfo) -> Segments:
@@ -352,6 +357,11 @@ class Segments(_Model):
                     ref = getattr(s, key)
                     if ref is not None and ref not in self.objects:
                         raise FormatError(f"{where}.{key}", f"unknown object {ref!r}; objects are {sorted(self.objects)}")
+        for i, ref in enumerate(self.leg_order or []):
+            if ref in (self.leg_order or [])[:i]:
+                raise FormatError(f"leg_order[{i}]", f"{ref!r} is listed twice; each part is mounted once")
+            if self.objects is not None and ref not in self.objects:
+                raise FormatError(f"leg_order[{i}]", f"unknown object {ref!r}; objects are {sorted(self.objects)}")
         return self
 
     def object_catalogue(self) -> dict[str, ObjectInfo]:

@@ -186,6 +186,24 @@ def test_wrong_units_and_implausible_recordings_are_422_with_a_hint(tracks_serve
         assert c.delete("/demonstrations/units-check", headers=tracks_server.auth).status_code in (200, 204)
 
 
+def test_an_unknown_segments_field_is_422_and_nothing_is_stored(tracks_server: Live, example_pairs):
+    doc = json.loads(example_pairs[0][1].read_text())
+    doc["demo_id"] = "strict-segments"
+    with tracks_server.client() as c:
+        before = _count_graphs(c)
+        r = c.post("/demonstrations?wait=true", json={**doc, "colour": "red"}, headers=tracks_server.auth)
+        assert r.status_code == 422, r.text
+        err = r.json()
+        assert err["where"] == "colour" and "unknown field" in err["reason"] and "leg_order" in err["reason"], err
+        assert _count_graphs(c) == before
+        assert c.get("/demonstrations/strict-segments").status_code == 404
+        # the declared leg_order of a truth file is accepted
+        assert "leg_order" in doc
+        r = c.post("/demonstrations?wait=true", json=doc, headers=tracks_server.auth)
+        assert r.status_code == 201, r.text
+        assert c.delete("/demonstrations/strict-segments", headers=tracks_server.auth).status_code in (200, 204)
+
+
 def _ingested(c, demo_id: str) -> datetime | None:
     """The demonstration's ``ingested`` as the list and the detail answer it (the same value)."""
     listed = [d for d in c.get("/demonstrations", params={"limit": 1000}).json()["items"] if d["demo_id"] == demo_id]

@@ -113,6 +113,14 @@ CASES = [
      "disagree"),
     ("an unknown top-level field", lambda s, t: json.dumps({**t, "colour": "red"}).encode(), "colour",
      "unknown field"),
+    ("an unknown top-level field in segments/1", lambda s, t: json.dumps({**s, "colour": "red"}).encode(), "colour",
+     "a segments/1 document has only"),
+    ("a misspelt segments/1 field", lambda s, t: json.dumps({**s, "leg_ordr": s["leg_order"]}).encode(), "leg_ordr",
+     "unknown field"),
+    ("leg_order lists a part twice", lambda s, t: json.dumps({**s, "leg_order": ["table_leg1", "table_leg1"]}).encode(),
+     "leg_order[1]", "listed twice"),
+    ("leg_order names an unknown object", lambda s, t: json.dumps(
+        {**s, "objects": _objects(s), "leg_order": ["table_leg9"]}).encode(), "leg_order[0]", "unknown object"),
     ("empty demonstration", lambda s, t: b"", "", "empty demonstration"),
     ("no segments", lambda s, t: json.dumps({**s, "segments": []}).encode(), "segments", ""),
 ]
@@ -127,6 +135,22 @@ def test_bad_input_is_rejected_and_nothing_recorded(tmp_path: Path, ingestor, st
     assert where in got_where, (got_where, got_reason)
     assert reason in got_reason, (got_where, got_reason)
     assert store.graphs() == []
+
+
+def test_truth_files_keep_their_declared_leg_order(segments_doc) -> None:
+    """The truth files (tests/data/examples, ingest/bundled) stay valid under the strict segments/1,
+    and their leg_order is read as declared."""
+    from ingest.formats import Segments, parse_document
+
+    root = Path(__file__).resolve().parents[2]
+    files = sorted((root / "tests" / "data" / "examples").glob("*.truth.json"))
+    files += sorted((root / "ingest" / "bundled").glob("*.truth.json"))
+    assert len(files) >= 4
+    for path in files:
+        raw = json.loads(path.read_text())
+        doc = parse_document(raw)
+        assert isinstance(doc, Segments) and doc.leg_order == raw["leg_order"], path.name
+    assert parse_document(segments_doc).leg_order == segments_doc["leg_order"]
 
 
 def test_good_tracks_doc_is_accepted(tmp_path: Path):

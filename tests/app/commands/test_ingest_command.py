@@ -26,10 +26,13 @@ def test_ingest_files_and_report_bad_ones(tmp_path: Path, truth_files, capsys):
     doc["demo_id"] = "bad-one"
     doc["segments"][3]["motion"] = "juggle"
     bad.write_text(json.dumps(doc))
-    code = main(["ingest", *map(str, truth_files), str(bad), "--data", str(data), "--processes", "1"])
+    unknown = tmp_path / "unknown-field.json"  # segments/1 is strict about its top-level fields
+    unknown.write_text(json.dumps({**json.loads(truth_files[0].read_text()), "demo_id": "bad-two", "colour": "red"}))
+    code = main(["ingest", *map(str, truth_files), str(bad), str(unknown), "--data", str(data), "--processes", "1"])
     err = capsys.readouterr().err
     assert code == 2
     assert f"{bad}: segments[3].motion: unknown motion 'juggle'" in err
+    assert f"{unknown}: colour: unknown field" in err
     ids = sorted(json.loads(p.read_text())["demo_id"] for p in truth_files)
     assert _demo_ids(data) == ids  # the good files went in, the bad one did not
 
