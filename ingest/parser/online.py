@@ -19,9 +19,9 @@ line through its last ``2 * speed_half_window`` seconds) for these labels, and a
 dropout is returned without waiting to see whether the same action follows it. So the latency of a
 provisional segment is at most ``speed_half_window + onset_window + min_duration + batch`` plus three
 frame intervals (each wait ends on a frame), dropouts included. The default batch is what is left of
-``max_latency`` (0.5 s) after the rest, recomputed as the speed window adapts: 0.1 s at 30 fps with the
-default window, none (every frame labelled) when a noisy tracker widens the window to 0.2 s (12 mm at
-30 fps), which is where 0.5 s stops being reachable. Counted in frames the bound is
+``max_latency`` (0.5 s) after the rest, recomputed as the speed window adapts: about 0.1 s at 30 fps
+with the default window, a frame or two when 10 mm of noise widens the window to 0.18 s, none (every
+frame labelled) at 12 mm (0.2 s), which is about where 0.5 s stops being reachable. Counted in frames the bound is
 ``max_latency * fps`` (15 frames at 30 fps); in stream seconds a frame the tracker dropped (no push)
 adds its interval.
 
