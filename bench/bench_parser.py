@@ -9,8 +9,9 @@ Online is measured on the first 2 minutes (the per-frame work does not depend on
 Latency (``--latency`` runs only this part): the causal online parser replayed on the issue's
 conditions (seeds 100-101) and the KTH handover, default settings. Per condition: the worst
 demonstration's largest provisional latency in frames and in seconds of stream time (not wall time),
-the median, the worst agreement of the provisional timeline with the final one (frame accuracy), and
-whether every final pass equals the offline parse.
+the median, the worst agreement of the provisional timeline with the final one (frame accuracy),
+whether every final pass equals the offline parse, and the replay's speed (frames per wall-clock
+second, final pass included: noisier trackers label in smaller batches).
 """
 
 from __future__ import annotations
@@ -113,9 +114,12 @@ def main() -> None:
 
 
 def latency_row(name: str, recordings: list[Tracks]) -> None:
-    worst_f, worst_s, agree, lats, same = 0, 0.0, 1.0, [], True
+    worst_f, worst_s, agree, lats, same, frames, took = 0, 0.0, 1.0, [], True, 0, 0.0
     for tr in recordings:
+        t0 = time.perf_counter()
         replay = segment_online(tr)
+        took += time.perf_counter() - t0
+        frames += tr.arrays.time.size
         offline = segment(tr)
         same &= [s.model_dump() for s in replay.segments.segments] == [s.model_dump() for s in offline.segments]
         worst_f = max(worst_f, max(replay.latency_frames))
@@ -123,14 +127,14 @@ def latency_row(name: str, recordings: list[Tracks]) -> None:
         lats += replay.latency
         agree = min(agree, evaluate(replay.parser.provisional(), offline, tr.arrays.time).accuracy)
     print(f"{name:<22} {len(recordings):>5} {worst_f:>10} {worst_s:>10.3f} {np.median(lats):>9.3f} "
-          f"{agree:>11.3f} {str(same):>9}")
+          f"{agree:>11.3f} {str(same):>10} {frames / took:>8,.0f}")
 
 
 def latency() -> None:
     from ingest.parser.importers.kth import load_kth
 
     print(f"online latency         {'demos':>5} {'max frames':>10} {'max s':>10} {'median s':>9} "
-          f"{'prov. agree':>11} {'== offline':>9}")
+          f"{'prov. agree':>11} {'== offline':>10} {'frames/s':>8}")
     for name, kw in CONDITIONS.items():
         docs = [parse_document(simulate(seed, **kw)[0]) for seed in (100, 101)]
         latency_row(name, [d for d in docs if isinstance(d, Tracks)])
