@@ -6,7 +6,7 @@ and N ``taskkb worker --processes 1``. ``--demos`` simulated tracks/1 recordings
 the workers) are uploaded over HTTP, then the time until the queue is empty is measured; the store
 and the queue are emptied between the two runs. Prints demonstrations per second and the ratio.
 
-    .venv/bin/python bench/bench_cluster.py [--demos 16]
+    .venv/bin/python bench/bench_cluster.py [--demos 16] [--rounds 3]
 
 The ratio is bounded by the machine's free cores (two workers need two) and by the store writes,
 which the workers take one at a time (the queue's write lock).
@@ -15,7 +15,9 @@ which the workers take one at a time (the queue's write lock).
 from __future__ import annotations
 
 import argparse
+import collections
 import json
+import statistics
 import sys
 import tempfile
 import time
@@ -48,15 +50,20 @@ def run(workers: int, payloads: list[bytes], store: str, dsn: str, data: Path) -
             for body in payloads:
                 r = c.post("/demonstrations", content=body, headers={**api.auth, "content-type": "application/json"})
                 assert r.status_code == 202, r.text
+        taker: dict[str, str] = {}  # job -> the worker seen holding it (completion clears the owner)
         with psycopg.connect(dsn, autocommit=True) as db:
             while True:
+                taker.update(db.execute("SELECT job, owner FROM taskkb_jobs WHERE state='running'").fetchall())
                 row = db.execute("SELECT COUNT(*) FILTER (WHERE state IN ('queued','running')),"
                                  " COUNT(*) FILTER (WHERE state='failed') FROM taskkb_jobs").fetchone()
                 assert row is not None and row[1] == 0, "a job failed"
                 if row[0] == 0:
                     break
-                time.sleep(0.1)
-        return len(payloads) / (time.perf_counter() - t0)
+                time.sleep(0.02)
+        rate = len(payloads) / (time.perf_counter() - t0)
+        shares = sorted(collections.Counter(taker.values()).values())
+        print(f"{workers} worker process(es): jobs per worker {shares} (claims seen while running)", flush=True)
+        return rate
     finally:
         for p in procs:
             p.stop()
@@ -65,6 +72,7 @@ def run(workers: int, payloads: list[bytes], store: str, dsn: str, data: Path) -
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--demos", type=int, default=16)
+    ap.add_argument("--rounds", type=int, default=1, help="1 then 2 workers, this many times (the machine's load varies)")
     args = ap.parse_args()
     payloads = [json.dumps(simulate(seed, legs=2, demo_id=f"bc-{seed:03d}")[0]).encode() for seed in range(args.demos)]
     with tempfile.TemporaryDirectory(prefix="taskkb-bench-cluster-") as tmp:
@@ -74,13 +82,19 @@ def main() -> int:
         pg.start()
         try:
             store = f"oxigraph+{oxi.url}"
-            rates = {k: run(k, payloads, store, pg.dsn, Path(tmp) / f"data-{k}") for k in (1, 2)}
+            ratios = []
+            for r in range(args.rounds):  # 1 then 2 workers, side by side, round after round
+                rates = {k: run(k, payloads, store, pg.dsn, Path(tmp) / f"data-{r}-{k}") for k in (1, 2)}
+                for k, rate in rates.items():
+                    print(f"round {r + 1}: {k} worker process(es): {rate:.2f} tracks/1 demonstrations/s "
+                          f"({args.demos} uploads)", flush=True)
+                ratios.append(rates[2] / rates[1])
+                print(f"round {r + 1}: 2 workers / 1 worker: {ratios[-1]:.2f}x", flush=True)
         finally:
             pg.stop()
             oxi.stop()
-    for k, r in rates.items():
-        print(f"{k} worker process(es): {r:.2f} tracks/1 demonstrations/s ({args.demos} uploads)")
-    print(f"2 workers / 1 worker: {rates[2] / rates[1]:.2f}x")
+    print(f"2 workers / 1 worker over {len(ratios)} rounds: " + ", ".join(f"{x:.2f}x" for x in ratios)
+          + f" (median {statistics.median(ratios):.2f}x)")
     return 0
 
 

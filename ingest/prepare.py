@@ -17,6 +17,7 @@ Examples
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 from ingest.formats import DEFAULT_MAX_BYTES, Segments, Tracks, content_hash, parse_bytes
@@ -45,6 +46,8 @@ class Prepared:
         Frame rate of the tracks (None for ``segments/1``).
     reparse : bool
         A re-parse of what the store holds: written even when the content hash is the same.
+    seconds : float
+        How long :func:`prepare_bytes` took (what a worker pool sizes its claims by).
     """
 
     segments: Segments
@@ -53,6 +56,7 @@ class Prepared:
     trajectories: dict[str, RawTrajectory] = field(default_factory=dict)
     rate: float | None = None
     reparse: bool = False
+    seconds: float = 0.0
 
     @property
     def demo_id(self) -> str:
@@ -130,7 +134,10 @@ def prepare_bytes(payload: bytes, filename: str = "", max_bytes: int = DEFAULT_M
     ingest.formats.FormatError
         The upload is not a valid demonstration.
     """
-    return prepare(parse_bytes(payload, filename=filename, max_bytes=max_bytes, caps=caps), parser)
+    t0 = time.monotonic()
+    p = prepare(parse_bytes(payload, filename=filename, max_bytes=max_bytes, caps=caps), parser)
+    p.seconds = time.monotonic() - t0
+    return p
 
 
 def warm() -> None:

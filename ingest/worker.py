@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import logging
+import math
 import multiprocessing
 import os
 import re
@@ -156,6 +157,7 @@ class WorkerPool:
         self.parser_dir = parser_dir
         self.batch = max(1, int(batch))
         self.claim_ahead = max(self.batch, 2 * max(1, int(processes)))
+        self._parse_seconds = 0.0  # one parse, smoothed (sizes the claims: claim_limit)
         self.max_inflight_bytes = MAX_INFLIGHT_BYTES
         self._last_write_seconds = 0.0  # how long the writer lingers for parses behind the head
         self.degraded: str | None = None  #: why the last write failed on the disk (None once one succeeds)
@@ -173,6 +175,7 @@ class WorkerPool:
         # (another process finishing a job is still seen at the next poll).
         self._finished = threading.Condition()
         self._finish_count = 0
+        self.jobs_finished = 0  #: jobs this pool wrote and finished (of all the queue's workers)
         self._thread: threading.Thread | None = None
         self._pool: ProcessPoolExecutor | None = None
         self._write_lock = threading.Lock()
@@ -430,15 +433,34 @@ class WorkerPool:
             self._pool = self._new_pool()
         self._stop.wait(self.poll)
 
+    def claim_limit(self) -> int:
+        """How many jobs to hold (claimed, parsing or parsed) before the next write: what the parser
+        processes finish while one write runs (the next batch), plus one each to start on; at least two
+        per process and at most ``claim_ahead``. Several workers on one queue so share the jobs: a
+        worker that claimed all 64 it may hold left the others idle while its own parser worked
+        through them one by one (``bench/bench_cluster.py`` saw 15 of 16 jobs taken by one of two).
+
+        Returns
+        -------
+        int
+            The claim size now.
+        """
+        procs = max(1, self.processes)
+        if self._parse_seconds <= 0:  # nothing parsed yet: what the processes can start on
+            return min(self.claim_ahead, 2 * procs)
+        during_write = math.ceil(self._last_write_seconds / self._parse_seconds) * procs
+        return max(2 * procs, min(self.claim_ahead, procs + during_write))
+
     def _claim_and_write(self, inflight: deque[tuple[Job, Future[Prepared]]]) -> bool:
-        """Claim jobs up to ``claim_ahead``, start parsing them, write one batch; False to stop."""
+        """Claim jobs up to :meth:`claim_limit`, start parsing them, write one batch; False to stop."""
         if self._requeue_owed:
             self._requeue()
             if self._requeue_owed:
                 self._stop.wait(self._backoff)
                 return True
-        if len(inflight) < self.claim_ahead:
-            claimed = self.queue.claim_many(self.claim_ahead - len(inflight), self.max_inflight_bytes)
+        limit = self.claim_limit()
+        if len(inflight) < limit:
+            claimed = self.queue.claim_many(limit - len(inflight), self.max_inflight_bytes)
             for job, payload, filename in claimed:
                 if self.recordings:
                     self._payloads[job.job] = (payload, filename)
@@ -460,6 +482,9 @@ class WorkerPool:
         batch: list[tuple[Job, Future[Prepared]]] = []
         while inflight and len(batch) < self.batch and inflight[0][1].done():
             batch.append(inflight.popleft())
+        for _, f in batch:
+            if f.exception() is None and (sec := f.result().seconds) > 0:
+                self._parse_seconds = sec if self._parse_seconds <= 0 else 0.7 * self._parse_seconds + 0.3 * sec
         t0 = time.monotonic()
         if not self._write_batch(batch):
             return False
@@ -510,6 +535,7 @@ class WorkerPool:
             failures = {batch[k][0].job: job_failure(exc) for k, exc in errors.items()}
             self.queue.finish([(job.job, failures[job.job][0] if job.job in failures else None) for job, _ in batch],
                               hashes=hashes, problems={j: f[1] for j, f in failures.items()})
+            self.jobs_finished += len(batch)
             self._announce_finished()
         self.degraded = None
         self._backoff = FAULT_BACKOFF[0]
