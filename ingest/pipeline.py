@@ -401,7 +401,8 @@ def learn_task(task: str, demos: Collection[DemoVersion], *, tol: float = DEFAUL
 
 def rebuild_task(arrays: ArrayStore, task: str, demos: Collection[DemoVersion], *, tol: float = DEFAULT_TOL,
                  min_support: float = 1.0, min_node_support: float = DEFAULT_MIN_NODE_SUPPORT,
-                 excluded: Collection[str] = (), statistics: TaskStatistics | None = None) -> TaskUpdate:
+                 excluded: Collection[str] = (), statistics: TaskStatistics | None = None,
+                 staged: bool = False) -> TaskUpdate:
     """Learn a task (:func:`learn_task`), write its primitive arrays and build its new graph.
 
     Parameters
@@ -418,6 +419,9 @@ def rebuild_task(arrays: ArrayStore, task: str, demos: Collection[DemoVersion], 
         Demo ids set aside, see :func:`learn_task`.
     statistics : TaskStatistics, optional
         See :func:`learn_task`.
+    staged : bool, optional
+        Stage the primitive arrays (see :func:`write_primitive_arrays`) for the caller to promote
+        after its store commit.
 
     Returns
     -------
@@ -428,7 +432,7 @@ def rebuild_task(arrays: ArrayStore, task: str, demos: Collection[DemoVersion], 
         return TaskUpdate(task, None, set())
     library, model = learn_task(task, demos, tol=tol, min_support=min_support, min_node_support=min_node_support,
                                 excluded=excluded, statistics=statistics)
-    keys = write_primitive_arrays(arrays, library)
+    keys = write_primitive_arrays(arrays, library, staged=staged)
     return TaskUpdate(task, task_triple_parts(library, model), keys,
                       {v.segments.demo_id: v.hash for v in demos}, list(model["excluded"]))
 
@@ -471,7 +475,7 @@ def write_demo_arrays(arrays: ArrayStore, *prepared: Prepared) -> list[str]:
     return [key for _, items in groups for key, _, _ in items]
 
 
-def write_primitive_arrays(arrays: ArrayStore, library: SkillLibrary) -> set[str]:
+def write_primitive_arrays(arrays: ArrayStore, library: SkillLibrary, staged: bool = False) -> set[str]:
     """Put each primitive's representative trajectory (mean and std path) in the array store.
 
     Parameters
@@ -480,6 +484,9 @@ def write_primitive_arrays(arrays: ArrayStore, library: SkillLibrary) -> set[str
         The array store.
     library : SkillLibrary
         The task's skill library.
+    staged : bool, optional
+        Stage the task's group (``ArrayStore.put_group(staged=True)``): reads see the old values
+        until the writer promotes it after its store commit, or discards it when the commit fails.
 
     Returns
     -------
@@ -494,7 +501,7 @@ def write_primitive_arrays(arrays: ArrayStore, library: SkillLibrary) -> set[str
     # store commit (drop_stale_primitive_arrays), so a failed commit leaves no reference dangling.
     new = {key for key, _, _ in items}
     stale = [(key, *arrays.get(key)) for key in arrays.keys(task_array_prefix(library.task)) if key not in new]
-    arrays.put_group(task_array_prefix(library.task), items + stale)
+    arrays.put_group(task_array_prefix(library.task), items + stale, staged=staged)
     return new
 
 
@@ -742,7 +749,7 @@ class Ingestor:
         aside = self.excluded(task) if excluded is None else set(excluded)
         return rebuild_task(self.arrays, task, demos, tol=self.tol, min_support=self.min_support,
                             min_node_support=self.min_node_support, excluded=aside,
-                            statistics=self._statistics.setdefault(task, TaskStatistics()))
+                            statistics=self._statistics.setdefault(task, TaskStatistics()), staged=True)
 
     def set_excluded(self, demo_id: str, excluded: bool) -> DemoRecord | None:
         """Set a demonstration aside (or restore it) and recompute its task.
@@ -787,8 +794,8 @@ class Ingestor:
         Puts the graphs of ``written`` (each stamped with this commit's time, ``prov:generatedAtTime``)
         and the task graphs of ``updates``, deletes the graphs of the
         ``deleted`` demo ids and of the tasks left empty. A store failure raises before anything else
-        changes: the cache and the demonstrations' arrays are as they were (the primitive arrays
-        :func:`rebuild_task` wrote under the task's keys hold the new values, as they always have).
+        changes: the cache and the arrays are as they were (the primitive arrays :func:`rebuild_task`
+        staged are discarded; once the commit holds, they are promoted).
         """
         now = datetime.now(UTC)  # one time for the whole transaction: when these were ingested
         graphs = {demo_graph(w.demo_id): new_demo_graph(w, now) for w in written}
@@ -802,6 +809,8 @@ class Ingestor:
                                   **({"patches": patches} if patches else {}))  # only patch_aware stores get them
         except BaseException:
             self._known_at = None  # a failed update may still have been applied: ask the store again
+            for u in updates:  # the primitives' arrays stay as the graphs still describe them
+                self.arrays.discard_group(task_array_prefix(u.task))
             raise
         for u in updates:
             if u.triples is None:
@@ -825,6 +834,7 @@ class Ingestor:
             self._cache.pop(did, None)
             self.arrays.delete_prefix(demo_array_prefix(did))
         for u in updates:
+            self.arrays.promote_group(task_array_prefix(u.task))  # staged by rebuild_task
             drop_stale_primitive_arrays(self.arrays, u.task, u.array_keys)
 
     def _patchable(self, u: TaskUpdate) -> bool:

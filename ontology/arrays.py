@@ -48,6 +48,7 @@ _COMPONENT = re.compile(r"^[A-Za-z0-9_~%@+=,-][A-Za-z0-9._~%@+=,-]*$")
 _SUFFIX = ".npz"
 _GROUP = "#group.npz"  # '#' is not a key character: a group file is never a key's file
 _META = ".meta"  # the group entry holding every member's metadata ('.' cannot start a key)
+_STAGED = ".staged"  # a staged group (put_group(staged=True)): not a ".npz" name, so never read
 
 
 class ArrayKeyError(ValueError):
@@ -169,7 +170,8 @@ class ArrayStore:
         for d in dirs:
             _fsync_dir(d)
 
-    def put_group(self, prefix: str, items: list[tuple[str, np.ndarray, dict[str, Any]]]) -> None:
+    def put_group(self, prefix: str, items: list[tuple[str, np.ndarray, dict[str, Any]]], *,
+                  staged: bool = False) -> None:
         """Replace every array under ``prefix`` by ``items``, all in ONE file (one fsync, not one per key).
 
         Afterwards the keys under ``prefix`` are exactly those of ``items`` (arrays stored there one
@@ -181,6 +183,10 @@ class ArrayStore:
             The group's prefix (see :func:`check_key`).
         items : list of (str, array_like, dict)
             Key (below ``prefix``, component-wise), array and metadata of each, as for :meth:`put`.
+        staged : bool, optional
+            Write the new group durably beside the current one, invisible to reads, until
+            :meth:`promote_group` puts it in place (:meth:`discard_group` drops it): so a writer
+            can prepare arrays before a commit elsewhere and keep the old ones if that commit fails.
 
         Raises
         ------
@@ -193,15 +199,36 @@ class ArrayStore:
         -----
         O(total size), two fsyncs (the file and its directory).
         """
-        self.put_groups([(prefix, items)])
+        self.put_groups([(prefix, items)], staged=staged)
 
-    def put_groups(self, groups: list[tuple[str, list[tuple[str, np.ndarray, dict[str, Any]]]]]) -> None:
+    def promote_group(self, prefix: str) -> bool:
+        """Put the group :meth:`put_group` staged under ``prefix`` in place (atomically); whether
+        there was one (none: the staged content was the current one, or nothing was staged)."""
+        path = self._group_path(prefix)
+        staged = path.with_name(path.name + _STAGED)
+        try:
+            os.replace(staged, path)
+        except FileNotFoundError:
+            return False
+        _fsync_dir(path.parent)
+        self._supersede(prefix)
+        return True
+
+    def discard_group(self, prefix: str) -> None:
+        """Drop the group staged under ``prefix``, if any (the current one stays)."""
+        path = self._group_path(prefix)
+        path.with_name(path.name + _STAGED).unlink(missing_ok=True)
+
+    def put_groups(self, groups: list[tuple[str, list[tuple[str, np.ndarray, dict[str, Any]]]]], *,
+                   staged: bool = False) -> None:
         """:meth:`put_group` of several groups: each file synced, each directory synced once.
 
         Parameters
         ----------
         groups : list of (str, list of (str, array_like, dict))
             Each group's prefix and items.
+        staged : bool, optional
+            See :meth:`put_group`.
 
         Raises
         ------
@@ -213,25 +240,38 @@ class ArrayStore:
         O(total size), one fsync per group written plus one per directory.
         """
         dirs: dict[Path, None] = {}
-        singles: list[Path] = []
+        written: list[str] = []
         for prefix, items in groups:
             path = self._group_path(prefix)
             members = {_member(prefix, key): (np.asarray(arr), meta) for key, arr, meta in items}
             buf = io.BytesIO()
             metas = json.dumps({m: meta for m, (_, meta) in sorted(members.items())}, sort_keys=True)
             np.savez(buf, **{m: arr for m, (arr, _) in sorted(members.items())}, **{_META: np.array(metas)})
-            singles += [p for key, _, _ in items if (p := self._path(key)).is_file()]
-            singles += [self._path(k) for k in self._single_keys(prefix) if _member(prefix, k) not in members]
-            singles += [self._group_path(g) for g in self._groups_under(prefix) if g != prefix]
             data = buf.getbuffer()
+            target = path.with_name(path.name + _STAGED) if staged else path
             if _same_content(path, data):
+                if staged:
+                    target.unlink(missing_ok=True)  # an older staged content must not be promoted
+                else:
+                    written.append(prefix)
                 continue
             path.parent.mkdir(parents=True, exist_ok=True)
-            write_atomic(path, data, suffix=_SUFFIX)
+            write_atomic(target, data, suffix=_SUFFIX)
             dirs[path.parent] = None
+            written.append(prefix)
+        if staged:
+            return  # promote_group syncs the directory and supersedes the single files
         for d in dirs:
             _fsync_dir(d)
-        for single in singles:  # superseded by the group, now durable
+        for prefix in written:
+            self._supersede(prefix)
+
+    def _supersede(self, prefix: str) -> None:
+        """Remove what the (durable) group at ``prefix`` replaces: the single files and the groups
+        under ``prefix``."""
+        old = [self._path(k) for k in self._single_keys(prefix)]
+        old += [self._group_path(g) for g in self._groups_under(prefix) if g != prefix]
+        for single in old:
             single.unlink(missing_ok=True)
             _fsync_dir(single.parent)
 

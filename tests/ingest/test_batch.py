@@ -188,14 +188,19 @@ def test_a_failed_replace_keeps_the_old_arrays(tmp_path: Path, tracks_files):
         q = "SELECT ?id WHERE { GRAPH ?g { ?t <https://taskkb.org/ont/taskkb#arrayId> ?id } }"
         return {str(r["id"]) for r in s.query(q).rows if str(r["id"]).startswith("demo/")}
 
+    def primitives() -> dict[str, tuple[list, dict]]:
+        return {k: (arrays.get(k)[0].tolist(), arrays.get(k)[1]) for k in arrays.keys("task")}
+
     ro = open_store(path, read_only=True)
     try:
         old_refs = referenced(ro)
-        assert old_refs
+        old_primitives = primitives()
+        assert old_refs and old_primitives
         with pytest.raises(StoreError):
             Ingestor(ro, arrays).ingest_batch([(replacement, True)])
         assert referenced(ro) == old_refs
         assert all(arrays.has(key) for key in old_refs)  # the old content's arrays survived
+        assert primitives() == old_primitives  # and the primitives' trajectories the old RDF describes
     finally:
         ro.close()
     store = open_store(path)
@@ -204,6 +209,7 @@ def test_a_failed_replace_keeps_the_old_arrays(tmp_path: Path, tracks_files):
         new_refs = referenced(store)
         assert new_refs and new_refs.isdisjoint(old_refs)
         assert set(arrays.keys(f"demo/{first.demo_id}")) == new_refs  # the replaced arrays are gone
+        assert primitives() != old_primitives  # the new content's trajectories, promoted after the commit
         assert loader.run(store, "demo_record", demo_id=first.demo_id).rows
     finally:
         store.close()

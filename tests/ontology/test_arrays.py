@@ -148,3 +148,20 @@ def test_delete_many_rewrites_each_group_once_and_counts_what_was_there(tmp_path
     assert store.delete_many(gone) == 3
     assert store.keys("task") == ["task/t/p0/trajectory", "task/t/p2/trajectory"]
     assert store.get("task/t/p2/trajectory")[1] == {"k": 2}
+
+
+def test_a_staged_group_is_read_only_once_promoted_and_a_discarded_one_never(tmp_path: Path) -> None:
+    store = ArrayStore(tmp_path)
+    old = [("task/t/p/trajectory", np.zeros(2), {"v": 0})]
+    store.put_group("task/t", old)
+    store.put_group("task/t", [("task/t/p/trajectory", np.ones(2), {"v": 1})], staged=True)
+    assert store.get("task/t/p/trajectory")[1] == {"v": 0} and store.keys() == ["task/t/p/trajectory"]
+    store.discard_group("task/t")
+    assert not store.promote_group("task/t") and store.get("task/t/p/trajectory")[1] == {"v": 0}
+    store.put_group("task/t", [("task/t/p/trajectory", np.ones(2), {"v": 1})], staged=True)
+    assert store.promote_group("task/t") and store.get("task/t/p/trajectory")[1] == {"v": 1}
+    store.put_group("task/t", [("task/t/p/trajectory", np.full(2, 2.0), {"v": 2})], staged=True)
+    store.put_group("task/t", [("task/t/p/trajectory", np.ones(2), {"v": 1})], staged=True)  # = the current one
+    assert not store.promote_group("task/t")  # the older staged content went: it is never promoted
+    assert store.get("task/t/p/trajectory")[1] == {"v": 1}
+    assert [p.name for p in tmp_path.rglob("*") if p.is_file()] == ["t#group.npz"]
