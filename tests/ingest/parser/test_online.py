@@ -71,11 +71,19 @@ def _push_all(parser: OnlineParser, tr: Tracks, upto: int) -> list[tuple[int, di
 
 def test_provisional_segments_depend_only_on_the_frames_pushed_so_far() -> None:
     """Causal: a stream cut halfway returns, push by push, what the whole stream returned by then, and
-    its running noise estimate is the one of the first half, not of the recording."""
-    tr = parse_document(simulate(9, legs=2, noise_mm=6.0)[0])
+    its running noise estimate is the one of the first half, not of the recording. The cut stream's
+    parser is given a header whose frames are far noisier (20 mm): they are not used."""
+    doc = simulate(9, legs=2, noise_mm=6.0)[0]
+    tr = parse_document(doc)
     assert isinstance(tr, Tracks)
+    rng = np.random.default_rng(0)
+    for hand in doc["hands"].values():
+        hand["positions"] = [None if p is None else (np.asarray(p) + rng.normal(0, 0.02, np.shape(p))).tolist()
+                             for p in hand["positions"]]
+    noisy = parse_document(doc)
+    assert isinstance(noisy, Tracks)
     n = tr.arrays.time.size
-    full, half = OnlineParser(tr), OnlineParser(tr)
+    full, half = OnlineParser(tr), OnlineParser(noisy)
     got_full = _push_all(full, tr, n)
     got_half = _push_all(half, tr, n // 2)
     assert got_half and got_half == [g for g in got_full if g[0] < n // 2]
@@ -87,15 +95,17 @@ def test_provisional_segments_depend_only_on_the_frames_pushed_so_far() -> None:
 
 
 def test_a_dropout_shorter_than_max_gap_is_not_waited_for() -> None:
-    """A hand lost for 0.4 s (< max_gap 0.5 s) right after a segment ends: that segment still comes
-    within 0.5 s, and the final pass bridges the dropout as offline does."""
+    """A hand lost for 0.4 s (< max_gap 0.5 s) from 0.15 s after a segment ends, while the next label
+    is still to last min_duration: that segment still comes within 0.5 s (waiting for the dropout's end,
+    as the parser did before, took 17 frames = 0.6 s here), and the final pass interpolates the
+    dropout as offline does."""
     doc, _ = simulate(3, noise_mm=2.0, dropouts=False)
     tr = parse_document(doc)
     assert isinstance(tr, Tracks)
     segs = segment(tr).segments
     t = tr.arrays.time
     target = next(s for s in segs if s.end > 3.0 and s.end < t[-1] - 2.0 and s.motion != "idle")
-    i0 = int(np.searchsorted(t, target.end)) + 1
+    i0 = int(np.searchsorted(t, target.end + 0.15))
     lost = np.flatnonzero((t >= t[i0]) & (t < t[i0] + 0.4))
     for i in lost:
         doc["hands"][target.hand]["positions"][i] = None
