@@ -487,6 +487,13 @@ def _check_sizes(doc: dict[str, Any], caps: limits.InputLimits) -> None:
             raise FormatError(key, f"{size} {what}; one upload may hold at most {cap}: split the recording")
 
 
+def check_caps(doc: Tracks, caps: limits.InputLimits) -> Tracks:
+    """``doc`` if it holds no more frames, hands and objects than ``caps`` allow, else FormatError
+    (for tracks built by an importer rather than decoded from an upload)."""
+    _check_sizes({"time": doc.time, "hands": doc.hands, "objects": doc.objects}, caps)
+    return doc
+
+
 def _check_touching(doc: Segments, caps: limits.InputLimits) -> None:
     """FormatError if a segment lists more objects in touch than one upload may hold objects."""
     for i, seg in enumerate(doc.segments):

@@ -17,6 +17,7 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -48,6 +49,9 @@ class Prepared:
         A re-parse of what the store holds: written even when the content hash is the same.
     seconds : float
         How long :func:`prepare_bytes` took (what a worker pool sizes its claims by).
+    recording : bytes or None
+        What to keep for a later re-parse when it is not the upload itself: the ``.npz`` of the
+        tracks an importer upload was converted to (None: keep the upload).
     """
 
     segments: Segments
@@ -57,6 +61,7 @@ class Prepared:
     rate: float | None = None
     reparse: bool = False
     seconds: float = 0.0
+    recording: bytes | None = None
 
     @property
     def demo_id(self) -> str:
@@ -114,9 +119,10 @@ def prepare_bytes(payload: bytes, filename: str = "", max_bytes: int = DEFAULT_M
     Parameters
     ----------
     payload : bytes
-        The upload: JSON, or ``.npz`` tracks.
+        The upload: JSON, ``.npz`` tracks, or a recording in an importer's format with its mapping
+        (:mod:`ingest.parser.importers.import_bundle`).
     filename : str, optional
-        The upload's file name (``.npz`` selects the npz reader).
+        The upload's file name (``.npz`` selects the npz reader, ``.import.zip`` the importer).
     max_bytes : int, optional
         Largest upload accepted.
     parser : dict, optional
@@ -134,8 +140,17 @@ def prepare_bytes(payload: bytes, filename: str = "", max_bytes: int = DEFAULT_M
     ingest.formats.FormatError
         The upload is not a valid demonstration.
     """
+    from ingest.parser.importers.import_bundle import convert_bundle, is_bundle
+
     t0 = time.monotonic()
-    p = prepare(parse_bytes(payload, filename=filename, max_bytes=max_bytes, caps=caps), parser)
+    if is_bundle(filename):  # a recording in an importer's format: converted here, once
+        from ingest.formats import check_caps, to_npz
+
+        caps = caps or InputLimits()
+        tracks = check_caps(convert_bundle(payload, caps.inflated), caps)
+        p = dataclasses.replace(prepare(tracks, parser), recording=to_npz(tracks))
+    else:
+        p = prepare(parse_bytes(payload, filename=filename, max_bytes=max_bytes, caps=caps), parser)
     p.seconds = time.monotonic() - t0
     return p
 

@@ -11,7 +11,9 @@ and gigabytes:
   other value skipped unparsed; nesting deeper than the decoder's recursion bound is refused
   (the exact depth cap is checked by the parser process);
 - ``.npz``: the zip directory (the inflated size), the small ``header`` member, and the shape of
-  ``time`` from the first bytes of its member (the frame count), nothing else inflated.
+  ``time`` from the first bytes of its member (the frame count), nothing else inflated;
+- an importer upload (``*.import.zip``, :mod:`ingest.parser.importers.import_bundle`): its mapping
+  file, parsed and validated (demo id and task come from it); the recording is left to the worker.
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ from ingest.input_limits import InputLimits, json_depth
 from ontology.ids import RULE, is_id
 
 __all__ = ["UploadHeader", "read_header"]
+
+IMPORT_SUFFIX = ".import.zip"  # ingest.parser.importers.import_bundle.SUFFIX (imported only when one comes)
 
 _FORMATS = ("tracks/1", "segments/1")
 _DEPTH_PREFIX = 64 * 1024
@@ -116,6 +120,11 @@ def read_header(data: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BY
         raise FormatError("", "empty demonstration: the upload has no content")
     if len(data) > max_bytes:
         raise FormatError("", f"demonstration is {len(data)} bytes; the limit is {max_bytes}")
+    if filename.endswith(IMPORT_SUFFIX):  # a recording in an importer's format with its mapping
+        from ingest.parser.importers.import_bundle import header
+
+        m = header(data, caps.inflated).mapping
+        return UploadHeader("tracks/1", _check_name(m.demo_id, "demo_id"), _check_name(m.task, "task"))
     if filename.endswith(".npz") or data[:4] == b"PK\x03\x04":
         return _npz_header(data, caps)
     return _json_header(data, caps)

@@ -549,6 +549,8 @@ class WorkerPool:
             upload = self._payloads.pop(job.job, None)
             if k in errors or upload is None or fut.result().source_format != "tracks/1":
                 continue
+            if fut.result().recording is not None:  # an importer upload: keep the tracks it became
+                upload = (fut.result().recording, "recording.npz")
             digest = fut.result().content_hash
             try:
                 self.recordings.put(digest, *upload)

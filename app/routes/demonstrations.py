@@ -12,6 +12,7 @@ from fastapi import APIRouter, Depends, Path, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.encoders import jsonable_encoder
 from fastapi.responses import JSONResponse
+from starlette.datastructures import FormData
 
 from app.auth import require_token
 from app.cache import cached_json
@@ -46,19 +47,31 @@ _UPLOAD_DOC = {"requestBody": {"required": True, "content": {
                                                   {"agent": "h2", "hand": "h2.left", "motion": "hold",
                                                    "object": "table_top", "start": 0.5, "end": 4.5}]}},
     "multipart/form-data": {"schema": {"type": "object", "required": ["file"], "properties": {
-        "file": {"type": "string", "format": "binary", "description": ".json or .npz"}}}},
+        "file": {"type": "string", "format": "binary", "description": ".json or .npz; with `format`: the recording "
+                 "file(s) in that importer's format (repeat the part for several files)"},
+        "mapping": {"type": "string", "format": "binary", "description": "with `format`: the mapping/1 file (YAML or "
+                    "JSON) that says which stream is which hand or object"},
+        "format": {"type": "string", "description": "an importer: optitrack, c3d, rosbag, keypoints (or ?format=)"}}}},
     "application/octet-stream": {"schema": {"type": "string", "format": "binary", "description": "an .npz upload"}},
 }}}
 
 
 async def _payload(request: Request) -> tuple[bytes, str] | Response:
     ctype = (request.headers.get("content-type") or "").split(";")[0].strip().lower()
+    fmt = request.query_params.get("format")
     if ctype == "multipart/form-data":
         form = await request.form()
+        given = form.get("format")
+        fmt = fmt or (given if isinstance(given, str) and given else None)
+        if fmt is not None or form.get("mapping") is not None:  # a recording in an importer's format
+            return await _import_payload(request, form, fmt)
         upload = form.get("file")
         if upload is None or isinstance(upload, str):
             return error_response(request, 422, "the multipart upload needs a `file` part", where="file", reason="missing")
         return await upload.read(), upload.filename or ""
+    if fmt is not None:
+        return error_response(request, 415, f"?format={fmt} needs multipart/form-data with the recording as `file` "
+                              "part(s) and its mapping as a `mapping` part", where="format", reason="not multipart")
     body = await request.body()
     if ctype in ("application/json", "text/json", ""):
         return body, request.query_params.get("filename", "upload.json")
@@ -66,6 +79,26 @@ async def _payload(request: Request) -> tuple[bytes, str] | Response:
         return body, request.query_params.get("filename", "upload.npz")
     return error_response(request, 415, f"unsupported Content-Type {ctype!r}: send application/json, "
                           "multipart/form-data (field `file`) or application/octet-stream (.npz)")
+
+
+async def _import_payload(request: Request, form: FormData, fmt: str | None) -> tuple[bytes, str] | Response:
+    """A multipart upload of a recording in an importer's format (``format``), its file(s) and its
+    ``mapping``, packed into one job payload (the worker converts it)."""
+    names = ", ".join(service.importers())
+    if fmt is None:
+        return error_response(request, 422, f"a `mapping` part comes with a recording format: ?format= one of {names}",
+                              where="format", reason="missing")
+    mapping = form.get("mapping")
+    if mapping is None or isinstance(mapping, str):
+        return error_response(request, 422, f"an upload in the {fmt!r} format needs its mapping/1 file (YAML or JSON) "
+                              "as a `mapping` part", where="mapping", reason="missing")
+    files = [(u.filename or "recording", await u.read()) for u in form.getlist("file") if not isinstance(u, str)]
+    try:
+        return await run_in_threadpool(service.import_payload, fmt, await mapping.read(), mapping.filename or "mapping.json",
+                                       files)
+    except FormatError as exc:
+        where = exc.where if exc.where in ("format", "file") else f"mapping.{exc.where}".rstrip(".")
+        return error_response(request, 422, f"invalid upload: {exc}", where=where, reason=exc.reason)
 
 
 @router.post("/demonstrations", status_code=202, response_model=JobAccepted, openapi_extra=_UPLOAD_DOC,
@@ -76,6 +109,8 @@ async def upload(
     request: Request, settings: SettingsDep, jobs: JobsDep, workers: WorkersDep, cache: CacheDep,
     wait: bool = Query(False, description="answer 201 once processed instead of 202 at once"),
     replace: bool = Query(False, description="replace a stored demonstration with the same id"),
+    format: str | None = Query(None, description="a recording in an importer's format (optitrack, c3d, rosbag, "  # noqa: A002
+                               "keypoints): multipart with `file` part(s) and a `mapping` part; converted by the worker"),
     timeout: float = Query(120.0, gt=0, le=600, description="with wait: seconds to wait before answering 202"),
 ) -> Response:
     """A tracks/1 or segments/1 document (JSON body, multipart `file`, or `.npz`). Its header (format,

@@ -23,6 +23,21 @@ from queries import loader
 log = logging.getLogger("taskkb.demonstrations")
 
 
+def importers() -> list[str]:
+    """The recording formats an upload may come in besides tracks/1 and segments/1."""
+    from ingest.parser.importers import IMPORTERS
+
+    return list(IMPORTERS)
+
+
+def import_payload(fmt: str, mapping: bytes, mapping_name: str, files: list[tuple[str, bytes]]) -> tuple[bytes, str]:
+    """One job payload of a recording in an importer's format and its mapping (checked; converted by
+    the worker): :func:`ingest.parser.importers.import_bundle.pack`."""
+    from ingest.parser.importers.import_bundle import pack
+
+    return pack(fmt, mapping, mapping_name, files)
+
+
 def input_caps(settings: object) -> InputLimits:
     """What one upload may hold, from the settings (``max_frames``, ``max_hands``, ...)."""
     return InputLimits.from_settings(settings)

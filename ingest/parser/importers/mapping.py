@@ -45,7 +45,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from ingest.formats import AgentInfo, FormatError, Tracks, parse_document
 
-__all__ = ["Streams", "HandMap", "ObjectMap", "Mapping", "load_mapping", "rotate", "build_tracks"]
+__all__ = ["Streams", "HandMap", "ObjectMap", "Mapping", "load_mapping", "parse_mapping", "rotate", "build_tracks"]
 
 _AXES = {"x": np.array([1.0, 0, 0]), "y": np.array([0, 1.0, 0]), "z": np.array([0, 0, 1.0])}
 
@@ -196,20 +196,54 @@ def load_mapping(path: str | Path) -> Mapping:
     p = Path(path)
     try:
         text = p.read_text()
-        if p.suffix in (".yaml", ".yml"):
+    except Exception as exc:  # noqa: BLE001 - unreadable: one error for the user
+        raise FormatError("", f"cannot read mapping {p}: {exc}") from None
+    return parse_mapping(text, p.name, str(p))
+
+
+def parse_mapping(text: str | bytes, name: str, shown: str | None = None) -> Mapping:
+    """Parse and validate a mapping file's text (YAML when ``name`` ends ``.yaml`` / ``.yml``, else JSON).
+
+    Parameters
+    ----------
+    text : str or bytes
+        The file's content.
+    name : str
+        Its file name (the format, and the name errors give).
+    shown : str, optional
+        What errors call the file when it cannot be parsed (default ``name``).
+
+    Returns
+    -------
+    Mapping
+
+    Raises
+    ------
+    ingest.formats.FormatError
+        Not parsable, or not a valid mapping (``where`` is the path of the first error inside it).
+
+    Examples
+    --------
+    >>> parse_mapping('{"format": "mapping/1", "demo_id": "d", "task": "t"}', "m.json")
+    Traceback (most recent call last):
+        ...
+    ingest.formats.FormatError: agents: mapping m.json: Field required
+    """
+    try:
+        if name.endswith((".yaml", ".yml")):
             import yaml
 
             data = yaml.safe_load(text)
         else:
             data = json.loads(text)
-    except Exception as exc:  # noqa: BLE001 - unreadable or unparsable: one error for the user
-        raise FormatError("", f"cannot read mapping {p}: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - unparsable: one error for the user
+        raise FormatError("", f"cannot read mapping {shown or name}: {exc}") from None
     try:
         return Mapping.model_validate(data)
     except ValidationError as exc:
         err = exc.errors()[0]
         where = ".".join(str(x) for x in err.get("loc", ()))
-        raise FormatError(where, f"mapping {p.name}: {err.get('msg', 'invalid')}") from None
+        raise FormatError(where, f"mapping {name}: {err.get('msg', 'invalid')}") from None
 
 
 def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
