@@ -163,16 +163,56 @@ async function demosPage(seq, params) {
 function uploadCard() {
   const input = el("input", { type: "file", id: "upload-file", multiple: true, accept: ".json,.npz,application/json" });
   const replace = el("input", { type: "checkbox", id: "upload-replace" });
+  // a recording in an importer's format goes with its mapping file (POST /demonstrations?format=...)
+  const format = el("select", { id: "upload-format" },
+    el("option", { value: "" }, "tracks/1 or segments/1 (one upload per file)"),
+    ...IMPORT_FORMATS.map(([v, label]) => el("option", { value: v }, label)));
+  const mapping = el("input", { type: "file", id: "upload-mapping", accept: ".yaml,.yml,.json" });
+  const chosen = el("span", { class: "muted", id: "upload-mapping-name" }, importChoice.mapping ? importChoice.mapping.name : "");
+  const mappingRow = el("label", { class: "mapping" }, "mapping file (mapping/1, YAML or JSON): ", mapping, " ", chosen);
+  // the choice outlives the page's redraw after an upload (a file input cannot be refilled)
+  const show = () => {
+    format.value = importChoice.format;
+    mappingRow.hidden = !importChoice.format;
+    input.accept = importChoice.format ? "" : ".json,.npz,application/json";
+  };
+  format.addEventListener("change", () => { importChoice.format = format.value; show(); });
+  mapping.addEventListener("change", () => {
+    importChoice.mapping = mapping.files[0] || null; chosen.textContent = importChoice.mapping ? importChoice.mapping.name : "";
+  });
+  show();
   const list = el("ul", { class: "jobs", id: "jobs" });
+  const log = () => document.getElementById("jobs") || list; // the log a redraw kept
+  const send = (files) => {
+    if (importChoice.format) uploadImport(files, importChoice.format, importChoice.mapping, replace.checked, log());
+    else uploadAll(files, replace.checked, log());
+  };
   const drop = el("div", { class: "drop", id: "drop" },
     el("p", {}, "Drop tracks/1 or segments/1 files (.json, .npz) here, or ", input),
+    el("label", {}, "format: ", format), mappingRow,
     el("label", {}, replace, " replace a stored demonstration with the same id"));
-  input.addEventListener("change", () => { uploadAll([...input.files], replace.checked, list); input.value = ""; });
+  input.addEventListener("change", () => { send([...input.files]); input.value = ""; });
   drop.addEventListener("dragover", (e) => { e.preventDefault(); drop.classList.add("over"); });
   drop.addEventListener("dragleave", () => drop.classList.remove("over"));
-  drop.addEventListener("drop", (e) => { e.preventDefault(); drop.classList.remove("over"); uploadAll([...e.dataTransfer.files], replace.checked, list); });
+  drop.addEventListener("drop", (e) => { e.preventDefault(); drop.classList.remove("over"); send([...e.dataTransfer.files]); });
   return el("div", { class: "card" }, el("h2", {}, "Upload"), drop,
     token() ? null : el("p", { class: "muted" }, "Uploads need the write token (`make serve` prints it): enter it at the top right."), list);
+}
+
+// The importers' formats (ingest/parser/importers): the recording's file(s) plus a mapping, one upload.
+const importChoice = { format: "", mapping: null };
+const IMPORT_FORMATS = [["optitrack", "OptiTrack Motive CSV (one per rigid body)"], ["c3d", "C3D"],
+  ["rosbag", "ROS bag (ROS 1 .bag, or a ROS 2 bag's files)"], ["keypoints", "keypoint JSON (MediaPipe, OpenPose)"]];
+
+async function uploadImport(files, format, mapping, replace, list) {
+  const form = new FormData();
+  for (const f of files) form.append("file", f, f.name);
+  if (mapping) form.append("mapping", mapping, mapping.name);
+  const q = new URLSearchParams({ format }); if (replace) q.set("replace", "true");
+  const name = files.length === 1 ? files[0].name : `${files.length} ${format} files`;
+  await track(name, list, () => api(`/demonstrations?${q}`, { method: "POST", body: form, auth: true }));
+  tasksCache = null;
+  demosRefresh();
 }
 
 async function uploadAll(files, replace, list) {
@@ -188,12 +228,16 @@ async function demosRefresh() {
   if (log && fresh) fresh.replaceWith(log);
 }
 async function uploadOne(file, replace, list) {
-  const state = el("span", { class: "state" }, "uploading");
-  const li = el("li", { dataset: { file: file.name } }, el("strong", {}, file.name), ": ", state);
-  list.append(li);
   const form = new FormData(); form.append("file", file, file.name);
+  await track(file.name, list, () => api(`/demonstrations${replace ? "?replace=true" : ""}`, { method: "POST", body: form, auth: true }));
+}
+// One upload's line in the log: sent, then its job polled until done or failed.
+async function track(name, list, post) {
+  const state = el("span", { class: "state" }, "uploading");
+  const li = el("li", { dataset: { file: name } }, el("strong", {}, name), ": ", state);
+  list.append(li);
   try {
-    const job = await api(`/demonstrations${replace ? "?replace=true" : ""}`, { method: "POST", body: form, auth: true });
+    const job = await post();
     li.dataset.job = job.job;
     for (let i = 0; i < 1200; i++) { // bounded: 10 minutes at most
       const j = await api(`/jobs/${encodeURIComponent(job.job)}`);

@@ -120,6 +120,40 @@ def test_upload_by_file_input_until_done_then_delete(context, console_server: Li
     assert [e for e in page.errors if "status of 422" not in e] == [] and outside.urls == []
 
 
+def test_upload_in_an_importer_format_with_its_mapping(context, console_server: Live, tmp_path: Path) -> None:
+    """The upload form offers the importers' formats: the recording's file plus its mapping is one upload,
+    converted by the worker; a mapping naming a marker the recording lacks shows the job's 422 naming it."""
+    from testdata import DATA
+
+    ctx, outside = context
+    fixtures = DATA / "importers"
+    mapping = tmp_path / "sim_c3d.yaml"
+    mapping.write_text((fixtures / "sim_c3d.yaml").read_text().replace("demo_id: sim-c3d", "demo_id: console-c3d"))
+    bad = tmp_path / "bad_c3d.yaml"
+    bad.write_text(mapping.read_text().replace("demo_id: console-c3d", "demo_id: console-c3d-bad")
+                   .replace("h1.left.wrist,", "h1.left.wristband,"))
+    page = _open(ctx, console_server.url + "/#/")
+    _ready(page, "demos")
+    page.fill("#token", TOKEN)
+    page.click("#token-form button[type=submit]")
+    page.select_option("#upload-format", "c3d")
+    assert page.is_visible("#upload-mapping")
+    page.set_input_files("#upload-mapping", str(mapping))
+    page.set_input_files("#upload-file", str(fixtures / "sim.c3d"))
+    page.wait_for_selector('li[data-file="sim.c3d"][data-state=done]', timeout=180_000)
+    with httpx.Client(base_url=console_server.url) as c:
+        assert c.get("/demonstrations/console-c3d").json()["format"] == "tracks/1"
+    page.set_input_files("#upload-mapping", str(bad))
+    page.set_input_files("#upload-file", str(fixtures / "sim.c3d"))
+    failed = page.wait_for_selector('li[data-file="sim.c3d"][data-state=failed]', timeout=180_000)
+    text = failed.inner_text()
+    assert "422" in text and "hands.h1.left.keypoints" in text and "h1.left.wristband" in text, text
+    with httpx.Client(base_url=console_server.url) as c:
+        assert c.get("/demonstrations/console-c3d-bad").status_code == 404
+        assert c.delete("/demonstrations/console-c3d", headers={"authorization": f"Bearer {TOKEN}"}).status_code == 200
+    assert page.errors == [] and outside.urls == []
+
+
 def test_set_aside_and_restore_from_the_list(context, console_server: Live) -> None:
     ctx, outside = context
     page = _open(ctx, console_server.url + "/#/")
