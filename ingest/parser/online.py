@@ -195,6 +195,7 @@ class OnlineParser:
         self._ready = 0  # frames [0, _ready) are labelled
         self._last_valid = [-1] * len(self.hand_ids)
         self._carry: np.ndarray | None = None  # grip state after the last labelled frame
+        self._finished = False
 
     def _grow(self) -> None:
         self._cap *= 2
@@ -222,10 +223,12 @@ class OnlineParser:
         Raises
         ------
         ValueError
-            If ``t`` does not follow the previous frame's time.
+            If ``t`` does not follow the previous frame's time, or :meth:`finish` was called.
         KeyError
             If an object of the header is missing from ``objects``.
         """
+        if self._finished:
+            raise ValueError("the recording is finished: start a new OnlineParser for the next one")
         if self._n and not t > self._t[self._n - 1]:
             raise ValueError(f"time {t} does not follow {self._t[self._n - 1]}")
         if self._n == self._cap:
@@ -341,6 +344,7 @@ class OnlineParser:
         """
         if self._n == 0:
             return []
+        self._finished = True
         if self._ready >= self._n:
             out: list[Segment] = []
             for h, hid in enumerate(self.hand_ids):

@@ -125,8 +125,14 @@ def test_online_parser_rejects_time_going_back(example_pairs: list[tuple[Path, P
     p = OnlineParser(tr)
     frame = {h: tr.arrays.hands[h][0] for h in tr.hands}, {o: tr.arrays.objects[o][0] for o in tr.objects}
     p.push(0.0, *frame)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="does not follow"):
         p.push(0.0, *frame)
+    a = tr.arrays
+    for i in range(1, 60):
+        p.push(float(a.time[i]), {h: a.hands[h][i] for h in tr.hands}, {o: a.objects[o][i] for o in tr.objects})
+    p.finish()
+    with pytest.raises(ValueError, match="finished"):  # a finished parser takes no more frames
+        p.push(float(a.time[60]), *frame)
 
 
 def test_without_the_recording_memory_is_bounded_by_the_window() -> None:
