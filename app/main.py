@@ -42,6 +42,7 @@ from app.web import STATIC, STATIC_URL
 from ingest.pipeline import Ingestor
 from ingest.worker import WorkerPool, open_queue
 from ontology.arrays import ArrayStore
+from ontology.processes import return_freed_memory
 from ontology.settings import DataDir, Settings
 from ontology.store import Store, StoreError, open_store
 from ontology.tbox import ensure_tbox
@@ -97,6 +98,7 @@ def create_app(settings: Settings | None = None, store: Store | None = None) -> 
     """The taskkb web app over ``store`` (opened from ``settings`` when not given)."""
     settings = settings or Settings()
     configure_logging()
+    return_freed_memory()  # process-wide: RocksDB's flushed memtables go back to the OS (ontology.processes)
     owns_store = store is None
     if store is None:
         store = open_store(settings.store, settings.data_dir, settings=settings, check=True)  # damaged files found now

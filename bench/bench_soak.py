@@ -7,7 +7,10 @@ latency idle vs while uploads are ingested, side by side in one run.
 by PYTHONPATH). Uploads are segments/1 demonstrations (the example truth files under new ids,
 durations jittered), ``?wait=true`` one after another per uploader; readers ask
 ``GET /primitives`` on keep-alive connections. RSS of the web process (and with its children) is
-read from /proc at the start, every 5 s and at the end.
+read from /proc at the start, every 5 s and at the end. Then the server is restarted on the same data,
+takes one more upload and 5 s of lookups (its caches filled as after any first write): the restart's
+level, what the soak's end is compared with (``--extra-env K=V`` runs the soak's server with a setting,
+e.g. ``TASKKB_STORE_FLUSH_MB=0`` for RocksDB's own unbounded memtables).
 """
 
 from __future__ import annotations
@@ -34,11 +37,11 @@ def _docs() -> list[dict]:
     return [json.loads(p.read_text()) for p in paths]
 
 
-def _uploader(port: int, k: int, stop: threading.Event, done: list[int]) -> None:
+def _uploader(port: int, k: int, stop: threading.Event, done: list[int], limit: int = 0) -> None:
     docs, rng = _docs(), np.random.default_rng(k)
     conn = http.client.HTTPConnection("127.0.0.1", port, timeout=300)
     i = 0
-    while not stop.is_set():
+    while not stop.is_set() and not (limit and i >= limit):
         d = json.loads(json.dumps(docs[i % len(docs)]))
         d["demo_id"] = f"soak-{k}-{i:05d}"
         scale = float(rng.uniform(0.9, 1.1))
@@ -81,10 +84,15 @@ def main() -> None:
     ap.add_argument("--readers", type=int, default=4)
     ap.add_argument("--uploaders", type=int, default=1)
     ap.add_argument("--code", type=Path, default=ROOT)
+    ap.add_argument("--extra-env", action="append", default=[], help="K=V for the soak's server")
     args = ap.parse_args()
+    extra = dict(kv.split("=", 1) for kv in args.extra_env)
     with tempfile.TemporaryDirectory(prefix="bench-soak-") as tmp:
         port = _free_port()
+        os.environ.update(extra)  # the soak's server inherits them; the restart below does not
         proc = _start(os.path.join(tmp, "data"), port, args.code, 0)
+        for k in extra:
+            del os.environ[k]
         try:
             idle = _read_for(port, args.readers, 5)
             rss0 = _rss_mb(proc.pid)
@@ -111,11 +119,25 @@ def main() -> None:
             print(f"lookup p99 idle {np.percentile(idle, 99):.1f} ms, under uploads {np.percentile(lat, 99):.1f} ms "
                   f"(x{np.percentile(lat, 99) / np.percentile(idle, 99):.1f})")
         finally:
-            proc.terminate()
-            try:
-                proc.wait(30)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+            _stop(proc)
+        proc = _start(os.path.join(tmp, "data"), port, args.code, 0)
+        try:
+            statuses = []
+            _uploader(port, 99, threading.Event(), statuses, limit=1)
+            _read_for(port, args.readers, 5)
+            again = _rss_mb(proc.pid)
+            print(f"restarted on the same data, after one upload ({statuses}) and 5 s of lookups: web RSS {again:.0f} MB "
+                  f"(the soak ended {web - again:+.0f} MB from it)")
+        finally:
+            _stop(proc)
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    proc.terminate()
+    try:
+        proc.wait(30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
 
 
 if __name__ == "__main__":

@@ -58,6 +58,9 @@ class Settings(VocabularySettings):
     store_token: str | None = Field(None, description="a bearer token for a remote store's update and Graph Store endpoints")
     store_auth: Literal["basic", "digest", "bearer"] | None = Field(
         None, description="how to send the remote store's credentials; None = the profile's (Virtuoso: digest)")
+    store_flush_mb: float = Field(8.0, ge=0, description="MiB of writes the embedded on-disk store holds in memory "
+                                  "before it flushes them to disk (its memory grows about 3x this); 0 = never "
+                                  "(RocksDB's own 128 MiB per index, up to gigabytes)")
     store_probe: bool = Field(True, description="check a remote store's endpoints at start-up (fail clearly if wrong)")
     queue_lease: float = Field(15.0, gt=0, description="seconds a worker's claim on a PostgreSQL-queued job lasts "
                                "without its heartbeat (how soon a killed worker's jobs are retried)")

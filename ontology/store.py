@@ -438,8 +438,9 @@ def open_store(spec: str | None, data_dir: str | None = None, *, read_only: bool
     With ``spec`` None: oxigraph under ``<data_dir>/store`` (or memory without a data dir). A URL may
     be a server's base URL or its query endpoint; update and Graph Store URLs are derived from it and
     can be overridden by ``settings.store_update`` / ``settings.store_gsp``, with
-    ``settings.store_timeout`` seconds per request (``ontology.backends.remote``); without
-    ``settings``, a ``Settings()`` read from the environment (``TASKKB_STORE_*``). ``read_only``
+    ``settings.store_timeout`` seconds per request (``ontology.backends.remote``); an on-disk store
+    flushes its memory every ``settings.store_flush_mb`` MiB written; without ``settings``, a
+    ``Settings()`` read from the environment (``TASKKB_STORE_*``). ``read_only``
     opens an on-disk store without taking the write lock (a CLI reading while the server runs).
     ``check`` (a serving or ingesting process) reads every table file of an on-disk store back
     against its recorded checksum before opening it (``ontology.backends.table_sums``; see
@@ -460,7 +461,8 @@ def open_store(spec: str | None, data_dir: str | None = None, *, read_only: bool
 
     if spec == "memory" or (spec is None and data_dir is None):
         return OxigraphStore(None)
-    from ontology.settings import DataDir
+    from ontology.settings import DataDir, Settings
 
     path = spec or DataDir(data_dir or ".").store
-    return OxigraphStore(path, read_only=read_only, check=check)
+    flush_mb = 0.0 if read_only else (settings or Settings()).store_flush_mb
+    return OxigraphStore(path, read_only=read_only, check=check, flush_bytes=int(flush_mb * 2**20))

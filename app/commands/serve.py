@@ -33,6 +33,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="address-space limit of each SPARQL worker process (default 2048)")
     p.add_argument("--sparql-remote-allow", default=None,
                    help="comma-separated IRI prefixes SERVICE and LOAD may reach (default: none, 400)")
+    p.add_argument("--store-flush-mb", type=float, default=None,
+                   help="MiB written to the on-disk store before its memory is flushed to disk (default 8; 0 = never)")
     p.add_argument("--workers", type=int, default=None,
                    help="API processes on the one port (env TASKKB_SERVE_WORKERS, default 1); more than one needs a "
                    "remote --store. (Before, --workers meant ingest parser processes: that is --parsers now.)")
@@ -59,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
                      sparql_timeout=args.sparql_timeout, sparql_max_rows=args.sparql_max_rows,
                      sparql_memory_mb=args.sparql_memory_mb, sparql_remote_allow=args.sparql_remote_allow,
                      worker_processes=args.parsers, serve_workers=args.workers, queue=args.queue,
+                     store_flush_mb=args.store_flush_mb,
                      recordings=args.recordings,
                      serve_ingest=False if args.no_ingest else None,
                      **limit_flags(args.limits, args.set_limits))

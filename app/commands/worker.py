@@ -38,6 +38,7 @@ def run(args: argparse.Namespace) -> int:
     from ingest.pipeline import Ingestor
     from ingest.worker import WorkerPool, open_queue
     from ontology.arrays import ArrayStore
+    from ontology.processes import return_freed_memory
     from ontology.store import open_store
 
     given = settings(data_dir=args.data, store=args.store, queue=args.queue, worker_processes=args.processes,
@@ -45,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
     if given.layout is None:
         raise CliError("taskkb worker needs a data directory (--data or TASKKB_DATA) for the trajectory arrays")
     os.makedirs(given.layout.root, exist_ok=True)
+    return_freed_memory()  # an embedded store's flushed memtables go back to the OS
     try:
         store = open_store(given.store, given.data_dir, settings=given)
         queue = open_queue(given.queue, given.layout.jobs, given.queue_lease)

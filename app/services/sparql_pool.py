@@ -39,6 +39,7 @@ from multiprocessing.connection import Connection
 
 from app.protocol.guards import Busy, Deadline, QueryTimeout, QueryTooLarge
 from app.protocol.request import Operation, ProtocolError
+from ontology.processes import die_with_parent, return_freed_memory
 from ontology.store import Store, open_store
 
 __all__ = ["QueryPool", "WorkerDied"]
@@ -66,10 +67,14 @@ def _limit_memory(limit: int) -> None:
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
 
 
-def _serve(conn: Connection, memory_bytes: int) -> None:
-    """A worker process: answer jobs from ``conn`` until it closes (one ``(status, body, mime)`` each)."""
+def _serve(conn: Connection, memory_bytes: int, parent: int) -> None:
+    """A worker process: answer jobs from ``conn`` until it closes (one ``(status, body, mime)`` each),
+    or until the server process ``parent`` dies (SIGKILLed, it cannot stop its workers itself)."""
     from app.services import sparql as service
 
+    # started by the pool's start() and its own restart threads, which live as long as the pool
+    die_with_parent(parent, kernel_signal=True)
+    return_freed_memory()  # a big query's memory goes back to the OS once it is answered
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the server stops its workers; Ctrl-C is for the server
     _limit_memory(memory_bytes)
     conn.send("ready")
@@ -116,7 +121,7 @@ class _Worker:
 
     def _start(self) -> None:
         mine, theirs = self._ctx.Pipe()
-        self.proc = self._ctx.Process(target=_serve, args=(theirs, self._memory), daemon=True, name="taskkb-sparql")
+        self.proc = self._ctx.Process(target=_serve, args=(theirs, self._memory, os.getpid()), daemon=True, name="taskkb-sparql")
         self.proc.start()
         theirs.close()
         self.conn = mine

@@ -61,6 +61,9 @@ def _dataset(default_graph: Iterable[str] | None, named_graphs: Iterable[str] | 
 #: Quads :meth:`OxigraphStore.verify` reads back at start-up.
 VERIFY_SAMPLE = 200_000
 
+#: Bytes of update text an on-disk store takes before it flushes its memtables (about 3x as much memory).
+DEFAULT_FLUSH_BYTES = 8 * 2**20
+
 
 class OxigraphStore(Store):
     """The embedded store: pyoxigraph on disk at ``path``, or in memory for None."""
@@ -70,9 +73,12 @@ class OxigraphStore(Store):
     transaction_aware = True  # one SPARQL update is one transaction in Oxigraph
     patch_aware = True  # DELETE DATA + INSERT DATA in the same update
 
-    def __init__(self, path: str | None, read_only: bool = False, check: bool = False):
+    def __init__(self, path: str | None, read_only: bool = False, check: bool = False,
+                 flush_bytes: int = DEFAULT_FLUSH_BYTES):
         self.path = path
         self.read_only = read_only
+        self.flush_bytes = flush_bytes
+        self._unflushed = 0  # update text written since the last flush (a proxy of the memtables' size)
         self.snapshot_aware = bool(path) and not read_only
         self.exclusive = not read_only  # RocksDB: one writing process; in memory: this one
         self._reopening = False  # read-only only until a recovery reopens it for writing
@@ -119,6 +125,19 @@ class OxigraphStore(Store):
                 self._s.update(sparql, base_iri=base_iri)
         finally:  # counted even when it failed: a failed update may still have been applied
             self.writes += 1
+        self._written(len(sparql))
+
+    def _written(self, size: int) -> None:
+        """Flush the memtables to disk once ``flush_bytes`` of writes went into them: pyoxigraph opens
+        RocksDB with 128 MiB memtables for each of its 12 column families and no total bound, so an
+        unflushed store grows by about 3 bytes per byte of update text for up to gigabytes."""
+        if not self.path or self.flush_bytes <= 0:
+            return
+        self._unflushed += size
+        if self._unflushed >= self.flush_bytes:
+            self._unflushed = 0
+            with translated("cannot flush the store"):
+                self._s.flush()
 
     def _writable(self) -> None:
         if self._reopening:
@@ -147,6 +166,7 @@ class OxigraphStore(Store):
                 self._s.add_graph(ox.NamedNode(graph))
         finally:
             self.writes += 1
+        self._written(len(graph))
 
     def checkpoint(self, path: str) -> None:
         """See :meth:`Store.checkpoint`: a RocksDB checkpoint (hard links to the immutable table files,

@@ -1,0 +1,114 @@
+"""What every taskkb process asks of the operating system: freed memory goes back to it, and helper
+processes (SPARQL workers, parser processes) end with the process that started them.
+
+Memory: glibc's malloc raises its trim and mmap thresholds each time a large block is freed (the
+"dynamic threshold", up to 32 MiB), after which freed memory stays in the process. RocksDB frees its
+memtables in 1 MiB blocks after every flush, so a long-running writer's RSS grew by what it had ever
+flushed. Fixed thresholds (``mallopt``) keep RSS at what is in use. Elsewhere than glibc this is a no-op.
+
+Parents: a ``spawn``ed child outlives a parent killed by SIGKILL (its parent becomes init, ppid 1),
+holding its memory and the store's checkpoint files: its pipes to the parent never report EOF,
+because spawned children hold both ends of multiprocessing queues. A watch thread in the child
+notices the parent's death within a fraction of a second (``PR_SET_PDEATHSIG`` in addition where the
+starting thread is known to live as long as the child).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import os
+import signal
+import sys
+import threading
+import time
+
+__all__ = ["die_with_parent", "return_freed_memory"]
+
+_M_TRIM_THRESHOLD = -1  # glibc's mallopt parameters (malloc.h)
+_M_MMAP_THRESHOLD = -3
+_PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h)
+
+
+def _libc() -> ctypes.CDLL | None:
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        return ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+    except OSError:
+        return None
+
+
+def return_freed_memory(threshold: int = 128 * 1024) -> bool:
+    """Fix glibc's trim and mmap thresholds at ``threshold`` bytes for this process (all threads).
+
+    Parameters
+    ----------
+    threshold : int, optional
+        Bytes: blocks at least this big are mmapped (and unmapped when freed), and free memory above
+        this much at the top of a heap is given back. 128 KiB is glibc's own starting value.
+
+    Returns
+    -------
+    bool
+        Whether the thresholds were set (False: not glibc).
+
+    Notes
+    -----
+    O(1); call it once, early (``create_app``, the worker and parser processes). Costs a few more
+    ``munmap``/``brk`` calls, measured in ``bench/bench_soak.py``.
+
+    Examples
+    --------
+    >>> return_freed_memory() in (True, False)
+    True
+    """
+    libc = _libc()
+    if libc is None or not hasattr(libc, "mallopt"):
+        return False
+    return bool(libc.mallopt(_M_TRIM_THRESHOLD, threshold)) and bool(libc.mallopt(_M_MMAP_THRESHOLD, threshold))
+
+
+def die_with_parent(parent: int, *, kernel_signal: bool = False, every: float = 0.25) -> None:
+    """Make this (child) process exit when its parent ``parent`` dies; exit now if it already has.
+
+    A daemon thread checks ``os.getppid()`` every ``every`` s: once the parent is gone the child has
+    been re-parented (to init or a subreaper) and calls ``os._exit(1)``. With ``kernel_signal`` the
+    kernel also sends SIGKILL (``PR_SET_PDEATHSIG``, Linux), which ends even a child stuck in native
+    code that holds the GIL; only for children started from a thread that lives as long as they
+    should, because the kernel signals when the parent *thread* that started the child exits.
+
+    Parameters
+    ----------
+    parent : int
+        The parent's pid, as the parent saw it (``os.getpid()`` there, passed to the child).
+    kernel_signal : bool, optional
+        Ask the kernel for SIGKILL on the parent thread's exit, too.
+    every : float, optional
+        Seconds between two checks of the watch thread.
+
+    Notes
+    -----
+    O(1) per check (one ``getppid`` call). The child holds nothing that needs cleaning up once its
+    parent is gone (the parent's checkpoints and jobs are recovered at its next start).
+
+    Examples
+    --------
+    In a child started with ``args=(os.getpid(),)`` (not run here: it would tie this process to its
+    parent):
+
+    >>> def child_main(parent: int) -> None:
+    ...     die_with_parent(parent, kernel_signal=True)
+    ...     ...  # the child's work
+    """
+    if kernel_signal and (libc := _libc()) is not None and hasattr(libc, "prctl"):
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() != parent:  # the parent died before this call: nobody would tell us
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(every)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="taskkb-parent-watch", daemon=True).start()
