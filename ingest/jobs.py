@@ -34,7 +34,7 @@ import sqlite3
 import threading
 import time
 import uuid
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Collection, Iterator, Mapping
 from contextlib import contextmanager
 from typing import Literal, TypeVar
 
@@ -449,6 +449,27 @@ class JobQueue:
         """
         return int(self._tx(lambda db: db.execute(
             "UPDATE jobs SET state='queued', updated=? WHERE state='running'", (time.time(),)).rowcount))
+
+    def release(self, job_ids: Collection[str]) -> int:
+        """Put jobs this worker claimed back in the queue without holding the claim against them:
+        ``attempts`` goes back down (a write the disk refused is not the job's fault, and
+        ``MAX_ATTEMPTS`` counts crashes of the parser).
+
+        Parameters
+        ----------
+        job_ids : collection of str
+            Jobs claimed (``running``); others are left as they are.
+
+        Returns
+        -------
+        int
+            How many jobs were put back.
+        """
+        ids = list(job_ids)
+        now = time.time()
+        return int(self._tx(lambda db: sum(db.execute(
+            "UPDATE jobs SET state='queued', attempts=MAX(attempts-1, 0), updated=? WHERE job=? AND state='running'",
+            (now, j)).rowcount for j in ids)))
 
     def forget(self, demo_id: str) -> None:
         """The demonstration was deleted: an upload of it is new again."""

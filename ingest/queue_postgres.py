@@ -27,7 +27,7 @@ import json
 import threading
 import time
 import uuid
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Collection, Iterator, Mapping
 from contextlib import contextmanager
 from typing import TypeVar
 
@@ -329,6 +329,19 @@ class PostgresJobQueue:
             return out
 
         return self._tx(tx)
+
+    def release(self, job_ids: Collection[str]) -> int:
+        """Put jobs this worker claimed back in the queue, ``attempts`` not counting the claim
+        (see :meth:`ingest.jobs.JobQueue.release`); jobs held by other workers are left alone."""
+        ids = list(job_ids)
+
+        def tx(db: psycopg.Connection) -> int:
+            cur = db.execute("UPDATE taskkb_jobs SET state='queued', attempts=GREATEST(attempts-1, 0), updated=%s,"
+                             " owner=NULL, lease_until=NULL WHERE job = ANY(%s) AND state='running' AND owner=%s",
+                             (time.time(), ids, self.owner))
+            return int(cur.rowcount or 0)
+
+        return self._tx(tx) if ids else 0
 
     def requeue_running(self) -> int:
         """Queue again the jobs this process held and those whose worker died (lease run out);

@@ -171,7 +171,8 @@ class WorkerPool:
         self.problems: list[str] = []  #: what the start-up checks found (:meth:`check`), repaired or not
         self.unrepaired: list[str] = []  #: what they found and could not repair (``/health`` is degraded)
         self._backoff = FAULT_BACKOFF[0]
-        self._requeue_owed = False  # a storage fault's re-queue failed: retried before the next claim
+        # jobs a storage fault interrupted, owed a return to the queue (retried before the next claim)
+        self._unreleased: set[str] = set()
         self.ingestor = ingestor
         self.processes = max(0, int(processes))
         self.max_bytes = max_bytes
@@ -463,9 +464,9 @@ class WorkerPool:
 
     def _claim_and_write(self, inflight: deque[tuple[Job, Future[Prepared]]]) -> bool:
         """Claim jobs up to :meth:`claim_limit`, start parsing them, write one batch; False to stop."""
-        if self._requeue_owed:
+        if self._unreleased:  # a storage fault's re-queue failed: owed before claiming more
             self._requeue()
-            if self._requeue_owed:
+            if self._unreleased:
                 self._stop.wait(self._backoff)
                 return True
         limit = self.claim_limit()
@@ -496,8 +497,13 @@ class WorkerPool:
             if f.exception() is None and (sec := f.result().seconds) > 0:
                 self._parse_seconds = sec if self._parse_seconds <= 0 else 0.7 * self._parse_seconds + 0.3 * sec
         t0 = time.monotonic()
-        if not self._write_batch(batch):
-            return False
+        try:
+            if not self._write_batch(batch):
+                return False
+        except Exception as exc:
+            if isinstance(exc, StorageFault) or storage_fault(exc) is not None:  # the disk refused: not their fault
+                self._unreleased.update(job.job for job, _ in batch)
+            raise
         self._last_write_seconds = min(MAX_LINGER, time.monotonic() - t0)
         return True
 
@@ -572,12 +578,13 @@ class WorkerPool:
                 self.recordings.delete(old["hash"])
 
     def _requeue(self) -> None:
-        """Put the jobs a storage fault left ``running`` back in the queue; when the job table is on
-        the same full disk, this is owed and tried again before the next claim (else those jobs
-        would stay ``running`` with nothing in flight, and never be written)."""
+        """Put the jobs a storage fault interrupted back in the queue, their claims not counted as
+        attempts (``JobQueue.release``); when the job table is on the same full disk, this is owed and
+        tried again before the next claim (else those jobs would stay ``running`` with nothing in
+        flight, and never be written)."""
         try:
-            self.queue.requeue_running()
-            self._requeue_owed = False
+            self.queue.release(self._unreleased)
+            self._unreleased.clear()
         except Exception:  # noqa: BLE001 - the job table may be on the same full disk: retried before the next claim
             log.warning("ingest writer: could not re-queue yet (%s)", self.degraded)
 
@@ -586,8 +593,8 @@ class WorkerPool:
         them), ``degraded`` says why, wait (backing off), then let the store reopen itself."""
         self.degraded = str(fault)
         log.warning("ingest writer: %s; jobs stay queued, retrying in %.1f s", fault, self._backoff)
+        self._unreleased.update(job.job for job, _ in inflight)
         inflight.clear()
-        self._requeue_owed = True
         self._requeue()
         self._stop.wait(self._backoff)
         self._backoff = min(FAULT_BACKOFF[1], self._backoff * 2)

@@ -194,3 +194,47 @@ def test_reparse_is_a_new_replace_job_even_for_the_same_content(tmp_path: Path, 
     again = q.submit(_bytes(segments_doc), reparse=True)
     assert again.job != first.job and again.reparse and again.replace
     assert q.get(again.job) == again
+
+
+def test_claims_during_a_storage_fault_are_not_attempts(tmp_path, store, arrays, segments_doc, monkeypatch):
+    """A full disk refuses the store write again and again: each time the job goes back to the queue
+    with its claim uncounted, so a later parser crash still gets MAX_ATTEMPTS tries."""
+    import errno
+
+    from ingest import worker
+    from ingest.pipeline import Ingestor
+
+    monkeypatch.setattr(worker, "FAULT_BACKOFF", (0.01, 0.05))  # retry at once, not after seconds
+    refusals = worker.MAX_ATTEMPTS + 2
+    real = type(store).put_graphs
+
+    def full(self, *a, **k):
+        nonlocal refusals
+        if refusals > 0:
+            refusals -= 1
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(self, *a, **k)
+
+    monkeypatch.setattr(type(store), "put_graphs", full)
+    q = JobQueue(str(tmp_path / "jobs.sqlite"))
+    job = q.submit(_bytes(segments_doc))
+    pool = WorkerPool(q, Ingestor(store, arrays), processes=0).start()
+    try:
+        got = pool.wait(job.job, 60)
+    finally:
+        pool.stop()
+    assert refusals == 0  # the disk refused MAX_ATTEMPTS + 2 writes before it took one
+    assert got.state == "done" and got.completions == 1, (got.state, got.error)
+    assert got.attempts == 1
+
+
+def test_release_puts_claims_back_uncounted(tmp_path, segments_doc):
+    q = JobQueue(str(tmp_path / "jobs.sqlite"))
+    a = q.submit(_bytes(segments_doc))
+    b = q.submit(_bytes(_variant(segments_doc, "other")))
+    (claimed, _, _), (kept, _, _) = q.claim_many(2)
+    assert q.release([claimed.job, "no-such-job"]) == 1
+    assert (q.get(a.job).state, q.get(a.job).attempts) == ("queued", 0)
+    assert (q.get(b.job).state, q.get(b.job).attempts) == ("running", 1)  # not released: still claimed
+    assert q.claim()[0].job == a.job and q.get(a.job).attempts == 1  # first in line again, one attempt
+    assert kept.job == b.job

@@ -125,3 +125,19 @@ def test_pool_on_postgres_ingests(dsn: str, ingestor, segments_doc) -> None:
         pool.stop()
     assert all(q.get(j.job).state == "done" for j in jobs)  # type: ignore[union-attr]
     q.close()
+
+
+def test_release_puts_only_own_claims_back_uncounted(dsn: str, segments_doc) -> None:
+    api = PostgresJobQueue(dsn)
+    mine_job = api.submit(_bytes(segments_doc))
+    other_job = api.submit(_bytes(_variant(segments_doc, "other")))
+    me, other = PostgresJobQueue(dsn), PostgresJobQueue(dsn)
+    try:
+        assert me.claim()[0].job == mine_job.job
+        assert other.claim()[0].job == other_job.job
+        assert me.release([mine_job.job, other_job.job]) == 1  # another worker's claim stays theirs
+        assert (api.get(mine_job.job).state, api.get(mine_job.job).attempts) == ("queued", 0)
+        assert (api.get(other_job.job).state, api.get(other_job.job).attempts) == ("running", 1)
+    finally:
+        for q in (api, me, other):
+            q.close()
