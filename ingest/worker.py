@@ -37,7 +37,7 @@ from ingest.jobs import Conflict, Job, JobProblem, JobQueue
 from ingest.pipeline import DemoRecord, Ingestor
 from ingest.prepare import Prepared, prepare_bytes, warm
 from ingest.recordings import RecordingStore
-from ontology.processes import die_with_parent, return_freed_memory
+from ontology.processes import helper_process_start, return_freed_memory
 from ontology.settings import DataDir
 from ontology.store import REPAIR_HINT, StoreError, storage_fault
 
@@ -51,12 +51,6 @@ MAX_ATTEMPTS = 3  # a job whose parser process crashed this often fails instead 
 MAX_LINGER = 2.0
 #: Payload bytes claimed ahead of the writer (at least one job is always taken).
 MAX_INFLIGHT_BYTES = 256 * 2**20
-
-
-def _parser_process(parent: int) -> None:
-    """A parser process's start: it ends with the process ``parent`` and returns freed memory."""
-    die_with_parent(parent)
-    return_freed_memory()
 
 
 class StorageFault(RuntimeError):
@@ -427,7 +421,7 @@ class WorkerPool:
         # end with this one (a SIGKILLed server cannot shut them down); no kernel signal, as any
         # thread that submits may start one and the kernel would signal when that thread exits.
         return ProcessPoolExecutor(self.processes, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=_parser_process, initargs=(os.getpid(),))
+                                   initializer=helper_process_start, initargs=(os.getpid(),))
 
     def _recover(self, inflight: deque[tuple[Job, Future[Prepared]]]) -> None:
         """Put the in-flight jobs back in the queue (failing those tried MAX_ATTEMPTS times) and, when a

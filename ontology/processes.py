@@ -23,7 +23,7 @@ import sys
 import threading
 import time
 
-__all__ = ["die_with_parent", "return_freed_memory"]
+__all__ = ["die_with_parent", "helper_process_start", "return_freed_memory"]
 
 _M_TRIM_THRESHOLD = -1  # glibc's mallopt parameters (malloc.h)
 _M_MMAP_THRESHOLD = -3
@@ -112,3 +112,26 @@ def die_with_parent(parent: int, *, kernel_signal: bool = False, every: float = 
         os._exit(1)
 
     threading.Thread(target=watch, name="taskkb-parent-watch", daemon=True).start()
+
+
+def helper_process_start(parent: int, kernel_signal: bool = False) -> None:
+    """What a helper process runs first: :func:`die_with_parent` and :func:`return_freed_memory`.
+
+    A ``ProcessPoolExecutor`` ``initializer`` (with ``initargs=(os.getpid(),)``): it lives here, in a
+    module that imports nothing of taskkb, so the parser processes import only what they parse with.
+
+    Parameters
+    ----------
+    parent : int
+        The parent's pid, as the parent saw it.
+    kernel_signal : bool, optional
+        See :func:`die_with_parent`.
+
+    Examples
+    --------
+    >>> from concurrent.futures import ProcessPoolExecutor
+    >>> ProcessPoolExecutor(1, initializer=helper_process_start, initargs=(os.getpid(),))  # doctest: +ELLIPSIS
+    <concurrent.futures.process.ProcessPoolExecutor object at ...>
+    """
+    die_with_parent(parent, kernel_signal=kernel_signal)
+    return_freed_memory()

@@ -39,7 +39,7 @@ from multiprocessing.connection import Connection
 
 from app.protocol.guards import Busy, Deadline, QueryTimeout, QueryTooLarge
 from app.protocol.request import Operation, ProtocolError
-from ontology.processes import die_with_parent, return_freed_memory
+from ontology.processes import helper_process_start
 from ontology.store import Store, open_store
 
 __all__ = ["QueryPool", "WorkerDied"]
@@ -73,8 +73,7 @@ def _serve(conn: Connection, memory_bytes: int, parent: int) -> None:
     from app.services import sparql as service
 
     # started by the pool's start() and its own restart threads, which live as long as the pool
-    die_with_parent(parent, kernel_signal=True)
-    return_freed_memory()  # a big query's memory goes back to the OS once it is answered
+    helper_process_start(parent, kernel_signal=True)  # and a big query's memory goes back to the OS
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the server stops its workers; Ctrl-C is for the server
     _limit_memory(memory_bytes)
     conn.send("ready")

@@ -54,7 +54,7 @@ def test_children_end_when_the_server_is_sigkilled(tmp_path: Path) -> None:
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--data",
-                             str(tmp_path / "data"), "--token", TOKEN, "--workers", "1"],
+                             str(tmp_path / "data"), "--token", TOKEN, "--parsers", "1"],
                             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             env={**os.environ, "TASKKB_LOG_REQUESTS": "false"})
     try:
