@@ -6,10 +6,12 @@ and N ``taskkb worker --processes 1``. ``--demos`` simulated tracks/1 recordings
 the workers) are uploaded over HTTP, then the time until the queue is empty is measured; the store
 and the queue are emptied between the two runs. Prints demonstrations per second and the ratio.
 
-    .venv/bin/python bench/bench_cluster.py [--demos 16] [--rounds 3]
+    .venv/bin/python bench/bench_cluster.py [--demos 16] [--rounds 3] [--split]
 
 The ratio is bounded by the machine's free cores (two workers need two) and by the store writes,
-which the workers take one at a time (the queue's write lock).
+which the workers take one at a time (the queue's write lock): ``--split`` prints both costs per
+demonstration. While a write costs more than a parse, one worker (its parser process beside its
+writer) is already write-bound, and a second worker adds parsing, not writing.
 """
 
 from __future__ import annotations
@@ -69,10 +71,34 @@ def run(workers: int, payloads: list[bytes], store: str, dsn: str, data: Path) -
             p.stop()
 
 
+def split(payloads: list[bytes], store: str, data: Path) -> None:
+    """Where one demonstration's time goes, in this process on the same data: the parse (what the
+    workers run in parallel) and the store write by batch size (what they take one at a time)."""
+    from ingest.pipeline import Ingestor
+    from ingest.prepare import prepare_bytes
+    from ontology.arrays import ArrayStore
+
+    open_remote(store).update("DROP ALL")
+    t = time.perf_counter()
+    preps = [prepare_bytes(p) for p in payloads]
+    print(f"parse: {(time.perf_counter() - t) / len(preps):.3f} s per tracks/1 demonstration", flush=True)
+    ing = Ingestor(open_remote(store), ArrayStore(data / "arrays"))
+    for b in (1, 2, 4, 8):
+        if len(preps) < b:
+            break
+        chunk, preps = preps[:b], preps[b:]
+        t = time.perf_counter()
+        ing.ingest_batch([(p, False) for p in chunk])
+        dt = time.perf_counter() - t
+        print(f"store write, batch of {b}: {dt:.3f} s ({dt / b:.3f} s per demonstration)", flush=True)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--demos", type=int, default=16)
     ap.add_argument("--rounds", type=int, default=1, help="1 then 2 workers, this many times (the machine's load varies)")
+    ap.add_argument("--split", action="store_true", help="first: parse and store-write seconds per demonstration, "
+                    "in this process (the write is what the workers take one at a time)")
     args = ap.parse_args()
     payloads = [json.dumps(simulate(seed, legs=2, demo_id=f"bc-{seed:03d}")[0]).encode() for seed in range(args.demos)]
     with tempfile.TemporaryDirectory(prefix="taskkb-bench-cluster-") as tmp:
@@ -82,6 +108,8 @@ def main() -> int:
         pg.start()
         try:
             store = f"oxigraph+{oxi.url}"
+            if args.split:
+                split(payloads, store, Path(tmp) / "split")
             ratios = []
             for r in range(args.rounds):  # 1 then 2 workers, side by side, round after round
                 rates = {k: run(k, payloads, store, pg.dsn, Path(tmp) / f"data-{r}-{k}") for k in (1, 2)}
