@@ -27,7 +27,7 @@ services:
       TASKKB_TOKEN: ${TASKKB_TOKEN:?set TASKKB_TOKEN, the write token every API process shares}
       TASKKB_DATA: /data
     volumes:
-      - taskkb-data:/data   # trajectory arrays: written by the workers, read by the API processes
+      - taskkb-data:/data   # trajectory arrays and kept recordings: written by the workers, read by the API processes
     deploy:
       replicas: 2
     depends_on:
