@@ -1,7 +1,9 @@
 """Scale-out: 2 API processes (``taskkb serve --no-ingest``), 2 worker processes (``taskkb worker``),
-one Oxigraph server (``oxigraph+http://``) and one PostgreSQL queue, all real processes. Uploads go to
-either API; one worker is ``kill -9``-ed while it holds jobs; every accepted demonstration is then
-stored exactly once and both APIs answer what a single-process embedded server answers."""
+one Oxigraph server (``oxigraph+http://``) and one PostgreSQL queue, all real processes. The task's
+parser settings are put through one API; uploads go to either API; one worker is ``kill -9``-ed while
+it holds jobs; every accepted demonstration is then stored exactly once, parsed with the task's
+settings (read from the store by the workers), both APIs answer what a single-process embedded server
+answers, and a re-parse through the other API finds every recording the workers kept."""
 
 from __future__ import annotations
 
@@ -17,13 +19,14 @@ from pathlib import Path
 import httpx
 import psycopg
 import pytest
-from answers import answers, same, upload_all
+from answers import TASK, answers, same, upload_all
 from live_server import TOKEN, free_port, settings, start_server
 
 from ingest.parser.simulate import simulate
 
 TASKKB = str(Path(sys.executable).with_name("taskkb"))
 N_DEMOS = 10
+PARSER = {"settings": {"contact_max": 0.13}}  # the task's own parser settings (PUT /tasks/{task}/parser)
 
 
 @dataclass
@@ -109,6 +112,9 @@ def test_cluster_exactly_once_after_a_worker_is_killed(tmp_path: Path, oxigraph_
         procs += apis
         workers = [_worker(store, dsn, data), _worker(store, dsn, data)]
         procs += workers
+        # the task's parser settings, put through one API process, are the workers' (kept in the store)
+        with apis[1].client() as c:
+            assert c.put(f"/tasks/{TASK}/parser", json=PARSER, headers=apis[1].auth).status_code == 200
         t0 = time.monotonic()
         accepted = []
         for k, body in enumerate(uploads):
@@ -151,9 +157,18 @@ def test_cluster_exactly_once_after_a_worker_is_killed(tmp_path: Path, oxigraph_
             "PREFIX tkb: <https://taskkb.org/ont/taskkb#> SELECT ?id (COUNT(DISTINCT ?g) AS ?n) WHERE { "
             "GRAPH ?g { ?d a tkb:Demonstration ; tkb:name ?id } } GROUP BY ?id").rows
         assert sorted((str(r["id"]), int(r["n"])) for r in counted) == [(f"cluster-{s:02d}", 1) for s in range(N_DEMOS)]
-        # both APIs answer what one embedded process answers
+        # ... and every demonstration was parsed with them, by whichever worker took it
+        settings_used = open_remote(store).query(
+            "PREFIX prov: <http://www.w3.org/ns/prov#> PREFIX rdfs: <http://www.w3.org/2000/01/rdf-schema#> "
+            "SELECT ?value WHERE { GRAPH ?g { ?d prov:wasGeneratedBy/prov:used ?e . "
+            "?e rdfs:label \"parser settings\" ; prov:value ?value } }").rows
+        assert len(settings_used) == N_DEMOS
+        assert all(json.loads(str(r["value"]))["contact_max"] == PARSER["settings"]["contact_max"] for r in settings_used)
+        # both APIs answer what one embedded process answers (given the same settings)
         single = start_server(settings())
         try:
+            with single.client() as c:
+                assert c.put(f"/tasks/{TASK}/parser", json=PARSER, headers=single.auth).status_code == 200
             upload_all(single, uploads)
             want = answers(single)
         finally:
@@ -163,6 +178,18 @@ def test_cluster_exactly_once_after_a_worker_is_killed(tmp_path: Path, oxigraph_
             assert sorted(got) == sorted(want)
             for url, value in want.items():
                 same(value, got[url], f"{api.url}{url}")
+        # a re-parse through the other API process finds every recording the workers kept
+        with apis[0].client() as c:
+            r = c.post(f"/tasks/{TASK}/reparse", headers=apis[0].auth)
+            assert r.status_code == 202, r.text
+            out = r.json()
+            assert out["not_reparsable"] == [] and len(out["jobs"]) == N_DEMOS, out
+            deadline = time.monotonic() + 600
+            for j in out["jobs"]:
+                while (state := c.get(f"/jobs/{j['job']}").json())["state"] in ("queued", "running"):
+                    assert time.monotonic() < deadline, state
+                    time.sleep(0.2)
+                assert state["state"] == "done" and state["reparse"] is True, state
     finally:
         for p in procs:
             p.stop()
