@@ -17,7 +17,7 @@ from urllib.parse import urlsplit
 from fastapi import HTTPException, Request
 
 from app.deps import SettingsDep
-from ontology.settings import DataDir
+from ontology.settings import DataDir, Settings
 
 
 def generate_token() -> str:
@@ -83,8 +83,14 @@ def token_matches(expected: str, header: str | None) -> bool:
     return hmac.compare_digest(given.strip().encode(), expected.encode())
 
 
-def require_token(request: Request, settings: SettingsDep) -> None:
-    """FastAPI dependency: 401 unless the request carries the server's token (when it has one)."""
+async def require_token(request: Request, settings: SettingsDep) -> None:
+    """FastAPI dependency: 401 unless the request carries the server's token (when it has one).
+    ``async``: a plain dependency would cost a thread-pool hop per write request."""
+    check_token(request, settings)
+
+
+def check_token(request: Request, settings: Settings) -> None:
+    """HTTPException 401 (403 for a refused open write) unless the request may write."""
     expected = settings.token
     if expected is None:
         refusal = open_write_refusal(request)

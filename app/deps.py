@@ -43,54 +43,61 @@ class Runtime:
     scratch: bool = False  #: ``data`` is a temporary directory of this runtime's own, removed when it stops
 
 
-def get_runtime(request: Request) -> Runtime:
-    """The app's :class:`Runtime` (set by ``create_app``)."""
+# The dependencies are ``async def``: FastAPI runs a plain ``def`` dependency in its thread pool, a
+# thread hop (and a capacity-limiter round) per dependency per request for an attribute lookup.
+
+def _runtime(request: Request) -> Runtime:
     return request.app.state.runtime
 
 
-def get_settings(request: Request) -> Settings:
+async def get_runtime(request: Request) -> Runtime:
+    """The app's :class:`Runtime` (set by ``create_app``)."""
+    return _runtime(request)
+
+
+async def get_settings(request: Request) -> Settings:
     """The app's :class:`Settings`."""
-    return get_runtime(request).settings
+    return _runtime(request).settings
 
 
-def get_store(request: Request) -> Store:
+async def get_store(request: Request) -> Store:
     """The knowledge store."""
-    return get_runtime(request).store
+    return _runtime(request).store
 
 
-def get_arrays(request: Request) -> ArrayStore:
+async def get_arrays(request: Request) -> ArrayStore:
     """The trajectory array store."""
-    return get_runtime(request).arrays
+    return _runtime(request).arrays
 
 
-def get_jobs(request: Request) -> JobQueue:
+async def get_jobs(request: Request) -> JobQueue:
     """The durable ingest job queue."""
-    return get_runtime(request).jobs
+    return _runtime(request).jobs
 
 
-def get_workers(request: Request) -> WorkerPool:
+async def get_workers(request: Request) -> WorkerPool:
     """The ingest worker pool."""
-    return get_runtime(request).workers
+    return _runtime(request).workers
 
 
-def get_guard(request: Request) -> QueryGuard:
+async def get_guard(request: Request) -> QueryGuard:
     """The researcher-query guard (timeout, workers, result cap)."""
-    return get_runtime(request).guard
+    return _runtime(request).guard
 
 
-def get_pool(request: Request) -> QueryPool | None:
+async def get_pool(request: Request) -> QueryPool | None:
     """The SPARQL worker processes, or None when the store cannot be read from another process."""
-    return get_runtime(request).sparql_pool
+    return _runtime(request).sparql_pool
 
 
-def get_cache(request: Request) -> ResponseCache:
+async def get_cache(request: Request) -> ResponseCache:
     """The cache of canned answers."""
-    return get_runtime(request).cache
+    return _runtime(request).cache
 
 
-def get_metrics(request: Request) -> Metrics:
+async def get_metrics(request: Request) -> Metrics:
     """The request metrics."""
-    return get_runtime(request).metrics
+    return _runtime(request).metrics
 
 
 RuntimeDep = Annotated[Runtime, Depends(get_runtime)]

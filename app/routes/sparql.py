@@ -6,12 +6,13 @@ sparql service (``app/services/sparql.py``); the store, guard and cache come fro
 
 from __future__ import annotations
 
+import ipaddress
 from dataclasses import dataclass
 
 from fastapi import APIRouter, HTTPException, Request, Response
 from fastapi.concurrency import run_in_threadpool
 
-from app.auth import require_token
+from app.auth import check_token
 from app.deps import CacheDep, GuardDep, PoolDep, SettingsDep, StoreDep
 from app.error_handlers import error_response, responses
 from app.protocol.guards import Busy, QueryTimeout, QueryTooLarge, refuse_remote
@@ -70,8 +71,23 @@ def _base_iri(request: Request) -> str:
 
 
 def _client(request: Request) -> str:
-    """Whom the fair share counts: the client's address."""
-    return request.client.host if request.client else "?"
+    """Whom the fair share counts: the client's address; on loopback, its connection (every local
+    process would otherwise be one client). A proxy's clients are told apart by their forwarded
+    address, which uvicorn takes from ``X-Forwarded-For`` only when the proxy is on loopback (its
+    ``forwarded_allow_ips``), with port 0.
+
+    >>> from starlette.requests import Request
+    >>> [_client(Request({"type": "http", "client": c})) for c in (("127.0.0.1", 50123), ("10.1.2.3", 50123))]
+    ['127.0.0.1:50123', '10.1.2.3']
+    """
+    if request.client is None:
+        return "?"
+    host, port = request.client.host, request.client.port
+    try:
+        loopback = ipaddress.ip_address(host).is_loopback
+    except ValueError:  # a name (test clients)
+        loopback = False
+    return f"{host}:{port}" if loopback and port else host
 
 
 @dataclass
@@ -120,7 +136,7 @@ async def _query(request: Request, deps: _Deps, op: Operation) -> Response:
 
 async def _update(request: Request, deps: _Deps, op: Operation) -> Response:
     try:
-        require_token(request, deps.settings)
+        check_token(request, deps.settings)
     except HTTPException as exc:  # from require_token (401, or 403 for a refused open write), as our error shape
         return error_response(request, exc.status_code, str(exc.detail), headers=exc.headers)
     try:
