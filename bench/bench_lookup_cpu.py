@@ -1,0 +1,96 @@
+"""Planner lookups: the web process's CPU time per lookup and the latency percentiles, idle and while
+uploads are ingested, for one or more checkouts side by side in one run (CPU per request is less
+swayed by other load on a shared machine than wall-clock percentiles).
+
+    .venv/bin/python bench/bench_lookup_cpu.py [--requests 2000] [--readers 4] [--code DIR ...]
+
+``taskkb serve`` in a subprocess per checkout (``--code``, by PYTHONPATH; default this one) on a fresh
+data directory; readers ask ``GET /primitives?motion=hold&object=table_top`` on keep-alive
+connections. Under upload load one uploader posts segments/1 demonstrations with ``?wait=true``
+(as ``bench_soak.py``). The CPU is the web process's own (``/proc/PID/stat`` user + system), its
+parser processes not counted; under upload load it includes the writer thread's work.
+"""
+
+from __future__ import annotations
+
+import argparse
+import http.client
+import os
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bench_soak import _uploader
+from bench_sparql_isolation import LOOKUP, ROOT, _free_port, _start
+
+_TICK = os.sysconf("SC_CLK_TCK")
+
+
+def _cpu(pid: int) -> float:
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / _TICK
+
+
+def _lookups(port: int, readers: int, total: int) -> list[float]:
+    out: list[float] = []
+    per = total // readers
+
+    def run() -> None:
+        conn = http.client.HTTPConnection("127.0.0.1", port, timeout=120)
+        for _ in range(per):
+            t = time.perf_counter()
+            conn.request("GET", LOOKUP)
+            conn.getresponse().read()
+            out.append((time.perf_counter() - t) * 1000)
+        conn.close()
+
+    threads = [threading.Thread(target=run) for _ in range(readers)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--requests", type=int, default=2000)
+    ap.add_argument("--readers", type=int, default=4)
+    ap.add_argument("--code", type=Path, action="append")
+    args = ap.parse_args()
+    for code in args.code or [ROOT]:
+        with tempfile.TemporaryDirectory(prefix="bench-lookup-") as tmp:
+            port = _free_port()
+            proc = _start(os.path.join(tmp, "data"), port, code, 0)
+            try:
+                _lookups(port, args.readers, 200)  # warm
+                rows = []
+                for load in ("idle", "uploads"):
+                    stop, statuses = threading.Event(), []  # type: ignore[var-annotated]
+                    up = threading.Thread(target=_uploader, args=(port, 0, stop, statuses))
+                    if load == "uploads":
+                        up.start()
+                        time.sleep(1)
+                    c0, n0 = _cpu(proc.pid), len(statuses)
+                    lat = _lookups(port, args.readers, args.requests)
+                    cpu = _cpu(proc.pid) - c0
+                    stop.set()
+                    if load == "uploads":
+                        up.join()
+                    rows.append((load, cpu / len(lat) * 1000, np.percentile(lat, 50), np.percentile(lat, 99),
+                                 len(statuses) - n0))
+                for load, cpu_ms, p50, p99, ups in rows:
+                    print(f"{code}: {load:8} {cpu_ms:.2f} ms web CPU per lookup (incl. {ups} uploads' writes), "
+                          f"p50 {p50:.1f} ms, p99 {p99:.1f} ms")
+                print(f"{code}: p99 under uploads / idle x{rows[1][3] / rows[0][3]:.1f}")
+            finally:
+                proc.terminate()
+                proc.wait(30)
+
+
+if __name__ == "__main__":
+    main()
