@@ -22,7 +22,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from bench_soak import _uploader
 from bench_sparql_isolation import LOOKUP, ROOT, _free_port, _start
 
