@@ -134,6 +134,7 @@ CREATE INDEX IF NOT EXISTS jobs_state ON jobs(state, seq);
 CREATE INDEX IF NOT EXISTS jobs_demo ON jobs(demo_id, seq);
 CREATE TABLE IF NOT EXISTS payloads (job TEXT PRIMARY KEY, data BLOB NOT NULL);
 CREATE TABLE IF NOT EXISTS demos (demo_id TEXT PRIMARY KEY, content_hash TEXT NOT NULL, job TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS version (id INTEGER PRIMARY KEY, n INTEGER NOT NULL);
 """
 
 _COLS = ("job, demo_id, task, state, error, created, updated, content_hash, replace, attempts, completions, reparse,"
@@ -485,8 +486,7 @@ class JobQueue:
         int
             Changes whenever a process wrote the store through this queue's users.
         """
-        with self._lock:
-            self._db.execute("CREATE TABLE IF NOT EXISTS version (id INTEGER PRIMARY KEY, n INTEGER NOT NULL)")
+        with self._lock:  # a read only (the table is made at opening): it answers on a read-only disk
             row = self._db.execute("SELECT (SELECT COUNT(*) FROM jobs WHERE state IN ('done','failed'))"
                                    " + COALESCE((SELECT n FROM version WHERE id=1), 0)").fetchone()
         return int(row[0])

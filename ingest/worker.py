@@ -684,7 +684,11 @@ def main(argv: list[str] | None = None) -> int:
     while not done.wait(0.2):
         pass
     pool.stop()
-    pool.ingestor.store.close()
+    for step in (pool.ingestor.store.close, pool.queue.close):  # the job database checkpointed: one file left
+        try:
+            step()
+        except Exception:  # noqa: BLE001 - logged; what was committed is on disk already
+            log.exception("shutdown step %s failed", getattr(step, "__qualname__", step))
     return 0
 
 

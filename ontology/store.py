@@ -55,7 +55,9 @@ _FAULT_ERRNOS = {errno.ENOSPC: "the disk is full", errno.EDQUOT: "the disk quota
                  errno.EROFS: "the data directory is read-only"}
 _FAULT_WORDS = {"no space left": "the disk is full", "disk is full": "the disk is full",
                 "quota exceeded": "the disk quota is used up", "read-only file system": "the data directory is read-only",
-                "readonly database": "the data directory is read-only"}
+                "readonly database": "the data directory is read-only",
+                # SQLite's word for a write the kernel refused (EROFS, EIO): the errno is not passed on
+                "disk i/o error": "the data directory cannot be written (disk I/O error)"}
 
 
 def storage_fault(exc: BaseException | None) -> str | None:
@@ -71,6 +73,8 @@ def storage_fault(exc: BaseException | None) -> str | None:
     >>> import sqlite3
     >>> storage_fault(sqlite3.OperationalError("attempt to write a readonly database"))
     'the data directory is read-only'
+    >>> storage_fault(sqlite3.OperationalError("disk I/O error"))
+    'the data directory cannot be written (disk I/O error)'
     >>> storage_fault(ValueError("segments[2].motion")) is None
     True
     """

@@ -233,7 +233,9 @@ class OxigraphStore(Store):
         """Flush an on-disk store and release it."""
         if not hasattr(self, "_s"):
             return
-        if self.path and not self.read_only:
-            with translated():
-                self._s.flush()
-        del self._s
+        try:
+            if self.path and not self.read_only:
+                with translated():
+                    self._s.flush()
+        finally:  # released even when the flush fails (a read-only disk): what was committed is in RocksDB's log
+            del self._s

@@ -6,6 +6,7 @@ from __future__ import annotations
 import copy
 import json
 import sqlite3
+import time
 from pathlib import Path
 
 import pytest
@@ -108,3 +109,36 @@ def test_a_truncated_database_keeps_the_rows_that_still_read(tmp_path: Path, seg
     assert "moved aside" in q.startup_findings[0], q.startup_findings
     assert {j.job for j in q.list(limit=1000)} == {j.job for j in jobs}  # salvaged or re-queued: all there
     assert q.depth() == 40
+
+
+def test_a_worker_process_checkpoints_the_job_database_on_sigterm(tmp_path: Path, segments_doc):
+    import signal
+    import subprocess
+    import sys
+
+    from testdata import ROOT
+
+    data = tmp_path / "data"
+    q = JobQueue(str(data / "jobs.sqlite"))
+    jobs = [q.submit(_bytes(segments_doc, f"w{i}")) for i in range(3)]
+    proc = subprocess.Popen([sys.executable, "-m", "ingest.worker", "--data", str(data), "--processes", "0"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None and proc.stdout.readline().strip() == "ready", proc.stderr.read()
+        deadline = time.monotonic() + 120
+        while q.counts()["done"] < len(jobs):
+            assert time.monotonic() < deadline, q.counts()
+            time.sleep(0.1)
+        q.close()  # the test's own connection: the worker's is the last one
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(60) == 0, proc.stderr.read() if proc.stderr else ""
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    wal = data / "jobs.sqlite-wal"
+    assert not wal.exists() or wal.stat().st_size == 0, "the worker left its write-ahead log unchecked"
+    con = sqlite3.connect(f"file:{data / 'jobs.sqlite'}?immutable=1", uri=True)
+    try:
+        assert con.execute("SELECT COUNT(*) FROM jobs WHERE state='done'").fetchone()[0] == 3
+    finally:
+        con.close()

@@ -129,3 +129,37 @@ def test_a_damaged_store_manifest_stops_the_start_and_says_what_to_do(tmp_path: 
                         str(tmp_path / "data")], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert r.returncode == 2, r.stderr
     assert "the store's files are damaged" in r.stderr and "restore" in r.stderr and "MANIFEST" in r.stderr, r.stderr
+
+
+def test_sigterm_leaves_a_checkpointed_self_contained_job_database(tmp_path: Path) -> None:
+    import json
+    import signal
+    import sqlite3
+
+    from testdata import EXAMPLES
+
+    data = tmp_path / "data"
+    port = free_port()
+    proc, token = _serve(data, port)
+    try:
+        doc = json.loads(next(EXAMPLES.glob("*.truth.json")).read_text())
+        for i in range(3):
+            doc["demo_id"] = f"sigterm-{i}"
+            r = httpx.post(f"http://127.0.0.1:{port}/demonstrations", params={"wait": "true"}, timeout=60,
+                           content=json.dumps(doc), headers={"Authorization": f"Bearer {token}",
+                                                            "content-type": "application/json"})
+            assert r.status_code == 201, r.text
+        assert (data / "jobs.sqlite-wal").stat().st_size > 0  # the jobs are in the log, not yet in the file
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(60) in (0, -signal.SIGTERM)  # uvicorn re-raises the signal once it has shut down
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    wal = data / "jobs.sqlite-wal"
+    assert not wal.exists() or wal.stat().st_size == 0, "the write-ahead log was not checkpointed at shutdown"
+    con = sqlite3.connect(f"file:{data / 'jobs.sqlite'}?immutable=1", uri=True)  # the file alone, no log
+    try:
+        assert con.execute("SELECT COUNT(*) FROM jobs WHERE state='done'").fetchone()[0] == 3
+        assert con.execute("PRAGMA quick_check").fetchone()[0] == "ok"
+    finally:
+        con.close()
