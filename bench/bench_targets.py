@@ -1,5 +1,6 @@
 """The speed targets of issue 15, each as a ratio against its baseline, measured side by side in
-one run (``make bench``; under a minute on the shared 2-core machine):
+one run (``make bench``; 2-3 minutes on the shared 2-core machine, 75 s of it the graph ratio, whose
+word-for-word baseline alone takes 20 s of CPU):
 
 1. upload with wait: median ``POST /demonstrations?wait=true`` of one segments/1 LACK demonstration
    into a task holding ``--demos`` (300) against into an empty task, on a ``taskkb serve`` with an
