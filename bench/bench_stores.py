@@ -19,6 +19,7 @@ Servers are real processes started here on free loopback ports (``oxigraph serve
    on a loaded machine).
 
     .venv/bin/python bench/bench_stores.py [--ingest 10] [--repeat 20] [--sizes 10,100,1000,10000] [--no-virtuoso] [--best] [--only-scaling]
+    .venv/bin/python bench/bench_stores.py --queue-version [--sizes ...]   (the job queue's write counter only)
 """
 
 from __future__ import annotations
@@ -107,6 +108,26 @@ def pad_nquads(template: str, first: int, last: int) -> bytes:
     return "".join(template.replace("/demo/bench-0000", f"/demo/pad-{k:05d}") for k in range(first, last)).encode()
 
 
+def queue_version(sizes: list[int], tmp: str) -> None:
+    """``JobQueue.version()`` (asked on every cached answer and memoised lookup) as the finished jobs
+    grow: fastest and median of 30 calls, ms (rows inserted straight into a fresh job table)."""
+    q = JobQueue(f"{tmp}/version.sqlite")
+    have = 0
+    for n in sizes:
+        rows = [(f"j{k}", f"d{k}", "t", "h", "done", 0.0, 0.0) for k in range(have, n)]
+        with q._lock:
+            q._db.executemany("INSERT INTO jobs (job, demo_id, task, content_hash, state, created, updated)"
+                              " VALUES (?,?,?,?,?,?,?)", rows)
+        have = n
+        xs = []
+        for _ in range(30):
+            t = time.perf_counter()
+            q.version()
+            xs.append((time.perf_counter() - t) * 1000)
+        print(f"{n:6d} finished jobs: JobQueue.version() fastest {min(xs):.3f} ms, median {statistics.median(xs):.3f} ms")
+    q.close()
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--ingest", type=int, default=10, help="simulated segments/1 demonstrations to ingest (the smallest size)")
@@ -118,7 +139,12 @@ def main() -> int:
                     help="which stores the scaling section grows")
     ap.add_argument("--only-scaling", action="store_true", help="skip the ingest and latency sections")
     ap.add_argument("--old-union", action="store_true", help="also time the former union (every graph listed)")
+    ap.add_argument("--queue-version", action="store_true", help="only: the job queue's write counter vs finished jobs")
     args = ap.parse_args()
+    if args.queue_version:
+        with tempfile.TemporaryDirectory(prefix="taskkb-bench-version-") as tmp:
+            queue_version([int(x) for x in args.sizes.split(",")], tmp)
+        return 0
     payloads = []
     for seed in range(args.ingest):
         _, truth = simulate(seed, legs=2, demo_id=f"bench-{seed:04d}")

@@ -161,6 +161,7 @@ class JobQueue:
         os.makedirs(os.path.dirname(os.path.abspath(db_path)), exist_ok=True)
         self._lock = threading.RLock()
         self._writer = threading.Lock()  # write_lock's in-process half
+        self._commits = 0  # transactions this handle committed (version())
         self._db = sqlite3.connect(db_path, timeout=30.0, isolation_level=None, check_same_thread=False)
         self._db.execute("PRAGMA journal_mode=WAL")
         self._db.execute("PRAGMA synchronous=FULL")
@@ -189,6 +190,7 @@ class JobQueue:
                 self._db.execute("ROLLBACK")
                 raise
             self._db.execute("COMMIT")
+            self._commits += 1  # this handle's writes, for version()
             return out
 
     @staticmethod
@@ -478,18 +480,23 @@ class JobQueue:
 
     # -- several processes on one host (``taskkb worker``), and their response caches ------------
 
-    def version(self) -> int:
-        """The write counter: finished jobs plus writes recorded by :meth:`bump_version` (any process).
+    def version(self) -> tuple[int, int]:
+        """What changes whenever a process wrote through this queue (a finished job, or a write
+        recorded by :meth:`bump_version`): the transactions this handle committed and SQLite's
+        ``data_version``, which changes whenever another connection, in any process, commits.
+
+        O(1), whatever the number of jobs (a count of the finished jobs took 0.25 ms at 10,000 and
+        is asked on every cached answer). It also changes on writes that are not store writes (a
+        claim): a cache is then recomputed, never stale.
 
         Returns
         -------
-        int
-            Changes whenever a process wrote the store through this queue's users.
+        tuple of int
+            Equal to an earlier value only if nothing was committed in between.
         """
-        with self._lock:  # a read only (the table is made at opening): it answers on a read-only disk
-            row = self._db.execute("SELECT (SELECT COUNT(*) FROM jobs WHERE state IN ('done','failed'))"
-                                   " + COALESCE((SELECT n FROM version WHERE id=1), 0)").fetchone()
-        return int(row[0])
+        with self._lock:  # a read only: it answers on a read-only disk
+            row = self._db.execute("PRAGMA data_version").fetchone()
+        return (self._commits, int(row[0]))
 
     def bump_version(self) -> None:
         """Record a write made outside a job (a deletion, a SPARQL update, a Graph Store write)."""

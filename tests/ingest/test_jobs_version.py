@@ -1,0 +1,32 @@
+"""The queue's write counter (what every API process's response cache and memoised lookups check):
+equal while nothing is written, changed by any handle's write, in this process or another."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ingest.jobs import JobQueue
+from ingest.parser.simulate import simulate
+
+
+def test_version_changes_with_any_handles_write_and_only_then(tmp_path: Path) -> None:
+    import json
+
+    path = str(tmp_path / "jobs.sqlite")
+    a, b = JobQueue(path), JobQueue(path)  # two processes' handles on one queue
+    v = a.version()
+    assert a.version() == v and b.version() == b.version()  # nothing written: the same
+    b.bump_version()  # another process's deletion, SPARQL update, Graph Store write
+    assert a.version() != v
+    v = a.version()
+    a.bump_version()  # this process's own
+    assert a.version() != v
+    v = a.version()
+    job = b.submit(json.dumps(simulate(1, legs=2, demo_id="v1")[1]).encode())
+    (claimed,) = b.claim_many(1)
+    assert b.complete(claimed[0].job) and claimed[0].job == job.job
+    assert a.version() != v  # a job finished by the other handle
+    v = a.version()
+    assert a.version() == v
+    a.close()
+    b.close()
