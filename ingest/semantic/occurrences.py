@@ -82,18 +82,27 @@ class Occurrence:
 def _merge(items: list[Occurrence], join_gap: float) -> list[Occurrence]:
     """Union of same-key intervals that overlap or nearly touch. O(k log k).
 
-    One sort by (key, start); a run of one key goes on while the next start is within ``join_gap``
-    of the run's end. The first item of each run is extended in place and returned (the items are
-    the caller's own, made for this call).
+    The items grouped by key; in a group of more than one, by start, a run goes on while the next
+    start is within ``join_gap`` of the run's end. The first item of each run is extended in place
+    and returned (the items are the caller's own, made for this call), groups in order of first
+    appearance (the caller sorts: two runs of one key never share a start).
     """
-    keys = [(o.role, o.motion, o.object, o.start) for o in items]
+    groups: dict[tuple[str, str, str], list[Occurrence]] = {}
+    for o in items:
+        groups.setdefault((o.role, o.motion, o.object), []).append(o)
     out: list[Occurrence] = []
-    last: Occurrence | None = None
-    last_key: tuple[str, str, str, float] = ("", "", "", 0.0)
-    for i in sorted(range(len(items)), key=keys.__getitem__):
-        o = items[i]
-        key = keys[i]
-        if last is not None and key[:3] == last_key[:3] and o.start <= last.end + join_gap:
+    for group in groups.values():
+        if len(group) == 1:
+            out.append(group[0])
+            continue
+        group.sort(key=attrgetter("start"))  # stable: equal starts keep the segments' order
+        last = group[0]
+        out.append(last)
+        for o in group[1:]:
+            if o.start > last.end + join_gap:
+                last = o
+                out.append(o)
+                continue
             if o.end > last.end:
                 last.end = o.end
             if o.agents != last.agents:
@@ -103,9 +112,6 @@ def _merge(items: list[Occurrence], join_gap: float) -> list[Occurrence]:
             last.target = last.target or o.target
             if o.touching and o.touching != last.touching:
                 last.touching = sorted(set(last.touching) | set(o.touching))
-        else:
-            last, last_key = o, key
-            out.append(o)
     return out
 
 

@@ -63,6 +63,9 @@ def disambiguate(seqs: list[list[str]]) -> list[list[str]]:
     repeated = {v for s in seqs if len(set(s)) < len(s) for v, c in Counter(s).items() if c > 1}
     out: list[list[str]] = []
     for s in seqs:
+        if repeated.isdisjoint(s):  # nothing to rename here (the common case): a copy
+            out.append(list(s))
+            continue
         seen: Counter[str] = Counter()
         row = []
         for v in s:
