@@ -281,6 +281,8 @@ def reconcile(queue: JobQueue) -> list[str]:
                 spool.discard([job])
                 removed += 1
                 continue
+            if job in rows and rows[job][1]:  # the database holds it whole: the copy is not read
+                continue
             try:
                 got = spool.read(job)
             except SpoolError as exc:

@@ -2,10 +2,16 @@
 
 The job table (:mod:`ingest.jobs`) keeps each queued upload's bytes in its ``payloads`` table; this
 spool keeps them once more, one file per job in a folder beside the database (``jobs-payloads/`` for
-``jobs.sqlite``), written (fsync'd, renamed, folder synced) inside the submitting transaction, before
-the job's commit, and removed once the job is done or failed. If the database is deleted, zeroed,
+``jobs.sqlite``), written (a temporary file, renamed) inside the submitting transaction, before the
+job's commit, and removed once the job is done or failed. If the database is deleted, zeroed,
 truncated, or its write-ahead log damaged, the start-up repair (:mod:`ingest.job_repair`) puts every
 spooled job that the database no longer holds back in the queue.
+
+The spool file is not fsync'd: the job's durability is the database commit (fsync'd before the 202),
+and the spool is the second copy against a later loss of that file; an fsync'd copy doubled the cost
+of a submit (``bench/bench_startup_checks.py``). A power cut within the kernel's write-back delay
+(seconds) can leave a spool file empty or short; the repair then reports it (set aside as
+``<job>.damaged``), and a job the database also lost is counted in the write-ahead-log report.
 
 A spool file is one header line (``taskkb-spool/1 `` and the job's row as JSON) followed by the
 upload's bytes.
@@ -16,9 +22,8 @@ from __future__ import annotations
 import json
 import os
 import re
+import tempfile
 from typing import Any
-
-from ontology.arrays import write_atomic
 
 __all__ = ["PayloadSpool", "default_spool_dir", "SpoolError"]
 
@@ -43,12 +48,17 @@ def default_spool_dir(db_path: str) -> str:
     return os.path.join(folder, os.path.splitext(name)[0] + "-payloads")
 
 
-def _fsync_dir(path: str) -> None:
-    fd = os.open(path, os.O_RDONLY)
+def _write(path: str, data: bytes) -> None:
+    """``data`` to ``path`` all or nothing for a reader (a temporary file in the folder, renamed); not fsync'd."""
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=_SUFFIX + ".tmp", dir=os.path.dirname(path))
     try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
 
 
 class PayloadSpool:
@@ -84,7 +94,8 @@ class PayloadSpool:
         return os.path.join(self.root, job_id + _SUFFIX)
 
     def put(self, row: dict[str, Any], payload: bytes) -> None:
-        """Keep ``payload`` under ``row["job"]`` with the row's :data:`FIELDS` (durable on return).
+        """Keep ``payload`` under ``row["job"]`` with the row's :data:`FIELDS` (in the page cache on
+        return, on disk within the kernel's write-back delay).
 
         Raises
         ------
@@ -93,8 +104,7 @@ class PayloadSpool:
         """
         header = json.dumps({k: row.get(k, "") for k in FIELDS}, separators=(",", ":")).encode()
         os.makedirs(self.root, exist_ok=True)
-        write_atomic(self._path(row["job"]), b"".join((_MAGIC, header, b"\n", payload)), suffix=_SUFFIX + ".tmp")
-        _fsync_dir(self.root)
+        _write(self._path(row["job"]), b"".join((_MAGIC, header, b"\n", payload)))
 
     def read(self, job_id: str) -> tuple[dict[str, Any], bytes] | None:
         """The job's row fields and upload bytes, or None when it is not spooled.

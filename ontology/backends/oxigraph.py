@@ -59,7 +59,7 @@ def _dataset(default_graph: Iterable[str] | None, named_graphs: Iterable[str] | 
 
 
 #: Quads :meth:`OxigraphStore.verify` reads back at start-up.
-VERIFY_SAMPLE = 200_000
+VERIFY_SAMPLE = 20_000
 
 #: Bytes of update text an on-disk store takes before it flushes its memtables (about 3x as much memory).
 DEFAULT_FLUSH_BYTES = 8 * 2**20
@@ -220,11 +220,10 @@ class OxigraphStore(Store):
         back, :func:`ontology.backends.table_sums.check_and_record`), then the first ``sample`` quads
         read and decoded (blocks of files not recorded yet)."""
         found = [f"{d}: {REPAIR_HINT.format(path=self.path)}" for d in self.damaged]
-        try:
+        try:  # evaluated in Oxigraph: the index blocks of the sample read, its terms' strings decoded
             with translated():
-                for n, _ in enumerate(self._s.quads_for_pattern(None, None, None, None)):
-                    if n + 1 >= sample:
-                        break
+                list(self._s.query("SELECT (COUNT(*) AS ?n) (SUM(STRLEN(STR(?s)) + STRLEN(STR(?o))) AS ?l) WHERE {"
+                                   f" {{ SELECT * WHERE {{ GRAPH ?g {{ ?s ?p ?o }} }} LIMIT {int(sample)} }} }}"))
         except StoreError as exc:
             found.append(f"reading the store failed ({exc}): {REPAIR_HINT.format(path=self.path)}")
         return found

@@ -50,7 +50,7 @@ def test_a_spool_the_disk_refuses_refuses_the_upload(tmp_path: Path, segments_do
     def full(*_a: object, **_k: object) -> None:
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr("ingest.job_spool.write_atomic", full)
+    monkeypatch.setattr("ingest.job_spool._write", full)
     with pytest.raises(OSError):
         q.submit(_bytes(segments_doc, "a"))
     assert q.depth() == 0 and q.spool.jobs() == []  # rolled back: nothing accepted, nothing half-kept
@@ -142,3 +142,17 @@ def test_a_worker_process_checkpoints_the_job_database_on_sigterm(tmp_path: Path
         assert con.execute("SELECT COUNT(*) FROM jobs WHERE state='done'").fetchone()[0] == 3
     finally:
         con.close()
+
+
+def test_a_short_spool_file_is_set_aside_and_reported(tmp_path: Path, segments_doc):
+    db = str(tmp_path / "jobs.sqlite")
+    q = JobQueue(db)
+    job = q.submit(_bytes(segments_doc, "a"))
+    q.close()
+    spooled = Path(q.spool.root) / f"{job.job}.upload"
+    spooled.write_bytes(spooled.read_bytes()[:10])  # what a power cut before write-back can leave
+    for ext in ("", "-wal", "-shm"):
+        Path(db + ext).unlink(missing_ok=True)
+    q = open_checked(db)
+    assert any("does not read back" in f and ".damaged" in f for f in q.startup_findings), q.startup_findings
+    assert (Path(q.spool.root) / f"{job.job}.damaged").exists() and q.depth() == 0

@@ -66,7 +66,10 @@ def test_a_flipped_block_in_any_table_file_is_found_at_opening(written: Path, tm
             try:
                 found = store.verify()
             finally:
-                store.close()
+                try:
+                    store.close()
+                except StoreError:  # its last flush may meet the damaged block too
+                    pass
         assert any(f"table file {name} does not read back" in f and "restore" in f for f in found), (name, found)
         shutil.rmtree(copy.parent)
 
