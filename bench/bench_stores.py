@@ -139,6 +139,8 @@ def main() -> int:
                     help="which stores the scaling section grows")
     ap.add_argument("--only-scaling", action="store_true", help="skip the ingest and latency sections")
     ap.add_argument("--old-union", action="store_true", help="also time the former union (every graph listed)")
+    ap.add_argument("--optimize", action="store_true", help="scaling: compact the embedded store after each padding "
+                    "(bulk-loaded files stay uncompacted until RocksDB's background compaction runs)")
     ap.add_argument("--queue-version", action="store_true", help="only: the job queue's write counter vs finished jobs")
     args = ap.parse_args()
     if args.queue_version:
@@ -209,6 +211,8 @@ def main() -> int:
                         t = time.perf_counter()
                         if isinstance(s, OxigraphStore):
                             s._s.bulk_load(body, format=ox.RdfFormat.N_QUADS)
+                            if args.optimize:  # RocksDB compacted, as its background compaction leaves it
+                                s._s.optimize()
                         else:
                             req = urllib.request.Request(f"{oxi.url}/store", data=body, method="POST",
                                                          headers={"Content-Type": "application/n-quads"})
