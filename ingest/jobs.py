@@ -161,7 +161,6 @@ class JobQueue:
         os.makedirs(os.path.dirname(os.path.abspath(db_path)), exist_ok=True)
         self._lock = threading.RLock()
         self._writer = threading.Lock()  # write_lock's in-process half
-        self._commits = 0  # transactions this handle committed (version())
         self._db = sqlite3.connect(db_path, timeout=30.0, isolation_level=None, check_same_thread=False)
         self._db.execute("PRAGMA journal_mode=WAL")
         self._db.execute("PRAGMA synchronous=FULL")
@@ -190,7 +189,6 @@ class JobQueue:
                 self._db.execute("ROLLBACK")
                 raise
             self._db.execute("COMMIT")
-            self._commits += 1  # this handle's writes, for version()
             return out
 
     @staticmethod
@@ -482,8 +480,9 @@ class JobQueue:
 
     def version(self) -> tuple[int, int]:
         """What changes whenever a process wrote through this queue (a finished job, or a write
-        recorded by :meth:`bump_version`): the transactions this handle committed and SQLite's
-        ``data_version``, which changes whenever another connection, in any process, commits.
+        recorded by :meth:`bump_version`): the rows this handle changed (``total_changes``) and
+        SQLite's ``data_version``, which changes whenever another connection, in any process,
+        commits a change. An empty claim (the writer polling an empty queue) changes neither.
 
         O(1), whatever the number of jobs (a count of the finished jobs took 0.25 ms at 10,000 and
         is asked on every cached answer). It also changes on writes that are not store writes (a
@@ -496,7 +495,7 @@ class JobQueue:
         """
         with self._lock:  # a read only: it answers on a read-only disk
             row = self._db.execute("PRAGMA data_version").fetchone()
-        return (self._commits, int(row[0]))
+            return (self._db.total_changes, int(row[0]))
 
     def bump_version(self) -> None:
         """Record a write made outside a job (a deletion, a SPARQL update, a Graph Store write)."""

@@ -26,3 +26,27 @@ def test_the_cache_is_bounded_by_count():
     for k in range(3):
         cache.put(k, stamp, b"a")
     assert len(cache._entries) <= 2
+
+
+def test_an_idle_server_keeps_its_cached_answers(tmp_path) -> None:
+    """The ingest writer polls its (empty) queue all the time: that must not change the stamp cached
+    answers are kept under (the queue's version), or nothing would ever be answered from the cache."""
+    import time
+
+    from live_server import settings, start_server
+
+    live = start_server(settings(data_dir=str(tmp_path)))
+    try:
+        cache = live.app.state.runtime.cache
+        stamp = cache.stamp()
+        time.sleep(0.5)  # several polls of the writer
+        assert cache.stamp() == stamp
+        with live.client() as c:
+            assert c.delete("/demonstrations/nope", headers=live.auth).status_code == 404
+            assert c.get("/tasks").status_code == 200
+        time.sleep(0.3)
+        before = cache.stamp()
+        live.app.state.runtime.jobs.bump_version()  # a write anywhere changes it
+        assert cache.stamp() != before
+    finally:
+        live.stop()

@@ -14,8 +14,9 @@ def test_version_changes_with_any_handles_write_and_only_then(tmp_path: Path) ->
 
     path = str(tmp_path / "jobs.sqlite")
     a, b = JobQueue(path), JobQueue(path)  # two processes' handles on one queue
-    v = a.version()
-    assert a.version() == v and b.version() == b.version()  # nothing written: the same
+    v, w = a.version(), b.version()
+    assert a.claim_many(4) == [] and b.claim_many(4) == []  # writers polling an empty queue
+    assert a.version() == v and b.version() == w  # nothing written: the same (cached answers stay)
     b.bump_version()  # another process's deletion, SPARQL update, Graph Store write
     assert a.version() != v
     v = a.version()
