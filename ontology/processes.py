@@ -69,7 +69,7 @@ def return_freed_memory(threshold: int = 128 * 1024) -> bool:
     return bool(libc.mallopt(_M_TRIM_THRESHOLD, threshold)) and bool(libc.mallopt(_M_MMAP_THRESHOLD, threshold))
 
 
-def die_with_parent(parent: int, *, kernel_signal: bool = False, every: float = 0.25) -> None:
+def die_with_parent(parent: int, *, kernel_signal: bool = False, watch: bool = True, every: float = 0.25) -> None:
     """Make this (child) process exit when its parent ``parent`` dies; exit now if it already has.
 
     A daemon thread checks ``os.getppid()`` every ``every`` s: once the parent is gone the child has
@@ -84,6 +84,9 @@ def die_with_parent(parent: int, *, kernel_signal: bool = False, every: float = 
         The parent's pid, as the parent saw it (``os.getpid()`` there, passed to the child).
     kernel_signal : bool, optional
         Ask the kernel for SIGKILL on the parent thread's exit, too.
+    watch : bool, optional
+        Start the watch thread (with ``kernel_signal``, a process under a tight ``RLIMIT_AS`` may
+        leave it out: a thread reserves its stack and a malloc arena of address space).
     every : float, optional
         Seconds between two checks of the watch thread.
 
@@ -105,16 +108,18 @@ def die_with_parent(parent: int, *, kernel_signal: bool = False, every: float = 
         libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
     if os.getppid() != parent:  # the parent died before this call: nobody would tell us
         os._exit(1)
+    if not watch:
+        return
 
-    def watch() -> None:
+    def check() -> None:
         while os.getppid() == parent:
             time.sleep(every)
         os._exit(1)
 
-    threading.Thread(target=watch, name="taskkb-parent-watch", daemon=True).start()
+    threading.Thread(target=check, name="taskkb-parent-watch", daemon=True).start()
 
 
-def helper_process_start(parent: int, kernel_signal: bool = False) -> None:
+def helper_process_start(parent: int, kernel_signal: bool = False, watch: bool = True) -> None:
     """What a helper process runs first: :func:`die_with_parent` and :func:`return_freed_memory`.
 
     A ``ProcessPoolExecutor`` ``initializer`` (with ``initargs=(os.getpid(),)``): it lives here, in a
@@ -124,7 +129,7 @@ def helper_process_start(parent: int, kernel_signal: bool = False) -> None:
     ----------
     parent : int
         The parent's pid, as the parent saw it.
-    kernel_signal : bool, optional
+    kernel_signal, watch : bool, optional
         See :func:`die_with_parent`.
 
     Examples
@@ -133,5 +138,5 @@ def helper_process_start(parent: int, kernel_signal: bool = False) -> None:
     >>> ProcessPoolExecutor(1, initializer=helper_process_start, initargs=(os.getpid(),))  # doctest: +ELLIPSIS
     <concurrent.futures.process.ProcessPoolExecutor object at ...>
     """
-    die_with_parent(parent, kernel_signal=kernel_signal)
+    die_with_parent(parent, kernel_signal=kernel_signal, watch=watch)
     return_freed_memory()

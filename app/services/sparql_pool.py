@@ -72,8 +72,9 @@ def _serve(conn: Connection, memory_bytes: int, parent: int) -> None:
     or until the server process ``parent`` dies (SIGKILLed, it cannot stop its workers itself)."""
     from app.services import sparql as service
 
-    # started by the pool's start() and its own restart threads, which live as long as the pool
-    helper_process_start(parent, kernel_signal=True)  # and a big query's memory goes back to the OS
+    # started by the pool's start() and its own restart threads, which live as long as the pool: the
+    # kernel's signal is enough, and no watch thread takes address space under the RLIMIT_AS below
+    helper_process_start(parent, kernel_signal=True, watch=False)  # and a big query's memory goes back to the OS
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the server stops its workers; Ctrl-C is for the server
     _limit_memory(memory_bytes)
     conn.send("ready")

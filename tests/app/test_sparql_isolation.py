@@ -116,8 +116,18 @@ def _settled(live: Live) -> None:
             time.sleep(0.2)
 
 
-def test_small_queries_queue_instead_of_busy(isolated: Live):
-    """8 clients at once on one worker: every query waits its turn and is answered."""
+@pytest.fixture()
+def patient(tmp_path: Path) -> Iterator[Live]:
+    # one worker, as `isolated`, but a deadline far above the 8 queries' turns: the deadline counts the
+    # wait in the queue, and on a loaded machine 8 turns took more than `isolated`'s 5 s (one 503)
+    live = _server(tmp_path, sparql_timeout=60.0, sparql_workers=1, sparql_queue=8, sparql_per_client=9)
+    yield live
+    live.stop()
+
+
+def test_small_queries_queue_instead_of_busy(patient: Live):
+    """8 clients at once on one worker: every query waits its turn and is answered (not 503 busy)."""
+    isolated = patient
     _settled(isolated)
     statuses: list[int] = []
     lock = threading.Lock()
