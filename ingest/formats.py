@@ -16,9 +16,12 @@ from __future__ import annotations
 import functools
 import hashlib
 import io
+import itertools
 import json
+import operator
 import re
 from dataclasses import dataclass, field
+from operator import attrgetter
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -337,6 +340,8 @@ class Segments(_Model):
         # A task with its own rule table validates against its motions (context={"motions": [...]}).
         known = tuple((info.context or {}).get("motions") or MOTIONS)
         motions = set(known)
+        if not self._segments_wrong(motions):  # all fine, seen in C-level passes; else find the first fault
+            return self._check_leg_order()
         for i, s in enumerate(self.segments):
             where = f"segments[{i}]"
             if s.agent not in self.agents:
@@ -357,6 +362,31 @@ class Segments(_Model):
                     ref = getattr(s, key)
                     if ref is not None and ref not in self.objects:
                         raise FormatError(f"{where}.{key}", f"unknown object {ref!r}; objects are {sorted(self.objects)}")
+        return self._check_leg_order()
+
+    def _segments_wrong(self, motions: set[str]) -> bool:
+        """Whether some segment breaks a rule of :meth:`_check` (one set or comparison pass per rule,
+        no Python loop per segment)."""
+        segs = self.segments
+        if not self.agents.keys() >= set(map(attrgetter("agent"), segs)) or not motions >= set(map(attrgetter("motion"), segs)):
+            return True
+        if self.hands is not None:
+            owners = {h: info.agent for h, info in self.hands.items()}
+            if not all(map(operator.eq, map(owners.get, map(attrgetter("hand"), segs)), map(attrgetter("agent"), segs))):
+                return True
+        if not all(map(operator.gt, map(attrgetter("end"), segs), map(attrgetter("start"), segs))):
+            return True
+        objects = list(map(attrgetter("object"), segs))
+        idle = [m == "idle" for m in map(attrgetter("motion"), segs)]
+        if not all(map(operator.eq, map(operator.is_, objects, itertools.repeat(None)), idle)):
+            return True
+        if self.objects is not None:
+            refs = set(objects) | set(map(attrgetter("target"), segs))
+            refs.discard(None)
+            return not self.objects.keys() >= refs
+        return False
+
+    def _check_leg_order(self) -> Segments:
         for i, ref in enumerate(self.leg_order or []):
             if ref in (self.leg_order or [])[:i]:
                 raise FormatError(f"leg_order[{i}]", f"{ref!r} is listed twice; each part is mounted once")
@@ -374,13 +404,9 @@ class Segments(_Model):
         """
         if self.objects is not None:
             return dict(self.objects)
-        refs: dict[str, ObjectInfo] = {}
-        for s in self.segments:
-            if s.object and s.object not in refs:
-                refs[s.object] = _inferred(s.object)
-            if s.target and s.target not in refs:
-                refs[s.target] = _inferred(s.target)
-        return refs
+        # ids in order of first mention (object, then target, segment by segment), in C-level passes
+        ids = dict.fromkeys(itertools.chain.from_iterable(map(attrgetter("object", "target"), self.segments)))
+        return {ref: _inferred(ref) for ref in ids if ref}
 
 
 #: Object types of the LACK task and their roles in the rule table (part l, base b, support f).
@@ -496,6 +522,8 @@ def check_caps(doc: Tracks, caps: limits.InputLimits) -> Tracks:
 
 def _check_touching(doc: Segments, caps: limits.InputLimits) -> None:
     """FormatError if a segment lists more objects in touch than one upload may hold objects."""
+    if all(t is None or len(t) <= caps.objects for t in map(attrgetter("touching"), doc.segments)):
+        return
     for i, seg in enumerate(doc.segments):
         if seg.touching is not None and len(seg.touching) > caps.objects:
             raise FormatError(f"segments[{i}].touching", f"{len(seg.touching)} objects; one upload may hold at "

@@ -73,6 +73,10 @@ def run(args: argparse.Namespace) -> int:
     except KeyError as exc:  # an unknown --variant
         raise CliError(f"--variant: {exc.args[0]}") from None
     finally:
+        # Everything made meanwhile counts as new: the first young collection after enable() would
+        # scan it all (7% of a 1000-file run). It is kept, so it goes straight to the oldest generation.
+        gc.freeze()
+        gc.unfreeze()
         gc.enable()
     from ingest import export  # networkx; matplotlib only inside export.png
 

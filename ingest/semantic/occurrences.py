@@ -25,7 +25,7 @@ __all__ = ["JOINT", "Occurrence", "extract_occurrences"]
 JOINT = "joint"
 
 
-@dataclass
+@dataclass(slots=True)  # one per segment: made and read 100k times for 1000 demonstrations
 class Occurrence:
     """One action occurrence: an interval in which a role performs a motion on an object.
 

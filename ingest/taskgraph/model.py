@@ -28,7 +28,7 @@ relations are numpy comparisons, O(m n^2) time (the paper states O(m^2 n^2)).
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import networkx as nx
@@ -369,12 +369,12 @@ def _harmonise_one(seq: list[Step], contextual: frozenset[str]) -> list[Step]:
     rows = []
     for s in seq:
         if s.primitive in contextual and "@" not in s.node and s.paired_with in prim_of:
-            s = Step(**{**s.__dict__, "node": f"{s.primitive}@{prim_of[s.paired_with]}"})
+            s = replace(s, node=f"{s.primitive}@{prim_of[s.paired_with]}")
         rows.append(s)
     renamed = {a.node: b.node for a, b in zip(seq, rows, strict=True)}
     # copy only the steps whose partner was renamed (copying every step dominated at 1000 demos)
     return [s if renamed.get(s.paired_with, s.paired_with) == s.paired_with
-            else Step(**{**s.__dict__, "paired_with": renamed[s.paired_with]}) for s in rows]
+            else replace(s, paired_with=renamed[s.paired_with]) for s in rows]
 
 
 def _drop_rare(steps: list[list[Step]], min_node_support: float) -> tuple[list[list[Step]], list[dict[str, Any]]]:

@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 __all__ = ["Step", "demo_steps", "sequences"]
 
 
-@dataclass
+@dataclass(slots=True)  # one per occurrence: made and read 100k times for 1000 demonstrations
 class Step:
     """One node occurrence in one demonstration: an element of a sequence xi of section III.B.
 
