@@ -8,22 +8,30 @@ noise, hence the speed window (:func:`~ingest.parser.state_variables.noise_windo
 floor until 10 wrist differences are in), and each hand's contact distance (the co-motion calibration
 of :mod:`ingest.parser.comotion`; the paper's ``inhand_distance`` until a hand has carried something).
 
-**Provisional segments.** A frame is labelled once ``speed_half_window + onset_window`` of stream time
-is past it (the speed regression needs that future), in batches spanning ``batch`` seconds, over a
-window of the frames around it (``2 * speed_half_window + onset_window + max_gap``), by the offline
+**Provisional segments.** A frame is ready once ``speed_half_window + onset_window`` of stream time
+is past it (the speed regression needs that future). Ready frames are labelled in batches, over a
+window of the frames around them (``2 * speed_half_window + onset_window + max_gap``), by the offline
 functions (:func:`~ingest.parser.segmentation.frame_codes`, then the per-hand stream of steps 3-7 of
 :mod:`ingest.parser.segmentation`, the grip state carried across batches). A segment is returned
-once the label after it has lasted ``min_duration``. A dropout is not waited for: while a hand has
-been lost for less than ``max_gap``, its track is extrapolated at its last velocity (a least-squares
-line through its last ``2 * speed_half_window`` seconds) for these labels, and a run before a longer
-dropout is returned without waiting to see whether the same action follows it. So the latency of a
-provisional segment is at most ``speed_half_window + onset_window + min_duration + batch`` plus three
-frame intervals (each wait ends on a frame), dropouts included. The default batch is what is left of
-``max_latency`` (0.5 s) after the rest, recomputed as the speed window adapts: about 0.1 s at 30 fps
-with the default window, a frame or two when 10 mm of noise widens the window to 0.18 s, none (every
-frame labelled) at 12 mm (0.2 s), which is about where 0.5 s stops being reachable. Counted in frames the bound is
-``max_latency * fps`` (15 frames at 30 fps); in stream seconds a frame the tracker dropped (no push)
-adds its interval.
+once the label after it has lasted ``min_duration``: up to the time of the frame after the batch,
+which has come (a label lasts until the next frame, as offline). A dropout is not waited for: while
+a hand has been lost for less than ``max_gap``, its track is extrapolated at its last velocity (a
+least-squares line through its last ``2 * speed_half_window`` seconds) for these labels, and a run
+before a longer dropout is returned without waiting to see whether the same action follows it.
+
+**Latency, in stream seconds.** When to label is decided on the time stamps, not on frame counts:
+the ready frames wait for the next push only while it is due (within two frame intervals, their
+90th percentile over the last 64 frames: jitter and a dropped frame) before the deadline
+``max_latency`` (0.5 s) after the earliest end a segment they may confirm can have
+(``t[first ready] - min_duration``). So a segment is returned within ``max_latency`` of stream time
+(the time stamp of the push that returns it) whenever the deadline can be met at all: the latency is
+below ``speed_half_window + onset_window + min_duration`` plus the interval between the pushes around
+the first ready frame's readiness, so 0.5 s holds at 30 fps up to the 0.2 s window of 12 mm noise
+even with two frames in a row dropped there (jitter aside), and it holds whatever the gaps elsewhere
+(a gap while the next label's ``min_duration`` runs out adds nothing: the label lasts until the
+next frame). Batches are then about 0.1 s with the default window at 30 fps and a frame or two
+when 10 mm of noise widens the window to 0.18 s. ``batch`` instead labels every ``batch`` seconds of
+ready frames (no deadline).
 
 **Final pass.** Estimates from a stream's past are not the whole recording's, and a dropout's
 extrapolation is not its interpolation, so provisional labels can differ from the offline ones. When
@@ -40,7 +48,7 @@ Examples
 >>> tracks = _example_tracks()  # one hand reaches for a leg, grasps it, lifts it (4 s)
 >>> replay = segment_online(tracks)
 >>> [(s.motion, round(s.end, 2), round(lat, 2)) for s, lat in zip(replay.provisional, replay.latency)]
-[('idle', 1.57, 0.37), ('grasp', 2.57, 0.3), ('move', 3.97, 0.0)]
+[('idle', 1.57, 0.33), ('grasp', 2.57, 0.33), ('move', 3.97, 0.0)]
 >>> replay.segments == segment(tracks)
 True
 """
@@ -132,13 +140,12 @@ class OnlineParser:
     rules : RuleTable, optional
         As for :func:`~ingest.parser.segmentation.segment`.
     batch : float, optional
-        Seconds: ready frames are labelled once they span this long (fewer window passes, more
-        latency). By default the largest batch that keeps the latency within ``max_latency``:
-        ``max_latency - (speed_half_window + onset_window + min_duration) - 3`` frame intervals (their
-        90th percentile over the last 64 frames), at
-        least 0 (every frame), recomputed as the speed window adapts.
+        Seconds: label the ready frames once they span this long (fewer window passes, more latency,
+        no deadline). By default they are labelled when the next push could come after the deadline
+        ``max_latency`` after the end of a segment they may confirm (stream time; see the module
+        docstring).
     max_latency : float
-        Seconds: the provisional latency the default batch aims for (see the module docstring).
+        Seconds of stream time: the provisional latency the default labelling keeps to.
     keep_recording : bool
         Keep every frame for the final pass (the default); off, memory is bounded by the window and
         :meth:`result` is the provisional segments.
@@ -159,7 +166,7 @@ class OnlineParser:
     ...     new = parser.push(float(ti), {"a.right": a.hands["a.right"][i]}, {o: a.objects[o][i] for o in a.objects})
     ...     done += [(round(float(ti), 2), s.motion, round(s.end, 2)) for s in new]
     >>> done  # (time of the push that returned it, motion, end)
-    [(1.93, 'idle', 1.57), (2.87, 'grasp', 2.57)]
+    [(1.9, 'idle', 1.57), (2.9, 'grasp', 2.57)]
     >>> [s.motion for s in parser.finish()], [s.motion for s in parser.result().segments]
     (['move'], ['idle', 'grasp', 'move'])
     """
@@ -249,19 +256,30 @@ class OnlineParser:
         return self._advance(final=False)
 
     def _estimated(self) -> tuple[ParserConfig, float]:
-        """The settings with the speed window for the noise measured so far, and the batch (s)."""
+        """The settings with the speed window for the noise measured so far, and the longest wait (s)
+        expected before the next push: two frame intervals (their 90th percentile over the last 64
+        frames: jitter and one dropped frame counted)."""
         dts = np.diff(self._t[max(0, self._n - 64) : self._n])
-        dt, slow = (float(np.median(dts)), float(np.percentile(dts, 90))) if dts.size else (1 / 30, 1 / 30)
+        gap = 2 * float(np.percentile(dts, 90)) if dts.size else 2 / 30
         config = self.config
         if self.given.adapt_to_noise:
+            dt = float(np.median(dts)) if dts.size else 1 / 30
             config = replace(self.given, speed_half_window=noise_window(self.noise.sigma(), 1.0 / dt, self.given),
                              adapt_to_noise=False)
+        return config, gap
+
+    def _wait(self, t: np.ndarray, r0: int, r1: int, config: ParserConfig, gap: float) -> bool:
+        """Whether the ready frames [r0, r1) can wait for the next push (decided in stream time).
+
+        With ``batch`` set: until they span ``batch`` seconds. By default: while the next push, within
+        ``gap``, still comes before the deadline of every segment they may confirm. Each batch's
+        labels last until the next frame's time (``_HandStream.feed``'s ``next_time``), so a segment
+        not confirmed by the previous batch had its next label start after ``t[r0] - min_duration``:
+        its end is after that, and its deadline after ``t[r0] - min_duration + max_latency``."""
         if self.batch is not None:
-            return config, self.batch
-        # Each of the three waits (min_duration, the speed window, the batch) ends on a frame: up to one
-        # interval more each (their 90th percentile: jitter counted, a dropped frame not).
-        wait = config.speed_half_window + config.onset_window + config.min_duration + 3 * slow
-        return config, max(0.0, self.max_latency - wait)
+            return bool(t[r1 - 1] - t[r0] < self.batch - 1e-9)
+        deadline = t[r0] - config.min_duration + self.max_latency
+        return bool(t[-1] + gap < deadline - 1e-9)
 
     def _hand_window(self, h: int, w0: int, n: int, config: ParserConfig) -> np.ndarray:
         """Hand h's frames [w0, n), a dropout shorter than ``max_gap`` so far extrapolated (not waited for)."""
@@ -275,14 +293,14 @@ class OnlineParser:
     def _advance(self, final: bool) -> list[Segment]:
         n = self._n
         t = self._t[:n]
-        config, batch = self._estimated()
+        config, gap = self._estimated()
         if final:
             r1 = n
         else:
             horizon = t[-1] - config.speed_half_window - config.onset_window
             r1 = int(np.searchsorted(t, horizon + 1e-9, side="right"))
         r0 = self._ready
-        if r1 <= r0 or (not final and t[r1 - 1] - t[r0] < batch - 1e-9):
+        if r1 <= r0 or (not final and self._wait(t, r0, r1, config, gap)):
             return []
         self.config = config
         margin = 2 * config.speed_half_window + config.onset_window + config.max_gap + 1e-6
@@ -306,7 +324,7 @@ class OnlineParser:
             self._compact(margin)
         out: list[Segment] = []
         for h, hid in enumerate(self.hand_ids):
-            runs = self.streams[h].feed(t[r0:r1], codes[:, h])
+            runs = self.streams[h].feed(t[r0:r1], codes[:, h], float(t[r1]) if r1 < n else None)
             if final:
                 runs += self.streams[h].finish(float(t[-1]))
             out += _to_segments(runs, hid, self.hand_agents[h], self.object_ids, self.table, self.codec,
@@ -447,7 +465,7 @@ def segment_online(tracks: Tracks, config: ParserConfig | None = None, rules: Ru
     >>> from ingest.parser.segmentation import _example_tracks
     >>> replay = segment_online(_example_tracks())
     >>> replay.latency_frames, replay.segments.segments[-1].motion
-    ([11, 9, 0], 'move')
+    ([10, 10, 0], 'move')
     """
     parser = OnlineParser(tracks, config, rules, batch)
     a = tracks.arrays

@@ -202,8 +202,11 @@ class _HandStream:
             self.held.append((self.cur, self.cur_start, start))
         self.cur, self.cur_start = code, start
 
-    def feed(self, times: np.ndarray, codes: np.ndarray) -> list[tuple[int, float, float]]:
-        """Take the next chunk of frames (their times and label codes); return the runs now final."""
+    def feed(self, times: np.ndarray, codes: np.ndarray, next_time: float | None = None) -> list[tuple[int, float, float]]:
+        """Take the next chunk of frames (their times and label codes); return the runs now final.
+        ``next_time``: the time of the frame after the chunk when it is already known (the online
+        parser); the chunk's last label then lasts until it, as it does when a run starts there, so a
+        candidate is accepted when it would be anyway, only sooner (before the next frame is labelled)."""
         if times.size == 0:
             return []
         labels = self._fill(np.asarray(codes))
@@ -214,7 +217,7 @@ class _HandStream:
         for s in starts:
             self._run_starts(int(labels[s]), float(times[s]))
         self.last_label = int(labels[-1])
-        self._check_pending(float(times[-1]))
+        self._check_pending(float(times[-1]) if next_time is None else next_time)
         return self._release()
 
     def _run_starts(self, code: int, t0: float) -> None:

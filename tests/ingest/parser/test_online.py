@@ -1,5 +1,6 @@
 """The causal online parser: its final pass equals the offline parse, its provisional segments come
-within 0.5 s (counted in frames of stream time) dropouts included, and they depend only on the past."""
+within 0.5 s of stream time (time stamps, dropped frames and dropouts included), and they depend only
+on the past."""
 
 from __future__ import annotations
 
@@ -46,7 +47,8 @@ SLOW = {"4 legs, flip, 10 mm", "2 legs, 12 mm"}
 def test_final_pass_equals_offline_and_provisional_latency_is_half_a_second(
         name: str, example_pairs: list[tuple[Path, Path]]) -> None:
     """Default settings. Per demonstration: the result equals segment() exactly; every provisional
-    segment came at most 0.5 s of frames after its end (15 at 30 fps, 60 at 120 fps); the provisional
+    segment came at most 0.5 s after its end, in stream seconds (the time stamp of the push that
+    returned it) and in frames (15 at 30 fps, 60 at 120 fps); the provisional
     timeline agrees with the final one on >= 95% of the hand frames."""
     tr = _recording(name, example_pairs)
     replay = segment_online(tr)
@@ -55,6 +57,9 @@ def test_final_pass_equals_offline_and_provisional_latency_is_half_a_second(
     assert replay.segments.parser == offline.parser  # the whole recording's noise and calibration
     assert len(replay.latency_frames) == len(replay.provisional) > 0
     assert max(replay.latency_frames) <= math.floor(0.5 * tr.fps + 1e-9), (name, max(replay.latency_frames))
+    late = [(s.hand, s.end, round(lat, 3)) for s, lat in zip(replay.provisional, replay.latency, strict=True)
+            if lat > 0.5 + 1e-9]
+    assert not late, (name, late)  # in stream seconds: a frame the tracker dropped counts its interval
     agree = evaluate(replay.parser.provisional(), offline, tr.arrays.time).accuracy
     assert agree >= 0.95, (name, agree)
 
@@ -150,3 +155,35 @@ def test_without_the_recording_memory_is_bounded_by_the_window() -> None:
     assert parser.final is None
     assert [s.model_dump() for s in parser.result().segments] == sorted(
         [g[1] for g in got] + [s.model_dump() for s in rest], key=lambda s: (s["agent"], s["hand"], s["start"]))
+
+
+def _without_frames(doc: dict, drop: np.ndarray) -> Tracks:
+    keep = np.setdiff1d(np.arange(len(doc["time"])), drop)
+    out = dict(doc, time=[doc["time"][i] for i in keep])
+    out["hands"] = {h: dict(v, positions=[v["positions"][i] for i in keep]) for h, v in doc["hands"].items()}
+    out["objects"] = {o: v if v.get("static") else dict(v, positions=[v["positions"][i] for i in keep])
+                      for o, v in doc["objects"].items()}
+    tr = parse_document(out)
+    assert isinstance(tr, Tracks)
+    return tr
+
+
+def test_latency_holds_in_stream_seconds_when_frames_are_dropped() -> None:
+    """Two frames in a row dropped (never pushed) 0.17 s after every segment end, where the next label's
+    min_duration (0.2 s) runs out, and again 0.40 s after it, about when the segment is due: every
+    provisional segment still comes within 0.5 s of stream time (time stamps, not frames), and the
+    final pass equals the offline parse of the frames that came."""
+    doc, _ = simulate(3, noise_mm=2.0, dropouts=False, drop_fraction=0.0)
+    tr = parse_document(doc)
+    assert isinstance(tr, Tracks)
+    t = tr.arrays.time
+    first = [int(np.searchsorted(t, s.end + d)) for s in segment(tr).segments for d in (0.17, 0.40)]
+    drop = np.unique([i + k for i in first for k in (0, 1) if 0 < i + k < t.size - 1])
+    thin = _without_frames(doc, drop)
+    assert np.diff(thin.arrays.time).max() > 2.5 / 30  # the gaps are there
+    replay = segment_online(thin)
+    assert [s.model_dump() for s in replay.segments.segments] == [s.model_dump() for s in segment(thin).segments]
+    assert len(replay.latency) > 10
+    late = [(s.hand, s.motion, s.end, round(lat, 3)) for s, lat in zip(replay.provisional, replay.latency, strict=True)
+            if lat > 0.5 + 1e-9]
+    assert not late, late
