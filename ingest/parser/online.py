@@ -19,17 +19,18 @@ a hand has been lost for less than ``max_gap``, its track is extrapolated at its
 least-squares line through its last ``2 * speed_half_window`` seconds) for these labels, and a run
 before a longer dropout is returned without waiting to see whether the same action follows it.
 
-**Latency, in stream seconds.** When to label is decided on the time stamps, not on frame counts:
-the ready frames wait for the next push only while it is due (within two frame intervals, their
-90th percentile over the last 64 frames: jitter and a dropped frame) before the deadline
-``max_latency`` (0.5 s) after the earliest end a segment they may confirm can have
-(``t[first ready] - min_duration``). So a segment is returned within ``max_latency`` of stream time
-(the time stamp of the push that returns it) whenever the deadline can be met at all: the latency is
-below ``speed_half_window + onset_window + min_duration`` plus the interval between the pushes around
-the first ready frame's readiness, so 0.5 s holds at 30 fps up to the 0.2 s window of 12 mm noise
-even with two frames in a row dropped there (jitter aside), and it holds whatever the gaps elsewhere
-(a gap while the next label's ``min_duration`` runs out adds nothing: the label lasts until the
-next frame). Batches are then about 0.1 s with the default window at 30 fps and a frame or two
+**Latency, in stream seconds.** When to label is decided on the time stamps, not on frame counts.
+A segment the ready frames may confirm ends after ``t[first ready] - min_duration`` (else the
+previous batch had confirmed it), so its deadline is ``max_latency`` (0.5 s) after that. The ready
+frames wait for the next push only if it would still come before the deadline were it two frame
+intervals away (their 90th percentile over the last 64 frames: jitter and one dropped frame). So a
+segment is returned within ``max_latency`` of stream time (the time stamp of the push that returns
+it) unless two frames in a row are missing just where the parser waits, or the frames are too far
+apart for the deadline at all: the readiness alone takes ``speed_half_window + onset_window +
+min_duration`` plus the interval around the first ready frame's readiness, which at 30 fps fits in
+0.5 s up to the 0.2 s window of 12 mm noise even with two frames in a row dropped there (jitter
+aside). A gap while the next label's ``min_duration`` runs out adds nothing (the label lasts until
+the next frame). Batches are then about 0.1 s with the default window at 30 fps and a frame or two
 when 10 mm of noise widens the window to 0.18 s. ``batch`` instead labels every ``batch`` seconds of
 ready frames (no deadline).
 
