@@ -458,7 +458,8 @@ def regression_slope(t: np.ndarray, p: np.ndarray, half_window: float) -> np.nda
     Notes
     -----
     O(N * k * C), with k = ceil(half_window / smallest frame interval): the sums are accumulated
-    over the k frame offsets either side, each a vector operation over all frames.
+    over the k frame offsets either side, each a vector operation over all frames; a short window
+    (N * (2k + 1) <= 4096, the online parser's) is summed from one gather instead, with the same bits.
 
     Examples
     --------
@@ -470,13 +471,31 @@ def regression_slope(t: np.ndarray, p: np.ndarray, half_window: float) -> np.nda
     [nan 0.5 0.5 nan nan nan 0.5 0.5 0.5 nan]
     """
     n = t.size
-    c = p.shape[1]
     dts = np.diff(t)
     min_dt = float(dts.min()) if dts.size else 1.0
     k = max(1, int(math.ceil(half_window / max(min_dt, 1e-6))))
     k = min(k, n - 1) if n > 1 else 0
     ok_p = np.isfinite(p).all(axis=1)
     pz = np.where(ok_p[:, None], p, 0.0)
+    if n * (2 * k + 1) <= _GATHER_MAX:
+        sw, st, stt, sp, stp = _window_sums_gathered(t, ok_p, pz, half_window, k)
+    else:
+        sw, st, stt, sp, stp = _window_sums_by_offset(t, ok_p, pz, half_window, k)
+    var = stt * sw - st * st
+    good = ok_p & (sw >= 3) & (var > 1e-12)
+    slope = (sw[:, None] * stp - st[:, None] * sp) / np.where(good, var, 1.0)[:, None]
+    return np.where(good[:, None], slope, np.nan)
+
+
+#: Windows up to this many (frame, offset) pairs are summed in one gather (the online parser's short
+#: windows: fewer numpy calls); longer ones offset by offset (less memory, faster at that size).
+_GATHER_MAX = 4096
+
+
+def _window_sums_by_offset(t: np.ndarray, ok_p: np.ndarray, pz: np.ndarray, half_window: float,
+                           k: int) -> tuple[np.ndarray, ...]:
+    """The sums of :func:`regression_slope` (n, S_d, S_dd, S_p, S_dp), accumulated offset by offset."""
+    n, c = pz.shape
     sw = np.zeros(n)
     st = np.zeros(n)
     stt = np.zeros(n)
@@ -495,10 +514,22 @@ def regression_slope(t: np.ndarray, p: np.ndarray, half_window: float) -> np.nda
         stt[i] += w * dt * dt
         sp[i] += w[:, None] * pz[s]
         stp[i] += (w * dt)[:, None] * pz[s]
-    var = stt * sw - st * st
-    good = ok_p & (sw >= 3) & (var > 1e-12)
-    slope = (sw[:, None] * stp - st[:, None] * sp) / np.where(good, var, 1.0)[:, None]
-    return np.where(good[:, None], slope, np.nan)
+    return sw, st, stt, sp, stp
+
+
+def _window_sums_gathered(t: np.ndarray, ok_p: np.ndarray, pz: np.ndarray, half_window: float,
+                          k: int) -> tuple[np.ndarray, ...]:
+    """The same sums from one (2k + 1, n) gather. The offsets are on axis 0, which numpy reduces in
+    order, so the sums are bit for bit those of :func:`_window_sums_by_offset` (0 where it skips)."""
+    n = t.size
+    j = np.arange(-k, k + 1)[:, None] + np.arange(n)[None, :]
+    jc = np.clip(j, 0, n - 1)
+    dt = t[jc] - t[None, :]
+    w = (((j >= 0) & (j < n)) & (np.abs(dt) <= half_window + 1e-9) & ok_p[jc]).astype(float)
+    wdt = w * dt
+    near = pz[jc]
+    return (w.sum(axis=0), wdt.sum(axis=0), (wdt * dt).sum(axis=0), (w[:, :, None] * near).sum(axis=0),
+            (wdt[:, :, None] * near).sum(axis=0))
 
 
 def hysteresis(t: np.ndarray, x: np.ndarray, high: float, low: float, window: float) -> np.ndarray:

@@ -126,3 +126,21 @@ def test_a_scene_with_no_hands_or_no_objects() -> None:
     assert no_hands.near.shape == (n, 0) and no_hands.object_moving.shape == (n, 1)
     no_objects = compute(Scene(t, ["a.right"], ["a"], [wrist], [], [], [], []), ParserConfig())
     assert no_objects.near.shape == (n, 1) and (no_objects.near == -1).all()
+
+
+def test_regression_slope_sums_gathered_equal_the_offset_loop_bit_for_bit() -> None:
+    """The one-gather sums (short windows) and the offset loop (long recordings) give the same bits, so
+    the online parser's windows and the offline parse agree whatever path each takes."""
+    from ingest.parser.state_variables import _window_sums_by_offset, _window_sums_gathered
+
+    rng = np.random.default_rng(4)
+    for n, half_window, k in [(40, 0.2, 7), (41, 0.1, 4), (3, 0.2, 2), (2, 0.1, 1), (300, 0.5, 17)]:
+        t = np.cumsum(rng.uniform(0.028, 0.07, n))  # jitter and dropped frames
+        p = rng.normal(size=(n, 6))
+        p[rng.random(n) < 0.1] = np.nan
+        ok = np.isfinite(p).all(axis=1)
+        pz = np.where(ok[:, None], p, 0.0)
+        a = _window_sums_gathered(t, ok, pz, half_window, k)
+        b = _window_sums_by_offset(t, ok, pz, half_window, k)
+        assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True)), (n, half_window)
+        assert n < 40 or a[0].max() >= 3  # windows with enough frames to fit
