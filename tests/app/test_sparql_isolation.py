@@ -44,7 +44,7 @@ def _server(tmp: Path, **kw: object) -> Live:
 @pytest.fixture(scope="module")
 def isolated(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
     live = _server(tmp_path_factory.mktemp("data"), sparql_timeout=5.0, sparql_memory_mb=768, sparql_workers=1,
-                   sparql_queue=8, sparql_per_client=9)  # the test's clients share one address
+                   sparql_queue=8, sparql_per_client=9)  # above the 8 clients (each connection has its share)
     yield live
     live.stop()
 
@@ -226,3 +226,33 @@ def test_fair_share_per_client_address(tmp_path: Path):
     finally:
         pool.stop()
         store.close()
+
+
+def test_loopback_clients_have_a_share_per_connection(tmp_path: Path):
+    """Every local process used to be one client (one loopback address): with a share of one query,
+    a second connection was refused while the first one's query ran. Now each connection has its
+    share: the second is queued and answered."""
+    live = _server(tmp_path, sparql_timeout=3.0, sparql_memory_mb=768, sparql_workers=1, sparql_queue=1,
+                   sparql_per_client=1)
+    try:
+        _settled(live)
+        result: dict[str, httpx.Response] = {}
+
+        def runaway() -> None:
+            with live.client() as c:
+                result["r"] = c.get("/sparql", params={"query": RUNAWAY})
+
+        t = threading.Thread(target=runaway)
+        t.start()
+        pool = live.app.state.runtime.sparql_pool
+        deadline = time.monotonic() + 30
+        while not any(pool._admitted.values()) and time.monotonic() < deadline:  # the runaway holds its share
+            time.sleep(0.02)
+        assert any(pool._admitted.values())
+        with live.client() as other:  # another connection from the same address
+            r = other.get("/sparql", params={"query": "ASK { ?s ?p ?o }"})
+        t.join()
+        assert r.status_code == 200 and r.json()["boolean"] is True, r.text
+        assert result["r"].status_code == 503  # the runaway is still stopped
+    finally:
+        live.stop()
