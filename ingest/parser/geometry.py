@@ -44,6 +44,12 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
+def _clip(x: np.ndarray | float, lo: np.ndarray | float, hi: np.ndarray | float) -> np.ndarray:
+    # np.clip's result for floats (NaN kept), without its Python-level dispatch: these run on a few
+    # frames per call in the online parser, where call overhead dominates
+    return np.minimum(np.maximum(x, lo), hi)
+
+
 def _norm(a: np.ndarray) -> np.ndarray:
     return np.sqrt(_dot(a, a))
 
@@ -82,7 +88,7 @@ def point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """
     ab = b - a
     denom = np.maximum(_dot(ab, ab), _EPS)
-    u = np.clip(_dot(p - a, ab) / denom, 0.0, 1.0)
+    u = _clip(_dot(p - a, ab) / denom, 0.0, 1.0)
     return _norm(p - (a + u[..., None] * ab))
 
 
@@ -152,8 +158,8 @@ def point_rectangle(p: np.ndarray, rect: np.ndarray) -> np.ndarray:
     """
     o, ua, ub, la, lb = _frame(rect)
     d = p - o
-    su = np.clip(_dot(d, ua), 0, la)
-    sv = np.clip(_dot(d, ub), 0, lb)
+    su = _clip(_dot(d, ua), 0, la)
+    sv = _clip(_dot(d, ub), 0, lb)
     q = o + su[..., None] * ua + sv[..., None] * ub
     return _norm(p - q)
 
@@ -198,13 +204,13 @@ def segment_segment(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarr
     a_s, e_s = np.maximum(a, _EPS), np.maximum(e, _EPS)
     denom = a * e - b * b
     # Parallel segments (denom ~ 0): any s works; Ericson picks s = 0.
-    s = np.where(denom > _EPS, np.clip((b * f - c * e) / np.maximum(denom, _EPS), 0, 1), 0.0)
+    s = np.where(denom > _EPS, _clip((b * f - c * e) / np.maximum(denom, _EPS), 0, 1), 0.0)
     t = (b * s + f) / e_s
-    s = np.where(t < 0, np.clip(-c / a_s, 0, 1), np.where(t > 1, np.clip((b - c) / a_s, 0, 1), s))
-    t = np.clip(t, 0, 1)
+    s = np.where(t < 0, _clip(-c / a_s, 0, 1), np.where(t > 1, _clip((b - c) / a_s, 0, 1), s))
+    t = _clip(t, 0, 1)
     a_pt, e_pt = a <= _EPS, e <= _EPS
-    s = np.where(a_pt, 0.0, np.where(e_pt, np.clip(-c / a_s, 0, 1), s))
-    t = np.where(e_pt, 0.0, np.where(a_pt, np.clip(f / e_s, 0, 1), t))
+    s = np.where(a_pt, 0.0, np.where(e_pt, _clip(-c / a_s, 0, 1), s))
+    t = np.where(e_pt, 0.0, np.where(a_pt, _clip(f / e_s, 0, 1), t))
     pa = a0 + s[..., None] * d1
     pb = b0 + t[..., None] * d2
     return _norm(pa - pb)

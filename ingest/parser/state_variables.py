@@ -523,7 +523,7 @@ def _window_sums_gathered(t: np.ndarray, ok_p: np.ndarray, pz: np.ndarray, half_
     order, so the sums are bit for bit those of :func:`_window_sums_by_offset` (0 where it skips)."""
     n = t.size
     j = np.arange(-k, k + 1)[:, None] + np.arange(n)[None, :]
-    jc = np.clip(j, 0, n - 1)
+    jc = np.minimum(np.maximum(j, 0), n - 1)
     dt = t[jc] - t[None, :]
     w = (((j >= 0) & (j < n)) & (np.abs(dt) <= half_window + 1e-9) & ok_p[jc]).astype(float)
     wdt = w * dt
@@ -581,10 +581,10 @@ def hysteresis(t: np.ndarray, x: np.ndarray, high: float, low: float, window: fl
     run = np.cumsum(np.r_[True, lo[1:] != lo[:-1]]) if n else idx  # ids of runs of lo / not lo
     nxt = np.minimum.accumulate(np.where(hi, idx, n)[::-1])[::-1]
     prv = np.maximum.accumulate(np.where(hi, idx, -1))
-    tn = t[np.clip(nxt, 0, n - 1)]
-    tp = t[np.clip(prv, 0, n - 1)]
-    ok_n = (nxt < n) & (run[np.clip(nxt, 0, n - 1)] == run) & (tn - t <= window + 1e-9)
-    ok_p = (prv >= 0) & (run[np.clip(prv, 0, n - 1)] == run) & (t - tp <= window + 1e-9)
+    nc, pc = np.minimum(nxt, n - 1), np.maximum(prv, 0)  # in range (nxt >= 0, prv < n)
+    tn, tp = t[nc], t[pc]
+    ok_n = (nxt < n) & (run[nc] == run) & (tn - t <= window + 1e-9)
+    ok_p = (prv >= 0) & (run[pc] == run) & (t - tp <= window + 1e-9)
     return hi | (lo & (ok_n | ok_p))
 
 
