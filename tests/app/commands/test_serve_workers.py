@@ -94,6 +94,8 @@ def test_two_api_processes_share_store_queue_settings_and_recordings(tmp_path: P
         seen = _by_process(url, 2, lambda c: c.get(f"/tasks/{TASK}/parser").json())
         for got in seen.values():
             assert got["custom"] is True and got["settings"]["contact_max"] == 0.13, got  # type: ignore[index]
+        # each process caches its answer for an empty store: the writes of the other must replace it
+        assert all(v == [] for v in _by_process(url, 2, lambda c: c.get("/tasks").json()).values())
         # uploads through the one port, each on a connection of its own (either process takes it)
         takers, jobs = set(), []
         for seed in range(N_DEMOS):
@@ -118,7 +120,8 @@ def test_two_api_processes_share_store_queue_settings_and_recordings(tmp_path: P
             "?e rdfs:label \"parser settings\" ; prov:value ?value } }").rows
         assert sorted(str(r["id"]) for r in rows) == [f"workers-{s:02d}" for s in range(N_DEMOS)]
         assert all(json.loads(str(r["value"]))["contact_max"] == 0.13 for r in rows)
-        # both processes answer alike, item by item
+        # both processes answer alike, item by item (their cached empty answers gone: the queue's
+        # version changed with the other's writes)
         by_pid = _by_process(url, 2, lambda c: answers(_Pinned(c)))  # type: ignore[arg-type]
         first, second = by_pid.values()
         assert sorted(first) == sorted(second)  # type: ignore[arg-type]
