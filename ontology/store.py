@@ -448,7 +448,7 @@ def open_store(spec: str | None, data_dir: str | None = None, *, read_only: bool
     opens an on-disk store without taking the write lock (a CLI reading while the server runs).
     ``check`` (a serving or ingesting process) reads every table file of an on-disk store back
     against its recorded checksum before opening it (``ontology.backends.table_sums``; see
-    :meth:`Store.verify`).
+    :meth:`Store.verify`), unless ``settings.store_check`` is off.
     """
     from ontology.backends.profiles import is_remote
 
@@ -468,5 +468,6 @@ def open_store(spec: str | None, data_dir: str | None = None, *, read_only: bool
     from ontology.settings import DataDir, Settings
 
     path = spec or DataDir(data_dir or ".").store
-    flush_mb = 0.0 if read_only else (settings or Settings()).store_flush_mb
-    return OxigraphStore(path, read_only=read_only, check=check, flush_bytes=int(flush_mb * 2**20))
+    chosen = settings or Settings()
+    flush_mb = 0.0 if read_only else chosen.store_flush_mb
+    return OxigraphStore(path, read_only=read_only, check=check and chosen.store_check, flush_bytes=int(flush_mb * 2**20))

@@ -45,6 +45,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "by several processes; none = SQLite under --data")
     p.add_argument("--recordings", default=None, help="where the kept tracks/1 recordings are (env TASKKB_RECORDINGS; "
                    "default DATA/recordings): every API process and `taskkb worker` must read the same directory")
+    p.add_argument("--no-store-check", action="store_true",
+                   help="skip reading the on-disk store's table files back against their checksums at start-up "
+                   "(env TASKKB_STORE_CHECK=false)")
     p.add_argument("--no-ingest", action="store_true",
                    help="accept uploads but leave the ingest to `taskkb worker` processes (env TASKKB_SERVE_INGEST=false)")
     add_limit_arguments(p)
@@ -64,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
                      store_flush_mb=args.store_flush_mb,
                      recordings=args.recordings,
                      serve_ingest=False if args.no_ingest else None,
+                     store_check=False if args.no_store_check else None,
                      **limit_flags(args.limits, args.set_limits))
     if args.memory:
         given.store, given.data_dir = "memory", None

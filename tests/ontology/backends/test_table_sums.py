@@ -81,3 +81,15 @@ def test_a_damaged_manifest_fails_the_open_with_what_to_do(written: Path, tmp_pa
     _flip(manifest, 0.3)
     with pytest.raises(StoreError, match="files are damaged: stop the server and restore"):
         OxigraphStore(str(copy / "store"), check=True)
+
+
+def test_the_check_is_a_setting(tmp_path: Path):
+    from ontology.settings import Settings
+    from ontology.store import open_store
+
+    for on in (True, False):
+        path = tmp_path / f"store-{on}"
+        path.mkdir()
+        (path / "000001.sst").write_bytes(b"a table file")  # what the check reads and records
+        open_store(str(path), settings=Settings(store_check=on), check=True).close()
+        assert Path(sums_path(str(path))).exists() is on
