@@ -56,6 +56,7 @@ True
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -79,6 +80,17 @@ from ingest.parser.segmentation import (
 from ingest.parser.state_variables import ParserConfig, Scene, noise_window, scene_from_tracks
 
 __all__ = ["OnlineParser", "OnlineReplay", "segment_online", "extrapolate_dropout"]
+
+
+def _percentile_sorted(x: np.ndarray, q: float) -> float:
+    """``np.percentile(x, q)`` (its linear method, the same bits) of an already sorted, non-empty ``x``,
+    without its per-call dispatch (the online parser asks at every push)."""
+    pos = q / 100 * (x.size - 1)
+    lo = int(math.floor(pos))
+    if lo + 1 >= x.size:
+        return float(x[-1])
+    a, b, g = float(x[lo]), float(x[lo + 1]), pos - lo
+    return b - (b - a) * (1 - g) if g >= 0.5 else a + (b - a) * g
 
 
 def extrapolate_dropout(t: np.ndarray, x: np.ndarray, last: int, fit: float) -> np.ndarray:
@@ -204,6 +216,7 @@ class OnlineParser:
         self._last_valid = [-1] * len(self.hand_ids)
         self._carry: np.ndarray | None = None  # grip state after the last labelled frame
         self._finished = False
+        self._configs: dict[float, ParserConfig] = {}
 
     def _grow(self) -> None:
         self._cap *= 2
@@ -260,13 +273,18 @@ class OnlineParser:
         """The settings with the speed window for the noise measured so far, and the longest wait (s)
         expected before the next push: two frame intervals (their 90th percentile over the last 64
         frames: jitter and one dropped frame counted)."""
-        dts = np.diff(self._t[max(0, self._n - 64) : self._n])
-        gap = 2 * float(np.percentile(dts, 90)) if dts.size else 2 / 30
+        dts = np.sort(np.diff(self._t[max(0, self._n - 64) : self._n]))
+        if dts.size == 0:
+            return self.config, 2 / 30
+        m = dts.size  # median and 90th percentile as numpy computes them, without its per-call dispatch
+        dt = float(dts[m // 2]) if m % 2 else float((dts[m // 2 - 1] + dts[m // 2]) / 2)
+        gap = 2 * _percentile_sorted(dts, 90.0)
         config = self.config
         if self.given.adapt_to_noise:
-            dt = float(np.median(dts)) if dts.size else 1 / 30
-            config = replace(self.given, speed_half_window=noise_window(self.noise.sigma(), 1.0 / dt, self.given),
-                             adapt_to_noise=False)
+            h = noise_window(self.noise.sigma(), 1.0 / dt, self.given)
+            if h != config.speed_half_window:  # a settings object per window, not per push
+                config = self._configs.get(h) or self._configs.setdefault(
+                    h, replace(self.given, speed_half_window=h, adapt_to_noise=False))
         return config, gap
 
     def _wait(self, t: np.ndarray, r0: int, r1: int, config: ParserConfig, gap: float) -> bool:
