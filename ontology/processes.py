@@ -23,10 +23,11 @@ import sys
 import threading
 import time
 
-__all__ = ["die_with_parent", "helper_process_start", "return_freed_memory"]
+__all__ = ["die_with_parent", "helper_process_start", "limit_malloc_arenas", "return_freed_memory"]
 
 _M_TRIM_THRESHOLD = -1  # glibc's mallopt parameters (malloc.h)
 _M_MMAP_THRESHOLD = -3
+_M_ARENA_MAX = -8
 _PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h)
 
 
@@ -67,6 +68,37 @@ def return_freed_memory(threshold: int = 128 * 1024) -> bool:
     if libc is None or not hasattr(libc, "mallopt"):
         return False
     return bool(libc.mallopt(_M_TRIM_THRESHOLD, threshold)) and bool(libc.mallopt(_M_MMAP_THRESHOLD, threshold))
+
+
+def limit_malloc_arenas(arenas: int = 1) -> bool:
+    """Let glibc create at most ``arenas`` malloc arenas in this process (all threads share them).
+
+    Parameters
+    ----------
+    arenas : int, optional
+        Arenas, the main one included. glibc otherwise gives a thread that finds an arena locked
+        a new one (up to 8 per core), and each reserves 64 MiB of address space.
+
+    Returns
+    -------
+    bool
+        Whether the limit was set (False: not glibc).
+
+    Notes
+    -----
+    O(1); call it before the threads start. Under ``RLIMIT_AS`` (the SPARQL workers) those
+    reservations count as memory, and how many there are depends on how the threads were scheduled:
+    on a loaded machine a worker that opens a store could reach its limit before any query ran.
+
+    Examples
+    --------
+    >>> limit_malloc_arenas(2) in (True, False)
+    True
+    """
+    libc = _libc()
+    if libc is None or not hasattr(libc, "mallopt"):
+        return False
+    return bool(libc.mallopt(_M_ARENA_MAX, arenas))
 
 
 def die_with_parent(parent: int, *, kernel_signal: bool = False, watch: bool = True, every: float = 0.25) -> None:

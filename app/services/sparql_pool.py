@@ -39,14 +39,19 @@ from multiprocessing.connection import Connection
 
 from app.protocol.guards import Busy, Deadline, QueryTimeout, QueryTooLarge
 from app.protocol.request import Operation, ProtocolError
-from ontology.processes import helper_process_start
+from ontology.processes import helper_process_start, limit_malloc_arenas
 from ontology.store import Store, open_store
 
-__all__ = ["QueryPool", "WorkerDied"]
+__all__ = ["QueryPool", "WorkerDied", "WorkerLost"]
 
 
 class WorkerDied(RuntimeError):
     """The worker process ended during the query (its memory limit, most likely): 503."""
+
+
+class WorkerLost(WorkerDied):
+    """The worker process ended before the query was evaluated (starting, or opening the store): not
+    the query's fault, so the pool runs it once more on a fresh process."""
 
 
 @dataclass
@@ -76,6 +81,7 @@ def _serve(conn: Connection, memory_bytes: int, parent: int) -> None:
     # kernel's signal is enough, and no watch thread takes address space under the RLIMIT_AS below
     helper_process_start(parent, kernel_signal=True, watch=False)  # and a big query's memory goes back to the OS
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the server stops its workers; Ctrl-C is for the server
+    limit_malloc_arenas(1)  # the address space under the limit is then what the store and the query use
     _limit_memory(memory_bytes)
     conn.send("ready")
     store: Store | None = None
@@ -88,6 +94,7 @@ def _serve(conn: Connection, memory_bytes: int, parent: int) -> None:
         try:
             if job.kind == "update":
                 copy = open_store(job.path)
+                conn.send("opened")  # from here a death is the job's
                 try:
                     service.update(copy, job.op, job.base)
                 finally:
@@ -97,6 +104,7 @@ def _serve(conn: Connection, memory_bytes: int, parent: int) -> None:
             if opened != job.path:
                 store, opened = None, None
                 store, opened = open_store(job.path, read_only=True), job.path
+                conn.send("opened")
             deadline = Deadline(time.monotonic() + job.timeout, job.max_rows)
             body, mime = service.evaluate(store, job.op, deadline, job.accept, job.fmt, job.base)  # type: ignore[arg-type]
             conn.send((200, body, mime))
@@ -133,22 +141,31 @@ class _Worker:
             self.ready = self.conn.recv() == "ready"
         return self.ready
 
-    def call(self, job: _Job, timeout: float) -> tuple[int, bytes, str]:
-        """Send ``job``, wait at most ``timeout`` s; QueryTimeout (the process is killed) or WorkerDied."""
-        start = time.monotonic()
+    def call(self, job: _Job, timeout: float, opens: bool) -> tuple[int, bytes, str]:
+        """Send ``job`` (``opens``: the process opens ``job.path`` first, and says so), wait at most
+        ``timeout`` s; QueryTimeout (the process is killed), WorkerLost (it ended before the job ran:
+        starting, opening) or WorkerDied (it ended running the job)."""
+        end = time.monotonic() + timeout
+        started = False
         try:
             if not self.wait_ready(timeout):
                 self.kill()
                 raise QueryTimeout("deadline")
-            timeout -= time.monotonic() - start
             self.conn.send(job)
-            if not self.conn.poll(max(0.0, timeout)):
+            if opens:
+                if not self.conn.poll(max(0.0, end - time.monotonic())):
+                    self.kill()
+                    raise QueryTimeout("deadline")
+                if self.conn.recv() != "opened":
+                    raise OSError("the SPARQL worker answered out of turn")
+            started = True
+            if not self.conn.poll(max(0.0, end - time.monotonic())):
                 self.kill()
                 raise QueryTimeout("deadline")
             return self.conn.recv()
         except (EOFError, OSError) as exc:
             self.kill()
-            raise WorkerDied(str(exc)) from exc
+            raise (WorkerDied if started else WorkerLost)(str(exc)) from exc
 
     def kill(self) -> None:
         """Stop the process now (SIGKILL) and close the pipe; idempotent."""
@@ -158,13 +175,17 @@ class _Worker:
         with contextlib.suppress(Exception):
             self.conn.close()
 
-    def restart(self) -> None:
-        """A fresh process in place of this one."""
-        self.kill()
-        self.path = None
-        self._start()
-        with contextlib.suppress(EOFError, OSError):  # a process that died starting: its first call restarts it
-            self.wait_ready(120)  # back in the pool once it can answer (a query does not pay for the start)
+    def restart(self, attempts: int = 3) -> None:
+        """A fresh process in place of this one, back in the pool once it can answer (a query does not
+        pay for the start); one that dies starting is started again, at most ``attempts`` times."""
+        for _ in range(attempts):
+            self.kill()
+            self.path = None
+            self._start()
+            with contextlib.suppress(EOFError, OSError):
+                if self.wait_ready(120):
+                    return
+        # still not ready: its first call waits for it, or reports WorkerLost and is replaced
 
 
 class _Checkpoints:
@@ -250,8 +271,9 @@ class QueryPool:
 
     Attributes
     ----------
-    timeouts, rejected, died : int
-        Queries answered 503 for their deadline, refused as busy, ended by their process's death.
+    timeouts, rejected, died, lost : int
+        Queries answered 503 for their deadline, refused as busy, ended by their process's death;
+        processes that ended before their query ran (it was run again on a fresh one).
     """
 
     def __init__(self, store: Store, root: str, *, workers: int, queue: int, per_client: int, timeout: float,
@@ -264,7 +286,7 @@ class QueryPool:
         self.update_timeout = update_timeout
         self.max_rows = max_rows
         self.memory_bytes = memory_mb * 2**20
-        self.timeouts = self.rejected = self.died = 0
+        self.timeouts = self.rejected = self.died = self.lost = 0
         self._checkpoints = _Checkpoints(store, root)
         self._ctx = multiprocessing.get_context("spawn")
         self._threads = ThreadPoolExecutor(max_workers=workers + 1, thread_name_prefix="sparql-pool")
@@ -344,42 +366,58 @@ class QueryPool:
     def _run_query(self, worker: _Worker, job: _Job, deadline: float) -> tuple[int, bytes, str]:
         path = self._checkpoints.hold_current()
         try:
-            if worker.path != path:  # the process will open this one and drop the one it has
+            opens = worker.path != path
+            if opens:  # the process will open this one and drop the one it has
                 self._checkpoints.hold(path)
                 self._checkpoints.release(worker.path)
                 worker.path = path
             job.path = path
-            return worker.call(job, deadline - time.monotonic())
+            return worker.call(job, deadline - time.monotonic(), opens)
         finally:
             self._checkpoints.release(path)
 
     def _run_update(self, worker: _Worker, job: _Job, deadline: float) -> tuple[int, bytes, str]:
         job.path = self._checkpoints.private_copy()
         try:
-            return worker.call(job, deadline - time.monotonic())
+            return worker.call(job, deadline - time.monotonic(), True)
         finally:
             shutil.rmtree(job.path, ignore_errors=True)
+
+    async def _run(self, worker: _Worker, job: _Job, deadline: float) -> tuple[int, bytes, str]:
+        """``job`` on ``worker`` (which goes back to the pool, or is replaced if it ended or was
+        killed); raises WorkerLost as it is, WorkerDied and QueryTimeout with the answer's text."""
+        run = self._run_query if job.kind == "query" else self._run_update
+        try:
+            result = await asyncio.get_running_loop().run_in_executor(self._threads, run, worker, job, deadline)
+        except (QueryTimeout, WorkerDied) as exc:
+            asyncio.get_running_loop().create_task(self._replace(worker))
+            if isinstance(exc, WorkerLost):
+                raise
+            if isinstance(exc, WorkerDied):
+                self.died += 1
+                raise WorkerDied(f"the {job.kind} needed more than {self.memory_bytes >> 20} MiB "
+                                 "(or its worker failed): narrow it") from None
+            self.timeouts += 1
+            raise QueryTimeout(f"the {job.kind} took longer than {job.timeout:g} s: add a LIMIT or narrow it") from None
+        except BaseException:
+            self._release(worker)
+            raise
+        self._release(worker)
+        return result
 
     async def _on_worker(self, client: str, job: _Job, timeout: float) -> tuple[int, bytes, str]:
         self._admit(client)
         try:
             deadline = time.monotonic() + timeout
-            worker = await self._acquire(client, deadline)
-            run = self._run_query if job.kind == "query" else self._run_update
-            try:
-                result = await asyncio.get_running_loop().run_in_executor(self._threads, run, worker, job, deadline)
-            except (QueryTimeout, WorkerDied) as exc:
-                asyncio.get_running_loop().create_task(self._replace(worker))
-                if isinstance(exc, WorkerDied):
-                    self.died += 1
-                    raise WorkerDied(f"the {job.kind} needed more than {self.memory_bytes >> 20} MiB "
-                                     "(or its worker failed): narrow it") from None
-                self.timeouts += 1
-                raise QueryTimeout(f"the {job.kind} took longer than {timeout:g} s: add a LIMIT or narrow it") from None
-            except BaseException:
-                self._release(worker)
-                raise
-            self._release(worker)
+            for retry in (True, False):  # a process lost before the job ran: once more on a fresh one
+                worker = await self._acquire(client, deadline)
+                try:
+                    result = await self._run(worker, job, deadline)
+                    break
+                except WorkerLost:
+                    self.lost += 1
+                    if not retry:
+                        raise WorkerDied(f"no SPARQL worker could start the {job.kind}: retry later") from None
         finally:
             self._leave(client)
         status, body, kind = result

@@ -6,6 +6,7 @@ Real servers over the embedded on-disk store, a loopback listener of the test's 
 from __future__ import annotations
 
 import os
+import signal
 import socket
 import threading
 import time
@@ -105,6 +106,34 @@ def test_runaway_update_is_stopped_before_it_touches_the_store(isolated: Live):
         assert _count(c) == 3001  # the next query sees the update
         r = c.post("/sparql/update", headers={**isolated.auth, **UPDATE}, content="DROP GRAPH <http://x/h>")
         assert r.status_code == 204 and _count(c) == 3000
+
+
+def test_a_worker_lost_before_its_query_is_replaced_and_the_query_answered(isolated: Live):
+    """A process that ended before the query was handed to it (here killed while idle) is not the
+    query's fault: the query runs again on a fresh process instead of a 503."""
+    _settled(isolated)
+    pool = isolated.app.state.runtime.sparql_pool
+    (pid,) = _pids(isolated)
+    os.kill(pid, signal.SIGKILL)
+    pool._procs[0].proc.join(30)
+    lost, died = pool.lost, pool.died
+    with isolated.client() as c:
+        assert _count(c) == 3000
+    assert (pool.lost, pool.died) == (lost + 1, died)
+    assert _pids(isolated) != [pid]
+
+
+def test_a_small_query_leaves_the_worker_most_of_its_memory_limit(isolated: Live):
+    """glibc's per-thread arenas (64 MiB of address space each, as many as thread contention made)
+    counted against RLIMIT_AS: a fresh worker opening the store peaked at 620-680 of its 768 MiB, and
+    on a loaded machine past it (the query after a runaway got a 503). One arena keeps it far below."""
+    _settled(isolated)
+    with isolated.client() as c:
+        assert _count(c) == 3000
+    (pid,) = _pids(isolated)
+    with open(f"/proc/{pid}/status") as f:
+        peak = next(int(line.split()[1]) for line in f if line.startswith("VmPeak")) / 1024
+    assert peak < 768 * 0.6, f"a worker's address space peaked at {peak:.0f} MiB for a count"
 
 
 def _settled(live: Live) -> None:
