@@ -35,11 +35,13 @@ def test_slow_query_503_while_planner_endpoints_answer(guarded: Live):
 
     t = threading.Thread(target=slow)
     t.start()
+    answered_while_slow_ran = False
     with guarded.client() as c:
-        for _ in range(5):
+        for i in range(5):
             assert c.get("/health").status_code == 200
             assert c.get("/primitives", params={"motion": "hold", "object": "table_top"}).status_code == 200
-        answered_while_slow_ran = t.is_alive()
+            if i == 0:  # the first round answered during the slow query (five rounds took > its 2 s at load 15)
+                answered_while_slow_ran = t.is_alive()
     t.join(60)
     assert answered_while_slow_ran, "the planner endpoints answered only after the slow query"
     r = result["slow"]
