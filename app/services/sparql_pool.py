@@ -295,6 +295,7 @@ class QueryPool:
         self._waiting: OrderedDict[str, deque[asyncio.Future[_Worker]]] = OrderedDict()
         self._admitted: Counter[str] = Counter()
         self._write_lock = threading.Lock()
+        self._replacing: set[asyncio.Task[None]] = set()  # the loop keeps only weak references to tasks
 
     def start(self) -> None:
         """Start the processes (they import and open lazily; the first query waits for that)."""
@@ -390,7 +391,9 @@ class QueryPool:
         try:
             result = await asyncio.get_running_loop().run_in_executor(self._threads, run, worker, job, deadline)
         except (QueryTimeout, WorkerDied) as exc:
-            asyncio.get_running_loop().create_task(self._replace(worker))
+            task = asyncio.get_running_loop().create_task(self._replace(worker))
+            self._replacing.add(task)
+            task.add_done_callback(self._replacing.discard)
             if isinstance(exc, WorkerLost):
                 raise
             if isinstance(exc, WorkerDied):
