@@ -101,9 +101,10 @@ def add_limit_arguments(p: argparse.ArgumentParser) -> None:
                    help="one upload cap, over --limits (repeatable), e.g. --set-limit max_frames=200000")
 
 
-def limit_flags(path: str | None, sets: list[str]) -> dict[str, str]:
-    """The caps of ``--limits`` and ``--set-limit`` as settings overrides (validated by the settings
-    class), or a CliError naming the unknown cap or the unreadable file."""
+def _file_and_sets(path: str | None, sets: list[str], *, what: str, shape: str, flag: str,
+                   example: str) -> dict:
+    """The names and values of a settings file (JSON or YAML object) overridden by ``NAME=VALUE``
+    flags, or a CliError naming the unreadable file, a file that is no object, or a malformed flag."""
     import json
 
     data: dict = {}
@@ -118,15 +119,24 @@ def limit_flags(path: str | None, sets: list[str]) -> dict[str, str]:
             else:
                 loaded = json.loads(text)
         except (OSError, ValueError) as exc:
-            raise CliError(f"{path}: cannot read the upload caps: {exc}") from None
+            raise CliError(f"{path}: cannot read {what}: {exc}") from None
         if not isinstance(loaded, dict):
-            raise CliError(f"{path}: upload caps are an object of names ({', '.join(LIMIT_NAMES)}) to numbers")
+            raise CliError(f"{path}: {shape}")
         data.update(loaded)
     for item in sets:
         name, eq, value = item.partition("=")
         if not eq or not name.strip():
-            raise CliError(f"--set-limit {item!r}: expected NAME=VALUE, e.g. --set-limit max_frames=200000")
+            raise CliError(f"{flag} {item!r}: expected NAME=VALUE, e.g. {flag} {example}")
         data[name.strip()] = value.strip()
+    return data
+
+
+def limit_flags(path: str | None, sets: list[str]) -> dict[str, str]:
+    """The caps of ``--limits`` and ``--set-limit`` as settings overrides (validated by the settings
+    class), or a CliError naming the unknown cap or the unreadable file."""
+    data = _file_and_sets(path, sets, what="the upload caps",
+                          shape=f"upload caps are an object of names ({', '.join(LIMIT_NAMES)}) to numbers",
+                          flag="--set-limit", example="max_frames=200000")
     unknown = sorted(set(data) - set(LIMIT_NAMES))
     if unknown:
         raise CliError(f"{path or '--set-limit'}: unknown upload cap {unknown[0]!r}; the caps are {', '.join(LIMIT_NAMES)}")
@@ -144,31 +154,11 @@ def add_parser_arguments(p: argparse.ArgumentParser) -> None:
 
 def parser_settings(config: str | None, sets: list[str]):  # noqa: ANN201 - ParserConfig (kept import-light)
     """The parser settings of ``--config`` and ``--set`` (the defaults when neither is given), or a CliError."""
-    import json
-
     from ingest.parser.state_variables import ParserConfig
 
-    data: dict = {}
-    if config:
-        try:
-            with open(config) as f:
-                text = f.read()
-            if config.endswith((".yaml", ".yml")):
-                import yaml
-
-                loaded = yaml.safe_load(text)
-            else:
-                loaded = json.loads(text)
-        except (OSError, ValueError) as exc:
-            raise CliError(f"{config}: cannot read parser settings: {exc}") from None
-        if not isinstance(loaded, dict):
-            raise CliError(f"{config}: parser settings are an object of setting names to values")
-        data.update(loaded)
-    for item in sets:
-        name, eq, value = item.partition("=")
-        if not eq or not name.strip():
-            raise CliError(f"--set {item!r}: expected NAME=VALUE, e.g. --set inhand_distance=0.06")
-        data[name.strip()] = value.strip()
+    data = _file_and_sets(config, sets, what="parser settings",
+                          shape="parser settings are an object of setting names to values",
+                          flag="--set", example="inhand_distance=0.06")
     try:
         return ParserConfig.from_dict(data)
     except ValueError as exc:
