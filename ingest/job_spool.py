@@ -22,8 +22,9 @@ from __future__ import annotations
 import json
 import os
 import re
-import tempfile
 from typing import Any
+
+from ontology.arrays import write_atomic
 
 __all__ = ["PayloadSpool", "default_spool_dir", "SpoolError"]
 
@@ -46,19 +47,6 @@ def default_spool_dir(db_path: str) -> str:
     """
     folder, name = os.path.split(os.path.abspath(db_path))
     return os.path.join(folder, os.path.splitext(name)[0] + "-payloads")
-
-
-def _write(path: str, data: bytes) -> None:
-    """``data`` to ``path`` all or nothing for a reader (a temporary file in the folder, renamed); not fsync'd."""
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=_SUFFIX + ".tmp", dir=os.path.dirname(path))
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 class PayloadSpool:
@@ -104,7 +92,9 @@ class PayloadSpool:
         """
         header = json.dumps({k: row.get(k, "") for k in FIELDS}, separators=(",", ":")).encode()
         os.makedirs(self.root, exist_ok=True)
-        _write(self._path(row["job"]), b"".join((_MAGIC, header, b"\n", payload)))
+        # not fsync'd: the job is durable through the database commit; this is the second copy
+        write_atomic(self._path(row["job"]), b"".join((_MAGIC, header, b"\n", payload)), suffix=_SUFFIX + ".tmp",
+                     sync=False)
 
     def read(self, job_id: str) -> tuple[dict[str, Any], bytes] | None:
         """The job's row fields and upload bytes, or None when it is not spooled.

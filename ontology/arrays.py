@@ -490,11 +490,13 @@ def _member(prefix: str, key: str) -> str:
     return key[len(prefix) + 1:]
 
 
-def write_atomic(path: str | os.PathLike[str], data: bytes | memoryview, suffix: str = "") -> None:
+def write_atomic(path: str | os.PathLike[str], data: bytes | memoryview, suffix: str = "",
+                 sync: bool = True) -> None:
     """Write ``data`` to ``path`` all or nothing: a synced temporary file in the same directory, renamed.
 
     A reader sees the old content or the new, never part of it; a failure leaves no temporary file.
     The directory entry itself is not synced (callers that batch writes sync each directory once).
+    ``sync=False`` skips the fsync, for a copy whose durability lies elsewhere (the job spool).
 
     >>> import tempfile, pathlib
     >>> p = pathlib.Path(tempfile.mkdtemp()) / "x.bin"
@@ -506,8 +508,9 @@ def write_atomic(path: str | os.PathLike[str], data: bytes | memoryview, suffix:
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
+            if sync:
+                f.flush()
+                os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

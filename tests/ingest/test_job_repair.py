@@ -50,7 +50,7 @@ def test_a_spool_the_disk_refuses_refuses_the_upload(tmp_path: Path, segments_do
     def full(*_a: object, **_k: object) -> None:
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr("ingest.job_spool._write", full)
+    monkeypatch.setattr("ingest.job_spool.write_atomic", full)
     with pytest.raises(OSError):
         q.submit(_bytes(segments_doc, "a"))
     assert q.depth() == 0 and q.spool.jobs() == []  # rolled back: nothing accepted, nothing half-kept
