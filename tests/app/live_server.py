@@ -42,8 +42,9 @@ class Live:
         self.thread.join(30)
 
 
-def start_server(settings: Settings) -> Live:
-    """Start ``create_app(settings)`` under uvicorn and wait until it answers /health."""
+def start_server(settings: Settings, health: tuple[int, ...] = (200,)) -> Live:
+    """Start ``create_app(settings)`` under uvicorn and wait until /health answers one of ``health``
+    (``(200, 503)`` for a server meant to start degraded)."""
     app = create_app(settings)
     port = free_port()
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", access_log=False))
@@ -54,7 +55,7 @@ def start_server(settings: Settings) -> Live:
     while time.monotonic() < deadline:
         if server.started:
             try:
-                if httpx.get(f"{url}/health", timeout=5).status_code == 200:
+                if httpx.get(f"{url}/health", timeout=5).status_code in health:
                     return Live(url, app, server, thread)
             except httpx.HTTPError:
                 pass

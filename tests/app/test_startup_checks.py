@@ -85,29 +85,5 @@ def test_a_damaged_store_block_is_reported_at_start_not_at_the_next_upload(tmp_p
 
 
 def start_server_degraded(data: Path):
-    """A server whose /health is 503 from the start (``start_server`` waits for a 200)."""
-    import threading
-    import time
-
-    import httpx
-    import uvicorn
-    from live_server import Live, free_port
-
-    from app.main import create_app
-
-    app = create_app(settings(store=None, data_dir=str(data)))
-    port = free_port()
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", access_log=False))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        try:
-            if server.started and httpx.get(f"{url}/health", timeout=5).status_code in (200, 503):
-                return Live(url, app, server, thread)
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.05)
-    server.should_exit = True
-    raise RuntimeError("the server did not start")
+    """A server whose /health is 503 from the start (``start_server`` waits for a 200 by default)."""
+    return start_server(settings(store=None, data_dir=str(data)), health=(200, 503))
