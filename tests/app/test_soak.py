@@ -16,6 +16,7 @@ import httpx
 import numpy as np
 import pytest
 from live_server import TOKEN, free_port
+from oxiserver import stop_process
 from testdata import EXAMPLES, ROOT
 
 UPLOADERS, PER_UPLOADER, READERS = 2, 100, 4
@@ -52,15 +53,6 @@ def _serve(data: Path, port: int) -> subprocess.Popen:
             time.sleep(0.2)
     proc.kill()
     raise AssertionError("the server did not come up")
-
-
-def _stop(proc: subprocess.Popen) -> None:
-    proc.terminate()
-    try:
-        proc.wait(60)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
 
 
 def _docs() -> list[dict]:
@@ -119,7 +111,7 @@ def test_memory_stays_bounded_and_nothing_fails_under_a_soak(tmp_path: Path) -> 
         end = _rss_mb(proc.pid)
     finally:
         stop.set()
-        _stop(proc)
+        stop_process(proc, 60)
 
     assert statuses == [201] * (UPLOADERS * PER_UPLOADER), sorted(set(statuses))
     assert [s for s in read_statuses if s >= 500] == [] and len(read_statuses) > 100
@@ -138,5 +130,5 @@ def test_memory_stays_bounded_and_nothing_fails_under_a_soak(tmp_path: Path) -> 
                 assert c.get(LOOKUPS[i % len(LOOKUPS)]).status_code == 200
         again = _rss_mb(proc.pid)
     finally:
-        _stop(proc)
+        stop_process(proc, 60)
     assert end - again < MAX_ABOVE_RESTART_MB, (end, again, samples)

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import httpx
 from live_server import free_port
+from oxiserver import stop_process
 from testdata import ROOT
 
 
@@ -37,14 +38,6 @@ def _serve(data: Path | None, port: int, cwd: Path = ROOT) -> tuple[subprocess.P
     raise AssertionError("the server did not come up")
 
 
-def _stop(proc: subprocess.Popen) -> None:
-    proc.terminate()
-    try:
-        proc.wait(60)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-
-
 def test_generated_token_is_kept_across_restarts(tmp_path: Path) -> None:
     data = tmp_path / "data"
     port = free_port()
@@ -56,14 +49,14 @@ def test_generated_token_is_kept_across_restarts(tmp_path: Path) -> None:
         assert httpx.delete(url).status_code == 401
         assert httpx.delete(url, headers={"Authorization": f"Bearer {first}"}).status_code == 404
     finally:
-        _stop(proc)
+        stop_process(proc, 60)
     proc, second = _serve(data, port)
     try:
         assert second == "", "the kept token was printed again"
         url = f"http://127.0.0.1:{port}/demonstrations/nope"
         assert httpx.delete(url, headers={"Authorization": f"Bearer {first}"}).status_code == 404
     finally:
-        _stop(proc)
+        stop_process(proc, 60)
 
 
 def test_serve_without_data_keeps_everything_in_dot_data(tmp_path: Path) -> None:
@@ -75,14 +68,14 @@ def test_serve_without_data_keeps_everything_in_dot_data(tmp_path: Path) -> None
                       headers={"Authorization": f"Bearer {token}", "content-type": "text/turtle"})
         assert r.status_code == 201, r.text
     finally:
-        _stop(proc)
+        stop_process(proc, 60)
     assert (tmp_path / "data" / "store").is_dir() and (tmp_path / "data" / "jobs.sqlite").is_file()
     proc, _ = _serve(None, port, cwd=tmp_path)
     try:
         r = httpx.get(f"http://127.0.0.1:{port}/sparql", params={"query": "ASK { GRAPH <http://x/g> { ?s ?p 1 } }"})
         assert r.json()["boolean"] is True  # it survived the restart
     finally:
-        _stop(proc)
+        stop_process(proc, 60)
 
 
 def test_a_memory_server_leaves_no_directory_behind(tmp_path: Path) -> None:
@@ -102,7 +95,7 @@ def test_a_memory_server_leaves_no_directory_behind(tmp_path: Path) -> None:
                 time.sleep(0.2)
         assert len(list(scratch.iterdir())) == 1  # its job directory
     finally:
-        _stop(proc)
+        stop_process(proc, 60)
     assert list(scratch.iterdir()) == []
     assert not (tmp_path / "data").exists()
 

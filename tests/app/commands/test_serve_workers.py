@@ -18,6 +18,7 @@ import httpx
 import pytest
 from answers import TASK, answers, same
 from live_server import TOKEN, free_port
+from oxiserver import stop_process
 from testdata import ROOT
 
 from ingest.parser.simulate import simulate
@@ -140,9 +141,4 @@ def test_two_api_processes_share_store_queue_settings_and_recordings(tmp_path: P
             assert state["state"] == "done" and state["reparse"] is True, state
         print(f"\nserve --workers 2: settings read by {sorted(seen)}, uploads taken by {sorted(takers)}, answers by {sorted(by_pid)}")
     finally:
-        proc.terminate()
-        try:
-            proc.wait(60)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_process(proc, 60)
