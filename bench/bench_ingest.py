@@ -10,6 +10,13 @@ segments/1 demonstrations of one task, reporting the overall rate and the rate o
 
 All jobs are submitted before the pool starts, so the writer coalesces ready jobs into batches (up
 to ``ingest.worker.BATCH``); ``--batch 1`` gives the one-job-per-write figure for comparison.
+
+What each figure counts: *accept* is submitting the jobs (the web side's work: header, durable job
+row and spool file); *done* is from the first submit to the last job done (accept, the pool's
+start-up and every write); *start-up* is from the pool's start to its first finished job (parser
+processes spawned and importing, the first parse and write: paid once per worker, not per
+demonstration); *then* is the steady state, the jobs finished after the first write batch over the
+time from that batch to the last (:meth:`IngestRun.steady`).
 """
 
 from __future__ import annotations
@@ -20,6 +27,7 @@ import os
 import sys
 import tempfile
 import time
+from typing import NamedTuple
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -27,8 +35,33 @@ from ingest.parser.simulate import simulate  # noqa: E402
 from ingest.worker import BATCH, open_pool  # noqa: E402
 
 
-def run(payloads: list[bytes], processes: int, batch: int) -> tuple[float, float, list[float]]:
+class IngestRun(NamedTuple):
+    """What :func:`run` measured, in seconds from the first submit (``time.perf_counter``)."""
+
+    accept: float  #: submitting every job (validate the header, durable job row and spool file, fsync)
+    started: float  #: when the pool was started (all jobs submitted)
+    total: float  #: when the last job read done
+    finished: list[float]  #: each job's finish (its job row's ``updated``), sorted
+
+    def startup(self) -> float:
+        """Seconds from the pool's start to its first finished job: parser processes spawned and
+        importing, the first parse and the first write batch (a one-off, not a throughput)."""
+        return self.finished[0] - self.started
+
+    def steady(self) -> tuple[int, float]:
+        """(jobs, seconds) of the steady state: the jobs finished after the first write batch, over
+        the time from that batch's finish to the last finish (the start-up and the accept excluded)."""
+        first = self.finished[0]
+        later = [f for f in self.finished if f > first + 1e-3]  # one batch finishes in one transaction
+        return len(later), (later[-1] - first) if later else 0.0
+
+
+def run(payloads: list[bytes], processes: int, batch: int) -> IngestRun:
     """Ingest ``payloads`` through a fresh pool on a fresh data directory.
+
+    Every job is submitted first (timed: ``accept``), then the pool is started and each job waited
+    for. ``finished`` comes from the job table (each job's completion time), so the start-up (the
+    parser processes' spawn and imports, the first write) and the steady state can be told apart.
 
     Parameters
     ----------
@@ -41,9 +74,8 @@ def run(payloads: list[bytes], processes: int, batch: int) -> tuple[float, float
 
     Returns
     -------
-    tuple of (float, float, list of float)
-        Seconds to accept (validate + record) all jobs, seconds until all are done, and each job's
-        finish time (seconds from the first submit), sorted.
+    IngestRun
+        The timings.
     """
     with tempfile.TemporaryDirectory(prefix="taskkb-bench-") as data:
         pool = open_pool(data, processes=processes)
@@ -61,7 +93,7 @@ def run(payloads: list[bytes], processes: int, batch: int) -> tuple[float, float
         finally:
             pool.stop()
             pool.ingestor.store.close()
-    return t1 - t0, t2 - t0, finished
+    return IngestRun(t1 - t0, t1 - t0, t2 - t0, finished)
 
 
 def jittered(truths: list[dict], n: int) -> list[bytes]:
@@ -125,11 +157,14 @@ def main() -> int:
     if args.many:
         runs.append((f"segments/1 x{args.many}", jittered(truths, args.many)))
     for name, payloads in runs:
-        accept, total, finished = run(payloads, args.processes, args.batch)
+        r = run(payloads, args.processes, args.batch)
+        accept, total, finished = r.accept, r.total, r.finished
         mb = sum(map(len, payloads)) / len(payloads) / 1e6
         rates[name] = len(payloads) / total
+        n_steady, t_steady = r.steady()
         line = (f"  {name:16s} {len(payloads):5d} demos ({mb:.3f} MB each): accept {len(payloads) / accept:7.1f}/s, "
-                f"done {rates[name]:7.2f} demos/s ({1000 * total / len(payloads):.0f} ms each)")
+                f"done {rates[name]:7.2f} demos/s ({1000 * total / len(payloads):.0f} ms each; start-up "
+                f"{r.startup():.2f} s, then " + (f"{n_steady / t_steady:.2f} demos/s" if t_steady > 0 else "one batch") + ")")
         if len(payloads) >= 100:
             k = len(payloads) // 10
             tail = finished[-1] - finished[-k - 1]

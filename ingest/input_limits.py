@@ -17,17 +17,17 @@ from typing import Any
 
 import numpy as np
 
-import ontology.settings as _settings
+import ontology.limits as _defaults
 
 __all__ = ["MAX_DEPTH", "MAX_FRAMES", "MAX_HANDS", "MAX_OBJECTS", "MAX_SEGMENTS", "MAX_DECOMPRESSED", "InputLimits",
            "json_depth"]
 
-MAX_DEPTH = _settings.DEFAULT_MAX_DEPTH
-MAX_FRAMES = _settings.DEFAULT_MAX_FRAMES
-MAX_HANDS = _settings.DEFAULT_MAX_HANDS
-MAX_OBJECTS = _settings.DEFAULT_MAX_OBJECTS
-MAX_SEGMENTS = _settings.DEFAULT_MAX_SEGMENTS
-MAX_DECOMPRESSED = _settings.DEFAULT_MAX_INFLATED
+MAX_DEPTH = _defaults.DEFAULT_MAX_DEPTH
+MAX_FRAMES = _defaults.DEFAULT_MAX_FRAMES
+MAX_HANDS = _defaults.DEFAULT_MAX_HANDS
+MAX_OBJECTS = _defaults.DEFAULT_MAX_OBJECTS
+MAX_SEGMENTS = _defaults.DEFAULT_MAX_SEGMENTS
+MAX_DECOMPRESSED = _defaults.DEFAULT_MAX_INFLATED
 
 
 @dataclass(frozen=True)

@@ -16,17 +16,18 @@ from typing import Annotated, Literal
 from pydantic import AliasChoices, Field, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
+# What one upload may hold (``ingest.input_limits`` checks them): the numbers live in ``ontology.limits``
+from ontology.limits import (
+    DEFAULT_MAX_DEPTH,
+    DEFAULT_MAX_FRAMES,
+    DEFAULT_MAX_HANDS,
+    DEFAULT_MAX_INFLATED,
+    DEFAULT_MAX_OBJECTS,
+    DEFAULT_MAX_SEGMENTS,
+)
+
 DEFAULT_BASE = "https://taskkb.org/data/"
 DEFAULT_MAX_BODY = 200 * 1024 * 1024
-# What one upload may hold (``ingest.input_limits`` checks them): far above a real recording (a LACK
-# demonstration has a few thousand frames at 120 Hz, four hands, a dozen objects, a few hundred
-# segments) and far below what costs the server seconds.
-DEFAULT_MAX_FRAMES = 100_000  # 14 minutes at 120 Hz
-DEFAULT_MAX_HANDS = 16
-DEFAULT_MAX_OBJECTS = 64
-DEFAULT_MAX_SEGMENTS = 20_000
-DEFAULT_MAX_INFLATED = 512 * 2**20  # bytes of an .npz's arrays once inflated
-DEFAULT_MAX_DEPTH = 32  # JSON nesting; tracks/1 needs 5 (document, hands, hand, frames, keypoints, xyz)
 
 
 class VocabularySettings(BaseSettings):

@@ -25,7 +25,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Segment a tracks/1 recording and print its segments/1 document."""
     from ingest.formats import FormatError, Tracks, parse_file
-    from ingest.parser.online import segment_online
     from ingest.parser.rules import load_rules
     from ingest.parser.segmentation import segment
 
@@ -40,7 +39,12 @@ def run(args: argparse.Namespace) -> int:
     if not isinstance(doc, Tracks):
         raise CliError(f"{args.file}: expected a tracks/1 recording, got {doc.format}")
     try:
-        result = segment_online(doc, config, rules).segments if args.online else segment(doc, config, rules)
+        if args.online:  # the online parser's module only when asked for
+            from ingest.parser.online import segment_online
+
+            result = segment_online(doc, config, rules).segments
+        else:
+            result = segment(doc, config, rules)
     except ValueError as exc:
         raise CliError(f"{args.file}: {exc}") from None
     sys.stdout.buffer.write(encode(result))

@@ -45,6 +45,7 @@ def test_segment_imports_no_drawing_server_or_store() -> None:
     assert code == 0
     assert "numpy" in mods
     assert not mods & set(HEAVY), mods & set(HEAVY)
+    assert "pydantic_settings" not in mods  # the upload caps' defaults come without the settings class
 
 
 def test_graph_json_imports_no_drawing_server_or_store(tmp_path: Path) -> None:
