@@ -24,7 +24,9 @@ from live_server import TOKEN, free_port, settings, start_server
 
 from ingest.parser.simulate import simulate
 
-TASKKB = str(Path(sys.executable).with_name("taskkb"))
+# The checkout's own code (python -m from the repository root), not whatever the venv's console script points at.
+ROOT = Path(__file__).resolve().parents[2]
+TASKKB = [sys.executable, "-m", "app.cli"]
 N_DEMOS = 10
 PARSER = {"settings": {"contact_max": 0.13}}  # the task's own parser settings (PUT /tasks/{task}/parser)
 
@@ -63,9 +65,9 @@ def _env(**extra: str) -> dict[str, str]:
 
 def _api(store: str, queue: str, data: Path) -> Proc:
     port = free_port()
-    p = subprocess.Popen([TASKKB, "serve", "--no-ingest", "--port", str(port), "--store", store, "--queue", queue,
+    p = subprocess.Popen([*TASKKB, "serve", "--no-ingest", "--port", str(port), "--store", store, "--queue", queue,
                           "--data", str(data), "--token", TOKEN], env=_env(), stdout=subprocess.DEVNULL,
-                         stderr=subprocess.PIPE)
+                         stderr=subprocess.PIPE, cwd=ROOT)
     proc = Proc(p, url=f"http://127.0.0.1:{port}")
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
@@ -79,8 +81,9 @@ def _api(store: str, queue: str, data: Path) -> Proc:
 
 
 def _worker(store: str, queue: str, data: Path) -> Proc:
-    p = subprocess.Popen([TASKKB, "worker", "--store", store, "--queue", queue, "--data", str(data),
-                          "--processes", "1"], env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    p = subprocess.Popen([*TASKKB, "worker", "--store", store, "--queue", queue, "--data", str(data),
+                          "--processes", "1"], env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                         cwd=ROOT)
     assert p.stderr is not None
     line = p.stderr.readline().decode()
     while "ready" not in line:
