@@ -8,7 +8,9 @@ where, reason). The queue is one SQLite file (WAL, ``synchronous=FULL``: every c
 
 - ``jobs``: one row per accepted upload, states ``queued`` -> ``running`` -> ``done`` | ``failed``,
   taken in submission order (``seq``); ``completions`` counts transitions to done (the kill test
-  checks it is 1) and ``attempts`` how often a worker took the job;
+  checks it is 1) and ``attempts`` how often a worker took the job; a running job's ``owner`` is the
+  queue handle that claimed it, alive while its lock file is locked (:mod:`ingest.job_owners`), so a
+  start-up re-queues only the jobs of processes that are gone (:meth:`JobQueue.requeue_running`);
 - ``payloads``: the upload bytes of jobs not yet done (dropped on completion);
 - ``demos``: demo id -> content hash (and upload hash) of every demonstration a job has put into
   the store.
@@ -42,6 +44,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from ingest.formats import DEFAULT_MAX_BYTES
 from ingest.input_limits import InputLimits
+from ingest.job_owners import OwnerLock, new_owner, owner_alive, owners_dir, sweep
 from ingest.job_spool import PayloadSpool, default_spool_dir
 from ingest.upload_header import read_header
 
@@ -128,7 +131,8 @@ CREATE TABLE IF NOT EXISTS jobs (
   created REAL NOT NULL,
   updated REAL NOT NULL,
   attempts INTEGER NOT NULL DEFAULT 0,
-  completions INTEGER NOT NULL DEFAULT 0
+  completions INTEGER NOT NULL DEFAULT 0,
+  owner TEXT
 );
 CREATE INDEX IF NOT EXISTS jobs_state ON jobs(state, seq);
 CREATE INDEX IF NOT EXISTS jobs_demo ON jobs(demo_id, seq);
@@ -165,16 +169,39 @@ class JobQueue:
         self._db.execute("PRAGMA journal_mode=WAL")
         self._db.execute("PRAGMA synchronous=FULL")
         self._db.execute("PRAGMA busy_timeout=30000")
+        self.owner = new_owner()  #: what this handle's claims carry (:mod:`ingest.job_owners`)
+        self._owners = owners_dir(db_path)
+        self._owner_lock: OwnerLock | None = None  # taken at the first claim
         with self._lock:
-            self._db.executescript(_SCHEMA)
-            cols = {row[1] for row in self._db.execute("PRAGMA table_info(jobs)")}
-            if "reparse" not in cols:  # a job table made before re-parsing existed
-                self._db.execute("ALTER TABLE jobs ADD COLUMN reparse INTEGER NOT NULL DEFAULT 0")
-            if "upload_hash" not in cols:  # ... before uploads were parsed in the worker only
-                self._db.execute("ALTER TABLE jobs ADD COLUMN upload_hash TEXT NOT NULL DEFAULT ''")
-                self._db.execute("ALTER TABLE jobs ADD COLUMN problem TEXT")
-            if "upload_hash" not in {row[1] for row in self._db.execute("PRAGMA table_info(demos)")}:
-                self._db.execute("ALTER TABLE demos ADD COLUMN upload_hash TEXT")
+            if not self._current(self._db):  # a read only when up to date (it opens on a read-only disk)
+                self._tx(self._migrate)  # one transaction: two processes opening an old file do not both alter it
+
+    @staticmethod
+    def _current(db: sqlite3.Connection) -> bool:
+        """Whether the database has every table, index and column of this version."""
+        have = {name for (name,) in db.execute("SELECT name FROM sqlite_master WHERE type IN ('table', 'index')")}
+        if not {"jobs", "payloads", "demos", "version", "jobs_state", "jobs_demo"} <= have:
+            return False
+        cols = {row[1] for row in db.execute("PRAGMA table_info(jobs)")}
+        return ({"reparse", "upload_hash", "problem", "owner"} <= cols
+                and "upload_hash" in {row[1] for row in db.execute("PRAGMA table_info(demos)")})
+
+    @staticmethod
+    def _migrate(db: sqlite3.Connection) -> None:
+        """Create the tables, or bring those of an older job database up to date, in place."""
+        for statement in _SCHEMA.split(";"):
+            if statement.strip():
+                db.execute(statement)
+        cols = {row[1] for row in db.execute("PRAGMA table_info(jobs)")}
+        if "reparse" not in cols:  # a job table made before re-parsing existed
+            db.execute("ALTER TABLE jobs ADD COLUMN reparse INTEGER NOT NULL DEFAULT 0")
+        if "upload_hash" not in cols:  # ... before uploads were parsed in the worker only
+            db.execute("ALTER TABLE jobs ADD COLUMN upload_hash TEXT NOT NULL DEFAULT ''")
+            db.execute("ALTER TABLE jobs ADD COLUMN problem TEXT")
+        if "owner" not in cols:  # ... before claims recorded who holds them (its running jobs: owner gone)
+            db.execute("ALTER TABLE jobs ADD COLUMN owner TEXT")
+        if "upload_hash" not in {row[1] for row in db.execute("PRAGMA table_info(demos)")}:
+            db.execute("ALTER TABLE demos ADD COLUMN upload_hash TEXT")
 
     # -- helpers ----------------------------------------------------------------------------
 
@@ -348,10 +375,19 @@ class JobQueue:
         Returns
         -------
         list of (Job, bytes, str)
-            Each job taken (now running, ``attempts`` counted) with its payload and file name.
+            Each job taken (now running, ``attempts`` counted, ``owner`` this handle's) with its payload
+            and file name.
+
+        Notes
+        -----
+        Jobs of owners that died since (a ``kill -9``-ed worker on the same file) are put back first,
+        in the same transaction, so a live worker takes them over without a restart (one ``flock``
+        test per distinct owner of a running job).
         """
+        self._hold_owner()
 
         def tx(db: sqlite3.Connection) -> list[tuple[Job, bytes, str]]:
+            self._requeue_gone(db, mine=False)
             out: list[tuple[Job, bytes, str]] = []
             total = 0
             now = time.time()
@@ -362,7 +398,8 @@ class JobQueue:
                 size = len(payload[0])
                 if out and max_bytes is not None and total + size > max_bytes:
                     break
-                db.execute("UPDATE jobs SET state='running', attempts=attempts+1, updated=? WHERE job=?", (now, job_id))
+                db.execute("UPDATE jobs SET state='running', attempts=attempts+1, updated=?, owner=? WHERE job=?",
+                           (now, self.owner, job_id))
                 job = self._job_from_row(db.execute(f"SELECT {_COLS} FROM jobs WHERE job=?", (job_id,)).fetchone())
                 filename = db.execute("SELECT filename FROM jobs WHERE job=?", (job_id,)).fetchone()[0]
                 assert job is not None
@@ -405,7 +442,8 @@ class JobQueue:
         Returns
         -------
         list of bool
-            Per job: False if it was not running (the guard that makes completion happen once).
+            Per job: False if it was not running with this handle as its owner (the guard that makes
+            completion happen once: a job put back and taken by another process is theirs to finish).
         """
 
         def tx(db: sqlite3.Connection) -> list[bool]:
@@ -413,12 +451,12 @@ class JobQueue:
             out = []
             for job_id, error in outcomes:
                 if (hashes or {}).get(job_id):
-                    db.execute("UPDATE jobs SET content_hash=? WHERE job=? AND state='running'",
-                               (hashes[job_id], job_id))  # type: ignore[index]
+                    db.execute("UPDATE jobs SET content_hash=? WHERE job=? AND state='running' AND owner=?",
+                               (hashes[job_id], job_id, self.owner))  # type: ignore[index]
                 if error is None:
                     cur = db.execute(
-                        "UPDATE jobs SET state='done', error=NULL, problem=NULL, completions=completions+1, updated=?"
-                        " WHERE job=? AND state='running'", (now, job_id))
+                        "UPDATE jobs SET state='done', error=NULL, problem=NULL, completions=completions+1, updated=?,"
+                        " owner=NULL WHERE job=? AND state='running' AND owner=?", (now, job_id, self.owner))
                     ok = cur.rowcount == 1
                     if ok:
                         demo_id, digest, raw = db.execute("SELECT demo_id, content_hash, upload_hash FROM jobs WHERE job=?",
@@ -427,9 +465,10 @@ class JobQueue:
                                    " VALUES (?, ?, ?, ?)", (demo_id, digest, job_id, raw or None))
                 else:
                     problem = (problems or {}).get(job_id)
-                    cur = db.execute("UPDATE jobs SET state='failed', error=?, problem=?, updated=?"
-                                     " WHERE job=? AND state='running'",
-                                     (error, problem.model_dump_json() if problem else None, now, job_id))
+                    cur = db.execute("UPDATE jobs SET state='failed', error=?, problem=?, updated=?, owner=NULL"
+                                     " WHERE job=? AND state='running' AND owner=?",
+                                     (error, problem.model_dump_json() if problem else None, now, job_id,
+                                      self.owner))
                     ok = cur.rowcount == 1
                 if ok:
                     db.execute("DELETE FROM payloads WHERE job=?", (job_id,))
@@ -441,15 +480,40 @@ class JobQueue:
         return done
 
     def requeue_running(self) -> int:
-        """Put jobs a crashed worker left ``running`` back in the queue (their order is kept).
+        """Put back in the queue the ``running`` jobs whose owner is gone (their order is kept): this
+        handle's own, those of processes that died (their lock file is unlocked,
+        :mod:`ingest.job_owners`), and those claimed before owners were recorded. Jobs another live
+        process holds (a second ``taskkb worker``, an API process on the same file) stay theirs.
 
         Returns
         -------
         int
             How many jobs were re-queued.
+
+        Notes
+        -----
+        One transaction; one ``flock`` test per distinct owner of a running job, O(running jobs).
+        The lock files of the owners found gone are removed.
         """
-        return int(self._tx(lambda db: db.execute(
-            "UPDATE jobs SET state='queued', updated=? WHERE state='running'", (time.time(),)).rowcount))
+        n = int(self._tx(lambda db: self._requeue_gone(db, mine=True)))
+        sweep(self._owners, keep=self.owner)
+        return n
+
+    def _requeue_gone(self, db: sqlite3.Connection, mine: bool) -> int:
+        """Inside a transaction: the running jobs of owners that are gone back to ``queued``; with
+        ``mine`` also this handle's own and those claimed before owners were recorded (no owner)."""
+        owners = [o for (o,) in db.execute("SELECT DISTINCT owner FROM jobs WHERE state='running'")]
+        gone = [o for o in owners if (mine and (o is None or o == self.owner))
+                or (o is not None and o != self.owner and not owner_alive(self._owners, o))]
+        now = time.time()
+        return sum(db.execute("UPDATE jobs SET state='queued', owner=NULL, updated=? WHERE state='running'"
+                              " AND owner IS ?", (now, o)).rowcount for o in gone)
+
+    def _hold_owner(self) -> None:
+        """Take this handle's owner lock (once): its claims are seen alive while this process runs."""
+        with self._lock:
+            if self._owner_lock is None:
+                self._owner_lock = OwnerLock(self._owners, self.owner)
 
     def release(self, job_ids: Collection[str]) -> int:
         """Put jobs this worker claimed back in the queue without holding the claim against them:
@@ -459,7 +523,7 @@ class JobQueue:
         Parameters
         ----------
         job_ids : collection of str
-            Jobs claimed (``running``); others are left as they are.
+            Jobs this handle claimed (``running``); others (another process's) are left as they are.
 
         Returns
         -------
@@ -469,8 +533,8 @@ class JobQueue:
         ids = list(job_ids)
         now = time.time()
         return int(self._tx(lambda db: sum(db.execute(
-            "UPDATE jobs SET state='queued', attempts=MAX(attempts-1, 0), updated=? WHERE job=? AND state='running'",
-            (now, j)).rowcount for j in ids)))
+            "UPDATE jobs SET state='queued', attempts=MAX(attempts-1, 0), updated=?, owner=NULL"
+            " WHERE job=? AND state='running' AND owner=?", (now, j, self.owner)).rowcount for j in ids)))
 
     def forget(self, demo_id: str) -> None:
         """The demonstration was deleted: an upload of it is new again."""
@@ -529,11 +593,14 @@ class JobQueue:
             return {str(d): str(h) for d, h in self._db.execute("SELECT demo_id, content_hash FROM demos")}
 
     def close(self) -> None:
-        """Checkpoint the write-ahead log into the database and close the connection (a clean stop
-        leaves one self-contained file)."""
+        """Checkpoint the write-ahead log into the database, close the connection and give up the
+        owner lock (a clean stop leaves one self-contained file and no lock file)."""
         with self._lock:
             try:
                 self._db.execute("PRAGMA wal_checkpoint(TRUNCATE)")
             except sqlite3.Error:  # another process still reading: its last close checkpoints
                 pass
             self._db.close()
+            if self._owner_lock is not None:  # after the close: its jobs are seen gone only once it is
+                self._owner_lock.release()
+                self._owner_lock = None

@@ -141,3 +141,19 @@ def test_release_puts_only_own_claims_back_uncounted(dsn: str, segments_doc) -> 
     finally:
         for q in (api, me, other):
             q.close()
+
+
+def test_a_starting_worker_leaves_a_live_workers_claims(dsn: str, segments_doc) -> None:
+    api = PostgresJobQueue(dsn)
+    job = api.submit(_bytes(segments_doc))
+    live, starting = PostgresJobQueue(dsn), PostgresJobQueue(dsn)
+    try:
+        assert live.claim()[0].job == job.job
+        assert starting.requeue_running() == 0  # the lease holds: the job stays the live worker's
+        assert (api.get(job.job).state, api.get(job.job).attempts) == ("running", 1)
+        assert starting.claim() is None
+        assert starting.complete(job.job) is False
+        assert live.complete(job.job) is True
+    finally:
+        for q in (api, live, starting):
+            q.close()
