@@ -96,10 +96,11 @@ class OwnerLock:
             return
         try:
             os.unlink(self.path)
-        except FileNotFoundError:
+        except OSError:  # gone already, or a read-only disk: unlocked, it reads as gone and is swept later
             pass
-        os.close(self._fd)
-        self._fd = None
+        finally:
+            os.close(self._fd)
+            self._fd = None
 
 
 def owner_alive(directory: str, owner: str | None) -> bool:
