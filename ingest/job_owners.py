@@ -12,6 +12,10 @@ gone, never those another live ``taskkb worker`` or API process is working on.
 
 The file is created under a temporary name, locked, then renamed into place, so a checker never sees
 an owner file that exists but is not locked yet.
+
+Beside it, every open queue holds a shared ``flock`` on ``<db>.users.lock`` (:func:`share_queue`), so
+the start-up checks can tell whether they are alone (:func:`queue_in_use`): a write-ahead log that
+another live process is writing and checkpointing is not a crash's leftover, and is not judged as one.
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ import socket
 import time
 import uuid
 
-__all__ = ["OwnerLock", "new_owner", "owner_alive", "owner_key", "owners_dir", "sweep"]
+__all__ = ["OwnerLock", "new_owner", "owner_alive", "owner_key", "owners_dir", "queue_in_use", "share_queue", "sweep"]
 
 _KEY = re.compile(r"^[0-9a-f]{32}$")
 #: A ``.tmp`` file this old was left by a process that died while registering (seconds).
@@ -84,11 +88,20 @@ class OwnerLock:
             raise ValueError(f"not an owner id: {owner!r}")
         os.makedirs(directory, exist_ok=True)
         self.path = os.path.join(directory, key)
-        tmp = f"{self.path}.{os.getpid()}.tmp"
-        self._fd: int | None = os.open(tmp, os.O_RDWR | os.O_CREAT | os.O_TRUNC | os.O_CLOEXEC, 0o644)
-        fcntl.flock(self._fd, fcntl.LOCK_EX)
-        os.write(self._fd, f"{owner} since {time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}\n".encode())
-        os.replace(tmp, self.path)  # locked before anyone can see it under its name
+        tmp = f"{self.path}.{uuid.uuid4().hex[:8]}.tmp"
+        fd = os.open(tmp, os.O_RDWR | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # a new file: nobody else can hold it
+            os.write(fd, f"{owner} since {time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}\n".encode())
+            os.replace(tmp, self.path)  # locked before anyone can see it under its name
+        except BaseException:  # a full disk refused the line: nothing left open or behind
+            os.close(fd)
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+            raise
+        self._fd: int | None = fd
 
     def release(self) -> None:
         """Remove the file and drop the lock (idempotent)."""
@@ -191,3 +204,56 @@ def sweep(directory: str, keep: str | None = None) -> int:
         except FileNotFoundError:
             pass
     return removed
+
+
+def _users_lock(db_path: str) -> int | None:
+    """A descriptor of ``<db>.users.lock`` (created if missing; read-only on a read-only disk), or None."""
+    path = db_path + ".users.lock"
+    try:
+        return os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+    except OSError:
+        try:
+            return os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+        except OSError:
+            return None
+
+
+def share_queue(db_path: str) -> int | None:
+    """Hold a shared lock that says "this process has the queue at ``db_path`` open".
+
+    Returns
+    -------
+    int or None
+        The descriptor to close when the queue closes (that drops the lock), None when the lock file
+        cannot be opened (a read-only directory without one).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> db = os.path.join(tempfile.mkdtemp(), "jobs.sqlite")
+    >>> fd = share_queue(db); queue_in_use(db)
+    True
+    >>> os.close(fd); queue_in_use(db)
+    False
+    """
+    fd = _users_lock(db_path)
+    if fd is not None:
+        fcntl.flock(fd, fcntl.LOCK_SH)
+    return fd
+
+
+def queue_in_use(db_path: str) -> bool:
+    """Whether another open queue (in any process, this one included) holds :func:`share_queue`'s lock.
+
+    One non-blocking exclusive ``flock`` attempt, O(1); False when the lock file cannot be opened.
+    """
+    fd = _users_lock(db_path)
+    if fd is None:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    finally:
+        os.close(fd)
+    return False

@@ -17,10 +17,17 @@ and the returned findings, which ``/health`` lists) and repaired where it can be
 
 What cannot be recovered (a queued job whose upload is in neither place) is failed with a reason
 rather than left to crash the writer, and reported.
+
+Several processes may open one file at once (``taskkb serve --workers N``, ``taskkb worker`` beside an
+API process): the checks run under an exclusive ``flock`` on ``<db>.repair.lock``
+(:func:`repair_lock`), so one process repairs while the others wait, then open the repaired database
+(their own checks find it sound). Without it two processes both moved a damaged file aside, and one
+moved the other's freshly salvaged database aside as well.
 """
 
 from __future__ import annotations
 
+import fcntl
 import logging
 import os
 import shutil
@@ -28,12 +35,15 @@ import sqlite3
 import struct
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
+from ingest.job_owners import queue_in_use
 from ingest.job_spool import SpoolError
 from ingest.jobs import JobQueue
 
-__all__ = ["open_checked", "wal_frames", "WalScan", "salvage", "reconcile"]
+__all__ = ["open_checked", "repair_lock", "wal_frames", "WalScan", "salvage", "reconcile"]
 
 log = logging.getLogger("taskkb.ingest")
 
@@ -334,6 +344,33 @@ def reconcile(queue: JobQueue) -> list[str]:
     return findings
 
 
+@contextmanager
+def repair_lock(db_path: str) -> Iterator[None]:
+    """Hold the start-up repair lock of the job database at ``db_path`` (``<db>.repair.lock``,
+    exclusive ``flock``; the kernel drops it if the holder dies). Blocks while another process holds it.
+
+    >>> import tempfile, os
+    >>> db = os.path.join(tempfile.mkdtemp(), "jobs.sqlite")
+    >>> with repair_lock(db): os.path.exists(db + ".repair.lock")
+    True
+    """
+    os.makedirs(os.path.dirname(os.path.abspath(db_path)), exist_ok=True)
+    path = db_path + ".repair.lock"
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+    except OSError:  # a read-only directory: lock the file if it is there (flock needs no write access)
+        try:
+            fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+        except OSError:  # nothing can be repaired on such a disk anyway; opening says why
+            yield
+            return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # drops the lock
+
+
 def open_checked(db_path: str, spool_dir: str | None = None) -> JobQueue:
     """Open the job database after checking and repairing it (see the module docstring).
 
@@ -354,6 +391,12 @@ def open_checked(db_path: str, spool_dir: str | None = None) -> JobQueue:
     sqlite3.OperationalError
         The file cannot be opened at all (permissions, a read-only or failing disk): nothing is moved.
 
+    Notes
+    -----
+    Runs under :func:`repair_lock`: of several processes opening the file at once, one checks and
+    repairs, the others wait and then open what it left. The write-ahead log is judged only when no
+    other process has the queue open (:func:`ingest.job_owners.queue_in_use`).
+
     Examples
     --------
     >>> import tempfile, os
@@ -365,8 +408,15 @@ def open_checked(db_path: str, spool_dir: str | None = None) -> JobQueue:
     >>> q.depth(), any(n.startswith("jobs.sqlite.damaged-") for n in os.listdir(d))
     (0, True)
     """
+    with repair_lock(db_path):
+        return _open_checked(db_path, spool_dir)
+
+
+def _open_checked(db_path: str, spool_dir: str | None) -> JobQueue:
+    """:func:`open_checked` under its lock."""
     findings: list[str] = []
-    scan = wal_frames(db_path + "-wal")
+    # another live process's log is no crash's leftover: it writes and checkpoints it as we look
+    scan = None if queue_in_use(db_path) else wal_frames(db_path + "-wal")
     queue: JobQueue | None = None
     problem: str | None = None
     try:

@@ -44,7 +44,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from ingest.formats import DEFAULT_MAX_BYTES
 from ingest.input_limits import InputLimits
-from ingest.job_owners import OwnerLock, new_owner, owner_alive, owners_dir, sweep
+from ingest.job_owners import OwnerLock, new_owner, owner_alive, owners_dir, share_queue, sweep
 from ingest.job_spool import PayloadSpool, default_spool_dir
 from ingest.upload_header import read_header
 
@@ -172,6 +172,7 @@ class JobQueue:
         self.owner = new_owner()  #: what this handle's claims carry (:mod:`ingest.job_owners`)
         self._owners = owners_dir(db_path)
         self._owner_lock: OwnerLock | None = None  # taken at the first claim
+        self._users: int | None = share_queue(db_path)  # "open here" (the start-up checks ask)
         with self._lock:
             if not self._current(self._db):  # a read only when up to date (it opens on a read-only disk)
                 self._tx(self._migrate)  # one transaction: two processes opening an old file do not both alter it
@@ -604,3 +605,6 @@ class JobQueue:
             if self._owner_lock is not None:  # after the close: its jobs are seen gone only once it is
                 self._owner_lock.release()
                 self._owner_lock = None
+            if self._users is not None:
+                os.close(self._users)
+                self._users = None

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import json
+import os
 import sqlite3
 import time
 from pathlib import Path
@@ -156,3 +157,56 @@ def test_a_short_spool_file_is_set_aside_and_reported(tmp_path: Path, segments_d
     q = open_checked(db)
     assert any("does not read back" in f and ".damaged" in f for f in q.startup_findings), q.startup_findings
     assert (Path(q.spool.root) / f"{job.job}.damaged").exists() and q.depth() == 0
+
+
+# waits for the go file, then opens the job database through the start-up checks; prints what it found
+_OPENER = """
+import os, sys, time
+from ingest.job_repair import open_checked
+db, go = sys.argv[1], sys.argv[2]
+print("waiting", flush=True)
+while not os.path.exists(go):
+    time.sleep(0.005)
+q = open_checked(db)
+print(sorted(j.job for j in q.list(state="queued")), "|", " // ".join(q.startup_findings), flush=True)
+q.close()
+"""
+
+
+def test_processes_opening_a_damaged_job_database_at_once_repair_it_once(tmp_path: Path, segments_doc):
+    import ast
+    import subprocess
+    import sys
+
+    from testdata import ROOT
+
+    db = tmp_path / "jobs.sqlite"
+    q = JobQueue(str(db))
+    queued = sorted(q.submit(_bytes(segments_doc, f"d{i}")).job for i in range(6))
+    q.close()
+    con = sqlite3.connect(db)  # big enough that finding the damage takes each process a while
+    con.executemany("INSERT INTO demos (demo_id, content_hash, job) VALUES (?, ?, 'x')",
+                    ((f"old-{i}", os.urandom(2000).hex()) for i in range(20000)))
+    con.commit()
+    con.close()
+    with open(db, "r+b") as f:  # truncated: every process that reads it now finds it damaged
+        f.truncate(db.stat().st_size // 2)
+    go = tmp_path / "go"
+    procs = [subprocess.Popen([sys.executable, "-c", _OPENER, str(db), str(go)], cwd=ROOT, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for _ in range(6)]
+    for p in procs:  # all started and imported: then they open together
+        assert p.stdout is not None and p.stdout.readline().strip() == "waiting", p.stderr.read() if p.stderr else ""
+    go.touch()
+    outs = [p.communicate(timeout=120) for p in procs]
+    assert [p.returncode for p in procs] == [0] * 6, [e[-2000:] for _, e in outs]
+    findings = [o.split(" | ", 1)[1].strip() for o, _ in outs]
+    repaired = [f for f in findings if f.startswith("the job database could not be read")]
+    assert len(repaired) == 1, findings  # one process repaired ...
+    assert sorted(findings)[:-1] == [""] * 5, findings  # ... the others opened what it left, and found nothing
+    assert len([n for n in os.listdir(tmp_path) if n.startswith("jobs.sqlite.damaged-") and "-wal" not in n
+                and "-shm" not in n]) == 1
+    for o, _ in outs:  # every process saw every accepted upload queued, once
+        assert ast.literal_eval(o.split(" | ")[0]) == queued, o
+    q = open_checked(str(db))
+    assert sorted(j.job for j in q.list()) == queued and q.startup_findings == []
+    q.close()
