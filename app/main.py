@@ -42,7 +42,7 @@ from app.web import STATIC, STATIC_URL
 from ingest.pipeline import Ingestor
 from ingest.worker import WorkerPool, open_queue
 from ontology.arrays import ArrayStore
-from ontology.processes import return_freed_memory
+from ontology.processes import die_with_parent, return_freed_memory
 from ontology.settings import DataDir, Settings
 from ontology.store import Store, StoreError, open_store
 from ontology.tbox import ensure_tbox
@@ -151,11 +151,19 @@ def create_app(settings: Settings | None = None, store: Store | None = None) -> 
 #: The environment variable through which ``taskkb serve --workers N`` hands its resolved settings
 #: (flags over environment over defaults, the token settled) to each of its API processes.
 SETTINGS_ENV = "TASKKB_SERVE_SETTINGS"
+#: ... and the pid of ``taskkb serve`` itself: each API process ends when it dies (even by ``kill -9``).
+PARENT_ENV = "TASKKB_SERVE_PARENT"
+#: Seconds an API process whose ``taskkb serve`` died has for its clean shutdown before it exits anyway.
+ORPHAN_GRACE = 30.0
 
 
 def app_from_environment() -> FastAPI:
     """The app of one API process of ``taskkb serve --workers N`` (uvicorn's factory, imported by name
     in each process): the settings the command resolved, read from :data:`SETTINGS_ENV` and removed
-    from this process's environment (the parser processes it starts need not carry the token)."""
+    from this process's environment (the parser processes it starts need not carry the token). It
+    ends with ``taskkb serve``: when that process dies it shuts down as on SIGTERM (its queue closed),
+    within :data:`ORPHAN_GRACE` seconds (:func:`ontology.processes.die_with_parent`)."""
     raw = os.environ.pop(SETTINGS_ENV, None)
+    if (parent := os.environ.pop(PARENT_ENV, None)) is not None:
+        die_with_parent(int(parent), grace=ORPHAN_GRACE)
     return create_app(Settings.model_validate_json(raw) if raw else Settings())

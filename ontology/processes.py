@@ -101,11 +101,15 @@ def limit_malloc_arenas(arenas: int = 1) -> bool:
     return bool(libc.mallopt(_M_ARENA_MAX, arenas))
 
 
-def die_with_parent(parent: int, *, kernel_signal: bool = False, watch: bool = True, every: float = 0.25) -> None:
+def die_with_parent(parent: int, *, kernel_signal: bool = False, watch: bool = True, every: float = 0.25,
+                    grace: float | None = None) -> None:
     """Make this (child) process exit when its parent ``parent`` dies; exit now if it already has.
 
     A daemon thread checks ``os.getppid()`` every ``every`` s: once the parent is gone the child has
-    been re-parented (to init or a subreaper) and calls ``os._exit(1)``. With ``kernel_signal`` the
+    been re-parented (to init or a subreaper) and calls ``os._exit(1)``; with ``grace`` it first
+    sends itself SIGTERM (its own clean shutdown: an API process of ``taskkb serve --workers N``
+    finishes its requests and closes its job queue) and exits only if that takes longer than
+    ``grace`` seconds. With ``kernel_signal`` the
     kernel also sends SIGKILL (``PR_SET_PDEATHSIG``, Linux), which ends even a child stuck in native
     code that holds the GIL; only for children started from a thread that lives as long as they
     should, because the kernel signals when the parent *thread* that started the child exits.
@@ -121,11 +125,14 @@ def die_with_parent(parent: int, *, kernel_signal: bool = False, watch: bool = T
         leave it out: a thread reserves its stack and a malloc arena of address space).
     every : float, optional
         Seconds between two checks of the watch thread.
+    grace : float, optional
+        SIGTERM first, ``os._exit(1)`` after this many seconds (None: exit at once).
 
     Notes
     -----
-    O(1) per check (one ``getppid`` call). The child holds nothing that needs cleaning up once its
-    parent is gone (the parent's checkpoints and jobs are recovered at its next start).
+    O(1) per check (one ``getppid`` call). A helper child holds nothing that needs cleaning up once
+    its parent is gone (the parent's checkpoints and jobs are recovered at its next start); a child
+    that holds files of its own (a job queue) asks for ``grace``.
 
     Examples
     --------
@@ -146,6 +153,9 @@ def die_with_parent(parent: int, *, kernel_signal: bool = False, watch: bool = T
     def check() -> None:
         while os.getppid() == parent:
             time.sleep(every)
+        if grace is not None:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(grace)
         os._exit(1)
 
     threading.Thread(target=check, name="taskkb-parent-watch", daemon=True).start()

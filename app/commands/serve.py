@@ -95,9 +95,10 @@ def run(args: argparse.Namespace) -> int:
     banner = (f"taskkb: data in {where}\n"
               f"taskkb: serving on http://{args.host}:{args.port}/ (the console; API docs at /docs)")
     if given.serve_workers > 1:
-        from app.main import SETTINGS_ENV
+        from app.main import PARENT_ENV, SETTINGS_ENV
 
         os.environ[SETTINGS_ENV] = given.model_dump_json()  # each API process reads it (app_from_environment)
+        os.environ[PARENT_ENV] = str(os.getpid())  # ... and ends with this process, even a kill -9-ed one
         print(f"{banner} with {given.serve_workers} API processes", file=sys.stderr, flush=True)
         uvicorn.run("app.main:app_from_environment", factory=True, workers=given.serve_workers, host=args.host,
                     port=args.port, access_log=False, log_level="warning")

@@ -4,7 +4,9 @@ Several ``taskkb worker`` processes (and ``taskkb serve --no-ingest`` API proces
 store (``--store`` / ``TASKKB_STORE``) and one job queue (``--queue`` / ``TASKKB_QUEUE``:
 ``postgresql://...`` across hosts, the SQLite file of ``--data`` on one host). Parsing runs in
 parallel in every worker; store writes take the queue's write lock, one at a time. SIGTERM / SIGINT
-stop it after the batch in hand; a ``kill -9`` leaves its jobs to the others once their lease runs out.
+stop it after the batch in hand (the SQLite queue checkpointed and closed); a ``kill -9`` leaves its jobs
+to the others: on PostgreSQL once their lease runs out, on SQLite at their next claim (the claims' owner
+lock is gone, :mod:`ingest.job_owners`). Its parser processes end with it.
 """
 
 from __future__ import annotations

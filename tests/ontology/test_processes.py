@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import httpx
+import pytest
 from testdata import EXAMPLES, ROOT
 
 TOKEN = "test-token-processes"
@@ -88,3 +89,103 @@ def test_children_end_when_the_server_is_sigkilled(tmp_path: Path) -> None:
         for c in _children(1):  # never leave an orphan of this test behind, even when it failed
             if c in locals().get("children", {}):
                 os.kill(c, signal.SIGKILL)
+
+
+def _descendants(pid: int) -> dict[int, str]:
+    """Every process below ``pid`` (children, their children, ...): pid -> command line."""
+    out: dict[int, str] = {}
+    todo = [pid]
+    while todo:
+        found = _children(todo.pop())
+        out.update(found)
+        todo.extend(found)
+    return out
+
+
+def _gone_within(procs: dict[int, str], seconds: float) -> dict[int, str]:
+    """Poll until every process of ``procs`` has ended (or ``seconds`` passed); those still alive."""
+    deadline = time.monotonic() + seconds
+    while any(_alive(c) for c in procs) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    return {c: procs[c] for c in procs if _alive(c)}
+
+
+def _kill_leftovers(procs: dict[int, str]) -> None:
+    for c in procs:  # never leave an orphan of this test behind, even when it failed
+        if _alive(c):
+            try:
+                os.kill(c, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+
+
+def test_a_workers_parser_processes_end_when_it_is_sigkilled(tmp_path: Path) -> None:
+    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "worker", "--data", str(tmp_path / "data"),
+                             "--processes", "2"], cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    below: dict[int, str] = {}
+    try:
+        assert proc.stderr is not None
+        for line in proc.stderr:
+            if "ready" in line:
+                break
+        else:
+            raise AssertionError("the worker exited before it was ready")
+        deadline = time.monotonic() + 120  # the parser pool starts its first process at start-up
+        while True:
+            below = _descendants(proc.pid)
+            if any("spawn_main" in c for c in below.values()):
+                break
+            assert time.monotonic() < deadline, below
+            time.sleep(0.1)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(30)
+        assert _gone_within(below, 10) == {}
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        _kill_leftovers(below)
+
+
+@pytest.mark.slow
+def test_api_processes_of_serve_workers_end_when_serve_is_sigkilled(tmp_path: Path, oxigraph_server) -> None:
+    from ingest.job_owners import owners_dir, queue_in_use
+
+    port = free_port()
+    url = f"http://127.0.0.1:{port}"
+    data = tmp_path / "data"
+    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--workers", "2", "--parsers", "1",
+                             "--port", str(port), "--store", f"oxigraph+{oxigraph_server.url}", "--data", str(data),
+                             "--token", TOKEN], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env={**{k: v for k, v in os.environ.items() if not k.startswith("TASKKB_")},
+                                 "TASKKB_LOG_REQUESTS": "false"})
+    below: dict[int, str] = {}
+    try:
+        deadline = time.monotonic() + 180
+        seen: set[int] = set()
+        while len(seen) < 2:  # both API processes answer
+            try:
+                r = httpx.get(f"{url}/health", timeout=5)
+                if r.status_code == 200:
+                    seen.add(r.json()["process"])
+            except httpx.HTTPError:
+                pass
+            assert proc.poll() is None and time.monotonic() < deadline, "the API processes did not come up"
+            time.sleep(0.1)
+        doc = json.loads(next(iter(sorted(EXAMPLES.glob("*.truth.json")))).read_text())
+        doc["demo_id"] = "orphans-0"
+        r = httpx.post(f"{url}/demonstrations?wait=true", json=doc, timeout=120,
+                       headers={"Authorization": f"Bearer {TOKEN}"})
+        assert r.status_code == 201, r.text
+        below = _descendants(proc.pid)
+        assert seen <= set(below), (seen, below)  # the API processes are serve's children
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(30)
+        assert _gone_within(below, 60) == {}  # API processes (a clean shutdown each), parser and SPARQL processes
+        assert not queue_in_use(str(data / "jobs.sqlite"))  # each closed its job queue on the way out
+        assert os.listdir(owners_dir(str(data / "jobs.sqlite"))) == []
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        _kill_leftovers(below)

@@ -124,16 +124,47 @@ def test_a_damaged_store_manifest_stops_the_start_and_says_what_to_do(tmp_path: 
     assert "the store's files are damaged" in r.stderr and "restore" in r.stderr and "MANIFEST" in r.stderr, r.stderr
 
 
+def _assert_closed_cleanly(db: Path, done: int) -> None:
+    """What a clean stop of a process on the job database at ``db`` leaves: the log checkpointed into
+    the file (empty although another connection, the test's, is still open: only an explicit
+    checkpoint empties it then), the process's claim lock given up and nothing left running."""
+    import sqlite3
+
+    from ingest.job_owners import owners_dir
+
+    wal = Path(f"{db}-wal")
+    assert not wal.exists() or wal.stat().st_size == 0, "the write-ahead log was not checkpointed at shutdown"
+    assert not os.path.isdir(owners_dir(str(db))) or os.listdir(owners_dir(str(db))) == [], \
+        "the queue was not closed (its owner lock file is left)"
+    con = sqlite3.connect(f"file:{db}?immutable=1", uri=True)  # the file alone, no log
+    try:
+        assert con.execute("SELECT COUNT(*) FROM jobs WHERE state='done'").fetchone()[0] == done
+        assert con.execute("SELECT COUNT(*) FROM jobs WHERE state='running'").fetchone()[0] == 0
+        assert con.execute("PRAGMA quick_check").fetchone()[0] == "ok"
+    finally:
+        con.close()
+
+
+def _watching(db: Path):  # noqa: ANN202 - a sqlite3.Connection
+    """An idle connection to the job database, as another process sharing the queue holds one: the
+    stopping process's close is then not the last one, so SQLite does not checkpoint on its own."""
+    import sqlite3
+
+    con = sqlite3.connect(db, isolation_level=None)
+    con.execute("SELECT COUNT(*) FROM jobs").fetchall()  # no transaction left open
+    return con
+
+
 def test_sigterm_leaves_a_checkpointed_self_contained_job_database(tmp_path: Path) -> None:
     import json
     import signal
-    import sqlite3
 
     from testdata import EXAMPLES
 
     data = tmp_path / "data"
     port = free_port()
     proc, token = _serve(data, port)
+    watcher = None
     try:
         doc = json.loads(next(EXAMPLES.glob("*.truth.json")).read_text())
         for i in range(3):
@@ -143,16 +174,45 @@ def test_sigterm_leaves_a_checkpointed_self_contained_job_database(tmp_path: Pat
                                                             "content-type": "application/json"})
             assert r.status_code == 201, r.text
         assert (data / "jobs.sqlite-wal").stat().st_size > 0  # the jobs are in the log, not yet in the file
+        watcher = _watching(data / "jobs.sqlite")
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(60) in (0, -signal.SIGTERM)  # uvicorn re-raises the signal once it has shut down
+        _assert_closed_cleanly(data / "jobs.sqlite", done=3)
+    finally:
+        if watcher is not None:
+            watcher.close()
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_sigterm_of_a_worker_leaves_a_checkpointed_job_database(tmp_path: Path) -> None:
+    import json
+    import signal
+
+    from testdata import EXAMPLES
+
+    from ingest.jobs import JobQueue
+
+    data = tmp_path / "data"
+    q = JobQueue(str(data / "jobs.sqlite"))  # the API's side of the queue, open throughout
+    doc = json.loads(next(EXAMPLES.glob("*.truth.json")).read_text())
+    jobs = []
+    for i in range(3):
+        doc["demo_id"] = f"worker-sigterm-{i}"
+        jobs.append(q.submit(json.dumps(doc).encode()).job)
+    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "worker", "--data", str(data), "--processes", "0"],
+                            cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 300
+        while any(q.get(j).state != "done" for j in jobs):  # type: ignore[union-attr]
+            assert proc.poll() is None and time.monotonic() < deadline, [q.get(j) for j in jobs]
+            time.sleep(0.1)
+        assert (data / "jobs.sqlite-wal").stat().st_size > 0
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(60) == 0
+        _assert_closed_cleanly(data / "jobs.sqlite", done=3)
     finally:
         if proc.poll() is None:
             proc.kill()
-    wal = data / "jobs.sqlite-wal"
-    assert not wal.exists() or wal.stat().st_size == 0, "the write-ahead log was not checkpointed at shutdown"
-    con = sqlite3.connect(f"file:{data / 'jobs.sqlite'}?immutable=1", uri=True)  # the file alone, no log
-    try:
-        assert con.execute("SELECT COUNT(*) FROM jobs WHERE state='done'").fetchone()[0] == 3
-        assert con.execute("PRAGMA quick_check").fetchone()[0] == "ok"
-    finally:
-        con.close()
+            proc.wait()
+        q.close()
