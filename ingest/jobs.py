@@ -50,6 +50,10 @@ from ingest.upload_header import read_header
 
 JobState = Literal["queued", "running", "done", "failed"]
 STATES: tuple[str, ...] = ("queued", "running", "done", "failed")
+#: A job whose claiming process died this often (killed mid-job, each time) is failed instead of
+#: re-queued: an upload that takes its whole worker down must not do so forever (the PostgreSQL
+#: queue's ``MAX_ATTEMPTS``, the same number).
+MAX_TAKES = 5
 _T = TypeVar("_T")
 
 
@@ -388,7 +392,8 @@ class JobQueue:
         self._hold_owner()
 
         def tx(db: sqlite3.Connection) -> list[tuple[Job, bytes, str]]:
-            self._requeue_gone(db, mine=False)
+            del spent[:]  # a retried transaction starts over
+            self._requeue_gone(db, mine=False, spent=spent)
             out: list[tuple[Job, bytes, str]] = []
             total = 0
             now = time.time()
@@ -408,7 +413,10 @@ class JobQueue:
                 total += size
             return out
 
-        return self._tx(tx)
+        spent: list[str] = []
+        got = self._tx(tx)
+        self.spool.discard(spent)
+        return got
 
     def complete(self, job_id: str) -> bool:
         """Mark a running job done and record its demonstration (see :meth:`finish`).
@@ -496,17 +504,31 @@ class JobQueue:
         One transaction; one ``flock`` test per distinct owner of a running job, O(running jobs).
         The lock files of the owners found gone are removed.
         """
-        n = int(self._tx(lambda db: self._requeue_gone(db, mine=True)))
+        spent: list[str] = []
+        n = int(self._tx(lambda db: self._requeue_gone(db, mine=True, spent=spent)))
+        self.spool.discard(spent)
         sweep(self._owners, keep=self.owner)
         return n
 
-    def _requeue_gone(self, db: sqlite3.Connection, mine: bool) -> int:
+    def _requeue_gone(self, db: sqlite3.Connection, mine: bool, spent: list[str]) -> int:
         """Inside a transaction: the running jobs of owners that are gone back to ``queued``; with
-        ``mine`` also this handle's own and those claimed before owners were recorded (no owner)."""
+        ``mine`` also this handle's own and those claimed before owners were recorded (no owner). A
+        job of a dead owner taken :data:`MAX_TAKES` times is failed instead (its payload dropped, its id
+        added to ``spent``: the caller drops its spool file once the transaction is committed)."""
         owners = [o for (o,) in db.execute("SELECT DISTINCT owner FROM jobs WHERE state='running'")]
         gone = [o for o in owners if (mine and (o is None or o == self.owner))
                 or (o is not None and o != self.owner and not owner_alive(self._owners, o))]
         now = time.time()
+        for o in gone:
+            if o == self.owner:  # this process is alive: its worker decides (a crashed parser, a full disk)
+                continue
+            jobs = [j for (j,) in db.execute("SELECT job FROM jobs WHERE state='running' AND owner IS ? AND attempts >= ?",
+                                               (o, MAX_TAKES))]
+            for job in jobs:
+                db.execute("UPDATE jobs SET state='failed', error=?, owner=NULL, updated=? WHERE job=?",
+                           (f"gave up after {MAX_TAKES} attempts: the process working on it died each time", now, job))
+                db.execute("DELETE FROM payloads WHERE job=?", (job,))
+            spent.extend(jobs)
         return sum(db.execute("UPDATE jobs SET state='queued', owner=NULL, updated=? WHERE state='running'"
                               " AND owner IS ?", (now, o)).rowcount for o in gone)
 

@@ -18,13 +18,13 @@ import pytest
 from testdata import ROOT
 
 from ingest.job_owners import owner_key, owners_dir
-from ingest.jobs import JobQueue
+from ingest.jobs import MAX_TAKES, JobQueue
 from ingest.parser.simulate import simulate
 
 # a process that claims one job, says which, and holds it until killed (or told to stop on stdin)
 _HOLDER = """
 import sys
-from ingest.jobs import JobQueue
+from ingest.jobs import MAX_TAKES, JobQueue
 q = JobQueue(sys.argv[1])
 job, _, _ = q.claim()
 print(job.job, flush=True)
@@ -88,6 +88,22 @@ def test_a_claim_takes_over_the_jobs_of_a_killed_process(tmp_path: Path, segment
     holder.wait(30)
     got = q.claim()  # no restart needed: a live worker's next claim finds the owner gone
     assert got is not None and got[0].job == job.job
+    q.close()
+
+
+def test_a_job_whose_process_dies_each_time_fails_after_max_takes(tmp_path: Path, segments_doc) -> None:
+    db = tmp_path / "jobs.sqlite"
+    q = JobQueue(str(db))
+    job = q.submit(json.dumps(segments_doc).encode())
+    for take in range(1, MAX_TAKES + 1):  # an upload that takes its whole process down, every time
+        holder, held = _holder(db)
+        assert held == job.job and q.get(job.job).attempts == take
+        holder.kill()
+        holder.wait(30)
+    assert q.requeue_running() == 0
+    got = q.get(job.job)
+    assert got.state == "failed" and f"after {MAX_TAKES} attempts" in (got.error or ""), got
+    assert q.spool.jobs() == [] and q.depth() == 0  # nothing left to retry, nothing left over
     q.close()
 
 
