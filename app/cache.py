@@ -1,4 +1,5 @@
-"""In-process cache of canned answers, invalidated on every write.
+"""In-process cache of canned answers, invalidated on every write, and the ASGI layer that answers a
+GET from it before routing (:class:`CachedAnswers`).
 
 A write through this server calls :meth:`invalidate`, which also bumps the store version the job
 queue keeps (``on_invalidate``); writes by the ingest workers and by other API processes are seen
@@ -13,7 +14,7 @@ from __future__ import annotations
 import asyncio
 import json
 import threading
-from collections.abc import Callable, Hashable
+from collections.abc import Awaitable, Callable, Hashable, MutableMapping
 from typing import Any
 
 from fastapi import Request, Response
@@ -109,18 +110,67 @@ class ResponseCache:
             self._on_invalidate()
 
 
-async def cached_json(cache: ResponseCache, request: Request, compute: Callable[[], Any],
-                      status_code: int = 200) -> Response | None:
+class _Answer(bytes):
+    """A cached JSON answer: its body bytes, with the route that computed it (for the metrics of a
+    request :class:`CachedAnswers` answers without routing)."""
+
+    route: Any = None
+
+
+def _url_key(scope: MutableMapping[str, Any]) -> tuple[str, str, bytes]:
+    """The cache key of a whole answer: the request's path and raw query string, as the server got them."""
+    return ("url", scope["path"], scope.get("query_string", b""))
+
+
+async def cached_json(cache: ResponseCache, request: Request, compute: Callable[[], Any]) -> Response | None:
     """The JSON answer of ``compute()`` (a pydantic model, list of models or plain data) for this URL,
     from the cache when nothing was written since; computed in a worker thread otherwise (so a slow
-    store never blocks the event loop). ``compute`` returning None means 404: None, for the caller."""
-    key = (request.url.path, request.url.query)
+    store never blocks the event loop). ``compute`` returning None means 404: None, for the caller.
+
+    The answer is kept as its encoded bytes under the URL: a later GET of the same URL is answered
+    by :class:`CachedAnswers` before routing, so it must depend on the URL alone (no header)."""
+    key = _url_key(request.scope)
     stamp = cache.stamp()
     body = cache.get(key, stamp)
     if body is None:
         value = await run_in_threadpool(compute)
         if value is None:
             return None
-        body = json.dumps(jsonable_encoder(value), ensure_ascii=False, separators=(",", ":")).encode()
+        body = _Answer(json.dumps(jsonable_encoder(value), ensure_ascii=False, separators=(",", ":")).encode())
+        body.route = request.scope.get("route")
         cache.put(key, stamp, body)
-    return Response(body, status_code=status_code, media_type="application/json")
+    return Response(body, media_type="application/json")
+
+
+Scope = MutableMapping[str, Any]
+Receive = Callable[[], Awaitable[MutableMapping[str, Any]]]
+Send = Callable[[MutableMapping[str, Any]], Awaitable[None]]
+
+
+class CachedAnswers:
+    """Pure ASGI: a ``GET`` whose URL has a current answer kept by :func:`cached_json` is answered
+    with those bytes at once, without routing, parameter validation, dependencies or encoding (a
+    planner's repeated lookup costs the HTTP parsing and one version check). Anything else, and a
+    URL with no current answer, goes on to ``app``.
+
+    The answer is the same as the route's: status 200, ``content-type: application/json``, the body
+    it encoded at the same store version; the request is counted under the route's template
+    (``scope["route"]``, read by the metrics middleware outside this one).
+    """
+
+    def __init__(self, app: Callable[[Scope, Receive, Send], Awaitable[None]], cache: ResponseCache):
+        self.app = app
+        self.cache = cache
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] == "http" and scope["method"] == "GET":
+            body = self.cache.get(_url_key(scope), self.cache.stamp())
+            if body is not None:
+                if body.route is not None:
+                    scope["route"] = body.route
+                await send({"type": "http.response.start", "status": 200,
+                            "headers": [(b"content-length", str(len(body)).encode()),
+                                        (b"content-type", b"application/json")]})
+                await send({"type": "http.response.body", "body": bytes(body)})
+                return
+        await self.app(scope, receive, send)

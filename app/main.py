@@ -20,7 +20,7 @@ from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
 from app import __version__
-from app.cache import ResponseCache
+from app.cache import CachedAnswers, ResponseCache
 from app.deps import Runtime
 from app.error_handlers import add_error_handlers
 from app.observability import Metrics, ObservabilityMiddleware, configure_logging
@@ -140,6 +140,7 @@ def create_app(settings: Settings | None = None, store: Store | None = None) -> 
         app.include_router(module.router)
     app.mount(STATIC_URL, StaticFiles(directory=STATIC), name="static")
     app.openapi = docs.bearer_openapi(app)  # type: ignore[method-assign]
+    app.add_middleware(CachedAnswers, cache=runtime.cache)  # innermost: CORS and metrics still apply
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"],
                            allow_headers=["*"], expose_headers=["X-Request-ID", "Location"])

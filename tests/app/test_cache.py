@@ -3,7 +3,20 @@ without limit, and one huge answer does not push out everything else."""
 
 from __future__ import annotations
 
+import json
+
+from fastapi import Request
+
 from app.cache import ResponseCache
+
+_RESOLVED: list[str] = []
+
+
+async def _counting_store(request: Request) -> object:
+    """The route's own store, each resolution counted (a dependency override)."""
+    if request.url.path == "/primitives":
+        _RESOLVED.append(request.url.path)
+    return request.app.state.runtime.store
 
 
 def test_the_cache_is_bounded_by_bytes():
@@ -49,4 +62,46 @@ def test_an_idle_server_keeps_its_cached_answers(tmp_path) -> None:
         live.app.state.runtime.jobs.bump_version()  # a write anywhere changes it
         assert cache.stamp() != before
     finally:
+        live.stop()
+
+
+def test_a_cached_answer_is_sent_before_routing(examples_dir) -> None:
+    """The second GET of a lookup URL is answered from the kept bytes without routing (no dependency
+    is resolved), with the route's status, content type and body, CORS and request id still applied
+    and the request counted under the route's template; after a write the route answers again."""
+    from live_server import settings, start_server
+
+    from app.deps import get_store
+
+    live = start_server(settings(cors_origins=["http://planner.example"]))
+    resolved = _RESOLVED
+    resolved.clear()
+
+    try:
+        body = next(iter(sorted(examples_dir.glob("*.truth.json")))).read_bytes()
+        with live.client() as c:
+            r = c.post("/demonstrations", params={"wait": "true"}, content=body,
+                       headers={**live.auth, "content-type": "application/json"})
+            assert r.status_code == 201, r.text
+            live.app.dependency_overrides[get_store] = _counting_store
+            url = "/primitives?motion=hold&object=table_top"
+            first = c.get(url, headers={"Origin": "http://planner.example"})
+            assert first.status_code == 200 and first.json(), first.text
+            assert resolved == ["/primitives"]
+            second = c.get(url, headers={"Origin": "http://planner.example", "X-Request-ID": "planner-1"})
+            assert resolved == ["/primitives"], "the cached answer went through routing"
+            assert second.content == first.content
+            for name in ("content-type", "content-length", "access-control-allow-origin"):
+                assert second.headers[name] == first.headers[name], name
+            assert second.headers["x-request-id"] == "planner-1"
+            assert c.get("/primitives?motion=hold&object=table_top&task=nope").json() == []  # another URL: routed
+            assert resolved == ["/primitives"] * 2
+            metrics = c.get("/metrics").text
+            assert 'taskkb_http_requests_total{method="GET",route="/primitives",status="200"} 3' in metrics
+            assert c.delete("/demonstrations/" + json.loads(body)["demo_id"], headers=live.auth).status_code in (200, 204)
+            assert c.get(url).json() == []  # the write made the kept answer stale: routed, recomputed
+            assert resolved == ["/primitives"] * 3
+            assert c.head(url).status_code in (200, 405)  # not a GET: never from the kept bytes
+    finally:
+        live.app.dependency_overrides.clear()
         live.stop()
