@@ -83,9 +83,76 @@ def _load(port: int, seconds: float, clients: int, path: str) -> dict[str, float
     for t in threads:
         t.join()
     wall = time.perf_counter() - t0
-    all_lat = np.array([x for xs in lat for x in xs])
-    return {"rps": len(all_lat) / wall, "p50_ms": float(np.percentile(all_lat, 50) * 1000),
-            "p99_ms": float(np.percentile(all_lat, 99) * 1000), "n": len(all_lat), "errors": sum(errors)}
+    return _summary(np.array([x for xs in lat for x in xs]), wall, sum(errors))
+
+
+def _summary(lat: np.ndarray, wall: float, errors: int) -> dict[str, float]:
+    return {"rps": len(lat) / wall, "p50_ms": float(np.percentile(lat, 50) * 1000),
+            "p99_ms": float(np.percentile(lat, 99) * 1000), "n": len(lat), "errors": errors}
+
+
+def _client_process(args: tuple[int, str, float, float]) -> tuple[list[float], int]:
+    """One load process: keep-alive GETs of ``path`` from ``start`` until ``stop`` (wall clock)."""
+    port, path, start, stop = args
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
+    out, errors = [], 0
+    while time.time() < start:
+        time.sleep(0.001)
+    while time.time() < stop:
+        t = time.perf_counter()
+        status, _ = _request(conn, "GET", path)
+        out.append(time.perf_counter() - t)
+        errors += status != 200
+    conn.close()
+    return out, errors
+
+
+def _load_processes(port: int, seconds: float, clients: int, path: str) -> dict[str, float]:
+    """As :func:`_load`, with one client process per connection (no client-side GIL between them)."""
+    import multiprocessing
+
+    with multiprocessing.get_context("fork").Pool(clients) as pool:
+        start = time.time() + 0.5  # every process started and connected before the clock runs
+        parts = pool.map(_client_process, [(port, path, start, start + seconds)] * clients)
+    lat = np.array([x for xs, _ in parts for x in xs])
+    return _summary(lat, seconds, sum(e for _, e in parts))
+
+
+_UNIT = {"us": 1e-3, "ms": 1.0, "s": 1000.0}
+
+
+def _load_wrk(port: int, seconds: float, clients: int, path: str) -> dict[str, float]:
+    """As :func:`_load`, with ``wrk`` (C, 2 threads, ``clients`` keep-alive connections)."""
+    import re
+    import shutil
+
+    cmd = [shutil.which("wrk") or "wrk", "-t2", f"-c{clients}", f"-d{seconds:g}s", "--latency",
+           f"http://127.0.0.1:{port}{path}"]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+
+    def ms(label: str) -> float:
+        m = re.search(rf"^\s*{label}%\s+([\d.]+)(us|ms|s)\s*$", out, re.M)
+        assert m, out
+        return float(m.group(1)) * _UNIT[m.group(2)]
+
+    n = int(re.search(r"(\d+) requests in", out).group(1))  # type: ignore[union-attr]
+    bad = re.search(r"Non-2xx or 3xx responses: (\d+)", out)
+    errs = re.search(r"Socket errors: connect (\d+), read (\d+), write (\d+), timeout (\d+)", out)
+    errors = (int(bad.group(1)) if bad else 0) + (sum(int(g) for g in errs.groups()) if errs else 0)
+    return {"rps": float(re.search(r"Requests/sec:\s+([\d.]+)", out).group(1)),  # type: ignore[union-attr]
+            "p50_ms": ms("50"), "p99_ms": ms("99"), "n": n, "errors": errors}
+
+
+#: The load generators, by name: ``threads`` (this process, one GIL for every client: it inflates the
+#: tail on a 2-core machine), ``processes`` (one process per connection), ``wrk`` (C; when installed).
+CLIENTS = {"threads": _load, "processes": _load_processes, "wrk": _load_wrk}
+
+
+def clients_available() -> list[str]:
+    """The load generators this machine has: threads and processes always, wrk when on PATH."""
+    import shutil
+
+    return ["threads", "processes"] + (["wrk"] if shutil.which("wrk") else [])
 
 
 def _row(name: str, r: dict[str, float], floor: dict[str, float] | None = None) -> str:

@@ -2,7 +2,7 @@
 uploads are ingested, for one or more checkouts side by side in one run (CPU per request is less
 swayed by other load on a shared machine than wall-clock percentiles).
 
-    .venv/bin/python bench/bench_lookup_cpu.py [--requests 2000] [--readers 4] [--code DIR ...]
+    .venv/bin/python bench/bench_lookup_cpu.py [--requests 2000] [--readers 4] [--code DIR ...] [--client processes]
 
 ``taskkb serve`` in a subprocess per checkout (``--code``, by PYTHONPATH; default this one) on a fresh
 data directory; readers ask ``GET /primitives?motion=hold&object=table_top`` on keep-alive
@@ -34,18 +34,35 @@ def _cpu(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / _TICK
 
 
-def _lookups(port: int, readers: int, total: int) -> list[float]:
-    out: list[float] = []
+def _reader(port: int, count: int) -> list[float]:
+    """``count`` lookups on one keep-alive connection: their latencies in ms."""
+    out = []
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=120)
+    for _ in range(count):
+        t = time.perf_counter()
+        conn.request("GET", LOOKUP)
+        conn.getresponse().read()
+        out.append((time.perf_counter() - t) * 1000)
+    conn.close()
+    return out
+
+
+def _reader_args(args: tuple[int, int]) -> list[float]:
+    return _reader(*args)
+
+
+def _lookups(port: int, readers: int, total: int, processes: bool = False) -> list[float]:
+    """``total`` lookups from ``readers`` threads of this process, or client processes (no shared GIL)."""
     per = total // readers
+    if processes:
+        import multiprocessing
+
+        with multiprocessing.get_context("fork").Pool(readers) as pool:
+            return [x for xs in pool.map(_reader_args, [(port, per)] * readers) for x in xs]
+    out: list[float] = []
 
     def run() -> None:
-        conn = http.client.HTTPConnection("127.0.0.1", port, timeout=120)
-        for _ in range(per):
-            t = time.perf_counter()
-            conn.request("GET", LOOKUP)
-            conn.getresponse().read()
-            out.append((time.perf_counter() - t) * 1000)
-        conn.close()
+        out.extend(_reader(port, per))
 
     threads = [threading.Thread(target=run) for _ in range(readers)]
     for t in threads:
@@ -60,7 +77,10 @@ def main() -> None:
     ap.add_argument("--requests", type=int, default=2000)
     ap.add_argument("--readers", type=int, default=4)
     ap.add_argument("--code", type=Path, action="append")
+    ap.add_argument("--client", choices=("threads", "processes"), default="threads",
+                    help="readers as threads of this process (default) or as client processes")
     args = ap.parse_args()
+    procs = args.client == "processes"
     for code in args.code or [ROOT]:
         with tempfile.TemporaryDirectory(prefix="bench-lookup-") as tmp:
             port = _free_port()
@@ -75,7 +95,7 @@ def main() -> None:
                         up.start()
                         time.sleep(1)
                     c0, n0 = _cpu(proc.pid), len(statuses)
-                    lat = _lookups(port, args.readers, args.requests)
+                    lat = _lookups(port, args.readers, args.requests, procs)
                     cpu = _cpu(proc.pid) - c0
                     stop.set()
                     if load == "uploads":
@@ -85,7 +105,8 @@ def main() -> None:
                 for load, cpu_ms, p50, p99, ups in rows:
                     print(f"{code}: {load:8} {cpu_ms:.2f} ms web CPU per lookup (incl. {ups} uploads' writes), "
                           f"p50 {p50:.1f} ms, p99 {p99:.1f} ms")
-                print(f"{code}: p99 under uploads / idle x{rows[1][3] / rows[0][3]:.1f}")
+                print(f"{code}: p99 under uploads / idle x{rows[1][3] / rows[0][3]:.1f} ({args.readers} readers as "
+                      f"{args.client})")
             finally:
                 proc.terminate()
                 proc.wait(30)

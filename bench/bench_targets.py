@@ -20,7 +20,9 @@ word-for-word baseline alone takes 20 s of CPU):
    demonstrations: the steady state in demonstrations per second (target >= 15/s), with the accept
    rate, the pool's one-off start-up and the overall rate beside it;
 6. planner lookups (``/primitives``) under 8 clients against ``/health`` on the server of 1
-   (target >= 0.5x, p99 <= 10 ms).
+   (target >= 0.5x, p99 <= 10 ms), once per load generator this machine has (``bench_api.CLIENTS``):
+   8 threads of this process (their one GIL inflates the tail), 8 client processes, and ``wrk``
+   when it is installed (``apt-get install wrk``); each line names its generator.
 
     .venv/bin/python bench/bench_targets.py [--demos 300] [--graph-m 1000] [--tracks 60] [--processes 1] [--seconds 2]
 """
@@ -43,7 +45,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
 import numpy as np  # noqa: E402
-from bench_api import TOKEN, _demos, _free_port, _load, _request  # noqa: E402
+from bench_api import CLIENTS, TOKEN, _demos, _free_port, _request, clients_available  # noqa: E402
 
 TASKKB = [sys.executable, "-m", "app.cli"]
 
@@ -241,16 +243,20 @@ def server(tmp: str, demos: int, seconds: float) -> list[str]:
         while json.loads(_request(conn, "GET", "/health")[1])["queue_depth"]:
             time.sleep(0.2)
         full = [waited(b) for b in bodies[demos:demos + 5]]
-        health = _load(port, seconds, 8, "/health")
-        lookup = _load(port, seconds, 8, "/primitives?motion=hold&object=table_top")
+        loads = {}
+        for client in clients_available():
+            load = CLIENTS[client]
+            loads[client] = (load(port, seconds, 8, "/health"),
+                             load(port, seconds, 8, "/primitives?motion=hold&object=table_top"))
     finally:
         proc.terminate()
         proc.wait(timeout=30)
     e, f = statistics.median(empty), statistics.median(full)
     return [f"upload with wait: median {e * 1000:.0f} ms into an empty task, {f * 1000:.0f} ms at {demos}: "
-            f"{f / e:.2f}x (target <= 2x)",
-            f"lookups under 8 clients: {lookup['rps']:.0f} req/s (p99 {lookup['p99_ms']:.1f} ms) against /health "
-            f"{health['rps']:.0f} req/s: {lookup['rps'] / health['rps']:.2f}x (target >= 0.5x, p99 <= 10 ms)"]
+            f"{f / e:.2f}x (target <= 2x)"] + [
+            f"lookups under 8 clients ({client}): {lookup['rps']:.0f} req/s (p50 {lookup['p50_ms']:.1f} ms, p99 "
+            f"{lookup['p99_ms']:.1f} ms) against /health {health['rps']:.0f} req/s: {lookup['rps'] / health['rps']:.2f}x "
+            "(target >= 0.5x, p99 <= 10 ms)" for client, (health, lookup) in loads.items()]
 
 
 def main() -> None:
