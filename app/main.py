@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import os
 import shutil
+import sys
 import tempfile
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -99,6 +100,9 @@ def create_app(settings: Settings | None = None, store: Store | None = None) -> 
     settings = settings or Settings()
     configure_logging()
     return_freed_memory()  # process-wide: RocksDB's flushed memtables go back to the OS (ontology.processes)
+    # process-wide: the ingest writer thread (learning, RDF building) hands the interpreter to the event
+    # loop after this long instead of Python's 5 ms, per handoff (bench/bench_lookup_cpu.py measures it)
+    sys.setswitchinterval(settings.switch_interval_ms / 1000)
     owns_store = store is None
     if store is None:
         store = open_store(settings.store, settings.data_dir, settings=settings, check=True)  # damaged files found now

@@ -79,12 +79,26 @@ def main() -> None:
     ap.add_argument("--code", type=Path, action="append")
     ap.add_argument("--client", choices=("threads", "processes"), default="threads",
                     help="readers as threads of this process (default) or as client processes")
+    ap.add_argument("--env", action="append", default=[],
+                    help="K=V[,K=V...]: one more server per value, with these settings (e.g. "
+                    "TASKKB_SWITCH_INTERVAL_MS=5), beside the one without")
     args = ap.parse_args()
     procs = args.client == "processes"
-    for code in args.code or [ROOT]:
+    variants = [{}] + [dict(kv.split("=", 1) for kv in v.split(",")) for v in args.env]
+    for code, extra in ((c, e) for c in args.code or [ROOT] for e in variants):
         with tempfile.TemporaryDirectory(prefix="bench-lookup-") as tmp:
             port = _free_port()
-            proc = _start(os.path.join(tmp, "data"), port, code, 0)
+            saved = {k: os.environ.get(k) for k in extra}
+            os.environ.update(extra)
+            try:
+                proc = _start(os.path.join(tmp, "data"), port, code, 0)
+            finally:
+                for k, v in saved.items():
+                    if v is None:
+                        del os.environ[k]
+                    else:
+                        os.environ[k] = v
+            name = f"{code}{' ' + ','.join(f'{k}={v}' for k, v in extra.items()) if extra else ''}"
             try:
                 _lookups(port, args.readers, 200)  # warm
                 rows = []
@@ -94,18 +108,21 @@ def main() -> None:
                     if load == "uploads":
                         up.start()
                         time.sleep(1)
-                    c0, n0 = _cpu(proc.pid), len(statuses)
+                    c0, n0, t0 = _cpu(proc.pid), len(statuses), time.perf_counter()
                     lat = _lookups(port, args.readers, args.requests, procs)
+                    wall = time.perf_counter() - t0
                     cpu = _cpu(proc.pid) - c0
                     stop.set()
                     if load == "uploads":
                         up.join()
                     rows.append((load, cpu / len(lat) * 1000, np.percentile(lat, 50), np.percentile(lat, 99),
                                  len(statuses) - n0))
+                    if load == "uploads":
+                        print(f"{name}: uploads/s during the lookups {(len(statuses) - n0) / wall:.1f}")
                 for load, cpu_ms, p50, p99, ups in rows:
-                    print(f"{code}: {load:8} {cpu_ms:.2f} ms web CPU per lookup (incl. {ups} uploads' writes), "
+                    print(f"{name}: {load:8} {cpu_ms:.2f} ms web CPU per lookup (incl. {ups} uploads' writes), "
                           f"p50 {p50:.1f} ms, p99 {p99:.1f} ms")
-                print(f"{code}: p99 under uploads / idle x{rows[1][3] / rows[0][3]:.1f} ({args.readers} readers as "
+                print(f"{name}: p99 under uploads / idle x{rows[1][3] / rows[0][3]:.1f} ({args.readers} readers as "
                       f"{args.client})")
             finally:
                 proc.terminate()

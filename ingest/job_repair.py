@@ -432,6 +432,7 @@ def _open_checked(db_path: str, spool_dir: str | None) -> JobQueue:
     else:
         if queue is not None:
             queue._db.close()
+            queue._version_db.close()
         aside = _move_aside(db_path)
         queue = JobQueue(db_path, spool_dir)
         counts, errors = salvage(aside, queue)

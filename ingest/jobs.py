@@ -180,6 +180,10 @@ class JobQueue:
         with self._lock:
             if not self._current(self._db):  # a read only when up to date (it opens on a read-only disk)
                 self._tx(self._migrate)  # one transaction: two processes opening an old file do not both alter it
+        # version()'s own connection and lock: a lookup checking its cached answer never waits for a
+        # write of this process (the writer's commit, fsync'd, holds ``_lock`` meanwhile)
+        self._version_lock = threading.Lock()
+        self._version_db = sqlite3.connect(db_path, timeout=30.0, isolation_level=None, check_same_thread=False)
 
     @staticmethod
     def _current(db: sqlite3.Connection) -> bool:
@@ -565,24 +569,24 @@ class JobQueue:
 
     # -- several processes on one host (``taskkb worker``), and their response caches ------------
 
-    def version(self) -> tuple[int, int]:
+    def version(self) -> int:
         """What changes whenever a process wrote through this queue (a finished job, or a write
-        recorded by :meth:`bump_version`): the rows this handle changed (``total_changes``) and
-        SQLite's ``data_version``, which changes whenever another connection, in any process,
-        commits a change. An empty claim (the writer polling an empty queue) changes neither.
+        recorded by :meth:`bump_version`): SQLite's ``data_version`` of a connection of its own,
+        which changes whenever another connection (this handle's writes included), in any process,
+        commits a change. An empty claim (the writer polling an empty queue) does not change it.
 
         O(1), whatever the number of jobs (a count of the finished jobs took 0.25 ms at 10,000 and
-        is asked on every cached answer). It also changes on writes that are not store writes (a
-        claim): a cache is then recomputed, never stale.
+        is asked on every cached answer); it never waits for a write of this handle (its own
+        connection and lock: a commit's fsync holds the other). It also changes on writes that are
+        not store writes (a claim): a cache is then recomputed, never stale.
 
         Returns
         -------
-        tuple of int
+        int
             Equal to an earlier value only if nothing was committed in between.
         """
-        with self._lock:  # a read only: it answers on a read-only disk
-            row = self._db.execute("PRAGMA data_version").fetchone()
-            return (self._db.total_changes, int(row[0]))
+        with self._version_lock:  # a read only: it answers on a read-only disk
+            return int(self._version_db.execute("PRAGMA data_version").fetchone()[0])
 
     def bump_version(self) -> None:
         """Record a write made outside a job (a deletion, a SPARQL update, a Graph Store write)."""
@@ -618,6 +622,8 @@ class JobQueue:
     def close(self) -> None:
         """Checkpoint the write-ahead log into the database, close the connection and give up the
         owner lock (a clean stop leaves one self-contained file and no lock file)."""
+        with self._version_lock:
+            self._version_db.close()
         with self._lock:
             try:
                 self._db.execute("PRAGMA wal_checkpoint(TRUNCATE)")

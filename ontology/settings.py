@@ -107,6 +107,10 @@ class Settings(VocabularySettings):
     serve_workers: int = Field(1, ge=1, description="API processes of `taskkb serve` on its one port "
                                "(more than one needs a remote store: the embedded one opens in one process)")
     log_requests: bool = Field(True, description="one JSON log line per request")
+    switch_interval_ms: float = Field(0.5, gt=0, le=100, description="how long a thread of the web process may "
+                                      "hold the interpreter while another waits for it (sys.setswitchinterval): "
+                                      "a short one lets lookups through while the ingest writer thread computes "
+                                      "(Python's default is 5)")
     min_node_support: float = Field(0.5, ge=0.0, le=1.0, description="task-graph nodes in fewer than this fraction "
                                     "of a task variant's demonstrations are reported, not planned (0 keeps all)")
 

@@ -31,3 +31,34 @@ def test_version_changes_with_any_handles_write_and_only_then(tmp_path: Path) ->
     assert a.version() == v
     a.close()
     b.close()
+
+
+def test_version_answers_while_a_write_of_the_same_handle_is_open(tmp_path: Path) -> None:
+    """A lookup checks its cached answer against ``version()``; the ingest writer's transactions
+    (each commit fsync'd) run on the same handle: the check must not wait for them."""
+    import threading
+
+    q = JobQueue(str(tmp_path / "jobs.sqlite"))
+    inside, release = threading.Event(), threading.Event()
+
+    def long_write(db) -> None:  # a write transaction held open, as one waiting for its fsync
+        db.execute("INSERT INTO version (id, n) VALUES (1, 1) ON CONFLICT(id) DO UPDATE SET n = n + 1")
+        inside.set()
+        release.wait(60)
+
+    q.bump_version()  # the version table exists
+    v = q.version()
+    writer = threading.Thread(target=q._tx, args=(long_write,))
+    writer.start()
+    assert inside.wait(30)
+    got: list[int] = []
+    reader = threading.Thread(target=lambda: got.append(q.version()))
+    reader.start()
+    reader.join(20)  # a hang guard: before, version() waited for the writer's lock
+    answered = list(got)
+    release.set()
+    writer.join(30)
+    reader.join(30)
+    assert answered == [v]  # answered at once, and the uncommitted write is not counted
+    assert q.version() != v  # once committed, it is
+    q.close()
