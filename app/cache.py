@@ -128,18 +128,21 @@ async def cached_json(cache: ResponseCache, request: Request, compute: Callable[
     store never blocks the event loop). ``compute`` returning None means 404: None, for the caller.
 
     The answer is kept as its encoded bytes under the URL: a later GET of the same URL is answered
-    by :class:`CachedAnswers` before routing, so it must depend on the URL alone (no header)."""
-    key = _url_key(request.scope)
-    stamp = cache.stamp()
-    body = cache.get(key, stamp)
-    if body is None:
-        value = await run_in_threadpool(compute)
+    by :class:`CachedAnswers` before routing, so it must depend on the URL alone (no header).
+    Concurrent askers of one URL share one computation (after a write every reader misses at once),
+    and the encoding runs in the worker thread too, not on the event loop."""
+    route = request.scope.get("route")
+
+    def encoded() -> _Answer | None:
+        value = compute()
         if value is None:
             return None
         body = _Answer(json.dumps(jsonable_encoder(value), ensure_ascii=False, separators=(",", ":")).encode())
-        body.route = request.scope.get("route")
-        cache.put(key, stamp, body)
-    return Response(body, media_type="application/json")
+        body.route = route
+        return body
+
+    body = await cache.once(_url_key(request.scope), encoded)
+    return None if body is None else Response(body, media_type="application/json")
 
 
 Scope = MutableMapping[str, Any]

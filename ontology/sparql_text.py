@@ -11,6 +11,7 @@ enters SPARQL text in taskkb: IRIs checked against the IRIREF production, litera
 
 from __future__ import annotations
 
+import functools
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -170,7 +171,9 @@ def projection_order(text: str, variables: list[str]) -> list[str]:
 
     Notes
     -----
-    One pass of :func:`tokens`, O(len(text) + len(variables)).
+    One pass of :func:`tokens`, O(len(text) + len(variables)); a text without ``*`` is not scanned,
+    and the order of a text up to 64 KiB is memoised (the canned queries are asked with the same
+    text on every lookup).
 
     Examples
     --------
@@ -179,6 +182,23 @@ def projection_order(text: str, variables: list[str]) -> list[str]:
     >>> projection_order("SELECT ?o ?s { ?s ?p ?o }", ["o", "s"])
     ['o', 's']
     """
+    if "*" not in text:
+        return list(variables)
+    if len(text) <= _MEMO_TEXT:
+        return list(_memo_order(text, tuple(variables)))
+    return _order(text, variables)
+
+
+_MEMO_TEXT = 64 * 1024
+
+
+@functools.lru_cache(maxsize=512)
+def _memo_order(text: str, variables: tuple[str, ...]) -> tuple[str, ...]:
+    return tuple(_order(text, list(variables)))
+
+
+def _order(text: str, variables: list[str]) -> list[str]:
+    """:func:`projection_order`, scanning ``text``."""
     try:
         toks = list(tokens(text, variables=True))
     except ValueError:

@@ -105,3 +105,39 @@ def test_a_cached_answer_is_sent_before_routing(examples_dir) -> None:
     finally:
         live.app.dependency_overrides.clear()
         live.stop()
+
+
+def test_concurrent_askers_of_one_url_share_one_computation() -> None:
+    """After a write every reader misses at once: one computation answers them all."""
+    import asyncio
+    import threading
+
+    from starlette.requests import Request as StarletteRequest
+
+    from app.cache import cached_json
+
+    cache = ResponseCache()
+    started, release = threading.Event(), threading.Event()
+    calls: list[int] = []
+
+    def compute() -> list[dict]:
+        calls.append(1)
+        started.set()
+        release.wait(30)
+        return [{"name": "hold_table_top"}]
+
+    def request() -> StarletteRequest:
+        return StarletteRequest({"type": "http", "method": "GET", "path": "/primitives",
+                                 "query_string": b"motion=hold&object=table_top", "headers": []})
+
+    async def main() -> list[bytes]:
+        askers = [asyncio.create_task(cached_json(cache, request(), compute)) for _ in range(4)]
+        await asyncio.to_thread(started.wait, 30)  # the first computes; the others wait for it
+        for _ in range(10):
+            await asyncio.sleep(0)
+        release.set()
+        return [r.body for r in await asyncio.gather(*askers)]
+
+    bodies = asyncio.run(main())
+    assert calls == [1]
+    assert bodies == [b'[{"name":"hold_table_top"}]'] * 4
