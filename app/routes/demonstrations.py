@@ -132,8 +132,7 @@ async def upload(
     workers.notify()
     if wait:
         job = await run_in_threadpool(workers.wait, job.job, timeout)
-        if job.state == "done":
-            cache.invalidate()
+        if job.state == "done":  # the writer's finish of the job already moved every cache's stamp
             return JSONResponse(jsonable_encoder(job), status_code=201, headers=location)
         if job.state == "failed":
             return failed_job_response(request, job)
@@ -198,7 +197,7 @@ async def delete(request: Request, workers: WorkersDep, cache: CacheDep, demo_id
     try:
         found = await run_in_threadpool(workers.delete, demo_id)
     finally:
-        cache.invalidate()
+        await run_in_threadpool(cache.invalidate)  # a write to the job database: not on the event loop
     if not found:
         return error_response(request, 404, f"unknown demonstration {demo_id!r}")
     return JSONResponse(Deleted(deleted=demo_id).model_dump())
@@ -217,7 +216,7 @@ async def patch(request: Request, body: DemoPatch, workers: WorkersDep, store: S
     except ValueError as exc:
         return error_response(request, 409, str(exc), where="excluded", reason="a task needs one demonstration")
     finally:
-        cache.invalidate()
+        await run_in_threadpool(cache.invalidate)
     if rec is None:
         return error_response(request, 404, f"unknown demonstration {demo_id!r}: GET /demonstrations lists them")
     model = await run_in_threadpool(task_service.task_model, store, rec["task"])

@@ -118,7 +118,7 @@ async def _write(request: Request, store: StoreDep, cache: CacheDep, t: _Target 
     except ProtocolError as exc:
         return error_response(request, exc.status, str(exc))
     finally:
-        cache.invalidate()
+        await run_in_threadpool(cache.invalidate)  # a write to the job database: not on the event loop
     if status == 404:
         return error_response(request, 404, f"no graph <{target}>")
     return Response(status_code=status, headers={"Location": location} if location else None)

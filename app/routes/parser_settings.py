@@ -59,5 +59,5 @@ async def reparse(request: Request, store: StoreDep, jobs: JobsDep, workers: Wor
     out = await run_in_threadpool(service.reparse, store, jobs, workers, task, settings.max_body_bytes)
     if out is None:
         return error_response(request, 404, f"task {task!r} has no demonstration: GET /demonstrations lists them")
-    cache.invalidate()
+    await run_in_threadpool(cache.invalidate)
     return JSONResponse(out.model_dump(), status_code=202)

@@ -151,7 +151,7 @@ async def _update(request: Request, deps: _Deps, op: Operation) -> Response:
     except QueryTooLarge as exc:
         return error_response(request, 413, str(exc))
     finally:
-        deps.cache.invalidate()
+        await run_in_threadpool(deps.cache.invalidate)  # a write to the job database: not on the event loop
     return Response(status_code=204)
 
 

@@ -141,3 +141,38 @@ def test_concurrent_askers_of_one_url_share_one_computation() -> None:
     bodies = asyncio.run(main())
     assert calls == [1]
     assert bodies == [b'[{"name":"hold_table_top"}]'] * 4
+
+
+def test_an_upload_with_wait_is_seen_at_once_without_a_second_write(tmp_path, examples_dir) -> None:
+    """A lookup right after ``POST /demonstrations?wait=true`` answered sees the new demonstration
+    (read your writes), yet the route records no write of its own in the job database: the writer's
+    finish of the job is what moves every cache's stamp (before, the route bumped the version too,
+    an fsync'd transaction on the event loop while lookups waited)."""
+    import sqlite3
+
+    from live_server import settings, start_server
+
+    live = start_server(settings(data_dir=str(tmp_path)))
+    db = str(tmp_path / "jobs.sqlite")
+
+    def bumps() -> int:
+        with sqlite3.connect(db) as con:
+            if not con.execute("SELECT 1 FROM sqlite_master WHERE name='version'").fetchone():
+                return 0
+            row = con.execute("SELECT n FROM version WHERE id = 1").fetchone()
+            return int(row[0]) if row else 0
+
+    try:
+        with live.client() as c:
+            assert c.get("/tasks").json() == []  # cached, empty
+            assert c.get("/primitives?motion=hold&object=table_top").json() == []
+            before = bumps()
+            for k, path in enumerate(sorted(examples_dir.glob("*.truth.json"))[:2], 1):
+                r = c.post("/demonstrations", params={"wait": "true"}, content=path.read_bytes(),
+                           headers={**live.auth, "content-type": "application/json"})
+                assert r.status_code == 201, r.text
+                assert [t["demonstrations"] for t in c.get("/tasks").json()] == [k]
+                assert c.get("/primitives?motion=hold&object=table_top").json() != []
+            assert bumps() == before
+    finally:
+        live.stop()
