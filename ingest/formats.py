@@ -16,13 +16,11 @@ from __future__ import annotations
 import functools
 import hashlib
 import io
-import itertools
 import json
-import operator
 import re
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from operator import attrgetter
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, overload
 
 import numpy as np
 from pydantic import (
@@ -30,6 +28,7 @@ from pydantic import (
     ConfigDict,
     Field,
     PlainSerializer,
+    TypeAdapter,
     ValidationError,
     ValidationInfo,
     WrapValidator,
@@ -39,6 +38,7 @@ from pydantic import (
 import ingest.input_limits as limits
 import ingest.plausibility as plausibility
 from ingest.numeric_json import nested_array
+from ingest.segment_columns import SegmentColumns, decode_rows
 from ontology.ids import ID_PATTERN
 from ontology.ids import MAX_LENGTH as MAX_ID_LENGTH
 
@@ -314,6 +314,104 @@ class Segment(_Model):
         "intouch) on most of the segment's frames; pairing reads them")
 
 
+class SegmentList(Sequence[Segment]):
+    """The segments of a :class:`Segments` document: always as columns, as objects when asked for.
+
+    A document decoded on the fast path (:func:`parse_bytes`) holds its segments' JSON text and
+    their :class:`~ingest.segment_columns.SegmentColumns`; the ``Segment`` objects are validated
+    from that text, in one compiled call, the first time one is read (the learning path reads only
+    the columns). A document built from objects (the parser, ``model_validate``) holds them and
+    makes its columns when first asked. Either way it reads as a list of ``Segment``: iteration,
+    ``len``, indexing, ``+`` and ``==`` with lists.
+
+    Examples
+    --------
+    >>> segs = SegmentList(raw=b'[{"agent": "m", "hand": "m_r", "motion": "idle", "start": 0, "end": 1}]')
+    >>> len(segs), segs.columns.strings[1:], segs[0].motion
+    (1, ('m', 'm_r', 'idle'), 'idle')
+    """
+
+    __slots__ = ("_columns", "_items", "_raw")
+
+    def __init__(self, items: list[Segment] | None = None, *, raw: bytes | None = None,
+                 columns: SegmentColumns | None = None):
+        if items is None and raw is None:
+            raise ValueError("SegmentList needs its segments or their JSON")
+        self._items, self._raw = items, raw
+        self._columns = columns if columns is not None else (decode_rows(raw) if items is None and raw else None)
+
+    @property
+    def columns(self) -> SegmentColumns:
+        """The segments as columns (made once)."""
+        if self._columns is None:
+            self._columns = SegmentColumns.from_segments(self.items)
+        return self._columns
+
+    @property
+    def items(self) -> list[Segment]:
+        """The segments as ``Segment`` objects (validated from the JSON once, on first use)."""
+        if self._items is None:
+            self._items = _SEGMENT_OBJECTS.validate_json(self._raw)
+        return self._items
+
+    def __len__(self) -> int:
+        return len(self._items) if self._items is not None else len(self.columns)
+
+    @overload
+    def __getitem__(self, i: int) -> Segment: ...
+    @overload
+    def __getitem__(self, i: slice) -> list[Segment]: ...
+    def __getitem__(self, i: int | slice) -> Segment | list[Segment]:
+        return self.items[i]
+
+    def __iter__(self) -> Iterator[Segment]:
+        return iter(self.items)
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, SegmentList):
+            return self.items == other.items
+        return self.items == other if isinstance(other, list) else NotImplemented
+
+    __hash__ = None  # type: ignore[assignment]  # as a list
+
+    def __add__(self, other: Sequence[Segment]) -> list[Segment]:
+        return self.items + list(other)
+
+    def __radd__(self, other: Sequence[Segment]) -> list[Segment]:
+        return list(other) + self.items
+
+    def __repr__(self) -> str:
+        return repr(self.items)
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        # across processes as the JSON (the objects are made again on the other side when read)
+        if self._raw is not None:
+            return (_segment_list_from_json, (self._raw,))
+        return (SegmentList, (self._items,))
+
+
+def _segment_list_from_json(raw: bytes) -> SegmentList:
+    return SegmentList(raw=raw)
+
+
+_SEGMENT_OBJECTS: TypeAdapter[list[Segment]] = TypeAdapter(list[Segment])
+
+
+def _keep_segments(value: Any, handler: Any) -> SegmentList:
+    # A SegmentList (the fast path's, or another document's) is taken as it is; anything else (and
+    # an empty one, for the length rule's message) is validated as a list of Segment, whose errors
+    # name the element.
+    if isinstance(value, SegmentList):
+        if len(value):
+            return value
+        value = value.items
+    return SegmentList(handler(value))
+
+
+def _segment_objects(value: SegmentList) -> list[Segment]:
+    return value.items
+
+
 class Segments(_Model):
     """``segments/1``: one segment per hand and action. Unknown top-level fields are an error (as in
     ``tracks/1``): a misspelt field is refused with a hint, not silently dropped."""
@@ -324,7 +422,8 @@ class Segments(_Model):
     demo_id: Id
     task: Id
     agents: dict[Id, AgentInfo] = Field(min_length=1)
-    segments: list[Segment] = Field(min_length=1)
+    segments: Annotated[list[Segment], WrapValidator(_keep_segments),
+                        PlainSerializer(_segment_objects, return_type=list[Segment])] = Field(min_length=1)
     hands: dict[Id, HandInfo] | None = Field(None, description="optional; hand ids are checked against it")
     objects: dict[Id, ObjectInfo] | None = Field(None, description="optional; types and roles of objects")
     parser: dict[str, Any] | None = Field(
@@ -365,23 +464,25 @@ class Segments(_Model):
         return self._check_leg_order()
 
     def _segments_wrong(self, motions: set[str]) -> bool:
-        """Whether some segment breaks a rule of :meth:`_check` (one set or comparison pass per rule,
-        no Python loop per segment)."""
-        segs = self.segments
-        if not self.agents.keys() >= set(map(attrgetter("agent"), segs)) or not motions >= set(map(attrgetter("motion"), segs)):
+        """Whether some segment breaks a rule of :meth:`_check` (one array or set operation per rule,
+        on :attr:`columns`: no Python loop per segment)."""
+        c = self.columns
+        names = c.strings
+        if not self.agents.keys() >= c.values(c.agent) or not motions >= c.values(c.motion):
             return True
         if self.hands is not None:
-            owners = {h: info.agent for h, info in self.hands.items()}
-            if not all(map(operator.eq, map(owners.get, map(attrgetter("hand"), segs)), map(attrgetter("agent"), segs))):
+            code = {v: k for k, v in enumerate(names)}
+            owners = {h: code.get(info.agent, -1) for h, info in self.hands.items()}
+            owner = np.array([owners.get(v, -1) for v in names])  # per string code: the code of the hand's agent
+            if not (owner[c.hand] == c.agent).all():
                 return True
-        if not all(map(operator.gt, map(attrgetter("end"), segs), map(attrgetter("start"), segs))):
+        if not (c.end > c.start).all():
             return True
-        objects = list(map(attrgetter("object"), segs))
-        idle = [m == "idle" for m in map(attrgetter("motion"), segs)]
-        if not all(map(operator.eq, map(operator.is_, objects, itertools.repeat(None)), idle)):
+        idle = c.code("idle")
+        if not ((c.object == 0) == (c.motion == idle)).all():
             return True
         if self.objects is not None:
-            refs = set(objects) | set(map(attrgetter("target"), segs))
+            refs = c.values(c.object) | c.values(c.target)
             refs.discard(None)
             return not self.objects.keys() >= refs
         return False
@@ -394,6 +495,12 @@ class Segments(_Model):
                 raise FormatError(f"leg_order[{i}]", f"unknown object {ref!r}; objects are {sorted(self.objects)}")
         return self
 
+    @property
+    def columns(self) -> SegmentColumns:
+        """The segments as columns (:class:`~ingest.segment_columns.SegmentColumns`): what the
+        learning path reads, without a ``Segment`` object per segment."""
+        return self.segments.columns
+
     def object_catalogue(self) -> dict[str, ObjectInfo]:
         """Objects with type and role: given, or inferred from the id (``table_leg1`` -> ``table_leg``).
 
@@ -404,8 +511,9 @@ class Segments(_Model):
         """
         if self.objects is not None:
             return dict(self.objects)
-        # ids in order of first mention (object, then target, segment by segment), in C-level passes
-        ids = dict.fromkeys(itertools.chain.from_iterable(map(attrgetter("object", "target"), self.segments)))
+        # ids in order of first mention (object, then target, segment by segment), from the columns
+        c = self.columns
+        ids = dict.fromkeys(map(c.strings.__getitem__, np.column_stack((c.object, c.target)).ravel().tolist()))
         return {ref: _inferred(ref) for ref in ids if ref}
 
 
@@ -508,7 +616,7 @@ def _check_sizes(doc: dict[str, Any], caps: limits.InputLimits) -> None:
              "objects": (caps.objects, "objects"), "segments": (caps.segments, "segments")}
     for key, (cap, what) in sizes.items():
         value = doc.get(key)
-        size = len(value) if isinstance(value, list | dict | np.ndarray) else 0
+        size = len(value) if isinstance(value, list | dict | np.ndarray | SegmentList) else 0
         if size > cap:
             raise FormatError(key, f"{size} {what}; one upload may hold at most {cap}: split the recording")
 
@@ -522,7 +630,7 @@ def check_caps(doc: Tracks, caps: limits.InputLimits) -> Tracks:
 
 def _check_touching(doc: Segments, caps: limits.InputLimits) -> None:
     """FormatError if a segment lists more objects in touch than one upload may hold objects."""
-    if all(t is None or len(t) <= caps.objects for t in map(attrgetter("touching"), doc.segments)):
+    if all(len(t) <= caps.objects for t in doc.columns.touching.values()):
         return
     for i, seg in enumerate(doc.segments):
         if seg.touching is not None and len(seg.touching) > caps.objects:
@@ -567,9 +675,9 @@ def parse_bytes(data: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BY
     if filename.endswith(".npz") or data[:4] == b"PK\x03\x04":
         return parse_npz(data, caps)
     doc = decode_json(data, as_dict=False, max_depth=caps.depth)  # its nesting depth checked on the way
-    if isinstance(doc, _SegmentsJson):  # one compiled parse + validation of the whole document
+    if isinstance(doc, _SegmentsJson):  # into columns when plainly valid, else one compiled parse + validation
         try:
-            out = Segments.model_validate_json(doc.data)
+            out = _segments_fast(doc) or _segments_whole(doc)
         except FormatError:
             raise
         except ValidationError as exc:
@@ -583,9 +691,39 @@ def parse_bytes(data: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BY
 
 @dataclass
 class _SegmentsJson:
-    """A segments/1 upload whose JSON msgspec has checked: pydantic parses and validates it in one go."""
+    """A segments/1 upload whose JSON msgspec has checked: its text and its top-level fields' texts."""
 
     data: bytes
+    top: dict[str, Any]
+    max_depth: int = limits.MAX_DEPTH
+
+
+def _segments_whole(doc: _SegmentsJson) -> Segments:
+    """The document validated by pydantic's JSON parser in one call (its segments' nesting checked
+    first: the parser recurses)."""
+    if "segments" in doc.top:
+        _check_depth(doc.top["segments"], 1, doc.max_depth)
+    return Segments.model_validate_json(doc.data)
+
+
+def _segments_fast(doc: _SegmentsJson) -> Segments | None:
+    """The document with its segments as columns (:func:`~ingest.segment_columns.decode_rows`), or
+    None when it is not plainly valid that way: then :func:`parse_bytes` validates the whole text
+    with pydantic, whose first error is the one reported. The other top-level fields (a few) are
+    validated by the model as usual, and its rules (:meth:`Segments._check`) run on the columns."""
+    import msgspec
+
+    raw = doc.top.get("segments")
+    columns = decode_rows(bytes(raw)) if raw is not None else None
+    if columns is None:
+        return None
+    generic = msgspec.json.Decoder()
+    fields: dict[str, Any] = {k: generic.decode(v) for k, v in doc.top.items() if k != "segments"}
+    fields["segments"] = SegmentList(raw=bytes(raw), columns=columns)
+    try:
+        return Segments.model_validate(fields)
+    except ValueError:  # ValidationError and FormatError: the whole text's validation says what and where
+        return None
 
 
 def _decode_slow(data: bytes, cap: int = limits.MAX_DEPTH) -> Any:
@@ -681,9 +819,10 @@ def _decode_split(data: bytes, top: dict[str, Any], as_dict: bool, cap: int = li
 
     tag = bytes(top.get("format", b""))
     if tag == b'"segments/1"' and not as_dict:
-        for raw in top.values():
-            _check_depth(raw, 1, cap)
-        return _SegmentsJson(data)
+        for key, raw in top.items():
+            if key != "segments":  # checked by parse_bytes unless decoded into columns (3 levels at most)
+                _check_depth(raw, 1, cap)
+        return _SegmentsJson(data, top, cap)
     if tag != b'"tracks/1"':
         return {k: value(v, 1) for k, v in top.items()}
     entries = msgspec.json.Decoder(dict[str, dict[str, msgspec.Raw]])

@@ -14,8 +14,8 @@ Role is the agent's role (``main`` / ``assistant``), ``joint`` for handovers.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from operator import attrgetter
+import msgspec
+import numpy as np
 
 from ingest.formats import Segments
 
@@ -25,8 +25,9 @@ __all__ = ["JOINT", "Occurrence", "extract_occurrences"]
 JOINT = "joint"
 
 
-@dataclass(slots=True)  # one per segment: made and read 100k times for 1000 demonstrations
-class Occurrence:
+# One per segment, made 100k times for 1000 demonstrations: a compiled struct (made from columns in
+# one C-level pass; mutable, compared by value, unhashable, like the slotted dataclass it replaces).
+class Occurrence(msgspec.Struct, gc=False):
     """One action occurrence: an interval in which a role performs a motion on an object.
 
     An instance of an action primitive (paper section III.C): the action unit ``[motion,
@@ -63,10 +64,10 @@ class Occurrence:
     object: str
     start: float
     end: float
-    agents: list[str] = field(default_factory=list)
-    hands: list[str] = field(default_factory=list)
+    agents: list[str] = msgspec.field(default_factory=list)
+    hands: list[str] = msgspec.field(default_factory=list)
     target: str | None = None  # for a screw: the base it goes into
-    touching: list[str] = field(default_factory=list)  # measured in touch with `object` (intouch)
+    touching: list[str] = msgspec.field(default_factory=list)  # measured in touch with `object` (intouch)
 
     @property
     def key(self) -> tuple[str, str, str]:
@@ -79,40 +80,65 @@ class Occurrence:
         return self.end - self.start
 
 
-def _merge(items: list[Occurrence], join_gap: float) -> list[Occurrence]:
-    """Union of same-key intervals that overlap or nearly touch. O(k log k).
+#: Role codes of the columns below; their names sort as ("assistant", "joint", "main").
+_ROLES = ("main", "assistant", JOINT)
+_ROLE_RANK = np.array([2, 0, 1])
+#: ``o0``, ``o1``, ...: the ids, made once and shared by every demonstration.
+_IDS: list[str] = []
 
-    The items grouped by key; in a group of more than one, by start, a run goes on while the next
-    start is within ``join_gap`` of the run's end. The first item of each run is extended in place
-    and returned (the items are the caller's own, made for this call), groups in order of first
-    appearance (the caller sorts: two runs of one key never share a start).
+
+def _ids(n: int) -> list[str]:
+    if len(_IDS) < n:
+        _IDS.extend(f"o{i}" for i in range(len(_IDS), 2 * n))
+    return _IDS[:n]
+
+
+def _merge_runs(key: np.ndarray, start: np.ndarray, end: np.ndarray, join_gap: float
+                ) -> tuple[np.ndarray, np.ndarray, list[list[int]]]:
+    """Union of same-key intervals that overlap or nearly touch, on arrays. O(k log k).
+
+    Within a key, by start (equal starts in the given order), a run goes on while the next start
+    is within ``join_gap`` of the run's end so far. Keys seen once (most) are runs of one, found
+    without a Python step; only the keys seen more than once are walked.
+
+    Returns
+    -------
+    first : numpy.ndarray
+        Per run, the index of its first item.
+    last_end : numpy.ndarray
+        Per run, its end (the latest end of its items).
+    members : list of list of int
+        Per run of more than one item, its items (first included), in run order; the runs of
+        ``first`` are the single ones first, then these, in the same order.
     """
-    groups: dict[tuple[str, str, str], list[Occurrence]] = {}
-    for o in items:
-        groups.setdefault((o.role, o.motion, o.object), []).append(o)
-    out: list[Occurrence] = []
-    for group in groups.values():
-        if len(group) == 1:
-            out.append(group[0])
+    order = np.lexsort((start, key))  # stable: equal (key, start) keep the segments' order
+    ks = key[order]
+    new = np.ones(ks.size, dtype=bool)
+    new[1:] = ks[1:] != ks[:-1]
+    group = np.cumsum(new) - 1
+    single = np.bincount(group)[group] == 1
+    first = order[single]
+    ends = end[first]
+    members: list[list[int]] = []
+    if single.all():
+        return first, ends, members
+    multi = order[~single].tolist()
+    mkeys = ks[~single].tolist()
+    starts, stops = start.tolist(), end.tolist()
+    runs, run_ends = [], []
+    prev_key, run_end = None, 0.0
+    for i, k in zip(multi, mkeys, strict=True):
+        if k != prev_key or starts[i] > run_end + join_gap:
+            prev_key, run_end = k, stops[i]
+            members.append([i])
+            runs.append(i)
+            run_ends.append(run_end)
             continue
-        group.sort(key=attrgetter("start"))  # stable: equal starts keep the segments' order
-        last = group[0]
-        out.append(last)
-        for o in group[1:]:
-            if o.start > last.end + join_gap:
-                last = o
-                out.append(o)
-                continue
-            if o.end > last.end:
-                last.end = o.end
-            if o.agents != last.agents:
-                last.agents = sorted(set(last.agents) | set(o.agents))
-            if o.hands != last.hands:
-                last.hands = sorted(set(last.hands) | set(o.hands))
-            last.target = last.target or o.target
-            if o.touching and o.touching != last.touching:
-                last.touching = sorted(set(last.touching) | set(o.touching))
-    return out
+        members[-1].append(i)
+        if stops[i] > run_end:
+            run_end = run_ends[-1] = stops[i]
+    return (np.concatenate((first, np.array(runs, dtype=np.int64))),
+            np.concatenate((ends, np.array(run_ends, dtype=float))), members)
 
 
 def extract_occurrences(demo: Segments, join_gap: float = 0.1) -> list[Occurrence]:
@@ -160,23 +186,52 @@ def extract_occurrences(demo: Segments, join_gap: float = 0.1) -> list[Occurrenc
     o1 joint handover table_leg1 4.0 5.0 ['a_r', 'm_r'] None
     o2 main screw table_leg1 6.0 8.0 ['m_r'] table_top
     """
+    c = demo.columns
     catalogue = demo.object_catalogue()
     bases = [oid for oid, info in catalogue.items() if info.role == "base"]
     base = bases[0] if len(bases) == 1 else None
     roles = {agent: info.role for agent, info in demo.agents.items()}
-    raw: list[Occurrence] = []
-    for s in demo.segments:
-        motion, obj = s.motion, s.object
-        if motion == "idle" or obj is None:
-            continue
-        role = JOINT if motion == "handover" else roles[s.agent]
-        target = s.target
-        if target is None and motion == "screw" and base is not None and base != obj:
-            target = base
-        raw.append(Occurrence("", role, motion, obj, s.start, s.end, [s.agent], [s.hand], target,
-                              sorted(set(s.touching) - {obj}) if s.touching else []))
-    merged = _merge(raw, join_gap)
-    merged.sort(key=attrgetter("start", "end", "role", "motion", "object"))
-    for i, o in enumerate(merged):
-        o.id = f"o{i}"
-    return merged
+    strings = list(c.strings)
+    code = {v: k for k, v in enumerate(strings)}
+    idle, handover, screw = (code.get(m, -1) for m in ("idle", "handover", "screw"))
+    rows = np.flatnonzero((c.motion != idle) & (c.object != 0))
+    if rows.size == 0:
+        return []
+    agent_role = np.array([_ROLES.index(roles[v]) if v in roles else 0 for v in strings])
+    motion, obj, target = c.motion[rows], c.object[rows], c.target[rows]
+    role = np.where(motion == handover, 2, agent_role[c.agent[rows]])
+    if base is not None:  # a screw without a target goes into the one base
+        if base not in code:
+            code[base] = len(strings)
+            strings.append(base)
+        target = np.where((target == 0) & (motion == screw) & (obj != code[base]), code[base], target)
+    n_codes = len(strings)
+    first, end, members = _merge_runs((role * n_codes + motion) * n_codes + obj, c.start[rows], c.end[rows], join_gap)
+    # (start, end, role, motion, object) order: strings by their rank in sorted order
+    rank = np.empty(n_codes, dtype=np.int64)
+    rank[sorted(range(1, n_codes), key=strings.__getitem__)] = np.arange(1, n_codes)
+    start = c.start[rows][first]
+    order = np.lexsort((rank[obj[first]], rank[motion[first]], _ROLE_RANK[role[first]], end, start))
+    first, start, end = first[order], start[order], end[order]
+    name = strings.__getitem__
+    agents = [[a] for a in map(name, c.agent[rows].tolist())]
+    hands = [[h] for h in map(name, c.hand[rows].tolist())]
+    targets = list(map(name, target.tolist()))
+    touching: list[list[str]] = [[] for _ in range(rows.size)]
+    if c.touching:
+        at = {int(r): k for k, r in enumerate(rows.tolist())}
+        for i, t in c.touching.items():
+            if i in at and t:
+                touching[at[i]] = sorted(set(t) - {strings[int(c.object[i])]})
+    for items in members:  # a run of several segments: the union of theirs, on its first item
+        k = items[0]
+        agents[k] = sorted({a for i in items for a in agents[i]})
+        hands[k] = sorted({h for i in items for h in hands[i]})
+        targets[k] = next((targets[i] for i in items if targets[i]), None)
+        if any(touching[i] for i in items):
+            touching[k] = sorted({t for i in items for t in touching[i]})
+    pick = first.tolist()
+    return list(map(Occurrence, _ids(len(pick)), map(_ROLES.__getitem__, role[first].tolist()),
+                    map(name, motion[first].tolist()), map(name, obj[first].tolist()), start.tolist(), end.tolist(),
+                    map(agents.__getitem__, pick), map(hands.__getitem__, pick), map(targets.__getitem__, pick),
+                    map(touching.__getitem__, pick)))

@@ -53,7 +53,9 @@ def part_set(demo: Segments) -> tuple[str, ...]:
     ('table_leg2',)
     """
     catalogue = demo.object_catalogue()
-    used = {s.object for s in demo.segments if s.object is not None and s.motion != "idle"}
+    c = demo.columns
+    used = c.values(c.object[c.motion != c.code("idle")])
+    used.discard(None)
     return tuple(sorted(o for o in used if o in catalogue and catalogue[o].role == "part"))
 
 
