@@ -11,7 +11,6 @@ not plainly valid here, so the error messages are pydantic's and the rules' as b
 
 from __future__ import annotations
 
-import functools
 import itertools
 import re
 from dataclasses import dataclass
@@ -30,7 +29,6 @@ __all__ = ["SegmentColumns", "decode_rows"]
 _ID = re.compile(ID_PATTERN.removeprefix("^").removesuffix("$"))
 
 
-@functools.lru_cache(maxsize=1 << 14)
 def _is_id(value: str) -> bool:
     return 0 < len(value) <= MAX_LENGTH and _ID.fullmatch(value) is not None
 
@@ -164,11 +162,20 @@ def decode_rows(raw: bytes) -> SegmentColumns | None:
     if not rows:
         return None
     agent, hand, motion, obj, target, start, end = zip(*map(_FIELDS, rows), strict=True)
-    touching = {i: r.touching for i, r in enumerate(rows) if r.touching is not None}
+    given = list(map(_TOUCHING, rows))
+    touching = {} if given.count(None) == len(given) else {i: t for i, t in enumerate(given) if t is not None}
     cols = SegmentColumns.from_fields(agent, hand, motion, obj, target, start, end, touching)
     if not (np.isfinite(cols.start).all() and np.isfinite(cols.end).all() and (cols.start >= 0).all()):
         return None
-    ids = itertools.chain(cols.strings[1:], itertools.chain.from_iterable(touching.values()))
-    if not all(map(_is_id, ids)):
-        return None
+    ids = set(cols.strings[1:]).union(*touching.values())
+    if not _VALID.issuperset(ids):  # a string not seen before: checked once, then remembered
+        if not all(map(_is_id, ids - _VALID)):
+            return None
+        if len(_VALID) < 1 << 16:
+            _VALID.update(ids)
     return cols
+
+
+_TOUCHING = attrgetter("touching")
+#: Strings already found to be valid ids (the ids of a task repeat from one document to the next).
+_VALID: set[str] = set()

@@ -14,12 +14,14 @@ Role is the agent's role (``main`` / ``assistant``), ``joint`` for handovers.
 
 from __future__ import annotations
 
+import itertools
+
 import msgspec
 import numpy as np
 
-from ingest.formats import Segments
+from ingest.formats import Segments, infer_object
 
-__all__ = ["JOINT", "Occurrence", "extract_occurrences"]
+__all__ = ["JOINT", "Occurrence", "extract_occurrences", "occurrences_of"]
 
 #: The role of a handover, an occurrence of both agents at once.
 JOINT = "joint"
@@ -186,43 +188,129 @@ def extract_occurrences(demo: Segments, join_gap: float = 0.1) -> list[Occurrenc
     o1 joint handover table_leg1 4.0 5.0 ['a_r', 'm_r'] None
     o2 main screw table_leg1 6.0 8.0 ['m_r'] table_top
     """
-    c = demo.columns
-    catalogue = demo.object_catalogue()
-    bases = [oid for oid, info in catalogue.items() if info.role == "base"]
-    base = bases[0] if len(bases) == 1 else None
-    roles = {agent: info.role for agent, info in demo.agents.items()}
-    strings = list(c.strings)
-    code = {v: k for k, v in enumerate(strings)}
-    idle, handover, screw = (code.get(m, -1) for m in ("idle", "handover", "screw"))
-    rows = np.flatnonzero((c.motion != idle) & (c.object != 0))
-    if rows.size == 0:
+    return occurrences_of([demo], join_gap)[0]
+
+
+def _bases(demos: list[Segments], index: dict[str | None, int], demo_row: np.ndarray, obj: np.ndarray,
+           target: np.ndarray, strings: list[str | None]) -> np.ndarray:
+    """Per demonstration, the code of its one base object (role ``base`` in its object catalogue),
+    -1 when it has none or several. A catalogue given with the document is read as it is; an
+    inferred one (``Segments.object_catalogue``: every object or target a segment mentions, typed
+    by its id) is found on the code columns, one type inference per distinct string."""
+    base = np.full(len(demos), -1, dtype=np.int64)
+    n = len(strings)
+    inferred = np.array([v is not None and infer_object(v).role == "base" for v in strings], dtype=bool)
+    in_obj, in_target = inferred[obj], inferred[target]
+    pairs = np.unique(np.concatenate((demo_row[in_obj], demo_row[in_target])) * n
+                      + np.concatenate((obj[in_obj], target[in_target])))
+    owner = pairs // n
+    once = np.bincount(owner, minlength=len(demos)) == 1
+    given = np.array([d.objects is not None for d in demos], dtype=bool)
+    pick = once[owner] & ~given[owner]
+    base[owner[pick]] = (pairs % n)[pick]
+    for k in np.flatnonzero(given).tolist():  # a catalogue given with the document
+        found = [oid for oid, info in demos[k].objects.items() if info.role == "base"]
+        if len(found) == 1:
+            if found[0] not in index:
+                index[found[0]] = len(strings)
+                strings.append(found[0])
+            base[k] = index[found[0]]
+    return base
+
+
+def occurrences_of(demos: list[Segments], join_gap: float = 0.1) -> list[list[Occurrence]]:
+    """:func:`extract_occurrences` of several demonstrations at once, on their columns together.
+
+    All the demonstrations' segment columns (``Segments.columns``) go into one set of arrays over
+    one string table; idle is dropped, roles, handovers and a screw's inferred target are array
+    operations, and the runs of same-key segments are found by one sort over (demonstration,
+    role, motion, object, start). Only keys seen more than once in a demonstration are walked in
+    Python; the occurrences are made in one C-level pass.
+
+    Parameters
+    ----------
+    demos : list of Segments
+        ``segments/1`` demonstrations.
+    join_gap : float, default 0.1
+        See :func:`extract_occurrences`.
+
+    Returns
+    -------
+    list of list of Occurrence
+        Per demonstration, what :func:`extract_occurrences` gives.
+
+    Notes
+    -----
+    O(S log S) for S segments in all, with a constant number of numpy calls plus O(1) Python
+    steps per demonstration and per segment of a repeated key.
+
+    Examples
+    --------
+    >>> from ingest.formats import parse_document
+    >>> def demo(rows):
+    ...     return parse_document({"format": "segments/1", "demo_id": "d", "task": "t",
+    ...         "agents": {"m": {"role": "main"}},
+    ...         "segments": [dict(zip(("agent", "hand", "motion", "object", "start", "end"), r)) for r in rows]})
+    >>> a = demo([("m", "m_r", "screw", "table_leg1", 0, 1), ("m", "m_r", "screw", "table_leg1", 1.05, 2)])
+    >>> b = demo([("m", "m_l", "idle", None, 0, 1), ("m", "m_r", "move", "table_leg2", 0, 1)])
+    >>> [[(o.id, o.motion, o.object, o.end) for o in os] for os in occurrences_of([a, b])]
+    [[('o0', 'screw', 'table_leg1', 2.0)], [('o0', 'move', 'table_leg2', 1.0)]]
+    """
+    if not demos:
         return []
-    agent_role = np.array([_ROLES.index(roles[v]) if v in roles else 0 for v in strings])
-    motion, obj, target = c.motion[rows], c.object[rows], c.target[rows]
-    role = np.where(motion == handover, 2, agent_role[c.agent[rows]])
-    if base is not None:  # a screw without a target goes into the one base
-        if base not in code:
-            code[base] = len(strings)
-            strings.append(base)
-        target = np.where((target == 0) & (motion == screw) & (obj != code[base]), code[base], target)
+    cols = [d.columns for d in demos]
+    strings: list[str | None] = list(dict.fromkeys(itertools.chain.from_iterable(c.strings for c in cols)))
+    index = dict(zip(strings, itertools.count()))
+    width = [len(c.strings) for c in cols]
+    remap = np.fromiter(map(index.__getitem__, itertools.chain.from_iterable(c.strings for c in cols)),
+                        dtype=np.int64, count=sum(width))
+    lengths = np.array([len(c) for c in cols], dtype=np.int64)
+    demo_row = np.repeat(np.arange(len(demos)), lengths)
+    shift = np.repeat(np.cumsum(width) - width, lengths)
+
+    def column(name: str) -> np.ndarray:
+        return remap[np.concatenate([getattr(c, name) for c in cols]) + shift]
+
+    agent, hand, motion, obj, target = (column(n) for n in ("agent", "hand", "motion", "object", "target"))
+    start = np.concatenate([c.start for c in cols])
+    end = np.concatenate([c.end for c in cols])
+    idle, handover, screw = (index.get(m, -1) for m in ("idle", "handover", "screw"))
+    base = _bases(demos, index, demo_row, obj, target, strings)
     n_codes = len(strings)
-    first, end, members = _merge_runs((role * n_codes + motion) * n_codes + obj, c.start[rows], c.end[rows], join_gap)
-    # (start, end, role, motion, object) order: strings by their rank in sorted order
-    rank = np.empty(n_codes, dtype=np.int64)
+    # each row's role: its agent's in its demonstration (a sorted (demonstration, agent) lookup)
+    lookup = sorted((k * n_codes + index[a], _ROLES.index(info.role)) for k, d in enumerate(demos)
+                    for a, info in d.agents.items() if a in index)
+    keys = np.array([k for k, _ in lookup], dtype=np.int64)
+    agent_role = np.array([r for _, r in lookup], dtype=np.int64)
+    rows = np.flatnonzero((motion != idle) & (obj != 0))
+    if rows.size == 0:
+        return [[] for _ in demos]
+    d_row = demo_row[rows]
+    motion, obj, target, start, end = motion[rows], obj[rows], target[rows], start[rows], end[rows]
+    role = np.where(motion == handover, 2, agent_role[np.searchsorted(keys, d_row * n_codes + agent[rows])])
+    row_base = base[d_row]
+    target = np.where((target == 0) & (motion == screw) & (row_base >= 0) & (obj != row_base), row_base, target)
+    first, run_end, members = _merge_runs(((d_row * 3 + role) * n_codes + motion) * n_codes + obj, start, end, join_gap)
+    # (demonstration, start, end, role, motion, object) order: strings by their rank in sorted order
+    rank = np.zeros(n_codes, dtype=np.int64)
     rank[sorted(range(1, n_codes), key=strings.__getitem__)] = np.arange(1, n_codes)
-    start = c.start[rows][first]
-    order = np.lexsort((rank[obj[first]], rank[motion[first]], _ROLE_RANK[role[first]], end, start))
-    first, start, end = first[order], start[order], end[order]
+    run_start, run_demo = start[first], d_row[first]
+    order = np.lexsort((rank[obj[first]], rank[motion[first]], _ROLE_RANK[role[first]], run_end, run_start, run_demo))
+    first, run_start, run_end, run_demo = first[order], run_start[order], run_end[order], run_demo[order]
     name = strings.__getitem__
-    agents = [[a] for a in map(name, c.agent[rows].tolist())]
-    hands = [[h] for h in map(name, c.hand[rows].tolist())]
+    agents = list(map(list, zip(map(name, agent[rows].tolist()))))
+    hands = list(map(list, zip(map(name, hand[rows].tolist()))))
     targets = list(map(name, target.tolist()))
-    touching: list[list[str]] = [[] for _ in range(rows.size)]
-    if c.touching:
-        at = {int(r): k for k, r in enumerate(rows.tolist())}
-        for i, t in c.touching.items():
-            if i in at and t:
-                touching[at[i]] = sorted(set(t) - {strings[int(c.object[i])]})
+    touching: list[list[str]] = list(map(list, itertools.repeat((), rows.size)))
+    if any(c.touching for c in cols):
+        at = np.full(demo_row.size, -1, dtype=np.int64)
+        at[rows] = np.arange(rows.size)
+        offset = np.cumsum(lengths) - lengths
+        for k, c in enumerate(cols):
+            for i, t in c.touching.items():
+                j = int(at[offset[k] + i])
+                if j >= 0 and t:
+                    touching[j] = sorted(set(t) - {strings[int(obj[j])]})
     for items in members:  # a run of several segments: the union of theirs, on its first item
         k = items[0]
         agents[k] = sorted({a for i in items for a in agents[i]})
@@ -230,8 +318,13 @@ def extract_occurrences(demo: Segments, join_gap: float = 0.1) -> list[Occurrenc
         targets[k] = next((targets[i] for i in items if targets[i]), None)
         if any(touching[i] for i in items):
             touching[k] = sorted({t for i in items for t in touching[i]})
+    counts = np.bincount(run_demo, minlength=len(demos))
+    bounds = np.concatenate(([0], np.cumsum(counts))).tolist()
+    ids = _ids(int(counts.max()))
+    number = (np.arange(first.size) - np.repeat(np.asarray(bounds[:-1]), counts)).tolist()
     pick = first.tolist()
-    return list(map(Occurrence, _ids(len(pick)), map(_ROLES.__getitem__, role[first].tolist()),
-                    map(name, motion[first].tolist()), map(name, obj[first].tolist()), start.tolist(), end.tolist(),
-                    map(agents.__getitem__, pick), map(hands.__getitem__, pick), map(targets.__getitem__, pick),
-                    map(touching.__getitem__, pick)))
+    made = list(map(Occurrence, map(ids.__getitem__, number), map(_ROLES.__getitem__, role[first].tolist()),
+                    map(name, motion[first].tolist()), map(name, obj[first].tolist()), run_start.tolist(),
+                    run_end.tolist(), map(agents.__getitem__, pick), map(hands.__getitem__, pick),
+                    map(targets.__getitem__, pick), map(touching.__getitem__, pick)))
+    return [made[a:b] for a, b in itertools.pairwise(bounds)]

@@ -27,15 +27,18 @@ relations are numpy comparisons, O(m n^2) time (the paper states O(m^2 n^2)).
 
 from __future__ import annotations
 
+import itertools
 from collections import Counter
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
+from operator import attrgetter
 from typing import TYPE_CHECKING, Any
 
 import networkx as nx
 import numpy as np
+from msgspec.structs import replace
 
 from ingest.formats import Segments
-from ingest.semantic.occurrences import Occurrence, extract_occurrences
+from ingest.semantic.occurrences import Occurrence, occurrences_of
 from ingest.semantic.pairs import Pair, find_pairs
 from ingest.taskgraph import htn
 from ingest.taskgraph.paper_algorithm import paper_algorithm1
@@ -454,22 +457,24 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
     if len(tasks) > 1:
         raise ValueError(f"demonstrations of different tasks: {', '.join(tasks)}")
     if facts is None:
-        facts = [(os, find_pairs(os)) for os in (extract_occurrences(d) for d in demos)]
+        facts = [(os, find_pairs(os)) for os in occurrences_of(demos)]
     if not (0.0 <= min_node_support <= 1.0):
         raise ValueError(f"min_node_support must be in [0, 1], got {min_node_support}")
     steps, _ = sequences(demos, facts, statistics)
     harmonised = _harmonise(steps, statistics)
     steps, rare = _drop_rare(harmonised, min_node_support)
-    info: dict[str, dict[str, Any]] = {}
-    for seq in steps:
-        for s in seq:
-            if s.node not in info:  # the first step of each node (no dict made for the others)
-                info[s.node] = {"primitive": s.primitive, "role": s.role, "motion": s.motion,
-                                "object": s.object, "paired_with": s.paired_with}
+    # the first step of each node (no dict made for the others): the last of the steps reversed
+    every = list(itertools.chain.from_iterable(steps))
+    first = dict(zip(map(_NODE, reversed(every)), reversed(every), strict=True))
+    info: dict[str, dict[str, Any]] = {
+        v: {"primitive": s.primitive, "role": s.role, "motion": s.motion, "object": s.object, "paired_with": s.paired_with}
+        for v, s in ((v, first[v]) for v in dict.fromkeys(map(_NODE, every)))}
     # An id still repeated inside one demonstration gets ``#k`` from learn_sequences; carry its info over.
-    seqs = [[s.node for s in seq] for seq in steps]
+    seqs = [list(map(_NODE, seq)) for seq in steps]
     most: dict[str, int] = {}  # id -> the most times one demonstration repeats it (one count per sequence)
     for s in seqs:
+        if len(set(s)) == len(s):
+            continue
         counts = Counter(s)
         for v in set(s):
             if counts[v] > 1:
@@ -477,7 +482,7 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
     for v, top in most.items():
         for k in range(1, top + 1):
             info[f"{v}#{k}"] = {**info[v], "paired_with": None}
-    times = [[s.start for s in seq] for seq in steps]
+    times = [list(map(_START, seq)) for seq in steps]
     model = learn_sequences(seqs, info, min_support, method, times=times, task=tasks[0], statistics=statistics,
                             demo_ids=[d.demo_id for d in demos])
     _add_temporal(model, steps, facts, times, statistics, harmonised)
@@ -487,12 +492,15 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
     return model
 
 
+_NODE, _START, _OCCURRENCE, _INTERVAL = attrgetter("node"), attrgetter("start"), attrgetter("occurrence"), attrgetter("start", "end")
+
+
 def _temporal_share(seq: list[Step], ids: list[str], prs: list[Pair]) -> tuple[tuple[str, ...], dict[str, tuple[float, float]],
                                                                               dict[tuple[str, str], str | None]]:
     """One demonstration's share of the temporal model: its node ids, node -> (start, end) and its
     pair votes (:func:`~ingest.taskgraph.temporal.demo_votes`)."""
-    node_of = {s.occurrence: v for s, v in zip(seq, ids, strict=True)}
-    intervals = {v: (s.start, s.end) for s, v in zip(seq, ids, strict=True)}
+    node_of = dict(zip(map(_OCCURRENCE, seq), ids, strict=True))
+    intervals = dict(zip(ids, map(_INTERVAL, seq), strict=True))
     node_pairs = [(node_of[p.main.id], [node_of[a.id] for a in p.assistive if a.id in node_of], p.constraint)
                   for p in prs if p.main.id in node_of]
     return tuple(ids), intervals, demo_votes(node_pairs)

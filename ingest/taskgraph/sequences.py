@@ -9,13 +9,14 @@ occurrence order (``hold_table_top#2``).
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass
 from operator import attrgetter
 from typing import TYPE_CHECKING
 
+import msgspec
+
 from ingest.formats import Segments
 from ingest.semantic.names import Key, primitive_names
-from ingest.semantic.occurrences import Occurrence, extract_occurrences
+from ingest.semantic.occurrences import Occurrence, occurrences_of
 from ingest.semantic.pairs import Pair, find_pairs
 
 if TYPE_CHECKING:
@@ -24,8 +25,9 @@ if TYPE_CHECKING:
 __all__ = ["Step", "demo_steps", "sequences"]
 
 
-@dataclass(slots=True)  # one per occurrence: made and read 100k times for 1000 demonstrations
-class Step:
+# One per occurrence, made and read 100k times for 1000 demonstrations: a compiled struct, made in
+# one C-level pass where no primitive repeats (mutable, compared by value, like a dataclass).
+class Step(msgspec.Struct, gc=False):
     """One node occurrence in one demonstration: an element of a sequence xi of section III.B.
 
     Attributes
@@ -119,9 +121,18 @@ def demo_steps(occurrences: list[Occurrence], pairs: list[Pair], names: dict[Key
     >>> [s.node for s in demo_steps(occ, [], names)]
     ['hold_table_top#1', 'screw_table_leg1', 'hold_table_top#2', 'screw_table_leg2']
     """
-    prim = {o.id: names[(o.role, o.motion, o.object)] for o in occurrences}
-    counts = Counter(prim.values())
-    partner = _partners(occurrences, pairs) if pairs else dict.fromkeys(prim)
+    prims = list(map(names.__getitem__, map(_KEY, occurrences)))
+    partner = _partners(occurrences, pairs) if pairs else dict.fromkeys(map(_ID, occurrences))
+    if len(set(prims)) == len(prims):  # no primitive repeats (most demonstrations): each its own node id
+        node_of = dict(zip(map(_ID, occurrences), prims, strict=True))
+        paired = [None if p is None else node_of[p.id] for p in partner.values()] if pairs else [None] * len(prims)
+        steps = list(map(Step, prims, prims, map(_ROLE, occurrences), map(_MOTION, occurrences),
+                         map(_OBJECT, occurrences), paired, map(_START, occurrences), map(_END, occurrences),
+                         map(_ID, occurrences)))
+        steps.sort(key=_ORDER)
+        return steps
+    prim = dict(zip(map(_ID, occurrences), prims, strict=True))
+    counts = Counter(prims)
 
     base_id: dict[str, str] = {}
     seen: Counter[str] = Counter()
@@ -146,7 +157,13 @@ def demo_steps(occurrences: list[Occurrence], pairs: list[Pair], names: dict[Key
         p = partner[o.id]
         steps.append(Step(base_id[o.id], prim[o.id], o.role, o.motion, o.object,
                           base_id[p.id] if p is not None else None, o.start, o.end, o.id))
-    return sorted(steps, key=attrgetter("start", "end", "node"))
+    return sorted(steps, key=_ORDER)
+
+
+_KEY = attrgetter("role", "motion", "object")
+_ID, _ROLE, _MOTION, _OBJECT = attrgetter("id"), attrgetter("role"), attrgetter("motion"), attrgetter("object")
+_START, _END = attrgetter("start"), attrgetter("end")
+_ORDER = attrgetter("start", "end", "node")
 
 
 def sequences(
@@ -199,12 +216,12 @@ def sequences(
      ('hold_table_top', 'screw_table_leg1'), ('screw_table_leg1', 'hold_table_top')]
     """
     if facts is None:
-        facts = [(os, find_pairs(os)) for os in (extract_occurrences(d) for d in demos)]
+        facts = [(os, find_pairs(os)) for os in occurrences_of(demos)]
     if statistics is None:
-        names = primitive_names(o.key for os, _ in facts for o in os)
+        names = primitive_names(set().union(*(map(_KEY, os) for os, _ in facts)))
         return [demo_steps(os, prs, names) for os, prs in facts], names
     # Names depend on the set of keys only: each demonstration's key set is kept, their union taken in C.
-    keys = [statistics.piece("keys", (os,), lambda os=os: frozenset(o.key for o in os)) for os, _ in facts]
+    keys = [statistics.piece("keys", (os,), lambda os=os: frozenset(map(_KEY, os))) for os, _ in facts]
     names = statistics.shared("names", primitive_names(frozenset().union(*keys)))
     return [statistics.piece("steps", (os, prs, names), lambda os=os, prs=prs: demo_steps(os, prs, names))
             for os, prs in facts], names

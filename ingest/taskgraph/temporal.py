@@ -24,6 +24,7 @@ interval relation held, within ``tol`` seconds).
 from __future__ import annotations
 
 from collections import Counter
+from itertools import chain, repeat
 from typing import Any
 
 import numpy as np
@@ -306,14 +307,18 @@ def temporal_model(nodes: list[str], order: np.ndarray, roles: dict[str, str | N
     # Every demonstration's intervals as (m, n) start / end arrays, read in one pass; the counts
     # and durations are then column operations (the same comparisons as :func:`holds`).
     demos = intervals or []
-    cells = [(k, col[v], se) for k, d in enumerate(demos) for v, se in d.items() if v in col]
     start, end = np.zeros((len(demos), len(nodes))), np.zeros((len(demos), len(nodes)))
     present = np.zeros((len(demos), len(nodes)), dtype=bool)
-    if cells:
-        rows = np.fromiter((c[0] for c in cells), dtype=np.int64, count=len(cells))
-        cols = np.fromiter((c[1] for c in cells), dtype=np.int64, count=len(cells))
-        start[rows, cols] = np.fromiter((c[2][0] for c in cells), dtype=float, count=len(cells))
-        end[rows, cols] = np.fromiter((c[2][1] for c in cells), dtype=float, count=len(cells))
+    lengths = np.fromiter(map(len, demos), dtype=np.int64, count=len(demos))
+    total = int(lengths.sum())
+    if total:  # C-level passes over all the cells: each demonstration's node -> (start, end), in order
+        cols = np.fromiter(map(col.get, chain.from_iterable(demos), repeat(-1)), dtype=np.int64, count=total)
+        ends = np.fromiter(chain.from_iterable(chain.from_iterable(d.values() for d in demos)), dtype=float,
+                           count=2 * total)
+        ok = cols >= 0
+        rows, cols = np.repeat(np.arange(len(demos)), lengths)[ok], cols[ok]
+        start[rows, cols] = ends[0::2][ok]
+        end[rows, cols] = ends[1::2][ok]
         present[rows, cols] = True
     constraints = []
     for a, b, kind in pairs_out:

@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ingest.formats import Segments, parse_bytes
-from ingest.semantic.occurrences import JOINT, Occurrence, extract_occurrences
+from ingest.semantic.occurrences import JOINT, Occurrence, extract_occurrences, occurrences_of
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "data" / "examples"
 
@@ -86,16 +86,16 @@ def test_examples_columns_equal_objects(path: Path, gap: float) -> None:
 HANDS = {"m.left": "m", "m.right": "m", "a.left": "a", "a.right": "a"}
 ACTIONS = [("grasp", "table_leg1"), ("hold", "table_top"), ("screw", "table_leg1"), ("screw", "table_leg2"),
            ("handover", "table_leg2"), ("move", "table_top"), ("idle", None), ("screw", "table_top")]
-OBJECTS = ["table_top", "table_leg1", "table_leg2", "platform", "bracket_3"]
+OBJECTS = ["table_top", "table_leg1", "table_leg2", "platform", "bracket_3", "table_top2"]
 
 
-@settings(max_examples=200, deadline=None)
-@given(st.lists(st.tuples(st.sampled_from(sorted(HANDS)), st.sampled_from(ACTIONS), st.integers(0, 12),
+ROWS = st.lists(st.tuples(st.sampled_from(sorted(HANDS)), st.sampled_from(ACTIONS), st.integers(0, 12),
                           st.integers(1, 4), st.none() | st.sampled_from(OBJECTS),
                           st.none() | st.lists(st.sampled_from(OBJECTS), max_size=3)),
-                min_size=1, max_size=30),
-       st.sampled_from([0.0, 0.1, 1.0]), st.booleans())
-def test_random_columns_equal_objects(rows: list, gap: float, catalogue: bool) -> None:
+                min_size=1, max_size=30)
+
+
+def _demo(rows: list, catalogue: bool, swap: bool = False) -> bytes:
     segs = []
     for h, (m, o), s, d, target, touching in rows:
         seg = {"agent": HANDS[h], "hand": h, "motion": m, "object": o, "start": s / 4, "end": (s + d) / 4}
@@ -104,13 +104,28 @@ def test_random_columns_equal_objects(rows: list, gap: float, catalogue: bool) -
         if touching is not None:
             seg["touching"] = touching
         segs.append(seg)
+    roles = ("assistant", "main") if swap else ("main", "assistant")
     doc = {"format": "segments/1", "demo_id": "d", "task": "t",
-           "agents": {"m": {"role": "main"}, "a": {"role": "assistant"}}, "segments": segs}
+           "agents": {"m": {"role": roles[0]}, "a": {"role": roles[1]}}, "segments": segs}
     if catalogue:  # given objects: the base need not be mentioned by any segment
         doc["objects"] = {o: {"type": o.rstrip("0123456789_"), "role": "base" if o == "platform" else "part"}
                           for o in OBJECTS}
-    data = json.dumps(doc).encode()
+    return json.dumps(doc).encode()
+
+
+@settings(max_examples=200, deadline=None)
+@given(ROWS, st.sampled_from([0.0, 0.1, 1.0]), st.booleans())
+def test_random_columns_equal_objects(rows: list, gap: float, catalogue: bool) -> None:
+    data = _demo(rows, catalogue)
     fast, slow = parse_bytes(data), Segments.model_validate_json(data)
     want = reference(slow, gap)
     assert extract_occurrences(fast, gap) == want
     assert extract_occurrences(slow, gap) == want
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.tuples(ROWS, st.booleans(), st.booleans()), min_size=1, max_size=5), st.sampled_from([0.0, 0.1]))
+def test_many_demonstrations_at_once_equal_each_alone(demos: list, gap: float) -> None:
+    """Roles, bases and catalogues differ between the demonstrations: each keeps its own."""
+    docs = [parse_bytes(_demo(rows, catalogue, swap)) for rows, catalogue, swap in demos]
+    assert occurrences_of(docs, gap) == [reference(Segments.model_validate_json(d.model_dump_json()), gap) for d in docs]
