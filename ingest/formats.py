@@ -514,7 +514,8 @@ class Segments(_Model):
         # ids in order of first mention (object, then target, segment by segment), from the columns
         c = self.columns
         ids = dict.fromkeys(map(c.strings.__getitem__, np.column_stack((c.object, c.target)).ravel().tolist()))
-        return {ref: _inferred(ref) for ref in ids if ref}
+        ids.pop(None, None)
+        return dict(zip(ids, map(_inferred, ids), strict=True))
 
 
 #: Object types of the LACK task and their roles in the rule table (part l, base b, support f).
@@ -713,13 +714,15 @@ def _segments_fast(doc: _SegmentsJson) -> Segments | None:
     validated by the model as usual, and its rules (:meth:`Segments._check`) run on the columns."""
     import msgspec
 
-    raw = doc.top.get("segments")
-    columns = decode_rows(bytes(raw)) if raw is not None else None
+    if "segments" not in doc.top:
+        return None
+    raw = bytes(doc.top["segments"])
+    columns = decode_rows(raw)
     if columns is None:
         return None
-    generic = msgspec.json.Decoder()
-    fields: dict[str, Any] = {k: generic.decode(v) for k, v in doc.top.items() if k != "segments"}
-    fields["segments"] = SegmentList(raw=bytes(raw), columns=columns)
+    generic = msgspec.json.decode
+    fields: dict[str, Any] = {k: generic(v) for k, v in doc.top.items() if k != "segments"}
+    fields["segments"] = SegmentList(raw=raw, columns=columns)
     try:
         return Segments.model_validate(fields)
     except ValueError:  # ValidationError and FormatError: the whole text's validation says what and where

@@ -356,7 +356,9 @@ def learn_sequences(
 def _harmonise(steps: list[list[Step]], statistics: TaskStatistics | None = None) -> list[list[Step]]:
     """Give a primitive context ids (``prim@partner``) in every demonstration when it has them in any:
     a demonstration where the table top is held only once must still say for which screw."""
-    contextual = frozenset(s.primitive for seq in steps for s in seq if "@" in s.node)
+    # only the demonstrations with a context id are walked step by step (most have none)
+    contextual = frozenset(s.primitive for seq in steps if "@" in "\n".join(map(_NODE, seq))
+                           for s in seq if "@" in s.node)
     if statistics is None:
         return [_harmonise_one(seq, contextual) for seq in steps]
     contextual = statistics.shared("contextual", contextual)
@@ -382,7 +384,7 @@ def _harmonise_one(seq: list[Step], contextual: frozenset[str]) -> list[Step]:
 
 def _drop_rare(steps: list[list[Step]], min_node_support: float) -> tuple[list[list[Step]], list[dict[str, Any]]]:
     """The steps without the nodes in fewer than ``min_node_support`` of the demonstrations, and those nodes."""
-    counts = Counter(v for seq in steps for v in {s.node for s in seq})
+    counts = Counter(itertools.chain.from_iterable(set(map(_NODE, seq)) for seq in steps))
     need = min_node_support * len(steps) - 1e-9
     rare = {v: c for v, c in counts.items() if c < need}
     if not rare:
