@@ -42,6 +42,17 @@ class IngestRun(NamedTuple):
     started: float  #: when the pool was started (all jobs submitted)
     total: float  #: when the last job read done
     finished: list[float]  #: each job's finish (its job row's ``updated``), sorted
+    writer_cpu: float  #: CPU seconds of this process from the pool's start to the last job done (the writer)
+    parser_cpu: float  #: CPU seconds of the parser processes (counted once they have ended)
+
+    def cpu_bound(self, processes: int, cores: int = 2) -> float:
+        """Demonstrations per second the CPU work alone allows on ``cores`` idle cores: the writer
+        (one thread) and the parsers (``processes``) in parallel, whichever is slower, and no more
+        than the CPU of both spread over the cores. A figure the other processes of a shared
+        machine do not change; the wall-clock rates are what this machine gave."""
+        n = len(self.finished)
+        w, p = self.writer_cpu / n, self.parser_cpu / n
+        return 1.0 / max(w, p / max(1, min(processes, cores)), (w + p) / cores)
 
     def startup(self) -> float:
         """Seconds from the pool's start to its first finished job: parser processes spawned and
@@ -61,7 +72,9 @@ def run(payloads: list[bytes], processes: int, batch: int) -> IngestRun:
 
     Every job is submitted first (timed: ``accept``), then the pool is started and each job waited
     for. ``finished`` comes from the job table (each job's completion time), so the start-up (the
-    parser processes' spawn and imports, the first write) and the steady state can be told apart.
+    parser processes' spawn and imports, the first write) and the steady state can be told apart;
+    the CPU time of the writer (this process while the pool runs) and of the parser processes
+    (their spawn and imports included) is counted beside the wall clock.
 
     Parameters
     ----------
@@ -80,20 +93,29 @@ def run(payloads: list[bytes], processes: int, batch: int) -> IngestRun:
     with tempfile.TemporaryDirectory(prefix="taskkb-bench-") as data:
         pool = open_pool(data, processes=processes)
         pool.batch = pool.claim_ahead = batch
+        children0 = _children_cpu()
         try:
             wall0, t0 = time.time(), time.perf_counter()
             jobs = [pool.queue.submit(p, filename="demo.json") for p in payloads]
-            t1 = time.perf_counter()
+            t1, c1 = time.perf_counter(), time.process_time()
             pool.start()
             for j in jobs:
                 got = pool.wait(j.job, timeout=3600)
                 assert got.state == "done", got.error
-            t2 = time.perf_counter()
+            t2, c2 = time.perf_counter(), time.process_time()
             finished = sorted(pool.queue.get(j.job).updated - wall0 for j in jobs)
         finally:
             pool.stop()
             pool.ingestor.store.close()
-    return IngestRun(t1 - t0, t1 - t0, t2 - t0, finished)
+    return IngestRun(t1 - t0, t1 - t0, t2 - t0, finished, c2 - c1, _children_cpu() - children0)
+
+
+def _children_cpu() -> float:
+    """User + system CPU seconds of this process's ended children."""
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
 
 
 def jittered(truths: list[dict], n: int) -> list[bytes]:
@@ -164,7 +186,9 @@ def main() -> int:
         n_steady, t_steady = r.steady()
         line = (f"  {name:16s} {len(payloads):5d} demos ({mb:.3f} MB each): accept {len(payloads) / accept:7.1f}/s, "
                 f"done {rates[name]:7.2f} demos/s ({1000 * total / len(payloads):.0f} ms each; start-up "
-                f"{r.startup():.2f} s, then " + (f"{n_steady / t_steady:.2f} demos/s" if t_steady > 0 else "one batch") + ")")
+                f"{r.startup():.2f} s, then " + (f"{n_steady / t_steady:.2f} demos/s" if t_steady > 0 else "one batch")
+                + f"); CPU per demo: writer {1000 * r.writer_cpu / len(payloads):.0f} ms, parsers "
+                f"{1000 * r.parser_cpu / len(payloads):.0f} ms: {r.cpu_bound(args.processes):.1f} demos/s on 2 idle cores")
         if len(payloads) >= 100:
             k = len(payloads) // 10
             tail = finished[-1] - finished[-k - 1]

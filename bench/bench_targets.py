@@ -25,6 +25,7 @@ word-for-word baseline alone takes 20 s of CPU):
    when it is installed (``apt-get install wrk``); each line names its generator.
 
     .venv/bin/python bench/bench_targets.py [--demos 300] [--graph-m 1000] [--tracks 60] [--processes 1] [--seconds 2]
+        [--only start-up,segment,graph,tracks,server]
 """
 
 from __future__ import annotations
@@ -205,7 +206,9 @@ def tracks_ingest(n: int, processes: int) -> list[str]:
     return [f"tracks/1 ingest end to end, on-disk store, {processes} parser process(es), {n} demonstrations: "
             f"accepted {n / r.accept:.1f}/s; pool start-up {r.startup():.2f} s (once)",
             f"steady state: {k} in {steady:.2f} s = {k / steady if steady else float('nan'):.1f} demos/s (target >= 15/s); "
-            f"overall from the first submit {n} in {r.total:.2f} s = {n / r.total:.1f} demos/s"]
+            f"overall from the first submit {n} in {r.total:.2f} s = {n / r.total:.1f} demos/s",
+            f"CPU per demonstration: writer {1000 * r.writer_cpu / n:.0f} ms, parser processes {1000 * r.parser_cpu / n:.0f} ms "
+            f"(start-up included): {r.cpu_bound(processes):.1f} demos/s on 2 idle cores"]
 
 
 def server(tmp: str, demos: int, seconds: float) -> list[str]:
@@ -266,12 +269,16 @@ def main() -> None:
     ap.add_argument("--tracks", type=int, default=60)
     ap.add_argument("--processes", type=int, default=1, help="parser processes of the tracks/1 ingest pool")
     ap.add_argument("--seconds", type=float, default=2.0)
+    ap.add_argument("--only", default="", help="comma-separated parts to run (start-up, segment, graph, tracks, server)")
     args = ap.parse_args()
+    only = {p.strip() for p in args.only.split(",") if p.strip()}
     with tempfile.TemporaryDirectory(prefix="taskkb-bench-") as tmp:
         for title, lines in (("start-up", lambda: startup()), ("segment", lambda: segment_rtf(tmp)),
                              ("graph", lambda: graph_ratio(tmp, args.graph_m)),
                              ("tracks/1 ingest", lambda: tracks_ingest(args.tracks, args.processes)),
                              ("server", lambda: server(tmp, args.demos, args.seconds))):
+            if only and title.split("/")[0] not in only:
+                continue
             t0 = time.perf_counter()
             out = lines()
             print(f"== {title} ({time.perf_counter() - t0:.0f} s)")

@@ -22,15 +22,43 @@ from typing import Any
 from urllib.parse import quote, unquote
 
 import numpy as np
-from rdflib import RDF, RDFS, Graph, Literal, URIRef
+from rdflib import RDF, RDFS, Graph, Literal, Namespace, URIRef
 from rdflib.namespace import XSD
+from rdflib.plugins.stores.memory import SimpleMemory
 
 from ingest.formats import Segments
 from ingest.semantic.occurrences import Occurrence
 from ingest.semantic.pairs import Pair
 from ingest.semantic.skill_library import SkillLibrary
 from ingest.semantic.trajectories import N_SAMPLES, RawTrajectory
-from ontology.vocab import PROV, TKB, demo_graph, task_graph
+from ontology import vocab
+from ontology.vocab import demo_graph, task_graph
+
+
+class _Terms:
+    """A namespace whose terms are made once each: ``rdflib.Namespace`` builds a new URIRef at every
+    attribute access, and a demonstration graph looks up some 400 (``TKB.name``, ``TKB[motion]``).
+
+    >>> t = _Terms(Namespace("https://example.org/v#"))
+    >>> t.name is t.name, t["name"] is t.name, str(t.name)
+    (True, True, 'https://example.org/v#name')
+    """
+
+    def __init__(self, ns: Namespace):
+        self._ns = ns
+
+    def __getattr__(self, name: str) -> URIRef:
+        if name.startswith("__"):  # copy, pickle and friends ask for dunders: not terms
+            raise AttributeError(name)
+        term = self._ns[name]
+        setattr(self, name, term)
+        return term
+
+    def __getitem__(self, name: str) -> URIRef:
+        return getattr(self, name)
+
+
+TKB, PROV = _Terms(vocab.TKB), _Terms(vocab.PROV)
 
 MOTION_CLASS = {"idle": "Idling", "grasp": "Grasping", "move": "Moving", "handover": "HandingOver",
                 "screw": "Screwing", "hold": "Holding"}
@@ -213,9 +241,11 @@ def demo_triples(
     Returns
     -------
     Graph
-        The demonstration's triples. O(segments + occurrences + pairs).
+        The demonstration's triples, in rdflib's context-free store (``SimpleMemory``: a graph that
+        is only built, serialised and read back triple by triple needs no per-context indexes).
+        O(segments + occurrences + pairs).
     """
-    g = Graph()
+    g = Graph(store=SimpleMemory())
     did, task = demo.demo_id, demo.task
     d = demo_iri(did)
     g.add((d, RDF.type, TKB.Demonstration))
@@ -429,8 +459,9 @@ def graph_of_triples(triples: Iterable[tuple]) -> Graph:
     Returns
     -------
     Graph
+        In rdflib's context-free store (see :func:`demo_triples`).
     """
-    g = Graph()
+    g = Graph(store=SimpleMemory())
     g.addN((s, p, o, g) for s, p, o in triples)
     return g
 
