@@ -198,12 +198,12 @@ def touch_pairs(table: RuleTable, roles: list[str]) -> set[tuple[int, int]]:
         if not letters or rule.inhand == "none":
             continue
         held_ok = (lambda r: True) if rule.inhand in ("-", "any") else (lambda r, want=table.roles[rule.inhand]: r == want)
+        wanted = {table.roles[x] for x in letters}
+        others = [b for b, rb in enumerate(roles) if rb in wanted]  # the objects of a role X, once per rule
         for a, ra in enumerate(roles):
             if ra == "support" or not held_ok(ra):
                 continue
-            for b, rb in enumerate(roles):
-                if b != a and any(table.roles[x] == rb for x in letters):
-                    out.add((min(a, b), max(a, b)))
+            out.update((min(a, b), max(a, b)) for b in others if b != a)
     return out
 
 

@@ -297,11 +297,12 @@ class _TouchLog:
         self.rows = np.concatenate([self.rows, rows])
 
     def touching(self, obj: int, start: float, end: float, object_ids: list[str]) -> list[str] | None:
-        """Objects in touch with ``obj`` on >= TOUCH_FRACTION of the frames in [start, end). O(n * O)."""
-        sel = (self.t >= start) & (self.t < end)
-        if obj < 0 or not sel.any():
+        """Objects in touch with ``obj`` on >= TOUCH_FRACTION of the frames in [start, end): the frames'
+        times are increasing, so the interval is found by bisection. O(log n + m * O) for m frames in it."""
+        lo, hi = np.searchsorted(self.t, (start, end))  # first frame >= start, first frame >= end
+        if obj < 0 or hi <= lo:
             return None
-        share = self.rows[sel, obj, :].mean(axis=0)
+        share = self.rows[lo:hi, obj, :].mean(axis=0)
         ids = [object_ids[j] for j in np.flatnonzero(share >= TOUCH_FRACTION)]
         return ids or None
 
