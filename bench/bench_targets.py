@@ -4,7 +4,10 @@ word-for-word baseline alone takes 20 s of CPU):
 
 1. upload with wait: median ``POST /demonstrations?wait=true`` of one segments/1 LACK demonstration
    into a task holding ``--demos`` (300) against into an empty task, on a ``taskkb serve`` with an
-   on-disk store (target <= 2x);
+   on-disk store (target <= 2x), ``--upload-runs`` (9) each after two not counted, each upload
+   deleted again after it (so the task stays at its size); and the same as the server's CPU time
+   (all its processes, from ``/proc``; the mean, as a clock tick is 10 ms), which other load on a
+   shared machine sways less than the wall time;
 2. ``taskkb segment`` on a 193 s, 20-leg, 4-hand recording (``bench_input.recording``): real-time
    factor, JSON decoded, validated, segmented and encoded, in process (start-up not counted) and
    end to end as a command (target >= 500x), by the wall clock and by the command's CPU time (what
@@ -25,7 +28,7 @@ word-for-word baseline alone takes 20 s of CPU):
    when it is installed (``apt-get install wrk``); each line names its generator.
 
     .venv/bin/python bench/bench_targets.py [--demos 300] [--graph-m 1000] [--tracks 60] [--processes 1] [--seconds 2]
-        [--only start-up,segment,graph,tracks,server]
+        [--only start-up,segment,graph,tracks,server] [--upload-runs 9]
 """
 
 from __future__ import annotations
@@ -46,7 +49,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
 import numpy as np  # noqa: E402
-from bench_api import CLIENTS, TOKEN, _demos, _free_port, _request, clients_available  # noqa: E402
+from bench_api import CLIENTS, TOKEN, _demos, _free_port, _request, clients_available, tree_cpu  # noqa: E402
 
 TASKKB = [sys.executable, "-m", "app.cli"]
 
@@ -211,7 +214,7 @@ def tracks_ingest(n: int, processes: int) -> list[str]:
             f"(start-up included): {r.cpu_bound(processes):.1f} demos/s on 2 idle cores"]
 
 
-def server(tmp: str, demos: int, seconds: float) -> list[str]:
+def server(tmp: str, demos: int, seconds: float, runs: int = 9) -> list[str]:
     port = _free_port()
     env = {**os.environ, "TASKKB_TOKEN": TOKEN}
     proc = subprocess.Popen([*TASKKB, "serve", "--port", str(port), "--data", os.path.join(tmp, "srv"), "--workers", "1"],
@@ -228,24 +231,30 @@ def server(tmp: str, demos: int, seconds: float) -> list[str]:
                 if time.time() > deadline:
                     raise
                 time.sleep(0.2)
-        bodies = _demos(demos + 10)
+        bodies = _demos(demos + 2 * runs + 4)
+        spare = iter(bodies[demos:])  # uploads timed (or warming up), each deleted after
 
-        def waited(body: bytes) -> float:
-            t0 = time.perf_counter()
+        def waited(body: bytes) -> tuple[float, float]:
+            """Wall time and the server's CPU time (all its processes) of one upload with wait,
+            then delete it again (not counted): the task is as it was."""
+            c0, t0 = tree_cpu(proc.pid), time.perf_counter()
             status, out = _request(conn, "POST", "/demonstrations?wait=true", body, auth)
+            wall, cpu = time.perf_counter() - t0, tree_cpu(proc.pid) - c0
             assert status in (200, 201), out
-            return time.perf_counter() - t0
-
-        empty = []
-        for k in range(5):  # into an empty task each time: upload, time, delete
-            empty.append(waited(bodies[k]))
-            did = json.loads(bodies[k])["demo_id"]
+            did = json.loads(body)["demo_id"]
             assert _request(conn, "DELETE", f"/demonstrations/{did}", None, auth)[0] in (200, 204)
+            return wall, cpu
+
+        for _ in range(2):  # warm-up into the empty task (first imports, parser process, caches)
+            waited(next(spare))
+        empty = [waited(next(spare)) for _ in range(runs)]  # into an empty task each time
         for body in bodies[:demos]:
             assert _request(conn, "POST", "/demonstrations", body, auth)[0] == 202
         while json.loads(_request(conn, "GET", "/health")[1])["queue_depth"]:
             time.sleep(0.2)
-        full = [waited(b) for b in bodies[demos:demos + 5]]
+        for _ in range(2):  # the first single write after the bulk load, not counted
+            waited(next(spare))
+        full = [waited(next(spare)) for _ in range(runs)]  # at ``demos`` each time
         loads = {}
         for client in clients_available():
             load = CLIENTS[client]
@@ -254,9 +263,12 @@ def server(tmp: str, demos: int, seconds: float) -> list[str]:
     finally:
         proc.terminate()
         proc.wait(timeout=30)
-    e, f = statistics.median(empty), statistics.median(full)
+    e, f = statistics.median(w for w, _ in empty), statistics.median(w for w, _ in full)
+    ce, cf = statistics.fmean(c for _, c in empty), statistics.fmean(c for _, c in full)
     return [f"upload with wait: median {e * 1000:.0f} ms into an empty task, {f * 1000:.0f} ms at {demos}: "
-            f"{f / e:.2f}x (target <= 2x)"] + [
+            f"{f / e:.2f}x (target <= 2x)",
+            f"upload with wait, the server's CPU time (all its processes), mean of {runs}: {ce * 1000:.0f} ms into "
+            f"an empty task, {cf * 1000:.0f} ms at {demos}: {cf / ce:.2f}x"] + [
             f"lookups under 8 clients ({client}): {lookup['rps']:.0f} req/s (p50 {lookup['p50_ms']:.1f} ms, p99 "
             f"{lookup['p99_ms']:.1f} ms) against /health {health['rps']:.0f} req/s: {lookup['rps'] / health['rps']:.2f}x "
             "(target >= 0.5x, p99 <= 10 ms)" for client, (health, lookup) in loads.items()]
@@ -270,13 +282,14 @@ def main() -> None:
     ap.add_argument("--processes", type=int, default=1, help="parser processes of the tracks/1 ingest pool")
     ap.add_argument("--seconds", type=float, default=2.0)
     ap.add_argument("--only", default="", help="comma-separated parts to run (start-up, segment, graph, tracks, server)")
+    ap.add_argument("--upload-runs", type=int, default=9, help="timed uploads on each side of the upload ratio")
     args = ap.parse_args()
     only = {p.strip() for p in args.only.split(",") if p.strip()}
     with tempfile.TemporaryDirectory(prefix="taskkb-bench-") as tmp:
         for title, lines in (("start-up", lambda: startup()), ("segment", lambda: segment_rtf(tmp)),
                              ("graph", lambda: graph_ratio(tmp, args.graph_m)),
                              ("tracks/1 ingest", lambda: tracks_ingest(args.tracks, args.processes)),
-                             ("server", lambda: server(tmp, args.demos, args.seconds))):
+                             ("server", lambda: server(tmp, args.demos, args.seconds, args.upload_runs))):
             if only and title.split("/")[0] not in only:
                 continue
             t0 = time.perf_counter()

@@ -665,8 +665,14 @@ class Ingestor:
         -------
         DemoRecord or None
             ``{"hash", "task", "format"}``, or None when it is not in the store.
+
+        Notes
+        -----
+        Asks the demonstration's own graph only (``dataset``), where the writer puts its record: the
+        same answer in time independent of how many demonstrations the store holds (over the union,
+        the store scanned every demonstration: 5-12 ms at 300).
         """
-        rows = loader.run(self.store, "demo_record", demo_id=demo_id).rows
+        rows = loader.run(self.store, "demo_record", demo_id=demo_id, dataset=[demo_graph(demo_id)]).rows
         return _record(rows[0]) if rows else None
 
     def records(self, demo_ids: Collection[str]) -> dict[str, DemoRecord | None]:
