@@ -546,11 +546,11 @@ def task_triple_parts(lib: SkillLibrary, model: dict[str, Any] | None) -> TaskTr
         g.add((x, TKB.motion, TKB[p.motion]))
         g.add((x, TKB.actsOn, object_iri(task, p.object)))
         g.add((x, TKB.occurrenceCount, _i(p.count)))
-        g.add((x, TKB.meanDuration, _d(float(np.mean(p.durations)))))
-        g.add((x, TKB.minDuration, _d(min(p.durations))))
-        g.add((x, TKB.maxDuration, _d(max(p.durations))))
+        g.add((x, TKB.meanDuration, _d(p.mean_duration)))
+        g.add((x, TKB.minDuration, _d(p.min_duration)))
+        g.add((x, TKB.maxDuration, _d(p.max_duration)))
         if p.occurrences:
-            links[(x, _INSTANTIATES)] = frozenset(map(tuple, p.occurrences))
+            links[(x, _INSTANTIATES)] = p.occurrences
         if p.mean_path is not None and p.std_path is not None:
             tr = task_iri(task, f"traj-{quote(p.name, safe='-_.~')}")
             g.add((x, TKB.hasTrajectory, tr))

@@ -27,6 +27,7 @@ import numpy as np
 
 from ingest.formats import Tracks
 from ingest.semantic.occurrences import Occurrence
+from ingest.semantic.running_stats import ExactMoments
 
 __all__ = [
     "N_SAMPLES",
@@ -316,7 +317,9 @@ def mean_and_std(paths: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray] | Non
 
     Notes
     -----
-    O(k n).
+    O(k n) exact integer sums (:class:`~ingest.semantic.running_stats.ExactMoments`): the
+    correctly rounded mean and variance, the same numbers as the skill library's running sums
+    reach after any sequence of uploads, replaces and deletes.
 
     Examples
     --------
@@ -327,4 +330,6 @@ def mean_and_std(paths: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray] | Non
     if not paths:
         return None
     stack = np.stack(paths)
-    return stack.mean(axis=0), stack.std(axis=0)
+    sums = ExactMoments(stack.shape[1:])
+    sums.add(stack)
+    return sums.mean(), sums.std()

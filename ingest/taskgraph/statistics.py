@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from ingest.semantic.skill_library import LibrarySums
+
 __all__ = ["TaskStatistics", "demo_counts"]
 
 
@@ -88,23 +90,23 @@ class TaskStatistics:
         self._used: set[tuple[str, Hashable]] = set()
         self._shared: dict[str, Any] = {}
         self._variants: dict[str, TaskStatistics] = {}
-        self._library: TaskStatistics | None = None
+        self._library: LibrarySums | None = None
         self._col: dict[str, int] = {}  # node id -> row/column of the running sums
         self._before = np.zeros((0, 0), dtype=np.int64)
         self._both = np.zeros((0, 0), dtype=np.int64)
         self._counted: dict[tuple[tuple[str, ...], tuple[float, ...]], int] = {}  # contribution -> multiplicity
 
-    def library(self) -> TaskStatistics:
-        """The statistics of the task's skill library (``ingest.semantic.skill_library``), kept apart
-        from the task model's.
+    def library(self) -> LibrarySums:
+        """The running sums of the task's skill library (:class:`~ingest.semantic.skill_library.LibrarySums`),
+        kept apart from the task model's.
 
         Returns
         -------
-        TaskStatistics
+        LibrarySums
             Made on first use, then the same object.
         """
         if self._library is None:
-            self._library = TaskStatistics()
+            self._library = LibrarySums()
         return self._library
 
     def variant(self, key: str) -> TaskStatistics:

@@ -53,7 +53,7 @@ def test_primitives_one_per_role_motion_object_with_stats(truth_files):
     assert hold.role == "assistant" and hold.action_type == "assistive action"
     durations = [o.duration for d in demos for o in extract_occurrences(d) if o.key == ("assistant", "hold", "table_top")]
     assert hold.count == len(durations) == len(hold.occurrences)
-    assert min(hold.durations) == min(durations) and max(hold.durations) == max(durations)
+    assert hold.min_duration == min(durations) and hold.max_duration == max(durations)
     screw = lib.primitives["screw_table_leg1"]
     assert screw.action_type == "main action" and screw.motion == "screw" and screw.object == "table_leg1"
     assert lib.primitives["handover_table_leg1"].action_type == "joint action"

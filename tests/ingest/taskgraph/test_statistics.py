@@ -1,10 +1,12 @@
 """Incremental learning equals learning from scratch, exactly: random sequences of uploads,
-replaces and deletes, the task model (and the skill library) learned with the task's kept
-statistics after each, against ``learn`` (``skill_library``) of the same demonstrations without
-them (and without the facts the ingestor keeps)."""
+replaces and deletes, the task model (and the skill library: counts, duration statistics, mean
+trajectories, pairs, objects) learned with the task's kept statistics after each, against ``learn``
+(``skill_library``) of the same demonstrations without them (and without the facts the ingestor
+keeps)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -16,7 +18,8 @@ from testdata import BUNDLED, EXAMPLES
 from ingest.formats import Segments, parse_document
 from ingest.semantic.occurrences import extract_occurrences
 from ingest.semantic.pairs import find_pairs
-from ingest.semantic.skill_library import DemoFacts, skill_library
+from ingest.semantic.skill_library import DemoFacts, SkillLibrary, skill_library
+from ingest.semantic.trajectories import N_SAMPLES
 from ingest.taskgraph.model import learn, learn_sequences
 from ingest.taskgraph.precedence import before_counts, positions
 from ingest.taskgraph.statistics import TaskStatistics
@@ -51,6 +54,23 @@ def _facts(demo: Segments) -> tuple[list, list]:
     return occ, find_pairs(occ)
 
 
+def _library_facts(seg: Segments, facts: tuple[list, list], seed: int) -> DemoFacts:
+    """The skill library's facts of a demonstration, with resampled paths for some occurrences:
+    values of very different magnitudes (the exact sums rescale), some occurrences without one."""
+    rng = np.random.default_rng(seed)
+    occ, prs = facts
+    paths = {o.id: rng.normal(size=(N_SAMPLES, 3)) * 10.0 ** rng.integers(-9, 3) for o in occ if rng.random() < 0.7}
+    return DemoFacts(seg.demo_id, seg.task, occ, prs, seg.object_catalogue(), paths)
+
+
+def _comparable(lib: SkillLibrary) -> tuple:
+    """A skill library as plain values (its trajectories as bytes) for ``==``."""
+    prims = {name: (dataclasses.replace(p, mean_path=None, std_path=None),
+                    None if p.mean_path is None else (p.mean_path.tobytes(), p.std_path.tobytes()))
+             for name, p in lib.primitives.items()}
+    return lib.task, lib.demo_ids, lib.names, prims, lib.pairs, lib.objects
+
+
 def _learned(*args, **kwargs) -> dict:
     return learn(*args, **kwargs).to_json()
 
@@ -77,9 +97,9 @@ def test_every_node_rare_is_the_same_refusal_with_statistics() -> None:
 @settings(max_examples=40, deadline=None)
 @given(OPS, st.sampled_from([1.0, 0.8]))
 def test_incremental_learning_equals_learning_from_scratch(ops, min_support) -> None:
-    stats, variant_stats, library_stats = TaskStatistics(), TaskStatistics(), TaskStatistics()
-    demos: dict[str, tuple[Segments, tuple[list, list]]] = {}  # demo id -> (segments, kept facts)
-    for op, slot, doc in ops:
+    stats, variant_stats, library_stats = TaskStatistics(), TaskStatistics(), TaskStatistics().library()
+    demos: dict[str, tuple[Segments, tuple[list, list], DemoFacts]] = {}  # demo id -> (segments, kept facts)
+    for step, (op, slot, doc) in enumerate(ops):
         did = f"demo-{slot}"
         if op == "delete":
             demos.pop(did, None)
@@ -87,20 +107,21 @@ def test_incremental_learning_equals_learning_from_scratch(ops, min_support) -> 
             continue  # an upload under a taken id is refused (a conflict): nothing changes
         else:  # an upload, or a replace (which also uploads a new id)
             seg = parse_document({**doc, "demo_id": did})
-            demos[did] = (seg, _facts(seg))
+            facts = _facts(seg)
+            demos[did] = (seg, facts, _library_facts(seg, facts, step))
         if not demos:
             continue
         ordered = [demos[k] for k in sorted(demos)]
-        segs, facts = [s for s, _ in ordered], [f for _, f in ordered]
+        segs, facts = [s for s, _, _ in ordered], [f for _, f, _ in ordered]
         # Equal results, or the same refusal (every node rare: nothing left to learn).
         incremental = _outcome(_learned, segs, min_support=min_support, facts=facts, statistics=stats)
         assert incremental == _outcome(_learned, segs, min_support=min_support)
         assert incremental == _outcome(_learned, segs, min_support=min_support, facts=facts)
         assert _outcome(learn_variants, segs, min_support=min_support, facts=facts, statistics=variant_stats) == \
             _outcome(learn_variants, segs, min_support=min_support)
-        kept = [DemoFacts(seg.demo_id, seg.task, occ, prs, seg.object_catalogue(), {})
-                for seg, (occ, prs) in zip(segs, facts, strict=True)]
-        assert skill_library("ikea_lack", kept, statistics=library_stats) == skill_library("ikea_lack", kept)
+        kept = [k for _, _, k in ordered]  # the same objects between steps, as the ingestor keeps them
+        assert _comparable(skill_library("ikea_lack", kept, statistics=library_stats)) == \
+            _comparable(skill_library("ikea_lack", kept))
 
 
 def test_kept_pieces_are_used() -> None:
