@@ -525,8 +525,13 @@ def _add_temporal(model: TaskModel, steps: list[list[Step]], facts: list[tuple[l
             shares.append(statistics.piece("temporal", (key, prs), lambda seq=seq, ids=ids, prs=prs: _temporal_share(seq, ids, prs),
                                            valid=lambda share, ids=ids: share[0] == tuple(ids)))
     roles = {v: model.info.get(v, {}).get("role") for v in model.nodes}
-    model.temporal = temporal_model(model.nodes, model.order, roles, [s[1] for s in shares],
-                                    votes=sum_votes([s[2] for s in shares]))
+    if statistics is None:
+        model.temporal = temporal_model(model.nodes, model.order, roles, [s[1] for s in shares],
+                                        votes=sum_votes([s[2] for s in shares]))
+    else:  # the kept shares' running sums: only the demonstrations that changed are counted
+        sums = statistics.temporal()
+        sums.update(shares)  # (ids, intervals, votes): the last two are what it counts
+        model.temporal = temporal_model(model.nodes, model.order, roles, sums=sums)
     if model.temporal["meantime"] and model.method == "hasse":
         model.htn = compound_tree(model.order, model.nodes, model.temporal["meantime"])
         htn.mark_interleaving(model.htn, positions(model.sequences, model.nodes, times), model.nodes)

@@ -20,12 +20,14 @@ be taken for another demonstration's.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Callable, Hashable
 from typing import Any
 
 import numpy as np
 
 from ingest.semantic.skill_library import LibrarySums
+from ingest.taskgraph.temporal import TemporalSums
 
 __all__ = ["TaskStatistics", "demo_counts"]
 
@@ -91,10 +93,11 @@ class TaskStatistics:
         self._shared: dict[str, Any] = {}
         self._variants: dict[str, TaskStatistics] = {}
         self._library: LibrarySums | None = None
+        self._temporal: TemporalSums | None = None
         self._col: dict[str, int] = {}  # node id -> row/column of the running sums
         self._before = np.zeros((0, 0), dtype=np.int64)
         self._both = np.zeros((0, 0), dtype=np.int64)
-        self._counted: dict[tuple[tuple[str, ...], tuple[float, ...]], int] = {}  # contribution -> multiplicity
+        self._counted: Counter[tuple[tuple[str, ...], tuple[float, ...]]] = Counter()  # contribution -> multiplicity
 
     def library(self) -> LibrarySums:
         """The running sums of the task's skill library (:class:`~ingest.semantic.skill_library.LibrarySums`),
@@ -108,6 +111,18 @@ class TaskStatistics:
         if self._library is None:
             self._library = LibrarySums()
         return self._library
+
+    def temporal(self) -> TemporalSums:
+        """The running sums of the task's temporal model (:class:`~ingest.taskgraph.temporal.TemporalSums`).
+
+        Returns
+        -------
+        TemporalSums
+            Made on first use, then the same object.
+        """
+        if self._temporal is None:
+            self._temporal = TemporalSums()
+        return self._temporal
 
     def variant(self, key: str) -> TaskStatistics:
         """The statistics of one variant of the task (its own demonstrations, pieces and sums).
@@ -173,8 +188,9 @@ class TaskStatistics:
         key = (kind, id(inputs[0]))
         self._used.add(key)
         hit = self._memo.get(key)
-        if hit is not None and len(hit[0]) == len(inputs) and all(a is b for a, b in zip(hit[0], inputs, strict=True)) \
-                and (valid is None or valid(hit[1])):
+        # ``==`` of the tuples takes identical items as equal without looking into them (C-level);
+        # items equal but not identical also give the same piece: ``make`` is a function of them
+        if hit is not None and hit[0] == inputs and (valid is None or valid(hit[1])):
             return hit[1]
         self.recomputed += 1
         value = make()
@@ -184,7 +200,7 @@ class TaskStatistics:
     def finish(self) -> None:
         """End a learn: forget the pieces it did not use (demonstrations gone or renamed)."""
         self.learns += 1
-        for key in [k for k in self._memo if k not in self._used]:
+        for key in self._memo.keys() - self._used:  # the set difference in C, the loop over the stale only
             del self._memo[key]
         self._used = set()
 
@@ -210,16 +226,13 @@ class TaskStatistics:
         Notes
         -----
         O(n^2 + sum of n_d^2 over the demonstrations added or dropped) plus O(total length) to
-        tell which those are.
+        tell which those are (hashing, counting and set operations in C, no Python loop per
+        demonstration).
         """
-        want: dict[tuple[tuple[str, ...], tuple[float, ...]], int] = {}
-        for ids, times in demos:
-            key = (tuple(ids), tuple(times))
-            want[key] = want.get(key, 0) + 1
-        for key in set(self._counted) | set(want):
-            delta = want.get(key, 0) - self._counted.get(key, 0)
-            if delta:
-                self._add(key, delta)
+        want = Counter((tuple(ids), tuple(times)) for ids, times in demos)
+        # what changed, as set operations on the items (C-level): the loop runs over the changes only
+        for key in {key for key, _ in want.items() ^ self._counted.items()}:
+            self._add(key, want.get(key, 0) - self._counted.get(key, 0))
         self._counted = want
         idx = np.fromiter((self._col[v] for v in nodes), dtype=np.int64, count=len(nodes))
         sub = np.ix_(idx, idx)

@@ -24,15 +24,15 @@ interval relation held, within ``tol`` seconds).
 from __future__ import annotations
 
 from collections import Counter
-from itertools import chain, repeat
 from typing import Any
 
 import numpy as np
 
+from ingest.semantic.running_stats import ExactMoments, Extremes
 from ingest.taskgraph import htn
 from ingest.taskgraph.precedence import transitive_reduction
 
-__all__ = ["KINDS", "AGENTS", "pair_votes", "demo_votes", "sum_votes", "meantime_partners", "temporal_model", "compound_tree", "holds",
+__all__ = ["KINDS", "AGENTS", "pair_votes", "demo_votes", "sum_votes", "meantime_partners", "temporal_model", "TemporalSums", "compound_tree", "holds",
            "order_violations", "next_actions"]
 
 #: Constraint kinds, in the order the model lists them.
@@ -231,7 +231,8 @@ def holds(kind: str, a: tuple[float, float], b: tuple[float, float], tol: float 
 def temporal_model(nodes: list[str], order: np.ndarray, roles: dict[str, str | None],
                    intervals: list[dict[str, tuple[float, float]]] | None = None,
                    pairs: list[list[NodePair]] | None = None, tol: float = 0.25,
-                   votes: dict[tuple[str, str], Counter[str | None]] | None = None) -> dict[str, Any]:
+                   votes: dict[tuple[str, str], Counter[str | None]] | None = None,
+                   sums: TemporalSums | None = None) -> dict[str, Any]:
     """The temporal task model: node intervals and kinded constraints (see the module docstring).
 
     Parameters
@@ -252,6 +253,10 @@ def temporal_model(nodes: list[str], order: np.ndarray, roles: dict[str, str | N
         Slack (s) when counting where a constraint held (:func:`holds`).
     votes : dict, optional
         :func:`pair_votes` of ``pairs`` if already summed (then ``pairs`` is not read).
+    sums : TemporalSums, optional
+        The demonstrations' intervals and votes as running sums (then ``intervals``, ``pairs`` and
+        ``votes`` are not read; its ``tol`` is used): what the task's statistics keep between
+        learns. Without it, the same sums are made from ``intervals`` and the votes.
 
     Returns
     -------
@@ -264,7 +269,9 @@ def temporal_model(nodes: list[str], order: np.ndarray, roles: dict[str, str | N
 
     Notes
     -----
-    O(n^3) for the reduction, plus O(m c) to count c constraints over m demonstrations. The paper
+    O(n^3) for the reduction, plus O(n^2) per demonstration summed (:class:`TemporalSums`; with
+    kept ``sums`` only the demonstrations that changed). Durations: the correctly rounded mean of
+    exact sums (:class:`~ingest.semantic.running_stats.ExactMoments`), then rounded to 4 places. The paper
     names the prior and meantime constraints (section III.C.1) but builds its task graph from
     start order alone (section III.B); the kinds and durations are what a temporal planner needs
     (``ingest.export.temporal``).
@@ -285,8 +292,12 @@ def temporal_model(nodes: list[str], order: np.ndarray, roles: dict[str, str | N
     """
     order = np.asarray(order, dtype=bool)
     col = {v: j for j, v in enumerate(nodes)}
-    if votes is None:
-        votes = pair_votes(pairs or [])
+    if sums is None:
+        sums = TemporalSums(tol)
+        sums.update(list(zip(intervals or [], [{}] * len(intervals or []), strict=True)))
+        sums.votes = votes if votes is not None else pair_votes(pairs or [])
+    tol = sums.tol
+    votes = sums.votes
     meantime = meantime_partners(votes, order, nodes)
     keep = np.array([v not in meantime for v in nodes], dtype=bool)
     idx = np.flatnonzero(keep)
@@ -304,42 +315,145 @@ def temporal_model(nodes: list[str], order: np.ndarray, roles: dict[str, str | N
     pairs_out.sort(key=lambda c: (col[c[1]], col[c[0]]))
     pairs_out += [(a, m, "meantime") for a, m in meantime.items()]
 
-    # Every demonstration's intervals as (m, n) start / end arrays, read in one pass; the counts
-    # and durations are then column operations (the same comparisons as :func:`holds`).
-    demos = intervals or []
-    start, end = np.zeros((len(demos), len(nodes))), np.zeros((len(demos), len(nodes)))
-    present = np.zeros((len(demos), len(nodes)), dtype=bool)
-    lengths = np.fromiter(map(len, demos), dtype=np.int64, count=len(demos))
-    total = int(lengths.sum())
-    if total:  # C-level passes over all the cells: each demonstration's node -> (start, end), in order
-        cols = np.fromiter(map(col.get, chain.from_iterable(demos), repeat(-1)), dtype=np.int64, count=total)
-        ends = np.fromiter(chain.from_iterable(chain.from_iterable(d.values() for d in demos)), dtype=float,
-                           count=2 * total)
-        ok = cols >= 0
-        rows, cols = np.repeat(np.arange(len(demos)), lengths)[ok], cols[ok]
-        start[rows, cols] = ends[0::2][ok]
-        end[rows, cols] = ends[1::2][ok]
-        present[rows, cols] = True
     constraints = []
     for a, b, kind in pairs_out:
-        i, j = col[a], col[b]
-        both = present[:, i] & present[:, j]
-        if kind == "meantime":
-            held = (start[:, i] <= start[:, j] + tol) & (end[:, j] <= end[:, i] + tol)
-        else:
-            held = end[:, i] <= start[:, j] + tol
-        constraints.append({"source": a, "target": b, "kind": kind, "observed": int(both.sum()),
-                            "held": int((both & held).sum())})
+        observed, held = sums.observed(a, b, kind)
+        constraints.append({"source": a, "target": b, "kind": kind, "observed": observed, "held": held})
     out_nodes = []
-    for j, v in enumerate(nodes):
-        ds = (end[:, j] - start[:, j])[present[:, j]]
+    for v in nodes:
+        d = sums.duration(v)
         role = roles.get(v) or "main"
         out_nodes.append({
-            "id": v, "role": role, "agents": AGENTS.get(role, ["main"]), "count": len(ds),
-            "duration": None if not len(ds) else {"mean": round(float(np.mean(ds)), 4), "min": round(float(ds.min()), 4),
-                                                  "max": round(float(ds.max()), 4)},
+            "id": v, "role": role, "agents": AGENTS.get(role, ["main"]), "count": 0 if d is None else d[0],
+            "duration": None if d is None else {"mean": round(d[1], 4), "min": round(d[2], 4), "max": round(d[3], 4)},
         })
     return {"unit": "s", "nodes": out_nodes, "constraints": constraints, "meantime": meantime}
+
+
+class TemporalSums:
+    """The temporal model's counts over a task's demonstrations as running sums: a learn after an
+    upload, replace or delete adds or subtracts that demonstration's share only.
+
+    Per node id: the number of demonstrations with it and its durations (exact sums and min / max,
+    :mod:`ingest.semantic.running_stats`); per ordered pair of node ids: demonstrations with both,
+    those in which the first ends before the second starts (``precedence`` / ``prior``, within
+    ``tol``) and those in which the first contains the second (``meantime``); the pair votes
+    (:func:`sum_votes`). Every one is an integer count or an exact sum, so the sums after any
+    sequence of changes equal those made from nothing (which is what :func:`temporal_model` does
+    without kept sums).
+
+    Parameters
+    ----------
+    tol : float, default 0.25
+        Slack (s) of the interval relations (:func:`holds`).
+
+    Attributes
+    ----------
+    votes : dict
+        ``(assistive, main)`` -> Counter of votes, as :func:`sum_votes` gives.
+
+    Examples
+    --------
+    >>> s = TemporalSums()
+    >>> share = ({"hold": (1.5, 6.0), "screw": (2.0, 5.5)}, {("hold", "screw"): "meantime"})
+    >>> s.update([share, share])
+    >>> s.observed("hold", "screw", "meantime"), s.duration("hold"), dict(s.votes[("hold", "screw")])
+    ((2, 2), (2, 4.5, 4.5, 4.5), {'meantime': 2})
+    >>> s.update([share])
+    >>> s.observed("hold", "screw", "precedence")
+    (1, 0)
+    """
+
+    def __init__(self, tol: float = 0.25) -> None:
+        self.tol = tol
+        self.votes: dict[tuple[str, str], Counter[str | None]] = {}
+        self._counted: Counter[int] = Counter()  # id(share) -> multiplicity
+        self._kept: dict[int, tuple[Any, ...]] = {}
+        self._col: dict[str, int] = {}
+        self._both = np.zeros((0, 0), dtype=np.int64)
+        self._before = np.zeros((0, 0), dtype=np.int64)
+        self._contains = np.zeros((0, 0), dtype=np.int64)
+        self._durations: dict[str, tuple[ExactMoments, Extremes]] = {}
+
+    def update(self, shares: list[tuple[Any, ...]]) -> None:
+        """Count in the shares not counted yet and count out those counted and gone, by identity.
+
+        Parameters
+        ----------
+        shares : list of tuple
+            Per demonstration a tuple whose last two items are node -> (start, end) and its
+            :func:`demo_votes` (the same object while the demonstration's share is the same). Kept
+            (by reference) until a later update no longer lists them.
+
+        Notes
+        -----
+        O(m) in C to tell which shares changed, plus O(n_d^2) per share counted in or out.
+        """
+        want = Counter(map(id, shares))
+        kept = dict(zip(map(id, shares), shares, strict=True))
+        try:
+            for key in {key for key, _ in want.items() ^ self._counted.items()}:
+                delta = want.get(key, 0) - self._counted.get(key, 0)
+                self._add(kept[key] if key in kept else self._kept[key], delta)
+        except BaseException:
+            self.__init__(self.tol)  # type: ignore[misc]
+            raise
+        self._counted, self._kept = want, kept
+
+    def _add(self, share: tuple[Any, ...], times: int) -> None:
+        intervals, votes = share[-2], share[-1]
+        for key, vote in votes.items():
+            c = self.votes.setdefault(key, Counter())
+            c[vote] += times
+            if not c[vote]:
+                del c[vote]
+                if not c:
+                    del self.votes[key]
+        if not intervals:
+            return
+        ids = list(intervals)
+        for v in ids:
+            if v not in self._col:
+                self._col[v] = len(self._col)
+        if len(self._col) > self._both.shape[0]:
+            size = max(len(self._col), 2 * self._both.shape[0])
+            for name in ("_both", "_before", "_contains"):
+                grown = np.zeros((size, size), dtype=np.int64)
+                old = getattr(self, name)
+                grown[:old.shape[0], :old.shape[1]] = old
+                setattr(self, name, grown)
+        se = np.array(list(intervals.values()), dtype=float).reshape(-1, 2)
+        start, end = se[:, 0], se[:, 1]
+        idx = np.fromiter((self._col[v] for v in ids), dtype=np.int64, count=len(ids))
+        sub = np.ix_(idx, idx)
+        self._both[sub] += times
+        self._before[sub] += times * (end[:, None] <= start[None, :] + self.tol)  # as holds("prior", a, b)
+        self._contains[sub] += times * ((start[:, None] <= start[None, :] + self.tol)
+                                        & (end[None, :] <= end[:, None] + self.tol))  # holds("meantime", a, b)
+        for v, d in zip(ids, (end - start).tolist(), strict=True):
+            moments, extremes = self._durations.get(v) or self._durations.setdefault(v, (ExactMoments(), Extremes()))
+            moments.add(np.array([d]), times)
+            for _ in range(abs(times)):
+                (extremes.add if times > 0 else extremes.remove)(d)
+            if not moments.count:
+                del self._durations[v]
+
+    def observed(self, a: str, b: str, kind: str) -> tuple[int, int]:
+        """Demonstrations with both ``a`` and ``b``, and those in which constraint ``kind`` held
+        from ``a`` to ``b`` (:func:`holds`)."""
+        i, j = self._col.get(a), self._col.get(b)
+        if i is None or j is None:
+            return 0, 0
+        held = self._contains if kind == "meantime" else self._before
+        return int(self._both[i, j]), int(held[i, j])
+
+    def duration(self, v: str) -> tuple[int, float, float, float] | None:
+        """``(count, mean, min, max)`` of node ``v``'s durations (s); None when no demonstration has it."""
+        got = self._durations.get(v)
+        if got is None:
+            return None
+        moments, extremes = got
+        return moments.count, float(moments.mean()), extremes.min(), extremes.max()
 
 
 def compound_tree(order: np.ndarray, nodes: list[str], meantime: dict[str, str]) -> htn.Tree:
