@@ -214,6 +214,32 @@ def tracks_ingest(n: int, processes: int) -> list[str]:
             f"(start-up included): {r.cpu_bound(processes):.1f} demos/s on 2 idle cores"]
 
 
+def _retried(port: int, conn: http.client.HTTPConnection, method: str, path: str, body: bytes | None,
+             headers: dict[str, str]) -> tuple[int, http.client.HTTPConnection]:
+    """One request, sent again on a new connection when the server had closed the old one (a
+    loaded machine can hold the client past the server's keep-alive; an upload sent twice is
+    the same job or the same content). The status and the connection to go on with."""
+    while True:
+        try:
+            return _request(conn, method, path, body, headers)[0], conn
+        except (ConnectionError, http.client.HTTPException):
+            conn.close()
+            conn = http.client.HTTPConnection("127.0.0.1", port, timeout=120)
+
+
+def _drained(port: int) -> http.client.HTTPConnection:
+    """Wait until the server's queue is empty; a new connection when one was dropped meanwhile
+    (a loaded machine can keep a poll past the server's keep-alive). Returns an open connection."""
+    while True:
+        try:
+            conn = http.client.HTTPConnection("127.0.0.1", port, timeout=120)
+            while json.loads(_request(conn, "GET", "/health")[1])["queue_depth"]:
+                time.sleep(0.5)
+            return conn
+        except (ConnectionError, http.client.HTTPException):
+            time.sleep(0.5)
+
+
 def server(tmp: str, demos: int, seconds: float, runs: int = 9) -> list[str]:
     port = _free_port()
     env = {**os.environ, "TASKKB_TOKEN": TOKEN}
@@ -237,21 +263,22 @@ def server(tmp: str, demos: int, seconds: float, runs: int = 9) -> list[str]:
         def waited(body: bytes) -> tuple[float, float]:
             """Wall time and the server's CPU time (all its processes) of one upload with wait,
             then delete it again (not counted): the task is as it was."""
+            nonlocal conn
             c0, t0 = tree_cpu(proc.pid), time.perf_counter()
-            status, out = _request(conn, "POST", "/demonstrations?wait=true", body, auth)
+            status, conn = _retried(port, conn, "POST", "/demonstrations?wait=true", body, auth)
             wall, cpu = time.perf_counter() - t0, tree_cpu(proc.pid) - c0
-            assert status in (200, 201), out
+            assert status in (200, 201), status
             did = json.loads(body)["demo_id"]
-            assert _request(conn, "DELETE", f"/demonstrations/{did}", None, auth)[0] in (200, 204)
+            assert _retried(port, conn, "DELETE", f"/demonstrations/{did}", None, auth)[0] in (200, 204, 404)  # 404: sent twice
             return wall, cpu
 
         for _ in range(2):  # warm-up into the empty task (first imports, parser process, caches)
             waited(next(spare))
         empty = [waited(next(spare)) for _ in range(runs)]  # into an empty task each time
         for body in bodies[:demos]:
-            assert _request(conn, "POST", "/demonstrations", body, auth)[0] == 202
-        while json.loads(_request(conn, "GET", "/health")[1])["queue_depth"]:
-            time.sleep(0.2)
+            status, conn = _retried(port, conn, "POST", "/demonstrations", body, auth)
+            assert status == 202
+        conn = _drained(port)
         for _ in range(2):  # the first single write after the bulk load, not counted
             waited(next(spare))
         full = [waited(next(spare)) for _ in range(runs)]  # at ``demos`` each time
