@@ -7,7 +7,9 @@
 2. ``ingest.job_repair.open_checked`` on a job database holding ``--jobs`` queued jobs: as found (the
    checks and the reconcile), and after the database was deleted (every job re-queued from the spool).
 3. ``ontology.backends.table_sums.check_and_record`` on an on-disk store of ``--quads`` quads: the
-   first sight (recording) and a later start (reading every recorded table file back), in MB/s, and
+   first sight (recording), a later start after an unclean shutdown (every recorded table file read
+   back: what every start cost before), and a later start after a clean shutdown (only new and
+   changed files and the rotating sample, ``DEFAULT_SAMPLE_BYTES``), side by side, and
    ``OxigraphStore.verify``'s bounded read.
 """
 
@@ -30,7 +32,7 @@ from ingest.job_spool import PayloadSpool  # noqa: E402
 from ingest.jobs import JobQueue  # noqa: E402
 from ingest.parser.simulate import simulate  # noqa: E402
 from ontology.backends.oxigraph import VERIFY_SAMPLE, OxigraphStore  # noqa: E402
-from ontology.backends.table_sums import check_and_record  # noqa: E402
+from ontology.backends.table_sums import DEFAULT_SAMPLE_BYTES, check_and_record, mark_clean  # noqa: E402
 
 
 def _uploads(n: int) -> list[bytes]:
@@ -99,12 +101,19 @@ def main() -> None:
             store.update(f"INSERT DATA {{ GRAPH <http://ex.org/g{start // step}> {{ {rows} }} }}")
         store.close()
         size = sum(os.path.getsize(os.path.join(store_dir, n)) for n in os.listdir(store_dir) if n.endswith(".sst"))
-        for what in ("first sight (recorded)", "a later start (read back)"):
+        runs = [("first sight (recorded)", False), ("a later start, unclean shutdown before (all read)", False),
+                ("a later start, clean shutdown before (changed + sample)", True)]
+        took = []
+        for what, clean in runs:
+            if clean:
+                mark_clean(store_dir)
             t = time.perf_counter()
             found = check_and_record(store_dir)
             dt = time.perf_counter() - t
-            print(f"table files, {what}: {size / 2**20:.1f} MB in {1000 * dt:.0f} ms ({size / 2**20 / dt:.0f} MB/s), "
-                  f"{len(found)} damaged")
+            took.append(dt)
+            print(f"table files, {what}: {size / 2**20:.1f} MB in {1000 * dt:.0f} ms, {len(found)} damaged")
+        print(f"start-up check after a clean shutdown: {1000 * took[2]:.0f} ms vs {1000 * took[1]:.0f} ms reading "
+              f"every file (x{took[1] / took[2]:.1f} faster; sample {DEFAULT_SAMPLE_BYTES >> 20} MiB per start)")
         store = OxigraphStore(store_dir)
         t = time.perf_counter()
         store.verify()

@@ -59,9 +59,13 @@ class Settings(VocabularySettings):
     store_token: str | None = Field(None, description="a bearer token for a remote store's update and Graph Store endpoints")
     store_auth: Literal["basic", "digest", "bearer"] | None = Field(
         None, description="how to send the remote store's credentials; None = the profile's (Virtuoso: digest)")
-    store_check: bool = Field(True, description="read every table file of the embedded on-disk store back against "
-                              "its recorded checksum before opening it (start-up; costs one read of the store, "
+    store_check: bool = Field(True, description="read the table files of the embedded on-disk store back against "
+                              "their recorded checksums before opening it (start-up: new and changed files, a "
+                              "rotating sample of the others, all of them after an unclean shutdown; "
                               "ontology/backends/table_sums.py); false = skip")
+    store_check_sample_mb: float = Field(64.0, description="MiB of unchanged table files the start-up check reads "
+                                         "back after a clean shutdown (the longest unread first: every file is read "
+                                         "within store size / this many starts); 0 = none, negative = all")
     store_flush_mb: float = Field(8.0, ge=0, description="MiB of writes the embedded on-disk store holds in memory "
                                   "before it flushes them to disk (its memory grows about 3x this); 0 = never "
                                   "(RocksDB's own 128 MiB per index, up to gigabytes)")

@@ -446,9 +446,10 @@ def open_store(spec: str | None, data_dir: str | None = None, *, read_only: bool
     flushes its memory every ``settings.store_flush_mb`` MiB written; without ``settings``, a
     ``Settings()`` read from the environment (``TASKKB_STORE_*``). ``read_only``
     opens an on-disk store without taking the write lock (a CLI reading while the server runs).
-    ``check`` (a serving or ingesting process) reads every table file of an on-disk store back
-    against its recorded checksum before opening it (``ontology.backends.table_sums``; see
-    :meth:`Store.verify`), unless ``settings.store_check`` is off.
+    ``check`` (a serving or ingesting process) reads the table files of an on-disk store back
+    against their recorded checksums before opening it: new and changed ones, a rotating sample of
+    ``settings.store_check_sample_mb`` of the others, all of them after an unclean shutdown
+    (``ontology.backends.table_sums``; see :meth:`Store.verify`), unless ``settings.store_check`` is off.
     """
     from ontology.backends.profiles import is_remote
 
@@ -470,4 +471,5 @@ def open_store(spec: str | None, data_dir: str | None = None, *, read_only: bool
     path = spec or DataDir(data_dir or ".").store
     chosen = settings or Settings()
     flush_mb = 0.0 if read_only else chosen.store_flush_mb
-    return OxigraphStore(path, read_only=read_only, check=check and chosen.store_check, flush_bytes=int(flush_mb * 2**20))
+    return OxigraphStore(path, read_only=read_only, check=check and chosen.store_check, flush_bytes=int(flush_mb * 2**20),
+                         check_sample_bytes=int(chosen.store_check_sample_mb * 2**20))

@@ -32,6 +32,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--processes", type=int, default=None, help="parser processes (env TASKKB_PARSERS, default 1)")
     p.add_argument("--recordings", default=None, help="where the kept tracks/1 recordings are, read by the API's "
                    "re-parse (env TASKKB_RECORDINGS; default DATA/recordings; a shared volume across hosts)")
+    p.add_argument("--no-store-check", action="store_true",
+                   help="skip reading the embedded store's table files back against their checksums at start-up "
+                   "(env TASKKB_STORE_CHECK=false), as `taskkb serve --no-store-check`")
     add_limit_arguments(p)
 
 
@@ -44,13 +47,15 @@ def run(args: argparse.Namespace) -> int:
     from ontology.store import open_store
 
     given = settings(data_dir=args.data, store=args.store, queue=args.queue, worker_processes=args.processes,
-                     recordings=args.recordings, **limit_flags(args.limits, args.set_limits))
+                     recordings=args.recordings, store_check=False if args.no_store_check else None,
+                     **limit_flags(args.limits, args.set_limits))
     if given.layout is None:
         raise CliError("taskkb worker needs a data directory (--data or TASKKB_DATA) for the trajectory arrays")
     os.makedirs(given.layout.root, exist_ok=True)
     return_freed_memory()  # an embedded store's flushed memtables go back to the OS
     try:
-        store = open_store(given.store, given.data_dir, settings=given)
+        # checked as `taskkb serve` checks it: damaged table files found now (an embedded store)
+        store = open_store(given.store, given.data_dir, settings=given, check=True)
         queue = open_queue(given.queue, given.layout.jobs, given.queue_lease)
     except Exception as exc:  # noqa: BLE001 - an unopenable store or queue is a user error (URL, lock)
         raise CliError(f"cannot start: {exc}") from exc
@@ -64,7 +69,9 @@ def run(args: argparse.Namespace) -> int:
     done = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: done.set())
-    pool.start()
+    pool.start()  # its start-up checks: the store's damage (Store.verify), the job database, dedup records
+    for problem in pool.unrepaired:  # no /health here: said on stderr, and the worker goes on as serve does
+        print(f"taskkb worker: start-up check: {problem}", file=sys.stderr, flush=True)
     owner = getattr(queue, "owner", None)  # the PostgreSQL queue's claim owner (the cluster test watches it)
     print(f"taskkb worker: ready{f' (claims as {owner})' if owner else ''}", file=sys.stderr, flush=True)
     while not done.wait(0.2):

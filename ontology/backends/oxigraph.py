@@ -13,7 +13,7 @@ from contextlib import contextmanager
 import pyoxigraph as ox
 from rdflib import Graph
 
-from ontology.backends.table_sums import check_and_record
+from ontology.backends.table_sums import DEFAULT_SAMPLE_BYTES, check_and_record, mark_clean
 from ontology.bindings import bind_values
 from ontology.settings import DataDir
 from ontology.store import (
@@ -74,7 +74,7 @@ class OxigraphStore(Store):
     patch_aware = True  # DELETE DATA + INSERT DATA in the same update
 
     def __init__(self, path: str | None, read_only: bool = False, check: bool = False,
-                 flush_bytes: int = DEFAULT_FLUSH_BYTES):
+                 flush_bytes: int = DEFAULT_FLUSH_BYTES, check_sample_bytes: int = DEFAULT_SAMPLE_BYTES):
         self.path = path
         self.read_only = read_only
         self.flush_bytes = flush_bytes
@@ -84,7 +84,8 @@ class OxigraphStore(Store):
         self._reopening = False  # read-only only until a recovery reopens it for writing
         self.writes = 0
         #: table files found damaged before the store was opened (``check``; see :meth:`verify`)
-        self.damaged = check_and_record(path) if check and path and not read_only else []
+        self._checked = bool(check and path and not read_only)  # a clean close is then recorded (mark_clean)
+        self.damaged = check_and_record(path, check_sample_bytes) if self._checked else []  # type: ignore[arg-type]
         try:
             self._open(path, read_only)
         except StoreError as exc:
@@ -216,8 +217,9 @@ class OxigraphStore(Store):
             self.writes += 1
 
     def verify(self, sample: int = VERIFY_SAMPLE) -> list[str]:
-        """See :meth:`Store.verify`: the table files found changed at opening (every recorded file read
-        back, :func:`ontology.backends.table_sums.check_and_record`), then the first ``sample`` quads
+        """See :meth:`Store.verify`: the table files found changed at opening (those read back by
+        :func:`ontology.backends.table_sums.check_and_record`: new, changed, a sample, or all after an
+        unclean shutdown), then the first ``sample`` quads
         read and decoded (blocks of files not recorded yet)."""
         found = [f"{d}: {REPAIR_HINT.format(path=self.path)}" for d in self.damaged]
         try:  # evaluated in Oxigraph: the index blocks of the sample read, its terms' strings decoded
@@ -229,12 +231,17 @@ class OxigraphStore(Store):
         return found
 
     def close(self) -> None:
-        """Flush an on-disk store and release it."""
+        """Flush an on-disk store and release it; a checked store records the clean shutdown (its next
+        start's check then reads only what changed, :func:`ontology.backends.table_sums.mark_clean`)."""
         if not hasattr(self, "_s"):
             return
+        flushed = False
         try:
             if self.path and not self.read_only:
                 with translated():
                     self._s.flush()
+            flushed = True
         finally:  # released even when the flush fails (a read-only disk): what was committed is in RocksDB's log
             del self._s
+        if flushed and self._checked and not self._reopening:
+            mark_clean(self.path)  # type: ignore[arg-type]
