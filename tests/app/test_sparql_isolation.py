@@ -87,6 +87,7 @@ def test_runaway_order_by_is_stopped_in_its_process(isolated: Live):
         while os.path.exists(f"/proc/{pid}") and open(f"/proc/{pid}/stat").read().split()[2] != "Z":
             assert time.monotonic() < deadline, "the runaway's worker process still runs"
             time.sleep(0.1)
+    _settled(isolated)  # its replacement up (seconds on a loaded machine: the count's own 5 s ran out at load 20)
     with isolated.client() as c:
         assert _count(c) == 3000
         assert "taskkb_sparql_worker_deaths_total" in c.get("/metrics").text
