@@ -38,7 +38,8 @@ class Runtime:
     guard: QueryGuard
     cache: ResponseCache
     metrics: Metrics
-    #: researcher SPARQL in killable processes (the embedded on-disk store); None: the guard's threads
+    #: researcher SPARQL in killable processes (every store of ours: checkpoints, or a server's handle);
+    #: None: the guard's threads (a store given to ``create_app`` that neither checkpoints nor is shared)
     sparql_pool: QueryPool | None = None
     scratch: bool = False  #: ``data`` is a temporary directory of this runtime's own, removed when it stops
 
@@ -86,7 +87,8 @@ async def get_guard(request: Request) -> QueryGuard:
 
 
 async def get_pool(request: Request) -> QueryPool | None:
-    """The SPARQL worker processes, or None when the store cannot be read from another process."""
+    """The SPARQL worker processes, or None when the store can be read neither through checkpoints nor
+    from another process."""
     return _runtime(request).sparql_pool
 
 

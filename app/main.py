@@ -84,11 +84,11 @@ def open_runtime(settings: Settings, store: Store) -> Runtime:
     guard = QueryGuard(settings.sparql_workers, settings.sparql_timeout, settings.sparql_max_rows)
     cache = ResponseCache(jobs.version, on_invalidate=jobs.bump_version)
     pool = None
-    if store.snapshot_aware:  # other processes can read its checkpoints: evaluate where a query can be killed
+    if store.snapshot_aware or store.shared:  # other processes can read it: evaluate where a query can be killed
         pool = QueryPool(store, data.sparql_checkpoints, workers=settings.sparql_workers, queue=settings.sparql_queue,
                          per_client=settings.sparql_per_client, timeout=settings.sparql_timeout,
                          update_timeout=settings.sparql_update_timeout, max_rows=settings.sparql_max_rows,
-                         memory_mb=settings.sparql_memory_mb)
+                         memory_mb=settings.sparql_memory_mb, lazy=scratch)  # a throwaway server: at its first query
     return Runtime(settings=settings, data=data, store=store, arrays=arrays, jobs=jobs, ingestor=ingestor,
                    workers=workers, guard=guard, cache=cache, metrics=Metrics(), sparql_pool=pool,
                    scratch=scratch)

@@ -88,7 +88,7 @@ class Settings(VocabularySettings):
     sparql_per_client: int = Field(0, ge=0, description="queries one client address may have running or waiting "
                                    "(0 = workers + half the queue)")
     sparql_memory_mb: int = Field(2048, ge=256, description="address-space limit (MiB) of a SPARQL worker process "
-                                  "(on-disk store): a query that needs more answers 503")
+                                  "(every store): a query that needs more answers 503")
     sparql_update_timeout: float = Field(30.0, gt=0, description="seconds a SPARQL Update may take before 503")
     sparql_remote_allow: Annotated[list[str], NoDecode] = Field(
         default_factory=list, description="IRI prefixes SERVICE and LOAD may reach (comma-separated in the "

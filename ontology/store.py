@@ -21,6 +21,7 @@ Parameters are bound (``bindings``), never pasted into query text.
 from __future__ import annotations
 
 import errno
+import os
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Hashable, Iterable, Mapping
 from contextlib import AbstractContextManager
@@ -228,6 +229,9 @@ class Store(ABC):
     transaction_aware: bool = False
     #: :meth:`checkpoint` works: another process can read a consistent copy (the SPARQL worker processes).
     snapshot_aware: bool = False
+    #: Other processes may use this store at the same time through a copy of this handle (pickled: a
+    #: remote server's URLs and credentials), reading and writing the same data (the SPARQL workers).
+    shared: bool = False
     #: Writes through this handle so far: a checkpoint taken at the same count is current.
     writes: int = 0
     patch_aware: bool = False
@@ -359,9 +363,10 @@ class Store(ABC):
         except Exception:  # noqa: BLE001 - health check: any failure means unreachable
             return False
 
-    def checkpoint(self, path: str) -> None:
-        """Write a consistent copy of the store to the new directory ``path`` that another process can
-        open (read-only, or writable without touching this store); only when ``snapshot_aware``."""
+    def checkpoint(self, path: str) -> str:
+        """Write a consistent copy of the store, named after ``path`` (new), that another process can
+        open with :func:`open_store` (read-only, or writable without touching this store); only when
+        ``snapshot_aware``. Returns the path written (``path``, or ``path`` with a suffix: a file)."""
         raise NotImplementedError(f"{type(self).__name__} cannot write checkpoints")
 
     def verify(self) -> list[str]:
@@ -439,6 +444,7 @@ def open_store(spec: str | None, data_dir: str | None = None, *, read_only: bool
     ``ontology.backends.profiles``) or a plain ``http(s)://`` URL. A remote store is probed
     (``RemoteStore.probe``, unless ``settings.store_probe`` is off): a wrong endpoint fails here, clearly.
 
+    A memory store's checkpoint directory (:meth:`Store.checkpoint`) is loaded into a memory store.
     With ``spec`` None: oxigraph under ``<data_dir>/store`` (or memory without a data dir). A URL may
     be a server's base URL or its query endpoint; update and Graph Store URLs are derived from it and
     can be overridden by ``settings.store_update`` / ``settings.store_gsp``, with
@@ -462,10 +468,12 @@ def open_store(spec: str | None, data_dir: str | None = None, *, read_only: bool
         if settings.store_probe:
             remote.probe(write=not read_only)
         return remote
-    from ontology.backends.oxigraph import OxigraphStore
+    from ontology.backends.oxigraph import DUMP_NAME, OxigraphStore
 
     if spec == "memory" or (spec is None and data_dir is None):
         return OxigraphStore(None)
+    if spec is not None and os.path.isfile(os.path.join(spec, DUMP_NAME)):  # a memory store's checkpoint
+        return OxigraphStore.from_dump(spec, read_only=read_only)
     from ontology.settings import DataDir, Settings
 
     path = spec or DataDir(data_dir or ".").store

@@ -52,9 +52,10 @@ class ServerProcess:
 class OxigraphServer(ServerProcess):
     """``oxigraph serve --location DIR --bind 127.0.0.1:PORT`` as a child process."""
 
-    def __init__(self, location: Path):
+    def __init__(self, location: Path, timeout_s: int | None = None):
         self.location = location
         self.port = free_port()
+        self.timeout_s = timeout_s  # the server's own query timeout (``--timeout-s``): it stops a runaway itself
         self.proc: subprocess.Popen[bytes] | None = None
 
     @property
@@ -63,7 +64,8 @@ class OxigraphServer(ServerProcess):
 
     def start(self) -> None:
         self.proc = subprocess.Popen(
-            [OXIGRAPH, "serve", "--location", str(self.location), "--bind", f"127.0.0.1:{self.port}"],
+            [OXIGRAPH, "serve", "--location", str(self.location), "--bind", f"127.0.0.1:{self.port}",
+             *(["--timeout-s", str(self.timeout_s)] if self.timeout_s else [])],
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline:

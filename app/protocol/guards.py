@@ -1,4 +1,7 @@
-"""Guards for researcher SPARQL: a bounded worker pool, a per-query deadline and a result-size cap.
+"""Guards for researcher SPARQL: a per-query deadline and a result-size cap (:class:`Deadline`, used
+in the SPARQL worker processes of ``app/services/sparql_pool.py``), and :class:`QueryGuard`, the
+thread pool used only for a store that those processes cannot read (one handed to ``create_app``
+that neither writes checkpoints nor is shared; every store of ours goes to the processes).
 
 pyoxigraph cannot cancel a running query, but it releases the GIL while evaluating and yields
 solutions lazily. So a query runs in one of ``workers`` threads (the event loop and the planner

@@ -121,7 +121,7 @@ async def _query(request: Request, deps: _Deps, op: Operation) -> Response:
     fmt = op.params.get("format", op.params.get("output", [None]))[0]
     base = _base_iri(request)
     try:
-        if deps.pool is not None:  # the embedded on-disk store: killable worker processes
+        if deps.pool is not None:  # every store of ours: killable worker processes
             body, mime = await deps.pool.query(op, accept, fmt, base, _client(request))
         else:
             body, mime = await deps.guard.run(lambda d: service.evaluate(deps.store, op, d, accept, fmt, base))
@@ -140,7 +140,7 @@ async def _update(request: Request, deps: _Deps, op: Operation) -> Response:
     except HTTPException as exc:  # from require_token (401, or 403 for a refused open write), as our error shape
         return error_response(request, exc.status_code, str(exc.detail), headers=exc.headers)
     try:
-        if deps.pool is not None:  # tried first on a private checkpoint in a killable worker
+        if deps.pool is not None:  # in a killable worker (tried first on a private checkpoint where there is one)
             await deps.pool.update(op, _base_iri(request), _client(request))
         else:
             await run_in_threadpool(service.update, deps.store, op, _base_iri(request))

@@ -8,13 +8,27 @@ with an address-space limit (``RLIMIT_AS``): a query that needs more dies with i
 one still running at its deadline is killed (SIGKILL); either way the answer is 503 and a fresh
 process replaces it. Planner lookups never wait for these processes.
 
-The processes read the store through checkpoints (:meth:`ontology.store.Store.checkpoint`: RocksDB
-hard links, milliseconds): a new one after each write, opened read-only, so every query sees every
-write that returned before it was admitted, and no process reads files the server is writing
-(opening RocksDB read-only beside a writer is undefined behaviour in pyoxigraph 0.5, which has no
-secondary mode). An update is first applied to a writable checkpoint of its own in a worker, under
-the same limits; only if that finishes is it applied to the store, so a runaway update is stopped
-before it touches the data.
+Where the processes read the store from depends on the store:
+
+- the embedded on-disk store: checkpoints (:meth:`ontology.store.Store.checkpoint`: RocksDB hard
+  links, milliseconds): a new one after each write, opened read-only, so every query sees every
+  write that returned before it was admitted, and no process reads files the server is writing
+  (opening RocksDB read-only beside a writer is undefined behaviour in pyoxigraph 0.5, which has no
+  secondary mode);
+- the memory store (``--memory``): the same, but a checkpoint is an N-Quads dump of the store
+  (O(store size) per write that a query follows), which each process loads into its own memory
+  (counted against its limit);
+- a remote store (``shared``: a SPARQL server): each process gets a copy of the store handle
+  (URLs, credentials) and sends the query to the server itself. The server evaluates; what the
+  process bounds is the answer: read, parsed and serialised under its memory limit, and the
+  connection closed when the process is killed at the deadline. The server may go on evaluating a
+  query it was sent (its own timeout: ``oxigraph serve --timeout-s``).
+
+An update on a checkpointed store is first applied to a writable checkpoint of its own in a worker,
+under the same limits; only if that finishes is it applied to the store, so a runaway update is
+stopped before it touches the data. On a remote store the worker applies it to the server directly
+(nothing to try it on): killed at its deadline, it is no longer waited for, but the server may
+still apply it.
 
 Admission: at most ``workers`` running and ``queue`` waiting; one client address has at most
 ``per_client`` of them; a freed process goes to the waiting clients in turn (round robin), so one
@@ -42,11 +56,16 @@ from app.protocol.request import Operation, ProtocolError
 from ontology.processes import helper_process_start, limit_malloc_arenas
 from ontology.store import Store, open_store
 
-__all__ = ["QueryPool", "WorkerDied", "WorkerLost"]
+__all__ = ["NotReady", "QueryPool", "WorkerDied", "WorkerLost"]
 
 
 class WorkerDied(RuntimeError):
     """The worker process ended during the query (its memory limit, most likely): 503."""
+
+
+class NotReady(QueryTimeout):
+    """The worker process had not finished starting by the query's deadline: 503, and the process,
+    not at fault, goes back to the pool still starting (the next query finds it ready)."""
 
 
 class WorkerLost(WorkerDied):
@@ -66,6 +85,16 @@ class _Job:
     base: str | None
     max_rows: int
     timeout: float
+    store: Store | None = None  # a shared (remote) store's handle, sent when the process opens it (path: "shared")
+    budget: float = 0.0  # seconds the process has for it from when it gets it (set by :meth:`_Worker.call`)
+
+
+#: Seconds a query waits for its worker process to finish starting (imports, limits) before 503;
+#: not counted in its deadline.
+START_WAIT = 60.0
+#: Seconds past a query's deadline before its process is killed: time for a query that checks its
+#: own deadline (one yielding rows) to answer 503 itself, and keep its process.
+KILL_GRACE = 1.0
 
 
 def _limit_memory(limit: int) -> None:
@@ -93,7 +122,7 @@ def _serve(conn: Connection, memory_bytes: int, parent: int) -> None:
             return
         try:
             if job.kind == "update":
-                copy = open_store(job.path)
+                copy = job.store if job.store is not None else open_store(job.path)  # shared: the store itself
                 conn.send("opened")  # from here a death is the job's
                 try:
                     service.update(copy, job.op, job.base)
@@ -103,9 +132,10 @@ def _serve(conn: Connection, memory_bytes: int, parent: int) -> None:
                 continue
             if opened != job.path:
                 store, opened = None, None
-                store, opened = open_store(job.path, read_only=True), job.path
+                store = job.store if job.store is not None else open_store(job.path, read_only=True)
+                opened = job.path
                 conn.send("opened")
-            deadline = Deadline(time.monotonic() + job.timeout, job.max_rows)
+            deadline = Deadline(time.monotonic() + (job.budget or job.timeout), job.max_rows)
             body, mime = service.evaluate(store, job.op, deadline, job.accept, job.fmt, job.base)  # type: ignore[arg-type]
             conn.send((200, body, mime))
         except ProtocolError as exc:
@@ -144,13 +174,20 @@ class _Worker:
     def call(self, job: _Job, timeout: float, opens: bool) -> tuple[int, bytes, str]:
         """Send ``job`` (``opens``: the process opens ``job.path`` first, and says so), wait at most
         ``timeout`` s; QueryTimeout (the process is killed), WorkerLost (it ended before the job ran:
-        starting, opening) or WorkerDied (it ended running the job)."""
-        end = time.monotonic() + timeout
+        starting, opening) or WorkerDied (it ended running the job); NotReady (nothing sent: the
+        process is still starting after :data:`START_WAIT` s, and left to start). A process still
+        starting (the pool's first, or a replacement whose start was slow) is waited for first: that
+        wait is the server's, not the query's, so ``timeout`` counts from when the process is ready."""
         started = False
         try:
-            if not self.wait_ready(timeout):
-                self.kill()
-                raise QueryTimeout("deadline")
+            if not self.wait_ready(START_WAIT):
+                if self.proc.is_alive():
+                    raise NotReady("the SPARQL worker processes are still starting: retry in a moment")
+                raise EOFError("the SPARQL worker ended while starting")
+            job.budget = max(0.0, timeout)
+            # a query that yields rows stops itself at its deadline (a 503 without a kill); one that
+            # computes before its first row (ORDER BY, aggregates) is killed a moment later
+            end = time.monotonic() + timeout + KILL_GRACE
             self.conn.send(job)
             if opens:
                 if not self.conn.poll(max(0.0, end - time.monotonic())):
@@ -211,8 +248,7 @@ class _Checkpoints:
         with self._lock:
             writes = self.store.writes
             if self._current is None or self._current[0] != writes:
-                path = self._new_path("q")
-                self.store.checkpoint(path)
+                path = self.store.checkpoint(self._new_path("q"))
                 old, self._current = self._current, (writes, path)
                 if old is not None:
                     self._maybe_delete(old[1])
@@ -238,16 +274,40 @@ class _Checkpoints:
             del self._held[path]
             shutil.rmtree(path, ignore_errors=True)
 
-    def private_copy(self) -> str:
+    def private_copy(self) -> str | None:
         """A fresh writable checkpoint for one update's trial run (the caller deletes it)."""
         with self._lock:
-            path = self._new_path("u")
-            self.store.checkpoint(path)
-            return path
+            return self.store.checkpoint(self._new_path("u"))
 
     def close(self) -> None:
         """Delete every checkpoint."""
         shutil.rmtree(self.root, ignore_errors=True)
+
+
+class _Shared:
+    """A ``shared`` store (a SPARQL server) as the processes' source: no checkpoints, each process
+    gets a copy of the store's handle once and sends its queries and updates to the server."""
+
+    path = "shared"
+
+    def __init__(self, store: Store):
+        self.store = store
+
+    def hold_current(self) -> str:
+        return self.path
+
+    def hold(self, path: str) -> None:
+        """Nothing to hold: the server keeps its own data."""
+
+    def release(self, path: str | None) -> None:
+        """Nothing held."""
+
+    def private_copy(self) -> str | None:
+        """None: an update goes to the server itself."""
+        return None
+
+    def close(self) -> None:
+        """Nothing to delete."""
 
 
 class QueryPool:
@@ -256,9 +316,11 @@ class QueryPool:
     Parameters
     ----------
     store : Store
-        A ``snapshot_aware`` store (the embedded on-disk one).
+        A ``snapshot_aware`` store (the embedded one, on disk or in memory: checkpoints) or a
+        ``shared`` one (a SPARQL server: the processes send it the queries).
     root : str
-        Directory for its checkpoints (on the store's file system: hard links); emptied at start.
+        Directory for its checkpoints (on the store's file system: hard links); emptied at start;
+        unused for a shared store.
     workers, queue, per_client : int
         Processes; queries that may wait; queries one client address may have admitted (0: workers
         + queue // 2).
@@ -268,6 +330,9 @@ class QueryPool:
         Result rows (or triples) before 413.
     memory_mb : int
         Address-space limit of each process.
+    lazy : bool
+        Start the processes at the first query instead of at :meth:`start` (a throwaway server that
+        may never be asked one).
 
     Attributes
     ----------
@@ -277,7 +342,7 @@ class QueryPool:
     """
 
     def __init__(self, store: Store, root: str, *, workers: int, queue: int, per_client: int, timeout: float,
-                 update_timeout: float, max_rows: int, memory_mb: int):
+                 update_timeout: float, max_rows: int, memory_mb: int, lazy: bool = False):
         self.store = store
         self.workers = workers
         self.capacity = workers + queue
@@ -287,7 +352,9 @@ class QueryPool:
         self.max_rows = max_rows
         self.memory_bytes = memory_mb * 2**20
         self.timeouts = self.rejected = self.died = self.lost = 0
-        self._checkpoints = _Checkpoints(store, root)
+        if not (store.snapshot_aware or store.shared):
+            raise ValueError(f"{type(store).__name__} can be read neither through checkpoints nor from another process")
+        self._checkpoints: _Checkpoints | _Shared = _Checkpoints(store, root) if store.snapshot_aware else _Shared(store)
         self._ctx = multiprocessing.get_context("spawn")
         self._threads = ThreadPoolExecutor(max_workers=workers + 1, thread_name_prefix="sparql-pool")
         self._procs: list[_Worker] = []
@@ -296,9 +363,19 @@ class QueryPool:
         self._admitted: Counter[str] = Counter()
         self._write_lock = threading.Lock()
         self._replacing: set[asyncio.Task[None]] = set()  # the loop keeps only weak references to tasks
+        self.lazy = lazy
+        self._deferred = False  # started lazily, processes not yet there
 
     def start(self) -> None:
-        """Start the processes (they import and open lazily; the first query waits for that)."""
+        """Start the processes (they import and open lazily; the first query waits for that); with
+        ``lazy``, only at the first query."""
+        if self.lazy:
+            self._deferred = True
+            return
+        self._spawn()
+
+    def _spawn(self) -> None:
+        self._deferred = False
         self._procs = [_Worker(self._ctx, self.memory_bytes) for _ in range(self.workers)]
         self._idle = list(self._procs)
 
@@ -328,6 +405,8 @@ class QueryPool:
             del self._admitted[client]
 
     async def _acquire(self, client: str, deadline: float) -> _Worker:
+        if self._deferred:
+            self._spawn()
         if self._idle and not self._waiting:
             return self._idle.pop()
         fut: asyncio.Future[_Worker] = asyncio.get_running_loop().create_future()
@@ -373,16 +452,25 @@ class QueryPool:
                 self._checkpoints.release(worker.path)
                 worker.path = path
             job.path = path
-            return worker.call(job, deadline - time.monotonic(), opens)
+            job.store = self._checkpoints.store if opens and isinstance(self._checkpoints, _Shared) else None
+            try:
+                return worker.call(job, deadline - time.monotonic(), opens)
+            except NotReady:  # a process still starting has opened nothing
+                if opens:
+                    self._checkpoints.release(path)
+                    worker.path = None
+                raise
         finally:
             self._checkpoints.release(path)
 
     def _run_update(self, worker: _Worker, job: _Job, deadline: float) -> tuple[int, bytes, str]:
-        job.path = self._checkpoints.private_copy()
+        copy = self._checkpoints.private_copy()
+        job.path, job.store = (copy, None) if copy is not None else (_Shared.path, self._checkpoints.store)
         try:
             return worker.call(job, deadline - time.monotonic(), True)
         finally:
-            shutil.rmtree(job.path, ignore_errors=True)
+            if copy is not None:
+                shutil.rmtree(copy, ignore_errors=True)
 
     async def _run(self, worker: _Worker, job: _Job, deadline: float) -> tuple[int, bytes, str]:
         """``job`` on ``worker`` (which goes back to the pool, or is replaced if it ended or was
@@ -390,6 +478,10 @@ class QueryPool:
         run = self._run_query if job.kind == "query" else self._run_update
         try:
             result = await asyncio.get_running_loop().run_in_executor(self._threads, run, worker, job, deadline)
+        except NotReady:
+            self._release(worker)  # not at fault: it goes on starting
+            self.timeouts += 1
+            raise
         except (QueryTimeout, WorkerDied) as exc:
             task = asyncio.get_running_loop().create_task(self._replace(worker))
             self._replacing.add(task)
@@ -443,11 +535,14 @@ class QueryPool:
 
     async def update(self, op: Operation, base: str | None, client: str) -> None:
         """Apply update ``op``: first on a private checkpoint in a worker (killed past
-        ``update_timeout``, its memory limited), then, if that finished, on the store."""
+        ``update_timeout``, its memory limited), then, if that finished, on the store; on a shared
+        store, by the worker on the server (under the same deadline)."""
         from app.services import sparql as service
 
         job = _Job("update", "", op, None, None, base, self.max_rows, self.update_timeout)
         await self._on_worker(client, job, self.update_timeout)
+        if isinstance(self._checkpoints, _Shared):
+            return  # applied by the worker, on the server
 
         def apply() -> None:
             with self._write_lock:

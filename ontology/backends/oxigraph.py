@@ -6,6 +6,7 @@ store interface's (``QuerySyntaxError``, ``StoreError``).
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Iterable, Iterator, Mapping
 from contextlib import contextmanager
@@ -13,6 +14,7 @@ from contextlib import contextmanager
 import pyoxigraph as ox
 from rdflib import Graph
 
+from ontology.arrays import write_atomic
 from ontology.backends.table_sums import DEFAULT_SAMPLE_BYTES, check_and_record, mark_clean
 from ontology.bindings import bind_values
 from ontology.settings import DataDir
@@ -58,6 +60,9 @@ def _dataset(default_graph: Iterable[str] | None, named_graphs: Iterable[str] | 
     return {}
 
 
+#: The files of a memory store's checkpoint directory (:meth:`OxigraphStore.checkpoint`): its quads, its named graphs.
+DUMP_NAME, GRAPHS_NAME = "memory-store.nq", "memory-store.graphs"
+
 #: Quads :meth:`OxigraphStore.verify` reads back at start-up.
 VERIFY_SAMPLE = 20_000
 
@@ -79,7 +84,8 @@ class OxigraphStore(Store):
         self.read_only = read_only
         self.flush_bytes = flush_bytes
         self._unflushed = 0  # update text written since the last flush (a proxy of the memtables' size)
-        self.snapshot_aware = bool(path) and not read_only
+        # checkpoints for other processes: RocksDB's (on disk) or an N-Quads dump (in memory)
+        self.snapshot_aware = not read_only
         self.exclusive = not read_only  # RocksDB: one writing process; in memory: this one
         self._reopening = False  # read-only only until a recovery reopens it for writing
         self.writes = 0
@@ -169,13 +175,39 @@ class OxigraphStore(Store):
             self.writes += 1
         self._written(len(graph))
 
-    def checkpoint(self, path: str) -> None:
-        """See :meth:`Store.checkpoint`: a RocksDB checkpoint (hard links to the immutable table files,
-        so milliseconds and little space on the same file system)."""
+    def checkpoint(self, path: str) -> str:
+        """See :meth:`Store.checkpoint`. On disk: a RocksDB checkpoint at ``path`` (hard links to the
+        immutable table files, so milliseconds and little space on the same file system). In memory: a
+        directory ``path`` with an N-Quads dump of the store (:data:`DUMP_NAME`; O(store size) time
+        and disk, streamed to the file, so the server's memory does not grow with it) and the list of
+        its named graphs (the empty ones have no quad to dump), which :func:`ontology.store.open_store`
+        loads into a memory store of the opening process."""
         if not self.snapshot_aware:
-            raise NotImplementedError("only an on-disk store opened for writing writes checkpoints")
+            raise NotImplementedError("a store opened read-only writes no checkpoints")
         with translated("cannot write a store checkpoint"):
-            self._s.backup(path)
+            if self.path:
+                self._s.backup(path)
+                return path
+            os.makedirs(path)
+            names = "".join(f"{g.value}\n" for g in self._s.named_graphs() if isinstance(g, ox.NamedNode))
+            write_atomic(os.path.join(path, GRAPHS_NAME), names.encode(), sync=False)
+            self._s.dump(os.path.join(path, DUMP_NAME), format=ox.RdfFormat.N_QUADS)
+            return path
+
+    @classmethod
+    def from_dump(cls, path: str, read_only: bool = False) -> OxigraphStore:
+        """A memory store holding the checkpoint directory ``path`` of a memory store (:meth:`checkpoint`);
+        ``read_only`` refuses writes. O(dump size) time, the store's size in memory."""
+        store = cls(None)
+        with translated(f"cannot load the store checkpoint {path}"):
+            store._s.bulk_load(path=os.path.join(path, DUMP_NAME), format=ox.RdfFormat.N_QUADS)
+            with open(os.path.join(path, GRAPHS_NAME), encoding="utf-8") as f:
+                for line in f:
+                    if line.strip():
+                        store._s.add_graph(ox.NamedNode(line.strip()))
+        if read_only:
+            store.read_only, store.snapshot_aware, store.exclusive = True, False, False
+        return store
 
     def graphs(self) -> list[str]:
         """See :meth:`Store.graphs`."""

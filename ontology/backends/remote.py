@@ -180,6 +180,22 @@ class RemoteStore(Store):
         self._challenge: dict[str, str] | None = None  # the server's last Digest challenge
         self._opener = self._build_opener(credentials)
 
+    shared = True  # a server: a copy of this handle in another process (the SPARQL workers) reads the same data
+
+    def __getstate__(self) -> dict[str, object]:
+        """What a copy in another process needs (URLs, credentials, timeouts): not the opener, the
+        Digest state or the write counter's source (the job queue, this process's own)."""
+        state = dict(self.__dict__)
+        for name in ("_opener", "_digest", "_challenge", "version_source"):
+            state.pop(name, None)
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+        self._digest = None
+        self._challenge = None
+        self._opener = self._build_opener(self.credentials)
+
     def _build_opener(self, cred: Credentials | None) -> urllib.request.OpenerDirector:
         """urllib's opener, answering Digest challenges of the update and Graph Store endpoints."""
         if cred is None or cred.scheme != "digest" or cred.user is None:

@@ -17,7 +17,9 @@ SLOW = "SELECT * { ?a ?p ?b . ?c ?q ?d . ?e ?r ?f }"
 
 @pytest.fixture(scope="module")
 def guarded() -> Iterator[Live]:
-    live = start_server(settings(sparql_timeout=2.0, sparql_max_rows=10**9, sparql_workers=1))
+    # one worker and one waiting query: the third and fourth at once are busy
+    live = start_server(settings(sparql_timeout=2.0, sparql_max_rows=10**9, sparql_workers=1, sparql_queue=1,
+                                 sparql_per_client=2))
     data = "".join(f"<http://x/s{i}> <http://x/p> {i} .\n" for i in range(400)).encode()
     with live.client() as c:
         assert c.put("/rdf-graphs", params={"graph": "http://x/g"}, content=data,
