@@ -262,7 +262,9 @@ def test_loopback_clients_have_a_share_per_connection(tmp_path: Path):
     """Every local process used to be one client (one loopback address): with a share of one query,
     a second connection was refused while the first one's query ran. Now each connection has its
     share: the second is queued and answered."""
-    live = _server(tmp_path, sparql_timeout=3.0, sparql_memory_mb=768, sparql_workers=1, sparql_queue=1,
+    # the runaway dies at its worker's 768 MiB in a second or two, long before the 20 s deadline; the second
+    # query waits for the replacement (a 3 s deadline ran out first at load 15-20)
+    live = _server(tmp_path, sparql_timeout=20.0, sparql_memory_mb=768, sparql_workers=1, sparql_queue=1,
                    sparql_per_client=1)
     try:
         _settled(live)
