@@ -72,7 +72,8 @@ def open_runtime(settings: Settings, store: Store) -> Runtime:
     scratch = settings.layout is None
     data = settings.layout or DataDir(tempfile.mkdtemp(prefix="taskkb-"))  # a throwaway server still queues jobs
     arrays = ArrayStore(data.arrays)
-    ingestor = Ingestor(store, arrays, min_node_support=settings.min_node_support)
+    ingestor = Ingestor(store, arrays, min_node_support=settings.min_node_support,
+                        cache_demos=settings.writer_cache_demos, cache_tasks=settings.writer_cache_tasks)
     jobs = open_queue(settings.queue, data.jobs, settings.queue_lease)
     store.version_source = jobs.version  # every writer counts there: lookups memoised across processes
     from app.services.parser_settings import settings_dir

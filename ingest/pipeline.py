@@ -36,6 +36,7 @@ import dataclasses
 import functools
 import json
 import threading
+from collections import OrderedDict
 from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -586,6 +587,46 @@ def task_graph_writes(updates: Iterable[TaskUpdate]) -> tuple[dict[str, Graph], 
 
 _ONE_BY_ONE_UP_TO = 16  # demonstrations read with a query each up to this many, else with one query for all
 
+#: Demonstration versions the writer keeps in memory (the least recently used beyond are read from the store again).
+DEFAULT_CACHE_DEMOS = 2000
+#: Tasks whose last-written graph, statistics and demo index the writer keeps (others are read again).
+DEFAULT_CACHE_TASKS = 64
+
+
+class _Lru(OrderedDict):  # type: ignore[type-arg]
+    """A dict of at most ``limit`` entries: setting one past it drops the least recently used (read
+    with ``[]`` / ``get`` or set). What it forgets its owner reads again, so eviction changes no answer.
+
+    >>> c = _Lru(2); c["a"] = 1; c["b"] = 2; c.get("a"); c["c"] = 3
+    1
+    >>> list(c)
+    ['a', 'c']
+    """
+
+    def __init__(self, limit: int):
+        super().__init__()
+        self.limit = max(1, limit)
+
+    def __getitem__(self, key: Any) -> Any:
+        value = super().__getitem__(key)
+        self.move_to_end(key)
+        return value
+
+    def get(self, key: Any, default: Any = None) -> Any:
+        return self[key] if key in self else default
+
+    def __setitem__(self, key: Any, value: Any) -> None:
+        super().__setitem__(key, value)
+        self.move_to_end(key)
+        while len(self) > self.limit:
+            self.popitem(last=False)
+
+    def setdefault(self, key: Any, default: Any = None) -> Any:
+        if key in self:
+            return self[key]
+        self[key] = default
+        return default
+
 
 def _record(row: Mapping[str, Any]) -> DemoRecord:
     return {"hash": str(row["hash"]), "task": task_name(str(row["t"])), "format": str(row["format"])}
@@ -606,6 +647,11 @@ class Ingestor:
         Precedence support of the task model, see :func:`learn_task`.
     min_node_support : float, optional
         Rare-node threshold of the task model, see :func:`learn_task`.
+    cache_demos, cache_tasks : int, optional
+        Bounds of the in-process caches (settings ``writer_cache_demos``, ``writer_cache_tasks``): the
+        demonstration versions kept, and the tasks whose last-written graph, learning statistics,
+        demo index and set-aside list are kept. The least recently used go first and are read from
+        the store again when needed: the results do not depend on the bounds, only the reads do.
 
     Notes
     -----
@@ -614,24 +660,25 @@ class Ingestor:
     """
 
     def __init__(self, store: Store, arrays: ArrayStore, *, tol: float = DEFAULT_TOL, min_support: float = 1.0,
-                 min_node_support: float = DEFAULT_MIN_NODE_SUPPORT):
+                 min_node_support: float = DEFAULT_MIN_NODE_SUPPORT, cache_demos: int = DEFAULT_CACHE_DEMOS,
+                 cache_tasks: int = DEFAULT_CACHE_TASKS):
         self.store = store
         self.arrays = arrays
         self.tol = tol
         self.min_support = min_support
         self.min_node_support = min_node_support
-        self._cache: dict[str, DemoVersion] = {}  # demo id -> the version last read or written
+        self._cache: dict[str, DemoVersion] = _Lru(cache_demos)  # demo id -> the version last read or written
         # task -> the triples of its graph as this writer last committed them: the next write of
         # the task sends only what changed (a patch) instead of the whole graph
-        self._written: dict[str, TaskTriples] = {}
+        self._written: dict[str, TaskTriples] = _Lru(cache_tasks)
         # task -> what its learns keep between writes (incremental learning, same result)
-        self._statistics: dict[str, TaskStatistics] = {}
+        self._statistics: dict[str, TaskStatistics] = _Lru(cache_tasks)
         # What this writer knows the store holds without asking it, valid while the store's handle
         # counts no write since this writer's last commit (an exclusive store: every write of the
         # store goes through that handle): task -> {demo id: hash}, task -> its model's excluded.
         self._known_at: int | None = None
-        self._index: dict[str, dict[str, str]] = {}
-        self._aside: dict[str, set[str]] = {}
+        self._index: dict[str, dict[str, str]] = _Lru(cache_tasks)
+        self._aside: dict[str, set[str]] = _Lru(cache_tasks)
         self._start: tuple[int, bool] = (0, False)
         self._lock = threading.RLock()
 
@@ -710,7 +757,9 @@ class Ingestor:
             lines = str(index[0]["index"]).split("\n") if index and "index" in index[0] else []
             rows = sorted(tuple(line.split(" ", 1)) for line in lines if line)  # (demo id, hash)
         rows = [(did, digest) for did, digest in rows if did not in exclude]
-        missing = [did for did, digest in rows if (c := self._cache.get(did)) is None or c.hash != digest]
+        # what this call returns is collected here: the bounded cache may drop an entry it just took
+        found = {did: c for did, digest in rows if (c := self._cache.get(did)) is not None and c.hash == digest}
+        missing = [did for did, _ in rows if did not in found]
         if missing:
             segments: dict[str, tuple[str, str]] = {}  # demo id -> (hash, segments JSON)
             if len(missing) > _ONE_BY_ONE_UP_TO:
@@ -724,8 +773,8 @@ class Ingestor:
                 if did not in segments:
                     continue  # deleted between the two reads (only the writer deletes: not in practice)
                 digest, text = segments[did]
-                self._cache[did] = stored_demo_version(self.arrays, did, digest, text, self.tol)
-        return [c for did, digest in rows if (c := self._cache.get(did)) is not None and c.hash == digest]
+                found[did] = self._cache[did] = stored_demo_version(self.arrays, did, digest, text, self.tol)
+        return [c for did, digest in rows if (c := found.get(did)) is not None and c.hash == digest]
 
     # -- the steps that need the store -------------------------------------------------------
 

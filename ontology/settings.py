@@ -72,6 +72,12 @@ class Settings(VocabularySettings):
     store_probe: bool = Field(True, description="check a remote store's endpoints at start-up (fail clearly if wrong)")
     queue_lease: float = Field(15.0, gt=0, description="seconds a worker's claim on a PostgreSQL-queued job lasts "
                                "without its heartbeat (how soon a killed worker's jobs are retried)")
+    writer_cache_demos: int = Field(2000, ge=1, description="demonstrations whose parsed version the ingest writer "
+                                    "keeps in memory (segments, occurrences, resampled paths; the least recently used are read from the "
+                                    "store again when their task is recomputed)")
+    writer_cache_tasks: int = Field(64, ge=1, description="tasks whose last-written graph, learning statistics and demo "
+                                    "index the ingest writer keeps in memory (the others are read again or rewritten "
+                                    "whole: same results)")
     serve_ingest: bool = Field(True, description="run the ingest writer inside `taskkb serve` "
                                "(off when `taskkb worker` processes do the ingest)")
     queue: str | None = Field(None, description="the job queue: None = SQLite under the data directory, "

@@ -59,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
         queue = open_queue(given.queue, given.layout.jobs, given.queue_lease)
     except Exception as exc:  # noqa: BLE001 - an unopenable store or queue is a user error (URL, lock)
         raise CliError(f"cannot start: {exc}") from exc
-    ingestor = Ingestor(store, ArrayStore(given.layout.arrays), min_node_support=given.min_node_support)
+    ingestor = Ingestor(store, ArrayStore(given.layout.arrays), min_node_support=given.min_node_support,
+                        cache_demos=given.writer_cache_demos, cache_tasks=given.writer_cache_tasks)
     from ingest.input_limits import InputLimits
 
     pool = WorkerPool(queue, ingestor, processes=given.worker_processes, max_bytes=given.max_body_bytes,

@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+from rdflib import Graph, URIRef
 from testdata import load
 
 from app.services.demonstrations import get_demonstration, list_demonstrations
@@ -203,3 +204,38 @@ def test_replace_into_another_task_recomputes_both(ingestor, store, truth_files)
     assert ingestor.delete(a.demo_id)
     assert [t.task for t in list_tasks(store)] == ["other_task"]
     assert task_graph("ikea_lack") not in store.graphs()
+
+
+def test_tiny_cache_bounds_evict_and_give_the_same_store(tmp_path, truth_files):
+    """The writer's caches are bounded (one demonstration, one task here): what they drop is read from
+    the store again, so the store ends exactly as with the default bounds, through uploads into two
+    tasks in turn, a replace, a set-aside and a delete."""
+    docs = [load(p) for p in truth_files[:4]]
+    outcomes = []
+    for cache in (None, 1):
+        store = open_store("memory")
+        kw = {} if cache is None else {"cache_demos": cache, "cache_tasks": cache}
+        ing = Ingestor(store, ArrayStore(str(tmp_path / f"arrays-{cache}")), **kw)
+        for k, d in enumerate(docs):
+            ing.ingest(d.model_copy(update={"task": ("task_a", "task_b")[k % 2]}))
+        ing.ingest(docs[2].model_copy(update={"task": "task_a"}), replace=True)  # moves to the other task
+        ing.set_excluded(docs[0].demo_id, True)
+        assert ing.delete(docs[3].demo_id)
+        if cache is not None:
+            assert len(ing._cache) <= 1 and len(ing._written) <= 1 and len(ing._statistics) <= 1
+            assert len(ing._index) <= 1 and len(ing._aside) <= 1
+        graphs = {g: store.get_graph(g) for g in store.graphs()}
+        outcomes.append((graphs, [t.model_dump() if hasattr(t, "model_dump") else t for t in list_tasks(store)],
+                         {t: task_model(store, t) for t in ("task_a", "task_b")}))
+        store.close()
+    (ref, ref_tasks, ref_models), (got, got_tasks, got_models) = outcomes
+    assert sorted(ref) == sorted(got)
+    generated = URIRef("http://www.w3.org/ns/prov#generatedAtTime")
+    for g in ref:  # the same triples, but for the time each demonstration was stored
+        a, b = (Graph() for _ in range(2))
+        for src, dst in ((ref[g], a), (got[g], b)):
+            for t in src:
+                if t[1] != generated:
+                    dst.add(t)
+        assert a.isomorphic(b), g
+    assert ref_tasks == got_tasks and ref_models == got_models
