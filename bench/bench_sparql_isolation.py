@@ -2,14 +2,19 @@
 server, planner lookup latency idle and while they run, and how many tiny queries are refused as busy
 from 8 and 16 clients.
 
-    .venv/bin/python bench/bench_sparql_isolation.py [--triples 2000] [--seconds 4] [--code DIR] [--as-limit-gb 0]
+    .venv/bin/python bench/bench_sparql_isolation.py [--store disk|memory|remote] [--triples 2000] [--seconds 4]
+                                                     [--code DIR] [--as-limit-gb 0]
 
-The server is ``taskkb serve`` in a subprocess over the on-disk store in a temporary data directory
-holding ``--triples`` triples; ``--code`` runs another checkout's server (PYTHONPATH), to measure a
-commit before a change side by side with this one; ``--as-limit-gb`` caps the whole server's address
-space (``prlimit``) so that an unguarded server cannot take the machine. The runaway query is
-``SELECT * { ?a ?b ?c . ?d ?e ?f } ORDER BY ?c ?f`` (triples squared rows sorted before the first),
-two at once. RSS is sampled every 50 ms from /proc: the web process, and it with its children.
+The server is ``taskkb serve`` in a subprocess holding ``--triples`` triples: over the on-disk store in a
+temporary data directory (``disk``), in memory (``memory``: ``--memory``), or over an ``oxigraph serve``
+the benchmark starts (``remote``: ``--store oxigraph+http://...``, the server's own query timeout 60 s);
+``--code`` runs another checkout's server (PYTHONPATH), to measure a commit before a change side by side
+with this one; ``--as-limit-gb`` caps the whole server's address space (``prlimit``) so that an
+unguarded server cannot take the machine. The runaway query, two at once, is ``SELECT * { ?a ?b ?c .
+?d ?e ?f } ORDER BY ?c ?f`` (triples squared rows sorted before the first) on the embedded stores; on
+the remote one an ORDER BY over an aggregate of triples cubed rows (minutes of the remote server's CPU,
+little of its memory: what it costs the remote machine is not ours to bound). RSS is sampled every 50 ms
+from /proc: the web process, and it with its children (the remote server not counted).
 """
 
 from __future__ import annotations
@@ -31,6 +36,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 TOKEN = "bench-token"
 RUNAWAY = "SELECT * WHERE { ?a ?b ?c . ?d ?e ?f } ORDER BY ?c ?f"
+RUNAWAY_REMOTE = ("SELECT ?c (COUNT(*) AS ?n) WHERE { GRAPH ?g { ?a ?b ?c . ?d ?e ?f . ?x ?y ?z } } "
+                  "GROUP BY ?c ORDER BY ?c")
 TINY = "ASK { GRAPH ?g { ?s ?p 42 } }"
 LOOKUP = "/primitives?motion=hold&object=table_top"
 
@@ -95,9 +102,10 @@ def _lookups_until(port: int, stop: threading.Event) -> list[float]:
     return out
 
 
-def _start(data: str, port: int, code: Path, as_limit_gb: float) -> subprocess.Popen:
+def _start(data: str, port: int, code: Path, as_limit_gb: float, store: list[str]) -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": str(code), "TASKKB_LOG_REQUESTS": "false"}
-    cmd = [sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--data", data, "--token", TOKEN]
+    where = store if store == ["--memory"] else ["--data", data, *store]
+    cmd = [sys.executable, "-m", "app.cli", "serve", "--port", str(port), *where, "--token", TOKEN]
     if as_limit_gb:
         cmd = ["prlimit", f"--as={int(as_limit_gb * 2**30)}", *cmd]
     proc = subprocess.Popen(cmd, cwd=code, env=env, stderr=subprocess.DEVNULL)
@@ -119,12 +127,27 @@ def _load(port: int, triples: int) -> None:
     conn.close()
 
 
-def _runaways(port: int, pid: int) -> dict[str, float]:
+def _oxigraph(location: str) -> tuple[subprocess.Popen, str]:
+    """An ``oxigraph serve`` on a free port (its own query timeout 60 s), and its URL."""
+    port = _free_port()
+    exe = str(Path(sys.executable).with_name("oxigraph"))
+    proc = subprocess.Popen([exe, "serve", "--location", location, "--bind", f"127.0.0.1:{port}", "--timeout-s", "60"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 30
+    while _get(port, "/query?query=ASK%7B%7D", 2) != 200:
+        if time.monotonic() > deadline:
+            proc.kill()
+            raise SystemExit("oxigraph serve did not start")
+        time.sleep(0.1)
+    return proc, f"http://127.0.0.1:{port}"
+
+
+def _runaways(port: int, pid: int, runaway: str = RUNAWAY) -> dict[str, float]:
     stop = threading.Event()
     lat: list[list[float]] = []
     looker = threading.Thread(target=lambda: lat.append(_lookups_until(port, stop)))
     statuses: list[int] = []
-    runs = [threading.Thread(target=lambda: statuses.append(_get(port, _sparql(RUNAWAY)))) for _ in range(2)]
+    runs = [threading.Thread(target=lambda: statuses.append(_get(port, _sparql(runaway)))) for _ in range(2)]
     web_peak = tree_peak = 0.0
     base = _rss_mb(pid)
     t0 = time.monotonic()
@@ -184,10 +207,16 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=4.0)
     ap.add_argument("--code", type=Path, default=ROOT, help="the checkout whose server runs")
     ap.add_argument("--as-limit-gb", type=float, default=0.0)
+    ap.add_argument("--store", choices=["disk", "memory", "remote"], default="disk")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="bench-sparql-") as tmp:
         port = _free_port()
-        proc = _start(os.path.join(tmp, "data"), port, args.code, args.as_limit_gb)
+        remote = None
+        store: list[str] = {"disk": [], "memory": ["--memory"]}.get(args.store, [])
+        if args.store == "remote":
+            remote, url = _oxigraph(os.path.join(tmp, "oxigraph"))
+            store = ["--store", f"oxigraph+{url}"]
+        proc = _start(os.path.join(tmp, "data"), port, args.code, args.as_limit_gb, store)
         try:
             _load(port, args.triples)
             assert _get(port, _sparql(TINY)) == 200  # the SPARQL side is up (worker processes started)
@@ -195,12 +224,12 @@ def main() -> None:
             timer = threading.Timer(args.seconds, stop.set)
             timer.start()
             idle = _lookups_until(port, stop)
-            print(f"code {args.code}  triples {args.triples}")
+            print(f"code {args.code}  store {args.store}  triples {args.triples}")
             print(f"lookup p99 idle: {_p99(idle):.1f} ms")
             for clients in (8, 16):
                 counts, rate = _busy_rate(port, clients, args.seconds)
                 print(f"tiny queries, {clients} clients, {args.seconds:g} s: {dict(counts)}  503 rate {rate:.1%}")
-            r = _runaways(port, proc.pid)
+            r = _runaways(port, proc.pid, RUNAWAY_REMOTE if args.store == "remote" else RUNAWAY)
             print(f"2 runaway ORDER BY: answers {dict(r['runaway_statuses'])} after {r['answered_s']:.1f} s; "
                   f"/sparql answers again after {r['sparql_free_again_s']:.1f} s")
             print(f"  web process RSS {r['web_base_mb']:.0f} -> peak {r['web_peak_mb']:.0f} MB; "
@@ -208,11 +237,14 @@ def main() -> None:
             print(f"  lookup p99 meanwhile: {r['lookup_p99_ms']:.1f} ms")
             print(f"server alive after: {proc.poll() is None}")
         finally:
-            proc.terminate()
-            try:
-                proc.wait(30)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+            for p in (proc, remote):
+                if p is None:
+                    continue
+                p.terminate()
+                try:
+                    p.wait(30)
+                except subprocess.TimeoutExpired:
+                    p.kill()
 
 
 if __name__ == "__main__":
