@@ -64,8 +64,8 @@ class WorkerDied(RuntimeError):
 
 
 class NotReady(QueryTimeout):
-    """The worker process had not finished starting by the query's deadline: 503, and the process,
-    not at fault, goes back to the pool still starting (the next query finds it ready)."""
+    """The worker process had not finished starting within :data:`START_WAIT` s: 503, and the
+    process, not at fault, goes back to the pool still starting (the next query finds it ready)."""
 
 
 class WorkerLost(WorkerDied):
@@ -176,26 +176,27 @@ class _Worker:
         ``timeout`` s; QueryTimeout (the process is killed), WorkerLost (it ended before the job ran:
         starting, opening) or WorkerDied (it ended running the job); NotReady (nothing sent: the
         process is still starting after :data:`START_WAIT` s, and left to start). A process still
-        starting (the pool's first, or a replacement whose start was slow) is waited for first: that
-        wait is the server's, not the query's, so ``timeout`` counts from when the process is ready."""
+        starting (the pool's first, or a replacement whose start was slow) is waited for first, and
+        so is its opening of the store (at most :data:`START_WAIT` s each): that is the server's work,
+        not the query's, so ``timeout`` counts from when the process has the store open."""
         started = False
         try:
             if not self.wait_ready(START_WAIT):
                 if self.proc.is_alive():
                     raise NotReady("the SPARQL worker processes are still starting: retry in a moment")
                 raise EOFError("the SPARQL worker ended while starting")
-            job.budget = max(0.0, timeout)
-            # a query that yields rows stops itself at its deadline (a 503 without a kill); one that
-            # computes before its first row (ORDER BY, aggregates) is killed a moment later
-            end = time.monotonic() + timeout + KILL_GRACE
+            job.budget = max(0.0, timeout)  # the process counts it from when it has the store open
             self.conn.send(job)
-            if opens:
-                if not self.conn.poll(max(0.0, end - time.monotonic())):
+            if opens:  # opening a checkpoint (a replacement's first) is the server's work, not the query's
+                if not self.conn.poll(START_WAIT):
                     self.kill()
                     raise QueryTimeout("deadline")
                 if self.conn.recv() != "opened":
                     raise OSError("the SPARQL worker answered out of turn")
             started = True
+            # a query that yields rows stops itself at its deadline (a 503 without a kill); one that
+            # computes before its first row (ORDER BY, aggregates) is killed a moment later
+            end = time.monotonic() + timeout + KILL_GRACE
             if not self.conn.poll(max(0.0, end - time.monotonic())):
                 self.kill()
                 raise QueryTimeout("deadline")
