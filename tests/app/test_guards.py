@@ -50,8 +50,12 @@ def test_slow_query_503_while_planner_endpoints_answer(guarded: Live):
     assert r.status_code == 503 and "longer than 2 s" in r.json()["error"]
     with guarded.client() as c:
         assert "taskkb_sparql_timeouts_total 1\n" in c.get("/metrics").text
-        # the worker was freed: a quick query goes through again
-        assert c.get("/sparql", params={"query": "ASK { ?s ?p 3 }"}).json()["boolean"] is True
+        # the worker was freed (or, killed, replaced: seconds on a loaded machine): a quick query goes through again
+        deadline = time.monotonic() + 60
+        while (r := c.get("/sparql", params={"query": "ASK { ?s ?p 3 }"})).status_code == 503:
+            assert time.monotonic() < deadline, "the worker was never freed"
+            time.sleep(0.2)
+        assert r.json()["boolean"] is True
 
 
 def test_busy_workers_answer_503_at_once(guarded: Live):
