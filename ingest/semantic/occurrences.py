@@ -15,6 +15,7 @@ Role is the agent's role (``main`` / ``assistant``), ``joint`` for handovers.
 from __future__ import annotations
 
 import itertools
+from operator import attrgetter
 
 import msgspec
 import numpy as np
@@ -166,9 +167,12 @@ def extract_occurrences(demo: Segments, join_gap: float = 0.1) -> list[Occurrenc
 
     Notes
     -----
-    O(s log s) for s segments. Screws without an explicit ``target`` get the demonstration's base
-    object when there is exactly one (Table II: a screw has intouch(l, b)). The paper removes idle
-    before building task graphs (section IV.B); the merging rules are ours.
+    O(s log s) for s segments, one Python step per segment: for one demonstration this is
+    faster than the column code of :func:`occurrences_of` (a fixed cost of some 60 numpy calls),
+    which gives the same for many at once (``tests/ingest/semantic/test_occurrences_columns.py``).
+    Screws without an explicit ``target`` get the demonstration's base object when there is
+    exactly one (Table II: a screw has intouch(l, b)). The paper removes idle before building task
+    graphs (section IV.B); the merging rules are ours.
 
     Examples
     --------
@@ -188,7 +192,62 @@ def extract_occurrences(demo: Segments, join_gap: float = 0.1) -> list[Occurrenc
     o1 joint handover table_leg1 4.0 5.0 ['a_r', 'm_r'] None
     o2 main screw table_leg1 6.0 8.0 ['m_r'] table_top
     """
-    return occurrences_of([demo], join_gap)[0]
+    catalogue = demo.object_catalogue()
+    bases = [oid for oid, info in catalogue.items() if info.role == "base"]
+    base = bases[0] if len(bases) == 1 else None
+    roles = {agent: info.role for agent, info in demo.agents.items()}
+    raw: list[Occurrence] = []
+    for s in demo.segments:
+        motion, obj = s.motion, s.object
+        if motion == "idle" or obj is None:
+            continue
+        role = JOINT if motion == "handover" else roles[s.agent]
+        target = s.target
+        if target is None and motion == "screw" and base is not None and base != obj:
+            target = base
+        raw.append(Occurrence("", role, motion, obj, s.start, s.end, [s.agent], [s.hand], target,
+                              sorted(set(s.touching) - {obj}) if s.touching else []))
+    merged = _merge(raw, join_gap)
+    merged.sort(key=attrgetter("start", "end", "role", "motion", "object"))
+    for i, o in enumerate(merged):
+        o.id = f"o{i}"
+    return merged
+
+
+def _merge(items: list[Occurrence], join_gap: float) -> list[Occurrence]:
+    """Union of same-key intervals that overlap or nearly touch. O(k log k).
+
+    The items grouped by key; in a group of more than one, by start, a run goes on while the next
+    start is within ``join_gap`` of the run's end. The first item of each run is extended in place
+    and returned (the items are the caller's own, made for this call), groups in order of first
+    appearance (the caller sorts: two runs of one key never share a start).
+    """
+    groups: dict[tuple[str, str, str], list[Occurrence]] = {}
+    for o in items:
+        groups.setdefault((o.role, o.motion, o.object), []).append(o)
+    out: list[Occurrence] = []
+    for group in groups.values():
+        if len(group) == 1:
+            out.append(group[0])
+            continue
+        group.sort(key=attrgetter("start"))  # stable: equal starts keep the segments' order
+        last = group[0]
+        out.append(last)
+        for o in group[1:]:
+            if o.start > last.end + join_gap:
+                last = o
+                out.append(o)
+                continue
+            if o.end > last.end:
+                last.end = o.end
+            if o.agents != last.agents:
+                last.agents = sorted(set(last.agents) | set(o.agents))
+            if o.hands != last.hands:
+                last.hands = sorted(set(last.hands) | set(o.hands))
+            last.target = last.target or o.target
+            if o.touching and o.touching != last.touching:
+                last.touching = sorted(set(last.touching) | set(o.touching))
+    return out
 
 
 def _bases(demos: list[Segments], index: dict[str | None, int], demo_row: np.ndarray, obj: np.ndarray,

@@ -1,12 +1,12 @@
-"""Occurrences from columns (``extract_occurrences`` on ``Segments.columns``) equal those of the
-per-segment object path it replaced (kept here, word for word, as the reference): on the bundled
-examples and on random demonstrations with flickers, two-handed actions, handovers, equal starts,
-targets, an inferred base and ``touching``."""
+"""Occurrences from columns (``occurrences_of`` on ``Segments.columns``, the learning path's) equal
+those of the per-segment object path (``extract_occurrences``, the one-upload path's): on the
+bundled examples and on random demonstrations with flickers, two-handed actions, handovers, equal
+starts, targets, an inferred or given base and ``touching``; columns from the fast parse and from
+objects alike."""
 
 from __future__ import annotations
 
 import json
-from operator import attrgetter
 from pathlib import Path
 
 import pytest
@@ -14,62 +14,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ingest.formats import Segments, parse_bytes
-from ingest.semantic.occurrences import JOINT, Occurrence, extract_occurrences, occurrences_of
+from ingest.semantic.occurrences import Occurrence, extract_occurrences, occurrences_of
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "data" / "examples"
 
 
-def _merge(items: list[Occurrence], join_gap: float) -> list[Occurrence]:
-    groups: dict[tuple[str, str, str], list[Occurrence]] = {}
-    for o in items:
-        groups.setdefault((o.role, o.motion, o.object), []).append(o)
-    out: list[Occurrence] = []
-    for group in groups.values():
-        if len(group) == 1:
-            out.append(group[0])
-            continue
-        group.sort(key=attrgetter("start"))
-        last = group[0]
-        out.append(last)
-        for o in group[1:]:
-            if o.start > last.end + join_gap:
-                last = o
-                out.append(o)
-                continue
-            if o.end > last.end:
-                last.end = o.end
-            if o.agents != last.agents:
-                last.agents = sorted(set(last.agents) | set(o.agents))
-            if o.hands != last.hands:
-                last.hands = sorted(set(last.hands) | set(o.hands))
-            last.target = last.target or o.target
-            if o.touching and o.touching != last.touching:
-                last.touching = sorted(set(last.touching) | set(o.touching))
-    return out
-
-
 def reference(demo: Segments, join_gap: float = 0.1) -> list[Occurrence]:
     """The object path: one Occurrence per segment, merged, sorted, numbered."""
-    catalogue = demo.object_catalogue()
-    bases = [oid for oid, info in catalogue.items() if info.role == "base"]
-    base = bases[0] if len(bases) == 1 else None
-    roles = {agent: info.role for agent, info in demo.agents.items()}
-    raw: list[Occurrence] = []
-    for s in demo.segments:
-        motion, obj = s.motion, s.object
-        if motion == "idle" or obj is None:
-            continue
-        role = JOINT if motion == "handover" else roles[s.agent]
-        target = s.target
-        if target is None and motion == "screw" and base is not None and base != obj:
-            target = base
-        raw.append(Occurrence("", role, motion, obj, s.start, s.end, [s.agent], [s.hand], target,
-                              sorted(set(s.touching) - {obj}) if s.touching else []))
-    merged = _merge(raw, join_gap)
-    merged.sort(key=attrgetter("start", "end", "role", "motion", "object"))
-    for i, o in enumerate(merged):
-        o.id = f"o{i}"
-    return merged
+    return extract_occurrences(demo, join_gap)
 
 
 @pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.truth.json")), ids=lambda p: p.name)
@@ -79,8 +31,8 @@ def test_examples_columns_equal_objects(path: Path, gap: float) -> None:
     fast = parse_bytes(data)  # columns from the fast path
     slow = Segments.model_validate_json(data)  # columns made from the objects
     want = reference(slow, gap)
-    assert extract_occurrences(fast, gap) == want
-    assert extract_occurrences(slow, gap) == want
+    assert extract_occurrences(fast, gap) == want  # the objects made from the fast path's text
+    assert occurrences_of([fast], gap) == [want] and occurrences_of([slow], gap) == [want]
 
 
 HANDS = {"m.left": "m", "m.right": "m", "a.left": "a", "a.right": "a"}
@@ -119,8 +71,8 @@ def test_random_columns_equal_objects(rows: list, gap: float, catalogue: bool) -
     data = _demo(rows, catalogue)
     fast, slow = parse_bytes(data), Segments.model_validate_json(data)
     want = reference(slow, gap)
-    assert extract_occurrences(fast, gap) == want
-    assert extract_occurrences(slow, gap) == want
+    assert extract_occurrences(fast, gap) == want  # the objects made from the fast path's text
+    assert occurrences_of([fast], gap) == [want] and occurrences_of([slow], gap) == [want]
 
 
 @settings(max_examples=100, deadline=None)
