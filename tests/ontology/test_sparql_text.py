@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import doctest
 import importlib
-import time
 
 import pytest
 from rdflib import Literal, URIRef
@@ -68,13 +67,25 @@ def test_binding_lands_in_the_where_group_not_a_string_or_the_template() -> None
     assert out.endswith('WHERE { VALUES (?o) { ("x") }  ?s ?p ?o }')
 
 
+class _Counted(str):
+    """A query text that counts the characters the scanner takes out of it by indexing or slicing."""
+
+    taken = 0
+
+    def __getitem__(self, key: int | slice) -> str:  # type: ignore[override]
+        out = str.__getitem__(self, key)
+        _Counted.taken += len(out)
+        return out
+
+
 def test_the_scan_is_linear() -> None:
-    """200 000 words and prefixed names: a quadratic scan (copying the rest at each word) takes minutes."""
-    text = "SELECT * WHERE { " + "?s ex:p a , b ; " * 50_000 + "}"
-    start = time.perf_counter()
+    """200 000 words and prefixed names: the scanner takes each character out of the text a bounded
+    number of times (a quadratic scan, copying the rest at each word, takes ~10^11). Counted, not timed."""
+    text = _Counted("SELECT * WHERE { " + "?s ex:p a , b ; " * 50_000 + "}")
+    _Counted.taken = 0
     assert where_brace(text) == len("SELECT * WHERE ")
     assert top_level_words(text) == [(0, "SELECT"), (9, "WHERE")]
-    assert time.perf_counter() - start < 5.0
+    assert _Counted.taken <= 4 * len(text)
 
 
 def test_term_writers_refuse_what_could_escape() -> None:
