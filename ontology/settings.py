@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import errno
 import os
+import tempfile
 from dataclasses import dataclass
 from typing import Annotated, Literal
 
@@ -162,17 +163,17 @@ class DataDir:
 
     def write_probe(self, size: int = 64 * 1024) -> str | None:
         """Why the data directory cannot take a write now (full, read-only), or None: ``size`` bytes
-        written, synced and removed (``/health`` asks on every call; a few milliseconds)."""
-        path = os.path.join(self.root, ".write-probe")
+        written, synced and removed (``/health`` asks on every call; a few milliseconds). Each call
+        writes a file of its own, so concurrent calls (``/health`` from several clients) never
+        remove each other's probe (one shared name made them report the directory unwritable)."""
         try:
-            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+            fd, path = tempfile.mkstemp(prefix=".write-probe-", dir=self.root)
             try:
                 os.write(fd, b"\0" * size)
                 os.fsync(fd)
             finally:
                 os.close(fd)
-                if os.path.exists(path):
-                    os.unlink(path)
+                os.unlink(path)
         except OSError as exc:
             reasons = {errno.ENOSPC: "the disk is full", errno.EDQUOT: "the disk quota is used up",
                        errno.EROFS: "the data directory is read-only", errno.EACCES: "the data directory is not writable"}

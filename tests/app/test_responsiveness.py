@@ -1,5 +1,6 @@
-"""What keeps planner lookups answering while the ingest writer thread of the same process computes:
-the web process's switch interval (how long a thread may hold the interpreter while another waits)."""
+"""What keeps the web process answering under concurrent load: its switch interval (how long a thread
+may hold the interpreter while another waits, e.g. the ingest writer thread while lookups wait), and
+``/health``'s write probe, which concurrent calls must not trip over."""
 
 from __future__ import annotations
 
@@ -22,3 +23,26 @@ def test_the_app_sets_the_web_process_switch_interval(tmp_path) -> None:
             assert sys.getswitchinterval() == expected
     finally:
         sys.setswitchinterval(before)
+
+
+def test_concurrent_write_probes_do_not_remove_each_others_file(tmp_path) -> None:
+    """``/health`` probes the data directory on every call, from several worker threads at once:
+    each probe writes a file of its own, so none reports the directory unwritable because another
+    removed the shared probe file first (it did: 25 of 480 /health calls from 8 clients were 503)."""
+    import threading
+
+    from ontology.settings import DataDir
+
+    data = DataDir(str(tmp_path))
+    found: list[str | None] = []
+
+    def probe() -> None:
+        found.extend(data.write_probe(size=1) for _ in range(100))
+
+    threads = [threading.Thread(target=probe) for _ in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert found == [None] * 800
+    assert list(tmp_path.iterdir()) == []  # nothing left behind
