@@ -19,11 +19,12 @@ are the same numbers by construction.
 from __future__ import annotations
 
 import heapq
+import math
 from collections import Counter
 
 import numpy as np
 
-__all__ = ["ExactMoments", "Extremes", "exact_ints"]
+__all__ = ["ExactMoments", "ExactSum", "Extremes", "exact_ints"]
 
 def exact_ints(x: np.ndarray) -> tuple[np.ndarray, int]:
     """The finite floats ``x`` as exact Python integers times a common power of two.
@@ -164,6 +165,62 @@ class ExactMoments:
         return np.sqrt(self._ratio(k * self._s2 - self._s1 * self._s1, k * k, twice=True))
 
 
+class ExactSum:
+    """Count and exact sum of scalar floats added and taken away; the mean correctly rounded.
+
+    The scalar case of :class:`ExactMoments` (the same mean, bit for bit: both are the correctly
+    rounded quotient of the same exact rational) in plain Python integers, for callers that add one
+    value at a time (a node's duration per demonstration): O(1) integer operations per value
+    instead of a dozen numpy calls.
+
+    Examples
+    --------
+    >>> s = ExactSum()
+    >>> for v in (0.1, 0.2, 0.3):
+    ...     s.add(v)
+    >>> s.add(0.2, -1)
+    >>> s.count, s.mean()
+    (2, 0.2)
+    """
+
+    __slots__ = ("count", "_sum", "_e")
+
+    def __init__(self) -> None:
+        self.count = 0
+        self._sum = 0  # in units of 2**_e
+        self._e = 0
+
+    def add(self, value: float, times: int = 1) -> None:
+        """Add ``times`` copies of the finite ``value`` (negative: take them away). ValueError on NaN / inf."""
+        if not math.isfinite(value):
+            raise ValueError("exact sums take finite values only")
+        num, den = value.as_integer_ratio()  # den a power of two
+        e = 1 - den.bit_length()  # value == num * 2**e
+        if e < self._e:
+            self._sum <<= self._e - e
+            self._e = e
+        self._sum += times * (num << (e - self._e))
+        self.count += times
+
+    def add_array(self, values: np.ndarray, times: int = 1) -> None:
+        """Add ``times`` copies of each of the 1-d ``values``: the same as :meth:`add` per value, in
+        O(1) numpy calls and one C-level sum of Python integers (:func:`exact_ints`)."""
+        if not len(values):
+            return
+        ints, e = exact_ints(values)
+        if e < self._e:
+            self._sum <<= self._e - e
+            self._e = e
+        self._sum += times * (int(ints.sum()) << (e - self._e))
+        self.count += times * len(values)
+
+    def mean(self) -> float:
+        """The correctly rounded mean (NaN for none)."""
+        if self.count <= 0:
+            return math.nan
+        return self._sum / (self.count << -self._e) if self._e < 0 else (self._sum << self._e) / self.count
+
+
 class Extremes:
     """The minimum and maximum of a multiset of floats that values are added to and taken from.
 
@@ -196,6 +253,34 @@ class Extremes:
             heapq.heappush(self._high, -value)
         self._live[value] += 1
         self._n += 1
+
+    def add_many(self, values: list[float], times: int = 1) -> None:
+        """Add (``times`` > 0) or take away (``times`` < 0) ``|times|`` copies of each of ``values``:
+        the same as :meth:`add` / :meth:`remove` per value; the heaps rebuilt once (O(size)) when
+        many values are new. KeyError when taking away what is not there (nothing changed)."""
+        counts = Counter(map(float, values))
+        if times < 0:
+            if any(self._live[v] < k * -times for v, k in counts.items()):
+                raise KeyError("a value taken away was not added")
+            for v, k in counts.items():
+                self._live[v] += k * times
+                if not self._live[v]:
+                    del self._live[v]
+            self._n += times * len(values)
+            return
+        new = [v for v in counts if not self._live[v]]
+        if len(new) > 8:
+            self._low.extend(new)
+            self._high.extend(-v for v in new)
+            heapq.heapify(self._low)
+            heapq.heapify(self._high)
+        else:
+            for v in new:
+                heapq.heappush(self._low, v)
+                heapq.heappush(self._high, -v)
+        for v, k in counts.items():
+            self._live[v] += k * times
+        self._n += times * len(values)
 
     def remove(self, value: float) -> None:
         """Take away one value added before (KeyError otherwise). O(1); the heaps are cleaned

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ingest.semantic.running_stats import ExactMoments, Extremes
+from ingest.semantic.running_stats import ExactSum, Extremes
 from ingest.taskgraph import htn
 from ingest.taskgraph.precedence import transitive_reduction
 
@@ -271,7 +271,7 @@ def temporal_model(nodes: list[str], order: np.ndarray, roles: dict[str, str | N
     -----
     O(n^3) for the reduction, plus O(n^2) per demonstration summed (:class:`TemporalSums`; with
     kept ``sums`` only the demonstrations that changed). Durations: the correctly rounded mean of
-    exact sums (:class:`~ingest.semantic.running_stats.ExactMoments`), then rounded to 4 places. The paper
+    exact sums (:class:`~ingest.semantic.running_stats.ExactSum`), then rounded to 4 places. The paper
     names the prior and meantime constraints (section III.C.1) but builds its task graph from
     start order alone (section III.B); the kinds and durations are what a temporal planner needs
     (``ingest.export.temporal``).
@@ -373,7 +373,7 @@ class TemporalSums:
         self._both = np.zeros((0, 0), dtype=np.int64)
         self._before = np.zeros((0, 0), dtype=np.int64)
         self._contains = np.zeros((0, 0), dtype=np.int64)
-        self._durations: dict[str, tuple[ExactMoments, Extremes]] = {}
+        self._durations: dict[str, tuple[ExactSum, Extremes]] = {}
 
     def update(self, shares: list[tuple[Any, ...]]) -> None:
         """Count in the shares not counted yet and count out those counted and gone, by identity.
@@ -392,26 +392,30 @@ class TemporalSums:
         want = Counter(map(id, shares))
         kept = dict(zip(map(id, shares), shares, strict=True))
         try:
+            groups: dict[tuple[tuple[str, ...], int], list[tuple[Any, ...]]] = {}
             for key in {key for key, _ in want.items() ^ self._counted.items()}:
                 delta = want.get(key, 0) - self._counted.get(key, 0)
-                self._add(kept[key] if key in kept else self._kept[key], delta)
+                share = kept[key] if key in kept else self._kept[key]
+                groups.setdefault((tuple(sorted(share[-2])), delta), []).append(share)
+            for (ids, delta), group in groups.items():  # shares with the same nodes in one numpy pass
+                self._add(list(ids), group, delta)
         except BaseException:
             self.__init__(self.tol)  # type: ignore[misc]
             raise
         self._counted, self._kept = want, kept
 
-    def _add(self, share: tuple[Any, ...], times: int) -> None:
-        intervals, votes = share[-2], share[-1]
-        for key, vote in votes.items():
-            c = self.votes.setdefault(key, Counter())
-            c[vote] += times
-            if not c[vote]:
-                del c[vote]
-                if not c:
-                    del self.votes[key]
-        if not intervals:
+    def _add(self, ids: list[str], shares: list[tuple[Any, ...]], times: int) -> None:
+        """Count ``times`` each of ``shares``, which all have the nodes ``ids``."""
+        for share in shares:
+            for key, vote in share[-1].items():
+                c = self.votes.setdefault(key, Counter())
+                c[vote] += times
+                if not c[vote]:
+                    del c[vote]
+                    if not c:
+                        del self.votes[key]
+        if not ids:
             return
-        ids = list(intervals)
         for v in ids:
             if v not in self._col:
                 self._col[v] = len(self._col)
@@ -422,19 +426,28 @@ class TemporalSums:
                 old = getattr(self, name)
                 grown[:old.shape[0], :old.shape[1]] = old
                 setattr(self, name, grown)
-        se = np.array(list(intervals.values()), dtype=float).reshape(-1, 2)
-        start, end = se[:, 0], se[:, 1]
-        idx = np.fromiter((self._col[v] for v in ids), dtype=np.int64, count=len(ids))
+        k = len(ids)
+        se = np.array([[s[-2][v] for v in ids] for s in shares], dtype=float).reshape(len(shares), k, 2)
+        start, end = se[..., 0], se[..., 1]  # (g, k)
+        before = np.zeros((k, k), dtype=np.int64)
+        contains = np.zeros((k, k), dtype=np.int64)
+        step = max(1, 2**22 // (k * k))  # bounded temporaries: (step, k, k) booleans
+        for a in range(0, len(shares), step):
+            s, e = start[a:a + step], end[a:a + step]
+            before += (e[:, :, None] <= s[:, None, :] + self.tol).sum(axis=0)  # as holds("prior", a, b)
+            contains += ((s[:, :, None] <= s[:, None, :] + self.tol)
+                         & (e[:, None, :] <= e[:, :, None] + self.tol)).sum(axis=0)  # holds("meantime", a, b)
+        idx = np.fromiter((self._col[v] for v in ids), dtype=np.int64, count=k)
         sub = np.ix_(idx, idx)
-        self._both[sub] += times
-        self._before[sub] += times * (end[:, None] <= start[None, :] + self.tol)  # as holds("prior", a, b)
-        self._contains[sub] += times * ((start[:, None] <= start[None, :] + self.tol)
-                                        & (end[None, :] <= end[:, None] + self.tol))  # holds("meantime", a, b)
-        for v, d in zip(ids, (end - start).tolist(), strict=True):
-            moments, extremes = self._durations.get(v) or self._durations.setdefault(v, (ExactMoments(), Extremes()))
-            moments.add(np.array([d]), times)
-            for _ in range(abs(times)):
-                (extremes.add if times > 0 else extremes.remove)(d)
+        self._both[sub] += times * len(shares)
+        self._before[sub] += times * before
+        self._contains[sub] += times * contains
+        durations = end - start
+        for j, v in enumerate(ids):
+            moments, extremes = self._durations.get(v) or self._durations.setdefault(v, (ExactSum(), Extremes()))
+            column = durations[:, j]
+            moments.add_array(column, times)
+            extremes.add_many(column.tolist() * abs(times), 1 if times > 0 else -1)
             if not moments.count:
                 del self._durations[v]
 
@@ -453,7 +466,7 @@ class TemporalSums:
         if got is None:
             return None
         moments, extremes = got
-        return moments.count, float(moments.mean()), extremes.min(), extremes.max()
+        return moments.count, moments.mean(), extremes.min(), extremes.max()
 
 
 def compound_tree(order: np.ndarray, nodes: list[str], meantime: dict[str, str]) -> htn.Tree:
