@@ -102,7 +102,8 @@ def _lookups_until(port: int, stop: threading.Event) -> list[float]:
     return out
 
 
-def _start(data: str, port: int, code: Path, as_limit_gb: float, store: list[str]) -> subprocess.Popen:
+def _start(data: str, port: int, code: Path, as_limit_gb: float, store: list[str] | None = None) -> subprocess.Popen:
+    store = store or []
     env = {**os.environ, "PYTHONPATH": str(code), "TASKKB_LOG_REQUESTS": "false"}
     where = store if store == ["--memory"] else ["--data", data, *store]
     cmd = [sys.executable, "-m", "app.cli", "serve", "--port", str(port), *where, "--token", TOKEN]
