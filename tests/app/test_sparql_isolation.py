@@ -16,21 +16,7 @@ from pathlib import Path
 import httpx
 import pytest
 from live_server import Live, settings, start_server
-
-# sorts 9 million rows (or more: the server's own graphs) before the first
-RUNAWAY = "SELECT * WHERE { ?a ?b ?c . ?d ?e ?f } ORDER BY ?c ?f"
-UPDATE = {"content-type": "application/sparql-update"}
-
-
-def _rss_mb() -> float:
-    with open("/proc/self/status") as f:
-        return next(int(line.split()[1]) for line in f if line.startswith("VmRSS")) / 1024
-
-
-def _count(c: httpx.Client) -> int:
-    r = c.get("/sparql", params={"query": "SELECT (COUNT(*) AS ?n) { GRAPH ?g { ?s ?p ?o } FILTER(STRSTARTS(STR(?g), 'http://x/')) }"})
-    assert r.status_code == 200, r.text
-    return int(r.json()["results"]["bindings"][0]["n"]["value"])
+from sparql_runaway import RUNAWAY, UPDATE, count, settled, watch_runaway
 
 
 def _server(tmp: Path, **kw: object) -> Live:
@@ -56,30 +42,14 @@ def _pids(live: Live) -> list[int]:
 
 
 def test_runaway_order_by_is_stopped_in_its_process(isolated: Live):
-    _settled(isolated)
+    settled(isolated)
     with isolated.client() as c:
-        assert _count(c) == 3000  # the worker is up
+        assert count(c) == 3000  # the worker is up
     before = _pids(isolated)
-    base = _rss_mb()
-    peak = [base]
-    result: dict[str, httpx.Response] = {}
-
-    def runaway() -> None:
-        with isolated.client() as c:
-            result["r"] = c.get("/sparql", params={"query": RUNAWAY})
-
-    t = threading.Thread(target=runaway)
-    t.start()
-    answered = 0
-    with isolated.client() as c:
-        while t.is_alive():
-            peak.append(_rss_mb())
-            answered += c.get("/primitives", params={"motion": "hold", "object": "table_top"}).status_code == 200
-    t.join()
-    r = result["r"]
+    r, base, peak, answered = watch_runaway(isolated, RUNAWAY)
     assert r.status_code == 503 and r.headers["retry-after"], r.text
     assert "MiB" in r.json()["error"] or "longer than" in r.json()["error"]
-    assert max(peak) - base < 200, f"the server grew from {base:.0f} to {max(peak):.0f} MB"
+    assert peak - base < 200, f"the server grew from {base:.0f} to {peak:.0f} MB"
     assert answered > 0
     # the process that ran it is gone (no core kept busy) and a fresh one answers
     for pid in before:
@@ -87,39 +57,39 @@ def test_runaway_order_by_is_stopped_in_its_process(isolated: Live):
         while os.path.exists(f"/proc/{pid}") and open(f"/proc/{pid}/stat").read().split()[2] != "Z":
             assert time.monotonic() < deadline, "the runaway's worker process still runs"
             time.sleep(0.1)
-    _settled(isolated)  # its replacement up (seconds on a loaded machine: the count's own 5 s ran out at load 20)
+    settled(isolated)  # its replacement up (seconds on a loaded machine: the count's own 5 s ran out at load 20)
     with isolated.client() as c:
-        assert _count(c) == 3000
+        assert count(c) == 3000
         assert "taskkb_sparql_worker_deaths_total" in c.get("/metrics").text
 
 
 def test_runaway_update_is_stopped_before_it_touches_the_store(isolated: Live):
-    _settled(isolated)
+    settled(isolated)
     with isolated.client() as c:
         r = c.post("/sparql/update", headers={**isolated.auth, **UPDATE},
                    content="INSERT { GRAPH <http://x/h> { ?a <http://x/q> ?f } } "
                            "WHERE { GRAPH ?g { ?a ?b ?c . ?d ?e ?f . ?x ?y ?z } }")
         assert r.status_code == 503, r.text
-        assert _count(c) == 3000
+        assert count(c) == 3000
         r = c.post("/sparql/update", headers={**isolated.auth, **UPDATE},
                    content="INSERT DATA { GRAPH <http://x/h> { <http://x/a> <http://x/b> 1 } }")
         assert r.status_code == 204, r.text
-        assert _count(c) == 3001  # the next query sees the update
+        assert count(c) == 3001  # the next query sees the update
         r = c.post("/sparql/update", headers={**isolated.auth, **UPDATE}, content="DROP GRAPH <http://x/h>")
-        assert r.status_code == 204 and _count(c) == 3000
+        assert r.status_code == 204 and count(c) == 3000
 
 
 def test_a_worker_lost_before_its_query_is_replaced_and_the_query_answered(isolated: Live):
     """A process that ended before the query was handed to it (here killed while idle) is not the
     query's fault: the query runs again on a fresh process instead of a 503."""
-    _settled(isolated)
+    settled(isolated)
     pool = isolated.app.state.runtime.sparql_pool
     (pid,) = _pids(isolated)
     os.kill(pid, signal.SIGKILL)
     pool._procs[0].proc.join(30)
     lost, died = pool.lost, pool.died
     with isolated.client() as c:
-        assert _count(c) == 3000
+        assert count(c) == 3000
     assert (pool.lost, pool.died) == (lost + 1, died)
     assert _pids(isolated) != [pid]
 
@@ -128,22 +98,13 @@ def test_a_small_query_leaves_the_worker_most_of_its_memory_limit(isolated: Live
     """glibc's per-thread arenas (64 MiB of address space each, as many as thread contention made)
     counted against RLIMIT_AS: a fresh worker opening the store peaked at 620-680 of its 768 MiB, and
     on a loaded machine past it (the query after a runaway got a 503). One arena keeps it far below."""
-    _settled(isolated)
+    settled(isolated)
     with isolated.client() as c:
-        assert _count(c) == 3000
+        assert count(c) == 3000
     (pid,) = _pids(isolated)
     with open(f"/proc/{pid}/status") as f:
         peak = next(int(line.split()[1]) for line in f if line.startswith("VmPeak")) / 1024
     assert peak < 768 * 0.6, f"a worker's address space peaked at {peak:.0f} MiB for a count"
-
-
-def _settled(live: Live) -> None:
-    """Wait until a worker killed by an earlier test has been replaced (its start takes seconds)."""
-    deadline = time.monotonic() + 120
-    with live.client() as c:
-        while c.get("/sparql", params={"query": "ASK {}"}).status_code != 200:
-            assert time.monotonic() < deadline, "no SPARQL worker came back"
-            time.sleep(0.2)
 
 
 @pytest.fixture()
@@ -158,7 +119,7 @@ def patient(tmp_path: Path) -> Iterator[Live]:
 def test_small_queries_queue_instead_of_busy(patient: Live):
     """8 clients at once on one worker: every query waits its turn and is answered (not 503 busy)."""
     isolated = patient
-    _settled(isolated)
+    settled(isolated)
     statuses: list[int] = []
     lock = threading.Lock()
 
@@ -200,7 +161,7 @@ def _connections(s: socket.socket) -> int:
 def test_service_and_load_reach_nothing(isolated: Live, listener: socket.socket):
     port = listener.getsockname()[1]
     target = f"http://127.0.0.1:{port}/"
-    _settled(isolated)
+    settled(isolated)
     with isolated.client() as c:
         for q in (f"ASK {{ SERVICE <{target}> {{ ?s ?p ?o }} }}", f"ASK {{ SERVICE SILENT <{target}> {{ ?s ?p ?o }} }}",
                   "SELECT * { BIND(<" + target + "> AS ?u) SERVICE ?u { ?s ?p ?o } }",
@@ -267,7 +228,7 @@ def test_loopback_clients_have_a_share_per_connection(tmp_path: Path):
     live = _server(tmp_path, sparql_timeout=20.0, sparql_memory_mb=768, sparql_workers=1, sparql_queue=1,
                    sparql_per_client=1)
     try:
-        _settled(live)
+        settled(live)
         result: dict[str, httpx.Response] = {}
 
         def runaway() -> None:

@@ -16,25 +16,12 @@ import httpx
 import pytest
 from live_server import Live, settings, start_server
 from oxiserver import OxigraphServer
+from sparql_runaway import RUNAWAY, UPDATE, count, settled, watch_runaway
 
-# in memory: sorts 9 million rows before the first (gigabytes); the worker's limit stops it
-RUNAWAY = "SELECT * WHERE { ?a ?b ?c . ?d ?e ?f } ORDER BY ?c ?f"
 # on the remote: an ORDER BY over an aggregate of 800^3 rows (minutes of the server's CPU, little
 # memory, so the test machine is spared): the remote server's own timeout (40 s) stops it there
 RUNAWAY_REMOTE = ("SELECT ?c (COUNT(*) AS ?n) WHERE { GRAPH ?g { ?a ?b ?c . ?d ?e ?f . ?x ?y ?z } } "
                   "GROUP BY ?c ORDER BY ?c")
-UPDATE = {"content-type": "application/sparql-update"}
-
-
-def _rss_mb() -> float:
-    with open("/proc/self/status") as f:
-        return next(int(line.split()[1]) for line in f if line.startswith("VmRSS")) / 1024
-
-
-def _count(c: httpx.Client) -> int:
-    r = c.get("/sparql", params={"query": "SELECT (COUNT(*) AS ?n) { GRAPH ?g { ?s ?p ?o } FILTER(STRSTARTS(STR(?g), 'http://x/')) }"})
-    assert r.status_code == 200, r.text
-    return int(r.json()["results"]["bindings"][0]["n"]["value"])
 
 
 def _load(live: Live, n: int) -> None:
@@ -43,15 +30,6 @@ def _load(live: Live, n: int) -> None:
         r = c.put("/rdf-graphs", params={"graph": "http://x/g"}, content=data,
                   headers={**live.auth, "content-type": "text/turtle"})
         assert r.status_code in (201, 204), r.text
-
-
-def _settled(live: Live) -> None:
-    """Wait until a worker killed by an earlier test has been replaced (its start takes seconds)."""
-    deadline = time.monotonic() + 120
-    with live.client() as c:
-        while c.get("/sparql", params={"query": "ASK {}"}).status_code != 200:
-            assert time.monotonic() < deadline, "no SPARQL worker came back"
-            time.sleep(0.2)
 
 
 @pytest.fixture(scope="module")
@@ -80,70 +58,47 @@ def remote(remote_server: OxigraphServer) -> Iterator[Live]:
     live.stop()
 
 
-def _watch_runaway(live: Live, query: str) -> tuple[httpx.Response, float, float, int]:
-    """Send ``query`` and, while it runs, sample this process's RSS and ask a planner lookup; the
-    answer, the RSS before and at its peak (MB), and how many lookups were answered."""
-    _settled(live)
-    base = _rss_mb()
-    peak = [base]
-    result: dict[str, httpx.Response] = {}
-
-    def runaway() -> None:
-        with live.client() as c:
-            result["r"] = c.get("/sparql", params={"query": query})
-
-    t = threading.Thread(target=runaway)
-    t.start()
-    answered = 0
-    with live.client() as c:
-        while t.is_alive():
-            peak.append(_rss_mb())
-            answered += c.get("/primitives", params={"motion": "hold", "object": "table_top"}).status_code == 200
-    t.join()
-    return result["r"], base, max(peak), answered
-
-
 @pytest.mark.parametrize("which", ["memory", "remote"])
 def test_runaway_order_by_is_stopped_in_a_worker_process(which: str, request: pytest.FixtureRequest):
     live: Live = request.getfixturevalue(which)
     pool = live.app.state.runtime.sparql_pool
     assert pool is not None, f"/sparql on the {which} store runs in the server's threads"
-    _settled(live)
+    settled(live)
     with live.client() as c:
-        assert _count(c) == (3000 if which == "memory" else 800)
+        assert count(c) == (3000 if which == "memory" else 800)
     died, timeouts = pool.died, pool.timeouts
-    r, base, peak, answered = _watch_runaway(live, RUNAWAY if which == "memory" else RUNAWAY_REMOTE)
+    r, base, peak, answered = watch_runaway(live, RUNAWAY if which == "memory" else RUNAWAY_REMOTE)
     assert r.status_code == 503 and r.headers["retry-after"], r.text
     assert "MiB" in r.json()["error"] or "longer than" in r.json()["error"], r.text
     assert (pool.died, pool.timeouts) != (died, timeouts)  # its process was killed, or died at its memory limit
     assert peak - base < 200, f"the server grew from {base:.0f} to {peak:.0f} MB"
     assert answered > 0
-    _settled(live)
+    settled(live)
     with live.client() as c:
-        assert _count(c) == (3000 if which == "memory" else 800)
+        assert count(c) == (3000 if which == "memory" else 800)
 
 
 def test_memory_store_queries_see_every_write_and_runaway_updates_touch_nothing(memory: Live):
-    _settled(memory)
+    settled(memory)
     with memory.client() as c:
         r = c.post("/sparql/update", headers={**memory.auth, **UPDATE},
                    content="INSERT { GRAPH <http://x/h> { ?a <http://x/q> ?f } } "
                            "WHERE { GRAPH ?g { ?a ?b ?c . ?d ?e ?f . ?x ?y ?z } }")
         assert r.status_code == 503, r.text
-        _settled(memory)  # its worker replaced
-        assert _count(c) == 3000
+        settled(memory)  # its worker replaced
+        assert count(c) == 3000
         for n in (3001, 3002):  # each query after a write reads a fresh snapshot
             r = c.post("/sparql/update", headers={**memory.auth, **UPDATE},
                        content=f"INSERT DATA {{ GRAPH <http://x/h> {{ <http://x/a> <http://x/b> {n} }} }}")
             assert r.status_code == 204, r.text
-            assert _count(c) == n
+            assert count(c) == n
         r = c.post("/sparql/update", headers={**memory.auth, **UPDATE}, content="CREATE GRAPH <http://x/empty>")
         assert r.status_code == 204, r.text
         r = c.get("/sparql", params={"query": "ASK { GRAPH <http://x/empty> { } }"})
         assert r.status_code == 200 and r.json()["boolean"] is True, r.text  # an empty graph is in the snapshot too
         r = c.post("/sparql/update", headers={**memory.auth, **UPDATE},
                    content="DROP GRAPH <http://x/h> ; DROP GRAPH <http://x/empty>")
-        assert r.status_code == 204 and _count(c) == 3000
+        assert r.status_code == 204 and count(c) == 3000
 
 
 def test_remote_store_is_back_after_runaways_and_queues_small_queries(remote: Live):
@@ -151,7 +106,7 @@ def test_remote_store_is_back_after_runaways_and_queues_small_queries(remote: Li
     threads of before stayed blocked reading the remote's answer, so the next query waited behind
     them and answered 503; now the workers are killed at the 8 s deadline (the connection closed)
     and the next queries are answered. Meanwhile 8 clients' small queries queue for one worker."""
-    _settled(remote)
+    settled(remote)
     results: dict[int, httpx.Response] = {}
 
     def runaway(k: int) -> None:
@@ -194,15 +149,15 @@ def test_remote_store_is_back_after_runaways_and_queues_small_queries(remote: Li
 
 
 def test_remote_store_update_goes_through_a_worker(remote: Live):
-    _settled(remote)
+    settled(remote)
     pool = remote.app.state.runtime.sparql_pool
     with remote.client() as c:
         r = c.post("/sparql/update", headers={**remote.auth, **UPDATE},
                    content="INSERT DATA { GRAPH <http://x/h> { <http://x/a> <http://x/b> 1 } }")
         assert r.status_code == 204, r.text
-        assert _count(c) == 801
+        assert count(c) == 801
         r = c.post("/sparql/update", headers={**remote.auth, **UPDATE}, content="DROP GRAPH <http://x/h>")
-        assert r.status_code == 204 and _count(c) == 800
+        assert r.status_code == 204 and count(c) == 800
     paths = {w.path for w in pool._procs}
     assert "shared" in paths and paths <= {"shared", None}, paths  # the workers hold the server's handle, no checkpoint
     assert not os.path.exists(remote.app.state.runtime.data.sparql_checkpoints) or \
