@@ -149,13 +149,7 @@ def owner_alive(directory: str, owner: str | None) -> bool:
         fd = os.open(os.path.join(directory, key), os.O_RDONLY | os.O_CLOEXEC)
     except FileNotFoundError:
         return False
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-    except BlockingIOError:
-        return True
-    finally:
-        os.close(fd)  # also drops the shared lock, if taken
-    return False
+    return _held_elsewhere(fd, fcntl.LOCK_SH)
 
 
 def sweep(directory: str, keep: str | None = None) -> int:
@@ -250,8 +244,14 @@ def queue_in_use(db_path: str) -> bool:
     fd = _users_lock(db_path)
     if fd is None:
         return False
+    return _held_elsewhere(fd, fcntl.LOCK_EX)
+
+
+def _held_elsewhere(fd: int, mode: int) -> bool:
+    """Whether a non-blocking ``flock(fd, mode)`` is refused because another open file holds the
+    lock; ``fd`` is closed either way (which also drops the lock, if taken). O(1)."""
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fcntl.flock(fd, mode | fcntl.LOCK_NB)
     except BlockingIOError:
         return True
     finally:
