@@ -102,6 +102,16 @@ def _lookups_until(port: int, stop: threading.Event) -> list[float]:
     return out
 
 
+def _await(proc: subprocess.Popen, port: int, path: str, timeout: float, within: float, what: str) -> None:
+    """Poll ``path`` until it answers 200; after ``within`` s kill ``proc`` and stop the bench."""
+    deadline = time.monotonic() + within
+    while _get(port, path, timeout) != 200:
+        if time.monotonic() > deadline:
+            proc.kill()
+            raise SystemExit(f"{what} did not start")
+        time.sleep(0.2)
+
+
 def _start(data: str, port: int, code: Path, as_limit_gb: float, store: list[str] | None = None) -> subprocess.Popen:
     store = store or []
     env = {**os.environ, "PYTHONPATH": str(code), "TASKKB_LOG_REQUESTS": "false"}
@@ -110,12 +120,7 @@ def _start(data: str, port: int, code: Path, as_limit_gb: float, store: list[str
     if as_limit_gb:
         cmd = ["prlimit", f"--as={int(as_limit_gb * 2**30)}", *cmd]
     proc = subprocess.Popen(cmd, cwd=code, env=env, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 120
-    while _get(port, "/health", 5) != 200:
-        if time.monotonic() > deadline:
-            proc.kill()
-            raise SystemExit("the server did not start")
-        time.sleep(0.2)
+    _await(proc, port, "/health", 5, 120, "the server")
     return proc
 
 
@@ -134,12 +139,7 @@ def _oxigraph(location: str) -> tuple[subprocess.Popen, str]:
     exe = str(Path(sys.executable).with_name("oxigraph"))
     proc = subprocess.Popen([exe, "serve", "--location", location, "--bind", f"127.0.0.1:{port}", "--timeout-s", "60"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 30
-    while _get(port, "/query?query=ASK%7B%7D", 2) != 200:
-        if time.monotonic() > deadline:
-            proc.kill()
-            raise SystemExit("oxigraph serve did not start")
-        time.sleep(0.1)
+    _await(proc, port, "/query?query=ASK%7B%7D", 2, 30, "oxigraph serve")
     return proc, f"http://127.0.0.1:{port}"
 
 
