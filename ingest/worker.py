@@ -109,7 +109,9 @@ class WorkerPool:
 
     The writer takes the oldest job once parsed, plus every job behind it already parsed (up to
     ``batch``), and writes them with ONE ``Ingestor.ingest_batch``; their completions are one job-table
-    transaction, in submission order. If the batch's store write fails, its jobs are retried one by
+    transaction, in submission order. Before it writes a batch it claims the jobs behind it (up to
+    :meth:`claim_limit`) and hands them to the parser processes, so they parse the next batch while
+    this one is written instead of waiting for the write to end. If the batch's store write fails, its jobs are retried one by
     one so only a job that cannot be written fails.
 
     Parameters
@@ -439,7 +441,7 @@ class WorkerPool:
         self._stop.wait(self.poll)
 
     def claim_limit(self) -> int:
-        """How many jobs to hold (claimed, parsing or parsed) before the next write: what the parser
+        """How many jobs to hold (claimed, parsing or parsed) beside the batch being written: what the parser
         processes finish while one write runs (the next batch), plus one each to start on; at least two
         per process and at most ``claim_ahead``. Several workers on one queue so share the jobs: a
         worker that claimed all 64 it may hold left the others idle while its own parser worked
@@ -456,13 +458,8 @@ class WorkerPool:
         during_write = math.ceil(self._last_write_seconds / self._parse_seconds) * procs
         return max(2 * procs, min(self.claim_ahead, procs + during_write))
 
-    def _claim_and_write(self, inflight: deque[tuple[Job, Future[Prepared]]]) -> bool:
-        """Claim jobs up to :meth:`claim_limit`, start parsing them, write one batch; False to stop."""
-        if self._unreleased:  # a storage fault's re-queue failed: owed before claiming more
-            self._requeue()
-            if self._unreleased:
-                self._stop.wait(self._backoff)
-                return True
+    def _top_up(self, inflight: deque[tuple[Job, Future[Prepared]]]) -> None:
+        """Claim jobs until ``inflight`` holds :meth:`claim_limit` and start parsing them."""
         limit = self.claim_limit()
         if len(inflight) < limit:
             claimed = self.queue.claim_many(limit - len(inflight), self.max_inflight_bytes)
@@ -470,6 +467,16 @@ class WorkerPool:
                 if self.recordings:
                     self._payloads[job.job] = (payload, filename)
                 inflight.append((job, self._submit_parse(payload, filename, job.task)))
+
+    def _claim_and_write(self, inflight: deque[tuple[Job, Future[Prepared]]]) -> bool:
+        """Claim jobs up to :meth:`claim_limit`, start parsing them, write one batch (the jobs behind
+        it claimed and parsing first, see :class:`WorkerPool`); False to stop."""
+        if self._unreleased:  # a storage fault's re-queue failed: owed before claiming more
+            self._requeue()
+            if self._unreleased:
+                self._stop.wait(self._backoff)
+                return True
+        self._top_up(inflight)
         if not inflight:
             self._wake.wait(self.poll)
             self._wake.clear()
@@ -490,6 +497,8 @@ class WorkerPool:
         for _, f in batch:
             if f.exception() is None and (sec := f.result().seconds) > 0:
                 self._parse_seconds = sec if self._parse_seconds <= 0 else 0.7 * self._parse_seconds + 0.3 * sec
+        if self._pool is not None:  # the parsers work on the next batch while this one is written
+            self._top_up(inflight)
         t0 = time.monotonic()
         try:
             if not self._write_batch(batch):

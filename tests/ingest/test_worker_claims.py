@@ -55,3 +55,31 @@ def test_two_workers_on_one_queue_share_the_jobs(tmp_path: Path) -> None:
 def test_prepare_bytes_says_how_long_it_took() -> None:
     p = prepare_bytes(_tracks(1, "x"))
     assert p.seconds > 0 and p.trajectories  # a tracks/1 parse: what claim_limit is sized by
+
+
+def test_the_parsers_work_on_the_next_jobs_while_a_batch_is_written(tmp_path: Path) -> None:
+    # the writer claims (and so starts parsing) the jobs behind a batch before it writes that batch,
+    # so the parser process and the writer run side by side instead of taking turns
+    queue = JobQueue(str(tmp_path / "jobs.sqlite"))
+    pool = WorkerPool(queue, Ingestor(open_store("memory"), ArrayStore(tmp_path / "arrays")), processes=1, batch=3)
+    seen: list[tuple[int, int]] = []  # per write: jobs in it, jobs claimed beyond it
+    write = pool.ingestor.ingest_batch
+
+    def watched(items):  # the real write, the job table looked at as it starts
+        seen.append((len(items), queue.counts().get("running", 0) - len(items)))
+        return write(items)
+
+    pool.ingestor.ingest_batch = watched  # type: ignore[method-assign]
+    n = 9
+    jobs = [queue.submit(_tracks(seed, f"ahead-{seed}")) for seed in range(n)]
+    pool.start()
+    try:
+        done = [pool.wait(j.job, timeout=300) for j in jobs]
+    finally:
+        pool.stop()
+    assert [j.state for j in done] == ["done"] * n, [j.error for j in done]
+    written = 0
+    for size, ahead in seen:
+        written += size
+        if written < n:  # jobs were left: at least one was parsing while this batch was written
+            assert ahead >= 1, seen
