@@ -19,7 +19,7 @@ import io
 import json
 import re
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Annotated, Any, Literal, overload
 
 import numpy as np
@@ -36,9 +36,10 @@ from pydantic import (
 )
 
 import ingest.input_limits as limits
-import ingest.plausibility as plausibility
+from ingest.format_error import FormatError
 from ingest.numeric_json import nested_array
 from ingest.segment_columns import SegmentColumns, decode_rows
+from ingest.track_arrays import TrackArrays, checked_arrays
 from ontology.ids import ID_PATTERN
 from ontology.ids import MAX_LENGTH as MAX_ID_LENGTH
 
@@ -46,7 +47,7 @@ from ontology.ids import MAX_LENGTH as MAX_ID_LENGTH
 MOTIONS: tuple[str, ...] = ("idle", "grasp", "move", "handover", "screw", "hold")
 ROLES: tuple[str, ...] = ("main", "assistant")
 OBJECT_ROLES: tuple[str, ...] = ("part", "base", "support")
-DEFAULT_MAX_BYTES = 200 * 1024 * 1024
+DEFAULT_MAX_BYTES = limits.MAX_BYTES
 
 Id = Annotated[str, Field(min_length=1, max_length=MAX_ID_LENGTH, pattern=ID_PATTERN)]  # the one rule: ontology/ids.py
 
@@ -69,31 +70,6 @@ def _nested(value: Any) -> Any:
 #: A numeric array field: nested JSON lists in the schema, a numpy array or nested lists in Python.
 def _array_field(list_type: Any) -> Any:
     return Annotated[list_type, WrapValidator(_keep_array), PlainSerializer(_nested, when_used="always")]
-
-
-class FormatError(ValueError):
-    """Bad input: ``where`` is a JSON path into the document, ``reason`` says what is wrong.
-
-    Parameters
-    ----------
-    where : str
-        JSON path of the offending value (``hands.h1.positions[12]``); empty for the whole document.
-    reason : str
-        What is wrong, for a person to read.
-    """
-
-    def __init__(self, where: str, reason: str):
-        self.where = where
-        self.reason = reason
-        super().__init__(f"{where}: {reason}" if where else reason)
-
-    def __reduce__(self) -> tuple[type[FormatError], tuple[str, str]]:
-        # raised in a parser process, it crosses back to the writer with where and reason intact
-        return (type(self), (self.where, self.reason))
-
-    def as_dict(self) -> dict[str, str]:
-        """``{"where", "reason"}``: the error body of a 4xx answer."""
-        return {"where": self.where, "reason": self.reason}
 
 
 class _Model(BaseModel):
@@ -145,55 +121,6 @@ class HandInfo(_Model):
     side: Literal["left", "right"]
 
 
-@dataclass
-class TrackArrays:
-    """The numeric content of a ``tracks/1`` document."""
-
-    time: np.ndarray  # (N,)
-    hands: dict[str, np.ndarray]  # id -> (N, K, 3), NaN where lost
-    objects: dict[str, np.ndarray]  # id -> (N, P, 3); static objects broadcast
-    keypoints: dict[str, list[str]] = field(default_factory=dict)
-
-
-def _shape_of(positions: Any, where: str, inner: int) -> np.ndarray:
-    """Nested lists -> float array (NaN for null); raise a FormatError on ragged or bad values."""
-    try:
-        arr = np.array(positions, dtype=float)
-    except (TypeError, ValueError):
-        arr = None
-    if arr is None or arr.dtype == object:
-        raise FormatError(where, "ragged array: every frame must have the same number of points, each x, y, z")
-    if arr.ndim != inner or arr.shape[-1] != 3:
-        raise FormatError(where, f"expected {inner}-d array ending in 3 coordinates, got shape {list(arr.shape)}")
-    return arr
-
-
-def _hand_array(positions: Any, n_kp: int, where: str) -> np.ndarray:
-    if isinstance(positions, np.ndarray):  # decoded in one piece: only the shape is left to check
-        if positions.ndim != 3 or positions.shape[2] != 3:
-            raise FormatError(where, "each keypoint must be [x, y, z] or null")
-        if positions.shape[1] != n_kp:
-            raise FormatError(f"{where}[0]", f"{positions.shape[1]} points but {n_kp} keypoints are named")
-        if np.isinf(positions).any():
-            raise FormatError(where, "infinite coordinate")
-        return np.asarray(positions, dtype=float)
-    # Whole-frame nulls are common (tracker lost the hand): fill them before the fast conversion.
-    nan_frame = [[None, None, None]] * n_kp
-    filled = [nan_frame if p is None else [nan_frame[0] if k is None else k for k in p] for p in positions]
-    for i, p in enumerate(filled):
-        if len(p) != n_kp:
-            raise FormatError(f"{where}[{i}]", f"{len(p)} points but {n_kp} keypoints are named")
-    arr = np.array(filled, dtype=float) if filled else np.zeros((0, n_kp, 3))
-    if arr.dtype == object or arr.ndim != 3 or arr.shape[2] != 3:
-        raise FormatError(where, "each keypoint must be [x, y, z] or null")
-    return arr
-
-
-#: Metres per length unit and seconds per time unit of ``tracks/1``.
-LENGTH_UNITS: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001}
-TIME_UNITS: dict[str, float] = {"s": 1.0, "ms": 0.001}
-
-
 class Tracks(_Model):
     """``tracks/1``: 3D tracks of both people's hands and of the objects.
 
@@ -225,13 +152,9 @@ class Tracks(_Model):
             raise FormatError("units", f"units {self.units!r} and length_unit {self.length_unit!r} disagree; "
                               "give length_unit only")
         unit = self.units if "units" in given and "length_unit" not in given else self.length_unit
-        self._arrays = _build_arrays(self, LENGTH_UNITS[unit], TIME_UNITS[self.time_unit])
+        self._arrays = checked_arrays(self, unit, self.time_unit)
         if unit != "m" or self.time_unit != "s":
             self._to_si()
-        a = self._arrays
-        problems = plausibility.check(a.time, self.fps, a.hands, a.objects, {k: v.role for k, v in self.agents.items()})
-        if problems:
-            raise FormatError(*problems[0])
         return self
 
     def _to_si(self) -> None:
@@ -258,44 +181,6 @@ class Tracks(_Model):
     def hand_info(self) -> dict[str, HandInfo]:
         """Hand id -> its agent and side (what ``segments/1`` keeps of a hand)."""
         return {k: HandInfo(agent=h.agent, side=h.side) for k, h in self.hands.items()}
-
-
-def _build_arrays(doc: Tracks, metres: float = 1.0, seconds: float = 1.0) -> TrackArrays:
-    t = np.asarray(doc.time, dtype=float) * seconds
-    if t.ndim != 1 or t.size < 2:
-        raise FormatError("time", "at least 2 frame times (seconds) are needed")
-    if not np.isfinite(t).all():
-        raise FormatError("time", "not a number JSON allows; times must be finite")
-    bad = np.flatnonzero(np.diff(t) <= 0)
-    if bad.size:
-        i = int(bad[0]) + 1
-        raise FormatError(f"time[{i}]", f"times must be strictly increasing: {t[i]} follows {t[i - 1]}")
-    n = t.size
-    hands: dict[str, np.ndarray] = {}
-    for hid, h in doc.hands.items():
-        where = f"hands.{hid}"
-        if h.agent not in doc.agents:
-            raise FormatError(f"{where}.agent", f"unknown agent {h.agent!r}; agents are {sorted(doc.agents)}")
-        if len(h.positions) != n:
-            raise FormatError(f"{where}.positions", f"{len(h.positions)} frames but time has {n}")
-        hands[hid] = _hand_array(h.positions, len(h.keypoints), f"{where}.positions")
-        if metres != 1.0:
-            hands[hid] = hands[hid] * metres
-    objects: dict[str, np.ndarray] = {}
-    for oid, o in doc.objects.items():
-        where = f"objects.{oid}.positions"
-        p = 2 if o.shape == "segment" else 4
-        arr = _shape_of(o.positions, where, 2 if o.static else 3)
-        if arr.shape[-2] != p:
-            raise FormatError(where, f"a {o.shape} has {p} points, got {arr.shape[-2]}")
-        if not o.static and arr.shape[0] != n:
-            raise FormatError(where, f"{arr.shape[0]} frames but time has {n}")
-        if not np.isfinite(arr).all():
-            raise FormatError(where, "object positions must be finite numbers (no null, NaN or infinity)")
-        if metres != 1.0:
-            arr = arr * metres
-        objects[oid] = np.broadcast_to(arr, (n, p, 3)) if o.static else arr
-    return TrackArrays(time=t, hands=hands, objects=objects, keypoints={k: h.keypoints for k, h in doc.hands.items()})
 
 
 class Segment(_Model):

@@ -19,9 +19,10 @@ import numpy as np
 
 import ontology.limits as _defaults
 
-__all__ = ["MAX_DEPTH", "MAX_FRAMES", "MAX_HANDS", "MAX_OBJECTS", "MAX_SEGMENTS", "MAX_DECOMPRESSED", "InputLimits",
+__all__ = ["MAX_BYTES", "MAX_DEPTH", "MAX_FRAMES", "MAX_HANDS", "MAX_OBJECTS", "MAX_SEGMENTS", "MAX_DECOMPRESSED", "InputLimits",
            "json_depth"]
 
+MAX_BYTES = 200 * 1024 * 1024  # the largest upload file a reader takes (``parse_bytes``' max_bytes)
 MAX_DEPTH = _defaults.DEFAULT_MAX_DEPTH
 MAX_FRAMES = _defaults.DEFAULT_MAX_FRAMES
 MAX_HANDS = _defaults.DEFAULT_MAX_HANDS

@@ -113,7 +113,7 @@ def read_header(data: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BY
     >>> read_header(b'{"format": "segments/1", "demo_id": "..", "task": "t"}')
     Traceback (most recent call last):
     ...
-    ingest.formats.FormatError: demo_id: '..' is not a valid name: 1-80 characters of letters, digits, '_', ':', '-' and '.', starting with a letter or digit, no '..' and no trailing '.'
+    ingest.format_error.FormatError: demo_id: '..' is not a valid name: 1-80 characters of letters, digits, '_', ':', '-' and '.', starting with a letter or digit, no '..' and no trailing '.'
     """
     caps = caps or InputLimits()
     if len(data) == 0:

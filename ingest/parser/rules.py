@@ -32,7 +32,7 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ingest.formats import FormatError
+from ingest.format_error import FormatError
 from ingest.parser.state_variables import Scene, StateVariables
 
 __all__ = ["DEFAULT_RULES", "NO_MATCH", "UNKNOWN", "Rule", "RuleTable", "touch_pairs", "load_rules", "classify"]
@@ -232,7 +232,7 @@ def load_rules(path: str | Path | None = None) -> RuleTable:
     >>> load_rules("/nonexistent/rules.json")
     Traceback (most recent call last):
         ...
-    ingest.formats.FormatError: cannot read rule table /nonexistent/rules.json: ...
+    ingest.format_error.FormatError: cannot read rule table /nonexistent/rules.json: ...
     """
     p = Path(path) if path is not None else DEFAULT_RULES
     try:

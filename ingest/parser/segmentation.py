@@ -26,11 +26,12 @@ was pushed.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ingest.formats import AgentInfo, Segment, Segments, Tracks
 from ingest.parser.rules import NO_MATCH, UNKNOWN, RuleTable, classify, load_rules, touch_pairs
 from ingest.parser.state_variables import (
     ParserConfig,
@@ -42,13 +43,18 @@ from ingest.parser.state_variables import (
     scene_from_tracks,
 )
 
-__all__ = ["ParserConfig", "RuleTable", "segment", "segment_scene", "frame_codes", "LabelCodec",
+if TYPE_CHECKING:  # the pydantic models only where a result is validated (taskkb segment does without)
+    from ingest.formats import Segment, Segments, Tracks
+
+__all__ = ["ParserConfig", "RuleTable", "segment", "segment_scene", "segment_json", "frame_codes", "LabelCodec",
            "default_rules", "parser_record", "PARSER_VERSION", "TOUCH_FRACTION"]
 
 _DEFAULT_RULES: RuleTable | None = None
 #: Recorded with every parse (``segments/1`` ``parser.version``); bumped when the same input and
 #: settings can give other segments.
 PARSER_VERSION = "taskkb-parser/2"
+#: From here up msgspec writes a float with an exponent otherwise than pydantic (``1e16``, ``1e+16``).
+_BIG = 1e16
 #: Share of a segment's frames on which an object must be measured in touch with the segment's object
 #: to be listed in its ``touching`` (a majority: a leg brushing the top at the end of a move is not).
 TOUCH_FRACTION = 0.5
@@ -316,28 +322,38 @@ class _TouchLog:
             self.t, self.rows = self.t[keep], self.rows[keep]
 
 
-def _to_segments(runs: list[tuple[int, float, float]], hand: str, agent: str, object_ids: list[str],
-                 table: RuleTable, codec: LabelCodec, touch: _TouchLog, h: int) -> list[Segment]:
-    out: list[Segment] = []
+def _rows(runs: list[tuple[int, float, float]], hand: str, agent: str, object_ids: list[str],
+          table: RuleTable, codec: LabelCodec, touch: _TouchLog, h: int) -> list[dict[str, Any]]:
+    """The segments of one hand's runs as ``segments/1`` rows (the fields of ``Segment`` in its order)."""
+    out: list[dict[str, Any]] = []
     for code, start, end in runs:
         if code < 0 or end <= start:
             continue
         m, o, tg = codec.decode(code)
-        out.append(Segment(agent=agent, hand=hand, motion=table.motions[m], object=object_ids[o] if o >= 0 else None,
-                           start=round(start, 6), end=round(end, 6), target=object_ids[tg] if tg >= 0 else None,
-                           touching=touch.touching(o, start, end, object_ids)))
+        out.append({"agent": agent, "hand": hand, "motion": table.motions[m], "object": object_ids[o] if o >= 0 else None,
+                    "start": round(start, 6), "end": round(end, 6), "target": object_ids[tg] if tg >= 0 else None,
+                    "touching": touch.touching(o, start, end, object_ids)})
     if runs:
         touch.trim(h, runs[-1][2])
     return out
 
 
+def _to_segments(runs: list[tuple[int, float, float]], hand: str, agent: str, object_ids: list[str],
+                 table: RuleTable, codec: LabelCodec, touch: _TouchLog, h: int) -> list[Segment]:
+    from ingest.formats import Segment
+
+    return [Segment(**row) for row in _rows(runs, hand, agent, object_ids, table, codec, touch, h)]
+
+
 def _header(tracks: Tracks) -> dict:
+    """``demo_id``, ``task``, ``agents``, ``hands`` and ``objects`` of the ``segments/1`` document, as
+    plain dicts in the models' field order (of a ``Tracks`` or a ``PlainTracks``)."""
     return {
         "demo_id": tracks.demo_id,
         "task": tracks.task,
-        "agents": {k: AgentInfo(role=v.role, kind=v.kind) for k, v in tracks.agents.items()},
-        "hands": tracks.hand_info,
-        "objects": tracks.object_info,
+        "agents": {k: {"role": v.role, "kind": v.kind} for k, v in tracks.agents.items()},
+        "hands": {k: {"agent": h.agent, "side": h.side} for k, h in tracks.hands.items()},
+        "objects": {k: {"type": o.type, "role": o.role} for k, o in tracks.objects.items()},
     }
 
 
@@ -376,14 +392,31 @@ def parser_record(config: ParserConfig, used: ParserConfig, table: RuleTable, ca
             "contact": calibration}
 
 
-def _build(header: dict, segments: list[Segment], motions: list[str] | None = None,
-           record: dict | None = None) -> Segments:
-    segs = sorted(segments, key=lambda s: (s.agent, s.hand, s.start))
+def _document(header: dict, segments: list[Segment] | list[dict[str, Any]], record: dict | None = None) -> dict:
+    """The ``segments/1`` document of the segments (objects or rows), sorted by agent, hand and
+    start, its fields in the model's order; ValueError when there is none."""
+    if segments and isinstance(segments[0], dict):
+        segs: list[Any] = sorted(segments, key=lambda s: (s["agent"], s["hand"], s["start"]))
+    else:
+        segs = sorted(segments, key=lambda s: (s.agent, s.hand, s.start))
     if not segs:
         raise ValueError("no segment: every hand was lost for the whole recording")
-    extra = {"parser": record} if record is not None else {}
-    return Segments.model_validate({"format": "segments/1", "segments": segs, **header, **extra},
-                                   context={"motions": motions} if motions else None)
+    doc = {"format": "segments/1", "demo_id": header["demo_id"], "task": header["task"], "agents": header["agents"],
+           "segments": segs, **{k: v for k, v in header.items() if k not in ("demo_id", "task", "agents")}}
+    if record is not None:
+        doc["parser"] = record
+    return doc
+
+
+def _validated(doc: dict, motions: list[str] | None = None) -> Segments:
+    from ingest.formats import Segments
+
+    return Segments.model_validate(doc, context={"motions": motions} if motions else None)
+
+
+def _build(header: dict, segments: list[Segment], motions: list[str] | None = None,
+           record: dict | None = None) -> Segments:
+    return _validated(_document(header, segments, record), motions)
 
 
 def _example_tracks() -> Tracks:
@@ -482,6 +515,14 @@ def segment_scene(scene: Scene, header: dict, config: ParserConfig | None = None
     >>> segment_scene(scene_from_tracks(tracks), _header(tracks)) == segment(tracks)
     True
     """
+    doc, motions = _scene_document(scene, header, config, rules, source)
+    return _validated(doc, motions)
+
+
+def _scene_document(scene: Scene, header: dict, config: ParserConfig | None = None, rules: RuleTable | None = None,
+                    source: dict | None = None) -> tuple[dict, list[str]]:
+    """:func:`segment_scene`'s document before the model validates it (plain dicts and lists), and
+    the motions of the rule table."""
     table = rules or default_rules()
     given = config or ParserConfig()
     config = adapted(given, scene)
@@ -490,12 +531,78 @@ def segment_scene(scene: Scene, header: dict, config: ParserConfig | None = None
     t = scene.time
     touch = _TouchLog(len(scene.object_ids), 0)
     touch.append(t, extra["intouch"])
-    segs: list[Segment] = []
+    rows: list[dict[str, Any]] = []
     for h, hid in enumerate(scene.hand_ids):
         stream = _HandStream(_idle_code(table, codec), config.min_duration)
         runs = stream.feed(t, codes[:, h]) + stream.finish(float(t[-1]))
-        segs += _to_segments(runs, hid, scene.hand_agents[h], scene.object_ids, table, codec, touch, -1)
+        rows += _rows(runs, hid, scene.hand_agents[h], scene.object_ids, table, codec, touch, -1)
     record = parser_record(given, config, table, extra["calibration"])
     if source:
         record["source"] = dict(source)
-    return _build(header, segs, table.motions, record)
+    return _document(header, rows, record), table.motions
+
+
+def segment_json(tracks: Tracks, config: ParserConfig | None = None, rules: RuleTable | None = None) -> bytes:
+    """:func:`segment` as ``segments/1`` JSON: the bytes of the validated model's
+    ``model_dump_json(exclude_none=True, indent=1)`` and a newline, written by msgspec from the
+    parser's rows, without building the pydantic models (what ``taskkb segment`` prints).
+
+    Parameters
+    ----------
+    tracks : ingest.formats.Tracks or ingest.track_arrays.PlainTracks
+    config : ParserConfig, optional
+    rules : RuleTable, optional
+        As for :func:`segment`.
+
+    Returns
+    -------
+    bytes
+        The document, indented by one space, newline-terminated.
+
+    Raises
+    ------
+    ValueError
+        As :func:`segment`, and the model's ``ValidationError`` (a ValueError) for what it refuses.
+
+    Notes
+    -----
+    The parser makes valid documents by construction; what it cannot promise is checked here (a
+    negative start time, a rule table's motion that is no id) and any such document, or one whose
+    numbers msgspec would write otherwise than pydantic (an exponent of 16 or more: ``1e16``
+    against ``1e+16``) or not at all (a numpy scalar), is validated and written by the model
+    instead, so the bytes and the errors are always the model's. O(size of the document).
+
+    Examples
+    --------
+    >>> from app.commands.segment import encode
+    >>> tracks = _example_tracks()
+    >>> segment_json(tracks) == encode(segment(tracks))
+    True
+    """
+    import msgspec
+
+    from ontology.ids import is_id
+
+    doc, motions = _scene_document(scene_from_tracks(tracks), _header(tracks), config, rules, tracks.source)
+    segs = doc["segments"]
+    plain = (min(s["start"] for s in segs) >= 0 and max(s["end"] for s in segs) < _BIG
+             and all(is_id(m) and "\n" not in m for m in motions) and _plain_json(doc["parser"]))
+    if not plain:
+        return _validated(doc, motions).model_dump_json(exclude_none=True, indent=1).encode() + b"\n"
+    doc["segments"] = [{k: v for k, v in s.items() if v is not None} for s in segs]
+    return msgspec.json.format(msgspec.json.encode(doc), indent=1) + b"\n"
+
+
+def _plain_json(value: Any) -> bool:
+    """Whether msgspec writes ``value`` (a parser record) as pydantic does: str, bool, int, None,
+    finite floats below :data:`_BIG`, and lists and str-keyed dicts of them. O(size)."""
+    if value is None or type(value) in (str, bool, int):
+        return True
+    if type(value) is float:
+        return math.isfinite(value) and abs(value) < _BIG
+    if type(value) in (list, tuple):
+        return all(map(_plain_json, value))
+    if type(value) is dict:
+        return all(type(k) is str for k in value) and all(map(_plain_json, value.values()))
+    return False
+

@@ -60,7 +60,7 @@ def read(fmt: str, inputs: list[str | Path]) -> Streams:
     >>> read("vhs", [])
     Traceback (most recent call last):
         ...
-    ingest.formats.FormatError: from: unknown format 'vhs'; importers: optitrack, c3d, rosbag, keypoints
+    ingest.format_error.FormatError: from: unknown format 'vhs'; importers: optitrack, c3d, rosbag, keypoints
     """
     if fmt not in IMPORTERS:
         raise FormatError("from", f"unknown format {fmt!r}; importers: {', '.join(IMPORTERS)}")

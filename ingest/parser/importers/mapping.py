@@ -30,7 +30,7 @@ Examples
 ...     update={"source": "wrist_b"})}}))
 Traceback (most recent call last):
     ...
-ingest.formats.FormatError: hands.a.right.source: no rigid body or point 'wrist_b' in the recording; it has: rod, wrist_a
+ingest.format_error.FormatError: hands.a.right.source: no rigid body or point 'wrist_b' in the recording; it has: rod, wrist_a
 """
 
 from __future__ import annotations
@@ -191,7 +191,7 @@ def load_mapping(path: str | Path) -> Mapping:
     >>> load_mapping("/nonexistent.yaml")
     Traceback (most recent call last):
         ...
-    ingest.formats.FormatError: cannot read mapping /nonexistent.yaml: ...
+    ingest.format_error.FormatError: cannot read mapping /nonexistent.yaml: ...
     """
     p = Path(path)
     try:
@@ -227,7 +227,7 @@ def parse_mapping(text: str | bytes, name: str, shown: str | None = None) -> Map
     >>> parse_mapping('{"format": "mapping/1", "demo_id": "d", "task": "t"}', "m.json")
     Traceback (most recent call last):
         ...
-    ingest.formats.FormatError: agents: mapping m.json: Field required
+    ingest.format_error.FormatError: agents: mapping m.json: Field required
     """
     try:
         if name.endswith((".yaml", ".yml")):
