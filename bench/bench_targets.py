@@ -75,18 +75,18 @@ def startup() -> list[str]:
 def segment_rtf(tmp: str) -> list[str]:
     from bench_input import best, recording
 
-    from app.commands.segment import encode
-    from ingest.formats import parse_file
-    from ingest.parser.segmentation import segment
+    from ingest.parser.segmentation import segment_json
+    from ingest.track_arrays import read_tracks
 
     path = os.path.join(tmp, "rec.tracks.json")
     with open(path, "w") as f:
         json.dump(recording(193.0), f, separators=(",", ":"))
-    tracks = parse_file(path)
+    tracks = read_tracks(path)  # what the command runs: msgspec in (None would be a recording the model must read)
+    assert tracks is not None
     duration = float(tracks.arrays.time[-1] - tracks.arrays.time[0])
-    t_in = best(lambda: parse_file(path), repeat=2)
-    t_all = best(lambda: encode(segment(parse_file(path))), repeat=2)
-    cpu_all = best(lambda: encode(segment(parse_file(path))), repeat=2, clock=time.process_time)
+    t_in = best(lambda: read_tracks(path), repeat=2)
+    t_all = best(lambda: segment_json(read_tracks(path)), repeat=2)
+    cpu_all = best(lambda: segment_json(read_tracks(path)), repeat=2, clock=time.process_time)
     t_cmd, cpu_cmd = _command_run([*TASKKB, "segment", path], tmp)
     return [f"recording {duration:.0f} s, {os.path.getsize(path) / 1e6:.1f} MB JSON, {len(tracks.objects)} objects: "
             f"decode+validate {t_in:.3f} s, whole {t_all:.3f} s ({cpu_all:.3f} s of CPU)",

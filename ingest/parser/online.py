@@ -62,10 +62,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ingest.formats import Segment, Segments, Tracks
+from ingest.parser.rule_models import RuleTable
 from ingest.parser.running import RunningContact, RunningNoise
 from ingest.parser.segmentation import (
     LabelCodec,
-    RuleTable,
     _build,
     _HandStream,
     _header,

@@ -24,18 +24,23 @@ Examples
 
 from __future__ import annotations
 
+import functools
 import json
 import re
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ingest.format_error import FormatError
 from ingest.parser.state_variables import Scene, StateVariables
 
-__all__ = ["DEFAULT_RULES", "NO_MATCH", "UNKNOWN", "Rule", "RuleTable", "touch_pairs", "load_rules", "classify"]
+if TYPE_CHECKING:
+    from ingest.parser.rule_models import Rule, RuleTable
+
+__all__ = ["DEFAULT_RULES", "NO_MATCH", "UNKNOWN", "Rule", "RuleTable", "PlainRule", "PlainRuleTable", "check_table",
+           "default_table", "touch_pairs", "load_rules", "classify"]
 
 #: The LACK table (Table II with a ``moving(l)`` column); ``tables/lack-paper.json`` is Table II as printed.
 DEFAULT_RULES = Path(__file__).with_name("tables") / "lack.json"
@@ -48,116 +53,127 @@ _INTOUCH = re.compile(r"^intouch\(l,\s*([A-Za-z]\w*)\)$")
 Tri = bool | Literal["-"]
 
 
-class Rule(BaseModel):
-    """One row of a rule table: the values of the state variables under which a frame is ``motion``.
+def check_table(roles: dict[str, str], variables: list[str], rules: list) -> None:  # noqa: ANN001
+    """ValueError unless the table's rows use only its variables, with true, false or ``"-"``, and
+    its role letters (what :class:`RuleTable` checks after the field types).
 
-    Attributes
+    Parameters
     ----------
-    motion : str
-        The motion the row gives (several rows may give the same motion).
-    handmoving, hand2hand : bool or "-"
-        Required value of the Table I variable; ``"-"`` (the default) does not matter.
-    inhand : str
-        ``"none"`` (no object held), ``"any"``, a role letter of the table (the held object has that
-        role), or ``"-"`` (the default, does not matter).
-    target : str, optional
-        A role letter: the touched object of that role that the segment reports (a screw's base).
+    roles : dict of str to str
+        Role letter -> object role.
+    variables : list of str
+        The table's columns.
+    rules : list of Rule or PlainRule
+        The rows (``inhand``, ``target``, ``model_extra``: the other columns).
 
-    Any other field is a column of the table (``intouch(l,X)``, ``moving(l)``) with value ``true``,
-    ``false`` or ``"-"``; :class:`RuleTable` checks them against its ``variables``.
+    Raises
+    ------
+    ValueError
+        The first problem, naming the row (``rules[i]``).
+
+    Notes
+    -----
+    O(R * V) for R rows of V columns.
 
     Examples
     --------
-    >>> r = Rule.model_validate({"motion": "move", "handmoving": True, "inhand": "l", "intouch(l,b)": False})
-    >>> r.handmoving, r.hand2hand, r.model_extra
-    (True, '-', {'intouch(l,b)': False})
+    >>> check_table({"l": "part"}, ["moving(l)"], [PlainRule("move", inhand="b")])
+    Traceback (most recent call last):
+    ...
+    ValueError: rules[0].inhand: expected none, any, '-' or a role letter, got 'b'
     """
+    for v in variables:
+        m = _INTOUCH.match(v)
+        if v not in ("handmoving", "inhand", "hand2hand", "moving(l)") and not (m and m.group(1) in roles):
+            raise ValueError(f"unknown state variable {v!r}; use handmoving, inhand, hand2hand, moving(l), "
+                             "intouch(l,X) with X in roles")
+    for i, r in enumerate(rules):
+        extra = r.model_extra or {}
+        for key, val in extra.items():
+            if key not in variables:
+                raise ValueError(f"rules[{i}]: {key!r} is not one of the table's variables {variables}")
+            if val not in (True, False, "-"):
+                raise ValueError(f"rules[{i}].{key}: expected true, false or '-', got {val!r}")
+        if r.inhand not in ("-", "none", "any", *roles):
+            raise ValueError(f"rules[{i}].inhand: expected none, any, '-' or a role letter, got {r.inhand!r}")
+        if r.target is not None and r.target not in roles:
+            raise ValueError(f"rules[{i}].target: {r.target!r} is not a role letter of {sorted(roles)}")
 
-    model_config = ConfigDict(extra="allow")
 
-    motion: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_]+$")
+@dataclass(frozen=True, eq=False)
+class PlainRule:
+    """A row of the default table as :func:`default_table` reads it: the attributes of :class:`Rule`
+    (``model_extra``: the other columns, as pydantic keeps them)."""
+
+    motion: str
     handmoving: Tri = "-"
     inhand: str = "-"
     hand2hand: Tri = "-"
     target: str | None = None
+    model_extra: dict[str, Any] = field(default_factory=dict)
 
 
-class RuleTable(BaseModel):
-    """``rules/1``: the rows of Table II (or another task's table), validated.
+@dataclass(frozen=True, eq=False)
+class PlainRuleTable:
+    """The default table as :func:`default_table` reads it: the attributes of :class:`RuleTable`
+    that the parser reads, and its :meth:`model_dump` (what the parser's record hashes)."""
 
-    Attributes
-    ----------
-    format : "rules/1"
-    name : str
-    description : str
-    roles : dict of str to {"part", "base", "support"}
-        Role letters (the paper's l, b, f) and the object roles they stand for.
-    variables : list of str
-        The table's columns: ``handmoving``, ``inhand``, ``hand2hand``, ``moving(l)`` and
-        ``intouch(l,X)`` with X a role letter.
-    rules : list of Rule
-        The rows, tried in order; the first match wins.
-
-    Raises
-    ------
-    pydantic.ValidationError
-        On an unknown variable, a row column not in ``variables``, a value other than true, false
-        or ``"-"``, or an ``inhand`` / ``target`` that is not a role letter.
-
-    Notes
-    -----
-    Paper III.A, the action classification rules (Table II in this project; the LACK table is
-    ``tables/lack.json``).
-
-    Examples
-    --------
-    >>> t = RuleTable.model_validate({"name": "reach", "roles": {"l": "part"}, "variables": ["handmoving", "inhand"],
-    ...                               "rules": [{"motion": "reach", "handmoving": True, "inhand": "none"},
-    ...                                         {"motion": "idle"}]})
-    >>> t.motions
-    ['reach', 'idle']
-    >>> from pydantic import ValidationError
-    >>> try:  # no role b
-    ...     RuleTable.model_validate({"name": "x", "roles": {"l": "part"}, "variables": ["intouch(l,b)"],
-    ...                               "rules": [{"motion": "idle"}]})
-    ... except ValidationError as exc:
-    ...     print(exc.errors()[0]["msg"])
-    Value error, unknown state variable 'intouch(l,b)'; use handmoving, inhand, hand2hand, moving(l), intouch(l,X) with X in roles
-    """
-
-    model_config = ConfigDict(extra="forbid")
-
-    format: Literal["rules/1"] = "rules/1"
-    name: str = Field(min_length=1)
-    description: str = ""
-    roles: dict[str, Literal["part", "base", "support"]]
+    format: str
+    name: str
+    description: str
+    roles: dict[str, str]
     variables: list[str]
-    rules: list[Rule] = Field(min_length=1)
-
-    @model_validator(mode="after")
-    def _check(self) -> RuleTable:
-        for v in self.variables:
-            m = _INTOUCH.match(v)
-            if v not in ("handmoving", "inhand", "hand2hand", "moving(l)") and not (m and m.group(1) in self.roles):
-                raise ValueError(f"unknown state variable {v!r}; use handmoving, inhand, hand2hand, moving(l), "
-                                 "intouch(l,X) with X in roles")
-        for i, r in enumerate(self.rules):
-            extra = r.model_extra or {}
-            for key, val in extra.items():
-                if key not in self.variables:
-                    raise ValueError(f"rules[{i}]: {key!r} is not one of the table's variables {self.variables}")
-                if val not in (True, False, "-"):
-                    raise ValueError(f"rules[{i}].{key}: expected true, false or '-', got {val!r}")
-            if r.inhand not in ("-", "none", "any", *self.roles):
-                raise ValueError(f"rules[{i}].inhand: expected none, any, '-' or a role letter, got {r.inhand!r}")
-            if r.target is not None and r.target not in self.roles:
-                raise ValueError(f"rules[{i}].target: {r.target!r} is not a role letter of {sorted(self.roles)}")
-        return self
+    rules: list[PlainRule]
 
     @property
     def motions(self) -> list[str]:
         """Distinct motions in row order."""
         return list(dict.fromkeys(r.motion for r in self.rules))
+
+    def model_dump(self, mode: str = "python") -> dict[str, Any]:
+        """The table as :meth:`RuleTable.model_dump` gives it (either mode: all JSON values)."""
+        rows = [{"motion": r.motion, "handmoving": r.handmoving, "inhand": r.inhand, "hand2hand": r.hand2hand,
+                 "target": r.target, **r.model_extra} for r in self.rules]
+        return {"format": self.format, "name": self.name, "description": self.description, "roles": dict(self.roles),
+                "variables": list(self.variables), "rules": rows}
+
+
+_ROW_FIELDS = ("motion", "handmoving", "inhand", "hand2hand", "target")
+
+
+@functools.cache
+def default_table() -> PlainRuleTable:
+    """The default table (:data:`DEFAULT_RULES`), read once, without pydantic: our own file, which
+    ``tests/ingest/parser/test_rules_plain.py`` validates with :class:`RuleTable` and compares with
+    this, attribute by attribute; the same row checks run here (:func:`check_table`).
+
+    Returns
+    -------
+    PlainRuleTable
+
+    Examples
+    --------
+    >>> default_table().motions == load_rules().motions
+    True
+    """
+    import msgspec
+
+    data = msgspec.json.decode(DEFAULT_RULES.read_bytes())
+    rows = [PlainRule(**{k: v for k, v in r.items() if k in _ROW_FIELDS},
+                      model_extra={k: v for k, v in r.items() if k not in _ROW_FIELDS}) for r in data["rules"]]
+    table = PlainRuleTable(data.get("format", "rules/1"), data["name"], data.get("description", ""), data["roles"],
+                           data["variables"], rows)
+    check_table(table.roles, table.variables, table.rules)
+    return table
+
+
+def __getattr__(name: str) -> Any:
+    # Rule and RuleTable: the pydantic models, built on first use (ingest.parser.rule_models)
+    if name in ("Rule", "RuleTable"):
+        from ingest.parser import rule_models
+
+        return getattr(rule_models, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def touch_pairs(table: RuleTable, roles: list[str]) -> set[tuple[int, int]]:
@@ -234,6 +250,10 @@ def load_rules(path: str | Path | None = None) -> RuleTable:
         ...
     ingest.format_error.FormatError: cannot read rule table /nonexistent/rules.json: ...
     """
+    from pydantic import ValidationError
+
+    from ingest.parser.rule_models import RuleTable
+
     p = Path(path) if path is not None else DEFAULT_RULES
     try:
         data = json.loads(p.read_text())

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ingest.parser.rules import NO_MATCH, UNKNOWN, RuleTable, classify, load_rules, touch_pairs
+from ingest.parser.rules import NO_MATCH, UNKNOWN, PlainRuleTable, classify, default_table, touch_pairs
 from ingest.parser.state_variables import (
     ParserConfig,
     Scene,
@@ -45,11 +45,11 @@ from ingest.parser.state_variables import (
 
 if TYPE_CHECKING:  # the pydantic models only where a result is validated (taskkb segment does without)
     from ingest.formats import Segment, Segments, Tracks
+    from ingest.parser.rule_models import RuleTable
 
-__all__ = ["ParserConfig", "RuleTable", "segment", "segment_scene", "segment_json", "frame_codes", "LabelCodec",
+__all__ = ["ParserConfig", "segment", "segment_scene", "segment_json", "frame_codes", "LabelCodec",
            "default_rules", "parser_record", "PARSER_VERSION", "TOUCH_FRACTION"]
 
-_DEFAULT_RULES: RuleTable | None = None
 #: Recorded with every parse (``segments/1`` ``parser.version``); bumped when the same input and
 #: settings can give other segments.
 PARSER_VERSION = "taskkb-parser/2"
@@ -60,18 +60,16 @@ _BIG = 1e16
 TOUCH_FRACTION = 0.5
 
 
-def default_rules() -> RuleTable:
-    """The default rule table (:data:`ingest.parser.rules.DEFAULT_RULES`), read once and cached.
+def default_rules() -> PlainRuleTable:
+    """The default rule table (:data:`ingest.parser.rules.DEFAULT_RULES`), read once and cached
+    (:func:`ingest.parser.rules.default_table`: no pydantic model built).
 
     Examples
     --------
     >>> default_rules().name, default_rules() is default_rules()
     ('lack', True)
     """
-    global _DEFAULT_RULES
-    if _DEFAULT_RULES is None:
-        _DEFAULT_RULES = load_rules()
-    return _DEFAULT_RULES
+    return default_table()
 
 
 @dataclass(frozen=True)
@@ -111,7 +109,7 @@ class LabelCodec:
         return code // (b * b), (code // b) % b - 1, code % b - 1
 
 
-def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable, frames: slice | None = None,
+def frame_codes(scene: Scene, config: ParserConfig, table: RuleTable | PlainRuleTable, frames: slice | None = None,
                 carry: np.ndarray | None = None, contact: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
     """Steps 1-2: the label code of every hand at every frame.
 
@@ -284,7 +282,7 @@ class _HandStream:
         return self._release()
 
 
-def _idle_code(table: RuleTable, codec: LabelCodec) -> int:
+def _idle_code(table: RuleTable | PlainRuleTable, codec: LabelCodec) -> int:
     if "idle" in table.motions:
         return int(codec.encode(np.array(table.motions.index("idle")), np.array(-1), np.array(-1)))
     return UNKNOWN
@@ -323,7 +321,7 @@ class _TouchLog:
 
 
 def _rows(runs: list[tuple[int, float, float]], hand: str, agent: str, object_ids: list[str],
-          table: RuleTable, codec: LabelCodec, touch: _TouchLog, h: int) -> list[dict[str, Any]]:
+          table: RuleTable | PlainRuleTable, codec: LabelCodec, touch: _TouchLog, h: int) -> list[dict[str, Any]]:
     """The segments of one hand's runs as ``segments/1`` rows (the fields of ``Segment`` in its order)."""
     out: list[dict[str, Any]] = []
     for code, start, end in runs:
@@ -339,7 +337,7 @@ def _rows(runs: list[tuple[int, float, float]], hand: str, agent: str, object_id
 
 
 def _to_segments(runs: list[tuple[int, float, float]], hand: str, agent: str, object_ids: list[str],
-                 table: RuleTable, codec: LabelCodec, touch: _TouchLog, h: int) -> list[Segment]:
+                 table: RuleTable | PlainRuleTable, codec: LabelCodec, touch: _TouchLog, h: int) -> list[Segment]:
     from ingest.formats import Segment
 
     return [Segment(**row) for row in _rows(runs, hand, agent, object_ids, table, codec, touch, h)]
@@ -357,7 +355,7 @@ def _header(tracks: Tracks) -> dict:
     }
 
 
-def parser_record(config: ParserConfig, used: ParserConfig, table: RuleTable, calibration: dict) -> dict:
+def parser_record(config: ParserConfig, used: ParserConfig, table: RuleTable | PlainRuleTable, calibration: dict) -> dict:
     """What the parser records in ``segments/1`` (``parser``): how these segments were made.
 
     Parameters
@@ -422,7 +420,7 @@ def _build(header: dict, segments: list[Segment], motions: list[str] | None = No
 def _example_tracks() -> Tracks:
     """The recording of the docstring examples: 4 s at 30 fps, one hand reaches for a leg lying on
     the platform (from 0.3 m away, 1-1.5 s), stops on it and lifts it off (2.5-3.5 s)."""
-    from ingest.formats import parse_document
+    from ingest.formats import Tracks, parse_document
 
     t = np.arange(120) / 30
     x = 0.6 * np.clip(1.5 - t, 0, 0.5)

@@ -40,14 +40,13 @@ A still wrist 2 cm from a table leg, and another agent's wrist 10 cm further awa
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
-from pydantic import ConfigDict, TypeAdapter
-from pydantic.dataclasses import dataclass as settings_dataclass
 
 from ingest.parser import geometry
 from ingest.parser.comotion import calibrate_contact, comotion
@@ -70,13 +69,15 @@ __all__ = [
 ]
 
 
-@settings_dataclass(config=ConfigDict(extra="forbid"))
+@dataclass
 class ParserConfig:
     """Every threshold of the parser; defaults are the paper's values (Table I) where it gives one.
 
-    A pydantic dataclass: the settings file (``taskkb segment --config``) and the per-task settings
-    over HTTP are this model (JSON Schema: ``schemas/parser-settings.schema.json``); values are
-    converted as pydantic does (``"0.06"`` -> 0.06, ``"false"`` -> False).
+    A plain dataclass (made at once, no pydantic imported: ``taskkb segment`` runs without it);
+    what users give (the settings file of ``taskkb segment --config``, the per-task settings over
+    HTTP) is validated by pydantic in :meth:`from_dict`, which also gives the JSON Schema
+    (``schemas/parser-settings.schema.json``); values are converted as pydantic does (``"0.06"``
+    -> 0.06, ``"false"`` -> False).
 
     Parameters
     ----------
@@ -164,9 +165,15 @@ class ParserConfig:
     comotion_tolerance: float = 0.35
     comotion_min_duration: float = 0.3
 
+    #: How pydantic validates this dataclass (:meth:`from_dict`, :meth:`json_schema`).
+    __pydantic_config__ = {"extra": "forbid"}  # noqa: RUF012 - read by pydantic, never changed
+
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.type == "float" and type(value) is int:  # as pydantic made it: 1 -> 1.0 (recorded as such)
+                value = float(value)
+                object.__setattr__(self, f.name, value)
             if isinstance(value, float) and not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"ParserConfig.{f.name} must be a finite number >= 0, got {value!r}")
 
@@ -203,10 +210,12 @@ class ParserConfig:
         unknown = sorted(set(data) - known)
         if unknown:
             raise ValueError(f"unknown parser settings {unknown}; known: {sorted(known)}")
+        if not data:
+            return cls()
         from pydantic import ValidationError
 
         try:
-            return cls(**data)
+            return _adapter(cls).validate_python(data)
         except ValidationError as exc:
             err = exc.errors()[0]
             name = ".".join(str(x) for x in err.get("loc", ())) or next(
@@ -233,7 +242,15 @@ class ParserConfig:
         >>> ParserConfig.json_schema()["properties"]["inhand_distance"]["default"]
         0.05
         """
-        return TypeAdapter(cls).json_schema()
+        return _adapter(cls).json_schema()
+
+
+@functools.cache
+def _adapter(cls: type) -> Any:
+    """pydantic's TypeAdapter of the dataclass ``cls``, made on first use (pydantic imported then)."""
+    from pydantic import TypeAdapter
+
+    return TypeAdapter(cls)
 
 
 @dataclass

@@ -46,6 +46,19 @@ def test_segment_imports_no_drawing_server_or_store() -> None:
     assert "numpy" in mods
     assert not mods & set(HEAVY), mods & set(HEAVY)
     assert "pydantic_settings" not in mods  # the upload caps' defaults come without the settings class
+    assert "pydantic" not in mods  # a plainly valid recording: msgspec in, msgspec out, no model built
+
+
+def test_segment_of_a_bad_recording_names_the_field_as_the_model_does(tmp_path: Path) -> None:
+    """A recording the msgspec reader hands over: the model's error, its JSON path, exit 2."""
+    doc = json.loads((BUNDLED / "lack-sim-01.tracks.json").read_text())
+    doc["fps"] = 0
+    bad = tmp_path / "bad.tracks.json"
+    bad.write_text(json.dumps(doc))
+    r = subprocess.run([sys.executable, "-m", "app.cli", "segment", str(bad)], capture_output=True, text=True,
+                       check=False, timeout=120)
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.strip() == f"taskkb segment: {bad}: fps: Input should be greater than 0"
 
 
 def test_graph_json_imports_no_drawing_server_or_store(tmp_path: Path) -> None:
