@@ -7,6 +7,11 @@ through ``version``, a cheap callable (the queue's write counter, shared by ever
 same queue) checked on each lookup.
 Bounded by count (``max_entries``) and size (``max_bytes`` of answer bodies; an answer above a
 quarter of it is not kept): past either the cache is cleared rather than tracking recency.
+
+Warm answers across the writer's commits (:func:`warm_around`): after a write every reader of a URL
+would otherwise wait for its one recomputation, so the ingest writer of this process recomputes the
+answers asked again since they were computed *before* it publishes its jobs as done (the answers
+then become current at the same moment as the write).
 """
 
 from __future__ import annotations
@@ -14,12 +19,16 @@ from __future__ import annotations
 import asyncio
 import json
 import threading
+import time
 from collections.abc import Awaitable, Callable, Hashable, MutableMapping
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
 
 from fastapi import Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.encoders import jsonable_encoder
+
+T = TypeVar("T")
 
 
 def _size(value: Any) -> int:
@@ -46,6 +55,8 @@ class ResponseCache:
         self._lock = threading.Lock()
         self._flights: dict[Hashable, asyncio.Lock] = {}  # event-loop only: one computation per key at a time
         self._heavy: asyncio.Semaphore | None = None
+        self._recompute: dict[Hashable, Callable[[], Any]] = {}  # how each kept answer was computed
+        self._hits: dict[Hashable, int] = {}  # answers given from each entry since it was computed
 
     def stamp(self) -> Hashable:
         """What a cached answer must have been computed at to be current."""
@@ -54,22 +65,95 @@ class ResponseCache:
     def get(self, key: Hashable, stamp: Hashable) -> Any | None:
         """The answer under ``key`` if it was computed at ``stamp``, else None."""
         hit = self._entries.get(key)
-        return hit[1] if hit is not None and hit[0] == stamp else None
+        if hit is None or hit[0] != stamp:
+            return None
+        self._hits[key] = self._hits.get(key, 0) + 1  # no lock: a lost count only skips one warming
+        return hit[1]
 
-    def put(self, key: Hashable, stamp: Hashable, value: Any) -> None:
-        """Keep ``value`` under ``key``, computed at ``stamp``."""
+    def put(self, key: Hashable, stamp: Hashable, value: Any, recompute: Callable[[], Any] | None = None) -> None:
+        """Keep ``value`` under ``key``, computed at ``stamp`` (by ``recompute``, which may be called
+        again to warm it: :meth:`recompute_asked`)."""
         size = _size(value)
         if size > self._max_bytes // 4:  # one answer may not push out everything else
             return
         with self._lock:
             if len(self._entries) >= self._max or self._bytes + size > self._max_bytes:
-                self._entries.clear()
-                self._bytes = 0
+                self._clear()
             old = self._entries.get(key)
             if old is not None:
                 self._bytes -= _size(old[1])
             self._entries[key] = (stamp, value)
             self._bytes += size
+            self._hits[key] = 0
+            if recompute is not None:
+                self._recompute[key] = recompute
+            else:
+                self._recompute.pop(key, None)
+
+    def _clear(self) -> None:
+        """Forget every entry (``_lock`` held)."""
+        self._entries.clear()
+        self._recompute.clear()
+        self._hits.clear()
+        self._bytes = 0
+
+    def recompute_asked(self, limit: int = 8, budget_s: float = 0.1) -> Warmed:
+        """Recompute now, in the caller's thread, the answers asked again since they were computed
+        (most asked first, at most ``limit``, stopping once ``budget_s`` is spent), for
+        :meth:`adopt` to keep once the caller's write is published.
+
+        Parameters
+        ----------
+        limit : int, optional
+            How many answers at most (0: none).
+        budget_s : float, optional
+            Wall-clock time after which no further answer is started.
+
+        Returns
+        -------
+        Warmed
+            The stamp before the write is published, and the answers computed.
+
+        Notes
+        -----
+        O(k) recomputations for k answers, plus O(e log e) to rank the e entries. An answer whose
+        computation raises or gives None is left out (its URL is recomputed when asked, as before).
+        """
+        stamp = self.stamp()
+        with self._lock:
+            asked = sorted((k for k, n in self._hits.items() if n > 0 and k in self._recompute),
+                           key=lambda k: -self._hits[k])[:max(0, limit)]
+            jobs = [(k, self._recompute[k]) for k in asked]
+        out = Warmed(stamp)
+        deadline = time.monotonic() + budget_s
+        for key, compute in jobs:
+            if time.monotonic() > deadline:
+                break
+            try:
+                value = compute()
+            except Exception:  # noqa: BLE001 - a 404/409 answer is not cached: the route computes it
+                continue
+            if value is not None:
+                out.answers.append((key, value, compute))
+        return out
+
+    def adopt(self, warmed: Warmed) -> int:
+        """Keep the answers of :meth:`recompute_asked` as current if the only write since its stamp
+        was the caller's one (the write counter moved by exactly one, no write of this process's
+        routes): otherwise another write may be missing from them and they are dropped.
+
+        Returns
+        -------
+        int
+            How many answers were kept.
+        """
+        before, now = warmed.stamp, self.stamp()
+        generation, version = before  # type: ignore[misc]
+        if not (isinstance(version, int) and now == (generation, version + 1)):
+            return 0
+        for key, value, compute in warmed.answers:
+            self.put(key, now, value, compute)
+        return len(warmed.answers)
 
     async def once(self, key: Hashable, compute: Callable[[], Any], *, heavy: bool = False) -> Any | None:
         """The current answer under ``key``, or ``compute()`` (in a worker thread) kept under it.
@@ -94,7 +178,7 @@ class ResponseCache:
                     else:
                         hit = await run_in_threadpool(compute)
                     if hit is not None:
-                        self.put(key, stamp, hit)
+                        self.put(key, stamp, hit, None if heavy else compute)
         finally:
             if not lock.locked():
                 self._flights.pop(key, None)
@@ -104,10 +188,45 @@ class ResponseCache:
         """Forget every answer (a write went through this server)."""
         with self._lock:
             self._generation += 1
-            self._entries.clear()
-            self._bytes = 0
+            self._clear()
         if self._on_invalidate is not None:
             self._on_invalidate()
+
+
+@dataclass
+class Warmed:
+    """Answers recomputed ahead of a write's publication (:meth:`ResponseCache.recompute_asked`)."""
+
+    stamp: Hashable  #: the cache's stamp when they were computed, before the write is published
+    answers: list[tuple[Hashable, Any, Callable[[], Any]]] = field(default_factory=list)
+
+
+def warm_around(cache: ResponseCache, limit: int) -> Callable[[Callable[[], T]], T]:
+    """What the ingest writer calls its publication through (``WorkerPool.publish``): the answers
+    readers keep asking are recomputed against the written store first and become current together
+    with it, so no reader waits for a recomputation after an upload.
+
+    Parameters
+    ----------
+    cache : ResponseCache
+        This process's cache.
+    limit : int
+        Answers recomputed per publication at most (setting ``cache_warm_answers``; 0: none).
+
+    Returns
+    -------
+    callable
+        ``publish(finish)``: runs ``finish()`` (marking the jobs done) between the two steps.
+    """
+
+    def publish(finish: Callable[[], T]) -> T:
+        warmed = cache.recompute_asked(limit) if limit else None
+        out = finish()
+        if warmed is not None:
+            cache.adopt(warmed)
+        return out
+
+    return publish
 
 
 class _Answer(bytes):

@@ -21,7 +21,7 @@ from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
 from app import __version__
-from app.cache import CachedAnswers, ResponseCache
+from app.cache import CachedAnswers, ResponseCache, warm_around
 from app.deps import Runtime
 from app.error_handlers import add_error_handlers
 from app.observability import Metrics, ObservabilityMiddleware, configure_logging
@@ -84,6 +84,7 @@ def open_runtime(settings: Settings, store: Store) -> Runtime:
                          caps=input_caps(settings))  # checked in the parser processes
     guard = QueryGuard(settings.sparql_workers, settings.sparql_timeout, settings.sparql_max_rows)
     cache = ResponseCache(jobs.version, on_invalidate=jobs.bump_version)
+    workers.publish = warm_around(cache, settings.cache_warm_answers)  # answers current with each upload
     pool = None
     if store.snapshot_aware or store.shared:  # other processes can read it: evaluate where a query can be killed
         pool = QueryPool(store, data.sparql_checkpoints, workers=settings.sparql_workers, queue=settings.sparql_queue,

@@ -150,6 +150,11 @@ _COLS = ("job, demo_id, task, state, error, created, updated, content_hash, repl
 _NAMES = [c.strip() for c in _COLS.split(",")]
 
 
+def _count_write(db: sqlite3.Connection) -> None:
+    """One more on the store's write counter (:meth:`JobQueue.version`), inside ``db``'s transaction."""
+    db.execute("INSERT INTO version (id, n) VALUES (1, 1) ON CONFLICT(id) DO UPDATE SET n = n + 1")
+
+
 class JobQueue:
     """The durable job table. Thread-safe; several processes may open the same file.
 
@@ -184,6 +189,7 @@ class JobQueue:
         # write of this process (the writer's commit, fsync'd, holds ``_lock`` meanwhile)
         self._version_lock = threading.Lock()
         self._version_db = sqlite3.connect(db_path, timeout=30.0, isolation_level=None, check_same_thread=False)
+        self._seen: tuple[int, int] | None = None  # (data_version, write counter) last read
 
     @staticmethod
     def _current(db: sqlite3.Connection) -> bool:
@@ -486,6 +492,8 @@ class JobQueue:
                 if ok:
                     db.execute("DELETE FROM payloads WHERE job=?", (job_id,))
                 out.append(ok)
+            if any(ok and error is None for ok, (_, error) in zip(out, outcomes, strict=True)):
+                _count_write(db)  # the jobs that read done were written: the store changed
             return out
 
         done = self._tx(tx)
@@ -570,31 +578,32 @@ class JobQueue:
     # -- several processes on one host (``taskkb worker``), and their response caches ------------
 
     def version(self) -> int:
-        """What changes whenever a process wrote through this queue (a finished job, or a write
-        recorded by :meth:`bump_version`): SQLite's ``data_version`` of a connection of its own,
-        which changes whenever another connection (this handle's writes included), in any process,
-        commits a change. An empty claim (the writer polling an empty queue) does not change it.
+        """The store's write counter: what changes whenever a process wrote the store through this
+        queue (a finished job that wrote, in :meth:`finish`'s transaction, or a write recorded by
+        :meth:`bump_version`), and only then: an accepted upload, a claim or a failed job leave it, so
+        a response cache keeps its answers over them (each change makes every reader recompute).
 
-        O(1), whatever the number of jobs (a count of the finished jobs took 0.25 ms at 10,000 and
-        is asked on every cached answer); it never waits for a write of this handle (its own
-        connection and lock: a commit's fsync holds the other). It also changes on writes that are
-        not store writes (a claim): a cache is then recomputed, never stale.
+        O(1), whatever the number of jobs: SQLite's ``data_version`` of a connection of its own (it
+        changes whenever another connection, this handle's writes included, in any process, commits)
+        is read first, and the counter only when that moved. It never waits for a write of this
+        handle (its own connection and lock: a commit's fsync holds the other).
 
         Returns
         -------
         int
-            Equal to an earlier value only if nothing was committed in between.
+            Equal to an earlier value only if the store was not written through the queue in between;
+            one more per recorded write.
         """
-        with self._version_lock:  # a read only: it answers on a read-only disk
-            return int(self._version_db.execute("PRAGMA data_version").fetchone()[0])
+        with self._version_lock:  # reads only: it answers on a read-only disk
+            data_version = int(self._version_db.execute("PRAGMA data_version").fetchone()[0])
+            if self._seen is None or self._seen[0] != data_version:
+                row = self._version_db.execute("SELECT n FROM version WHERE id=1").fetchone()
+                self._seen = (data_version, int(row[0]) if row else 0)
+            return self._seen[1]
 
     def bump_version(self) -> None:
         """Record a write made outside a job (a deletion, a SPARQL update, a Graph Store write)."""
-        def tx(db: sqlite3.Connection) -> None:
-            db.execute("CREATE TABLE IF NOT EXISTS version (id INTEGER PRIMARY KEY, n INTEGER NOT NULL)")
-            db.execute("INSERT INTO version (id, n) VALUES (1, 1) ON CONFLICT(id) DO UPDATE SET n = n + 1")
-
-        self._tx(tx)
+        self._tx(_count_write)
 
     @contextmanager
     def write_lock(self) -> Iterator[None]:

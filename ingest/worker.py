@@ -26,6 +26,7 @@ import sys
 import threading
 import time
 from collections import deque
+from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
@@ -103,6 +104,11 @@ def public_error_text(text: str) -> str:
     """
     return _ABSOLUTE_PATH.sub("<path>", text)
 
+
+
+def _publish_now(finish: Callable[[], list[bool]]) -> list[bool]:
+    """``WorkerPool.publish`` with nothing around it."""
+    return finish()
 
 class WorkerPool:
     """Takes jobs from ``queue`` in order; ``processes`` parse in parallel (0: parse in the writer thread).
@@ -183,6 +189,9 @@ class WorkerPool:
         self._thread: threading.Thread | None = None
         self._pool: ProcessPoolExecutor | None = None
         self._write_lock = threading.Lock()
+        #: What a batch's jobs are marked done through: ``publish(finish)`` calls ``finish()``; the web
+        #: app warms its cached answers around it (:func:`app.cache.warm_around`).
+        self.publish: Callable[[Callable[[], list[bool]]], list[bool]] = _publish_now
 
     # -- lifecycle --------------------------------------------------------------------------
 
@@ -552,8 +561,9 @@ class WorkerPool:
             if self.recordings:  # before the jobs read done: a reparse right after finds the recording
                 self._keep_recordings(batch, errors, before)
             failures = {batch[k][0].job: job_failure(exc) for k, exc in errors.items()}
-            self.queue.finish([(job.job, failures[job.job][0] if job.job in failures else None) for job, _ in batch],
-                              hashes=hashes, problems={j: f[1] for j, f in failures.items()})
+            self.publish(lambda: self.queue.finish(
+                [(job.job, failures[job.job][0] if job.job in failures else None) for job, _ in batch],
+                hashes=hashes, problems={j: f[1] for j, f in failures.items()}))
             self.jobs_finished += len(batch)
             self._announce_finished()
         self.degraded = None

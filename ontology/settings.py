@@ -122,6 +122,10 @@ class Settings(VocabularySettings):
                                       "hold the interpreter while another waits for it (sys.setswitchinterval): "
                                       "a short one lets lookups through while the ingest writer thread computes "
                                       "(Python's default is 5)")
+    cache_warm_answers: int = Field(8, ge=0, le=256, description="cached lookups the ingest writer recomputes "
+                                    "before it marks an upload done (those asked again since computed, most "
+                                    "asked first), so readers are not held up by a recomputation after each "
+                                    "upload; 0 turns it off")
     min_node_support: float = Field(0.5, ge=0.0, le=1.0, description="task-graph nodes in fewer than this fraction "
                                     "of a task variant's demonstrations are reported, not planned (0 keeps all)")
 

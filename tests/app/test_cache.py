@@ -146,8 +146,8 @@ def test_concurrent_askers_of_one_url_share_one_computation() -> None:
 def test_an_upload_with_wait_is_seen_at_once_without_a_second_write(tmp_path, examples_dir) -> None:
     """A lookup right after ``POST /demonstrations?wait=true`` answered sees the new demonstration
     (read your writes), yet the route records no write of its own in the job database: the writer's
-    finish of the job is what moves every cache's stamp (before, the route bumped the version too,
-    an fsync'd transaction on the event loop while lookups waited)."""
+    finish of the job is what moves every cache's stamp, one count per upload (before, the route
+    bumped the version too, an fsync'd transaction on the event loop while lookups waited)."""
     import sqlite3
 
     from live_server import settings, start_server
@@ -173,6 +173,80 @@ def test_an_upload_with_wait_is_seen_at_once_without_a_second_write(tmp_path, ex
                 assert r.status_code == 201, r.text
                 assert [t["demonstrations"] for t in c.get("/tasks").json()] == [k]
                 assert c.get("/primitives?motion=hold&object=table_top").json() != []
-            assert bumps() == before
+            assert bumps() == before + 2  # the two finishes, nothing from the route
     finally:
         live.stop()
+
+
+def test_warmed_answers_are_kept_only_when_the_callers_write_was_the_only_one() -> None:
+    """``recompute_asked`` recomputes the answers asked again since computed (most asked first, up
+    to the limit); ``adopt`` keeps them as current only if the write counter moved by exactly one
+    (the caller's publication) and no route of this process wrote meanwhile."""
+    counter = [0]
+    cache = ResponseCache(version=lambda: counter[0])
+    computed: list[str] = []
+
+    def compute(name: str):
+        return lambda: computed.append(name) or f"{name}@{counter[0]}".encode()
+
+    stamp = cache.stamp()
+    for name in ("a", "b", "c"):
+        cache.put(name, stamp, compute(name)(), compute(name))
+    for _ in range(3):
+        cache.get("b", stamp)
+    cache.get("a", stamp)  # c: never asked again
+    computed.clear()
+    warmed = cache.recompute_asked(limit=1)
+    assert computed == ["b"]  # the most asked one only
+    counter[0] += 1  # the writer's publication
+    assert cache.adopt(warmed) == 1
+    assert cache.get("b", cache.stamp()) == b"b@0" and cache.get("a", cache.stamp()) is None
+
+    for moved in (2, 0):  # another process wrote too / nothing was published
+        warmed = cache.recompute_asked()
+        assert {k for k, _, _ in warmed.answers} == {"a", "b"}  # a: asked since computed, never re-kept
+        counter[0] += moved
+        assert cache.adopt(warmed) == 0
+    warmed = cache.recompute_asked()
+    cache.invalidate()  # a write through this server's routes
+    counter[0] += 1
+    assert cache.adopt(warmed) == 0
+
+
+def test_a_lookup_asked_again_is_current_after_an_upload_without_waiting_for_it(tmp_path, examples_dir) -> None:
+    """A planner polling a lookup while demonstrations arrive: the writer recomputes that lookup
+    before it marks each upload done, so the next ask right after ``?wait=true`` is answered from
+    the kept bytes (no routing) and already counts the new demonstration; with
+    ``cache_warm_answers=0`` the ask is routed and recomputed instead."""
+    from live_server import settings, start_server
+
+    from app.deps import get_store
+
+    truths = sorted(examples_dir.glob("*.truth.json"))[:2]
+    url = "/primitives?motion=hold&object=table_top"
+    for warm, routed_after in ((8, 0), (0, 1)):
+        live = start_server(settings(data_dir=str(tmp_path / f"warm{warm}"), cache_warm_answers=warm))
+        resolved = _RESOLVED
+        try:
+            with live.client() as c:
+                headers = {**live.auth, "content-type": "application/json"}
+
+                def upload(path, c=c, headers=headers) -> None:
+                    r = c.post("/demonstrations", params={"wait": "true"}, content=path.read_bytes(), headers=headers)
+                    assert r.status_code == 201, r.text
+
+                upload(truths[0])
+                live.app.dependency_overrides[get_store] = _counting_store
+                resolved.clear()
+                before = c.get(url).content
+                assert c.get(url).content == before and resolved == ["/primitives"]  # asked again: cached
+                upload(truths[1])
+                after = c.get(url)
+                assert after.status_code == 200
+                assert len(resolved) == 1 + routed_after, resolved
+                live.app.state.runtime.cache.invalidate()  # forget it: the route computes it afresh
+                fresh = c.get(url).content
+                assert after.content == fresh != before  # current: the second demonstration counted
+        finally:
+            live.app.dependency_overrides.clear()
+            live.stop()

@@ -62,3 +62,24 @@ def test_version_answers_while_a_write_of_the_same_handle_is_open(tmp_path: Path
     assert answered == [v]  # answered at once, and the uncommitted write is not counted
     assert q.version() != v  # once committed, it is
     q.close()
+
+
+def test_version_counts_store_writes_only(tmp_path: Path) -> None:
+    """Every change of ``version()`` makes every reader of every cached lookup recompute: an
+    accepted upload, a claim and a failed job wrote nothing to the store and leave it; a job done
+    moves it by exactly one (in the transaction that marks it done), whichever handle finished it."""
+    import json
+
+    path = str(tmp_path / "jobs.sqlite")
+    web, writer = JobQueue(path), JobQueue(path)
+    v = web.version()
+    ok, bad = (writer.submit(json.dumps(simulate(1, legs=2, demo_id=f"c{k}")[1]).encode()) for k in (1, 2))
+    assert web.version() == v  # accepted
+    claimed = writer.claim_many(2)
+    assert sorted(j.job for j, _, _ in claimed) == sorted([ok.job, bad.job]) and web.version() == v  # claimed
+    assert writer.finish([(bad.job, "the parse failed")]) == [True]
+    assert web.version() == v  # failed: nothing was written
+    assert writer.finish([(ok.job, None)]) == [True]
+    assert web.version() == v + 1  # done: written
+    web.close()
+    writer.close()
