@@ -27,6 +27,8 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
+from ingest.taskgraph.precedence import transitive_reduction
+
 __all__ = [
     "Tree",
     "maximal_modules",
@@ -248,8 +250,7 @@ def decompose(order: np.ndarray, nodes: list[str]) -> Tree:
         mods = maximal_modules(sub)
         reps = np.array([int(m[0]) for m in mods])
         q = sub[np.ix_(reps, reps)]
-        qo = q.astype(np.float32)
-        cover = q & ~((qo @ qo) > 0)
+        cover = transitive_reduction(q)
         return {"type": "partial", "children": [rec(idx[m]) for m in mods],
                 "ordering": [[int(a), int(b)] for a, b in zip(*np.nonzero(cover), strict=True)]}
 

@@ -21,6 +21,7 @@ __all__ = [
     "supported",
     "primitive_relationship_matrix",
     "immediate_successors",
+    "bool_product",
     "transitive_closure",
     "transitive_reduction",
     "acyclic_order",
@@ -192,7 +193,7 @@ def before_counts(pos: np.ndarray, chunk: int = 16) -> tuple[np.ndarray, np.ndar
     Notes
     -----
     O(m n^2) time and O(chunk n^2) memory: one broadcast comparison per chunk of sequences, and
-    ``both = P^T P`` for the 0/1 presence matrix P. The paper (section III.B) goes through all
+    ``both = P^T P`` for the 0/1 presence matrix P (integer ``einsum``, one thread). The paper (section III.B) goes through all
     sequences for every pair, O(m^2 n^2) by its own count.
 
     Examples
@@ -205,9 +206,8 @@ def before_counts(pos: np.ndarray, chunk: int = 16) -> tuple[np.ndarray, np.ndar
     [[2, 2, 2], [2, 2, 2], [2, 2, 2]]
     """
     m, n = pos.shape
-    present = ~np.isnan(pos)
-    pf = present.astype(np.float64)
-    both = np.rint(pf.T @ pf).astype(np.int64)
+    present = (~np.isnan(pos)).astype(np.int32)
+    both = np.einsum("ki,kj->ij", present, present).astype(np.int64)  # P^T P, exact, no BLAS (see bool_product)
     before = np.zeros((n, n), dtype=np.int64)
     with np.errstate(invalid="ignore"):  # NaN (absent) compares False: no relation
         for a in range(0, m, chunk):
@@ -354,6 +354,37 @@ def immediate_successors(prm: np.ndarray) -> np.ndarray:
 # Orders
 # ---------------------------------------------------------------------------------------------
 
+def bool_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The Boolean matrix product: ``out[i, j]`` when ``a[i, k]`` and ``b[k, j]`` for some k.
+
+    Parameters
+    ----------
+    a, b : numpy.ndarray
+        (n, k) and (k, p), read as bool.
+
+    Returns
+    -------
+    numpy.ndarray
+        bool (n, p).
+
+    Notes
+    -----
+    O(n k p) in one integer ``einsum`` (counts of the k's), which runs in numpy's own loop on
+    the calling thread. A BLAS ``@`` is faster on an idle core, but
+    OpenBLAS runs a 100-node product on every core and its threads then spin waiting for the
+    next call: in a learn of 1000 x 100 that spinning cost a fifth of the CPU time, and on a
+    loaded machine one such product took 100x its single-thread time.
+
+    Examples
+    --------
+    >>> a = np.array([[0, 1, 0], [0, 0, 1], [0, 0, 0]], dtype=bool)
+    >>> bool_product(a, a).astype(int).tolist()
+    [[0, 0, 1], [0, 0, 0], [0, 0, 0]]
+    """
+    counts = np.einsum("ik,kj->ij", np.asarray(a, dtype=bool).astype(np.int32), np.asarray(b, dtype=bool).astype(np.int32))
+    return counts > 0
+
+
 def transitive_closure(rel: np.ndarray) -> np.ndarray:
     """Transitive closure of a relation given as a boolean matrix.
 
@@ -393,8 +424,7 @@ def transitive_closure(rel: np.ndarray) -> np.ndarray:
     """
     c = rel.astype(bool).copy()
     while True:
-        f = c.astype(np.float32)
-        nxt = c | ((f @ f) > 0)
+        nxt = c | bool_product(c, c)
         if (nxt == c).all():
             return c
         c = nxt
@@ -419,7 +449,7 @@ def transitive_reduction(order: np.ndarray) -> np.ndarray:
 
     Notes
     -----
-    O(n^3), one float32 matrix product. The formula relies on ``order`` being transitive: on a
+    O(n^3), one :func:`bool_product`. The formula relies on ``order`` being transitive: on a
     relation that is not, it removes only the edges bridged by a two-step path, so close such a
     relation first with :func:`transitive_closure`. For a DAG the transitive reduction is unique
     and computable as fast as the closure [1]_; this is the default task graph (``method="hasse"``),
@@ -436,8 +466,8 @@ def transitive_reduction(order: np.ndarray) -> np.ndarray:
     >>> transitive_reduction(order).astype(int).tolist()
     [[0, 1, 0], [0, 0, 1], [0, 0, 0]]
     """
-    o = order.astype(np.float32)
-    return order & ~((o @ o) > 0)
+    order = np.asarray(order, dtype=bool)
+    return order & ~bool_product(order, order)
 
 
 def acyclic_order(rel: np.ndarray, strength: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int]]]:
