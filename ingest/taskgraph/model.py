@@ -163,12 +163,15 @@ class TaskModel:
 
     def _disagreements(self) -> list[dict[str, Any]]:
         """Per demonstration, the pairs of the learned order it has the other way round. O(m n^2)."""
-        pos = positions(self.sequences, self.nodes)
+        pos = positions(self.sequences, self.nodes)[:len(self.demo_ids)]
+        first, then = np.nonzero(self.order)  # the learned pairs, i before j, in row-major order
         out = []
-        for d, row in zip(self.demo_ids, pos, strict=False):
-            rev = self.order & (row[None, :] < row[:, None])  # i before j learned, j first here
-            if rev.any():
-                out.append({"demo_id": d, "pairs": [[self.nodes[i], self.nodes[j]] for i, j in zip(*np.nonzero(rev), strict=True)]})
+        step = max(1, 2**22 // max(1, first.size))  # bounded temporaries: (step, pairs) booleans
+        for a in range(0, pos.shape[0], step):
+            rev = pos[a:a + step, then] < pos[a:a + step, first]  # j first here (NaN: absent, False)
+            for k in np.flatnonzero(rev.any(axis=1)).tolist():
+                pairs = zip(first[rev[k]].tolist(), then[rev[k]].tolist(), strict=True)
+                out.append({"demo_id": self.demo_ids[a + k], "pairs": [[self.nodes[i], self.nodes[j]] for i, j in pairs]})
         return out
 
     def to_json(self) -> dict[str, Any]:

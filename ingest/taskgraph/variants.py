@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from ingest.formats import Segments
+from ingest.formats import Segments, infer_object
 from ingest.semantic.occurrences import Occurrence
 from ingest.semantic.pairs import Pair
 from ingest.taskgraph.model import DEFAULT_MIN_NODE_SUPPORT, learn
@@ -52,11 +52,12 @@ def part_set(demo: Segments) -> tuple[str, ...]:
     >>> part_set(demo)
     ('table_leg2',)
     """
-    catalogue = demo.object_catalogue()
     c = demo.columns
     used = c.values(c.object[c.motion != c.code("idle")])
     used.discard(None)
-    return tuple(sorted(o for o in used if o in catalogue and catalogue[o].role == "part"))
+    if demo.objects is None:  # the inferred catalogue (Segments.object_catalogue) has every object, typed by its id
+        return tuple(sorted(o for o in used if infer_object(o).role == "part"))
+    return tuple(sorted(o for o in used if o in demo.objects and demo.objects[o].role == "part"))
 
 
 def variant_key(parts: tuple[str, ...]) -> str:
