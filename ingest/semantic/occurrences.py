@@ -15,6 +15,7 @@ Role is the agent's role (``main`` / ``assistant``), ``joint`` for handovers.
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 from operator import attrgetter
 
 import msgspec
@@ -22,7 +23,8 @@ import numpy as np
 
 from ingest.formats import Segments, infer_object
 
-__all__ = ["JOINT", "Occurrence", "extract_occurrences", "occurrences_of"]
+__all__ = ["JOINT", "ROLES", "Occurrence", "OccurrenceColumns", "extract_occurrences", "occurrences_of",
+           "occurrence_columns"]
 
 #: The role of a handover, an occurrence of both agents at once.
 JOINT = "joint"
@@ -84,7 +86,8 @@ class Occurrence(msgspec.Struct, gc=False):
 
 
 #: Role codes of the columns below; their names sort as ("assistant", "joint", "main").
-_ROLES = ("main", "assistant", JOINT)
+ROLES = ("main", "assistant", JOINT)
+_ROLES = ROLES
 _ROLE_RANK = np.array([2, 0, 1])
 #: ``o0``, ``o1``, ...: the ids, made once and shared by every demonstration.
 _IDS: list[str] = []
@@ -315,8 +318,123 @@ def occurrences_of(demos: list[Segments], join_gap: float = 0.1) -> list[list[Oc
     >>> [[(o.id, o.motion, o.object, o.end) for o in os] for os in occurrences_of([a, b])]
     [[('o0', 'screw', 'table_leg1', 2.0)], [('o0', 'move', 'table_leg2', 1.0)]]
     """
+    return occurrence_columns(demos, join_gap).objects()
+
+
+@dataclass(frozen=True, eq=False)
+class OccurrenceColumns:
+    """The occurrences of several demonstrations as arrays, in :func:`occurrences_of`'s order
+    (demonstration, then start, end, role, motion, object): what the occurrences are made from,
+    and what the task-graph sequences read where no object is needed
+    (:func:`ingest.taskgraph.sequences.sequences`).
+
+    Attributes
+    ----------
+    strings : list
+        Code -> string (code 0 is None) of ``motion``, ``object`` and the row columns.
+    demo, number : numpy.ndarray
+        int64 (k,): each occurrence's demonstration and its index there (its id is ``o<number>``).
+    role : numpy.ndarray
+        int64 (k,) codes into ``ROLES`` (``main``, ``assistant``, ``joint``).
+    motion, object : numpy.ndarray
+        int64 (k,) codes into ``strings``.
+    start, end : numpy.ndarray
+        float64 (k,), seconds.
+    bounds : list of int
+        Demonstration d's occurrences are ``bounds[d]:bounds[d + 1]``.
+    """
+
+    strings: list[str | None]
+    demo: np.ndarray
+    number: np.ndarray
+    role: np.ndarray
+    motion: np.ndarray
+    object: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+    bounds: list[int]
+    # per occurrence its first segment row; per segment row its agent, hand and target codes, the
+    # touching lists of the rows with one, and the runs of several rows (see _merge_runs)
+    _first: np.ndarray
+    _agent: np.ndarray
+    _hand: np.ndarray
+    _target: np.ndarray
+    _touching: dict[int, list[str]]
+    _members: list[list[int]]
+
+    def objects(self, select: np.ndarray | None = None) -> list[list[Occurrence]]:
+        """The occurrences, per demonstration (only those where ``select``, bool per
+        demonstration, is True; the others get an empty list). One C-level pass for the
+        occurrences plus a Python step per segment of a run of several."""
+        n_demos = len(self.bounds) - 1
+        if select is None:
+            runs = np.arange(self.demo.size)
+        else:
+            runs = np.flatnonzero(np.asarray(select, dtype=bool)[self.demo])
+        pick = self._first[runs]
+        name = self.strings.__getitem__
+        agents = list(map(list, zip(map(name, self._agent[pick].tolist()))))
+        hands = list(map(list, zip(map(name, self._hand[pick].tolist()))))
+        targets = list(map(name, self._target[pick].tolist()))
+        touching: list[list[str]] = list(map(list, itertools.repeat((), pick.size)))
+        if self._touching or self._members:
+            at = dict(zip(pick.tolist(), itertools.count()))
+            for i, t in self._touching.items():
+                j = at.get(i)
+                if j is not None:
+                    touching[j] = list(t)
+            for items in self._members:  # a run of several segments: the union of theirs
+                j = at.get(items[0])
+                if j is None:
+                    continue
+                agents[j] = sorted({name(int(self._agent[i])) for i in items})
+                hands[j] = sorted({name(int(self._hand[i])) for i in items})
+                targets[j] = next((t for i in items if (t := name(int(self._target[i])))), None)
+                if any(self._touching.get(i) for i in items):
+                    touching[j] = sorted({t for i in items for t in self._touching.get(i, ())})
+        ids = _ids(int(self.number.max()) + 1 if self.number.size else 0)
+        made = list(map(Occurrence, map(ids.__getitem__, self.number[runs].tolist()),
+                        map(_ROLES.__getitem__, self.role[runs].tolist()), map(name, self.motion[runs].tolist()),
+                        map(name, self.object[runs].tolist()), self.start[runs].tolist(), self.end[runs].tolist(),
+                        agents, hands, targets, touching))
+        counts = np.bincount(self.demo[runs], minlength=n_demos)
+        bounds = np.concatenate(([0], np.cumsum(counts))).tolist()
+        return [made[a:b] for a, b in itertools.pairwise(bounds)]
+
+
+def occurrence_columns(demos: list[Segments], join_gap: float = 0.1) -> OccurrenceColumns:
+    """The occurrences of :func:`occurrences_of` as arrays (:class:`OccurrenceColumns`).
+
+    Parameters
+    ----------
+    demos : list of Segments
+        ``segments/1`` demonstrations.
+    join_gap : float, default 0.1
+        See :func:`extract_occurrences`.
+
+    Returns
+    -------
+    OccurrenceColumns
+
+    Notes
+    -----
+    O(S log S) for S segments in all, a constant number of numpy calls plus O(1) Python steps
+    per demonstration and per segment of a repeated key.
+
+    Examples
+    --------
+    >>> from ingest.formats import parse_document
+    >>> demo = parse_document({"format": "segments/1", "demo_id": "d", "task": "t", "agents": {"m": {"role": "main"}},
+    ...     "segments": [{"agent": "m", "hand": "m_r", "motion": "move", "object": "x", "start": 1, "end": 2},
+    ...                  {"agent": "m", "hand": "m_r", "motion": "move", "object": "y", "start": 0, "end": 1}]})
+    >>> c = occurrence_columns([demo])
+    >>> [c.strings[k] for k in c.object], c.number.tolist(), c.bounds
+    (['y', 'x'], [0, 1], [0, 2])
+    """
+    empty = np.zeros(0, dtype=np.int64)
     if not demos:
-        return []
+        return OccurrenceColumns([None], empty, empty, empty, empty, empty, np.zeros(0), np.zeros(0), [0],
+                                 empty, empty, empty, empty, {}, [])
     cols = [d.columns for d in demos]
     strings: list[str | None] = list(dict.fromkeys(itertools.chain.from_iterable(c.strings for c in cols)))
     index = dict(zip(strings, itertools.count()))
@@ -343,7 +461,8 @@ def occurrences_of(demos: list[Segments], join_gap: float = 0.1) -> list[list[Oc
     agent_role = np.array([r for _, r in lookup], dtype=np.int64)
     rows = np.flatnonzero((motion != idle) & (obj != 0))
     if rows.size == 0:
-        return [[] for _ in demos]
+        return OccurrenceColumns(strings, empty, empty, empty, empty, empty, np.zeros(0), np.zeros(0),
+                                 [0] * (len(demos) + 1), empty, empty, empty, empty, {}, [])
     d_row = demo_row[rows]
     motion, obj, target, start, end = motion[rows], obj[rows], target[rows], start[rows], end[rows]
     role = np.where(motion == handover, 2, agent_role[np.searchsorted(keys, d_row * n_codes + agent[rows])])
@@ -356,11 +475,7 @@ def occurrences_of(demos: list[Segments], join_gap: float = 0.1) -> list[list[Oc
     run_start, run_demo = start[first], d_row[first]
     order = np.lexsort((rank[obj[first]], rank[motion[first]], _ROLE_RANK[role[first]], run_end, run_start, run_demo))
     first, run_start, run_end, run_demo = first[order], run_start[order], run_end[order], run_demo[order]
-    name = strings.__getitem__
-    agents = list(map(list, zip(map(name, agent[rows].tolist()))))
-    hands = list(map(list, zip(map(name, hand[rows].tolist()))))
-    targets = list(map(name, target.tolist()))
-    touching: list[list[str]] = list(map(list, itertools.repeat((), rows.size)))
+    touching: dict[int, list[str]] = {}
     if any(c.touching for c in cols):
         at = np.full(demo_row.size, -1, dtype=np.int64)
         at[rows] = np.arange(rows.size)
@@ -370,20 +485,8 @@ def occurrences_of(demos: list[Segments], join_gap: float = 0.1) -> list[list[Oc
                 j = int(at[offset[k] + i])
                 if j >= 0 and t:
                     touching[j] = sorted(set(t) - {strings[int(obj[j])]})
-    for items in members:  # a run of several segments: the union of theirs, on its first item
-        k = items[0]
-        agents[k] = sorted({a for i in items for a in agents[i]})
-        hands[k] = sorted({h for i in items for h in hands[i]})
-        targets[k] = next((targets[i] for i in items if targets[i]), None)
-        if any(touching[i] for i in items):
-            touching[k] = sorted({t for i in items for t in touching[i]})
     counts = np.bincount(run_demo, minlength=len(demos))
     bounds = np.concatenate(([0], np.cumsum(counts))).tolist()
-    ids = _ids(int(counts.max()))
-    number = (np.arange(first.size) - np.repeat(np.asarray(bounds[:-1]), counts)).tolist()
-    pick = first.tolist()
-    made = list(map(Occurrence, map(ids.__getitem__, number), map(_ROLES.__getitem__, role[first].tolist()),
-                    map(name, motion[first].tolist()), map(name, obj[first].tolist()), run_start.tolist(),
-                    run_end.tolist(), map(agents.__getitem__, pick), map(hands.__getitem__, pick),
-                    map(targets.__getitem__, pick), map(touching.__getitem__, pick)))
-    return [made[a:b] for a, b in itertools.pairwise(bounds)]
+    number = np.arange(first.size) - np.repeat(np.asarray(bounds[:-1], dtype=np.int64), counts)
+    return OccurrenceColumns(strings, run_demo, number, role[first], motion[first], obj[first], run_start, run_end,
+                             bounds, first, agent[rows], hand[rows], target, touching, members)

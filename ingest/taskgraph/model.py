@@ -53,7 +53,7 @@ from ingest.taskgraph.precedence import (
     transitive_closure,
     transitive_reduction,
 )
-from ingest.taskgraph.sequences import Step, sequences
+from ingest.taskgraph.sequences import Step, sequences, sequences_and_pairs
 from ingest.taskgraph.suggestion import grounded_relation, suggest_demonstration
 from ingest.taskgraph.temporal import compound_tree, demo_votes, sum_votes, temporal_model
 
@@ -461,11 +461,15 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
     tasks = sorted({d.task for d in demos})
     if len(tasks) > 1:
         raise ValueError(f"demonstrations of different tasks: {', '.join(tasks)}")
-    if facts is None:
-        facts = [(os, find_pairs(os)) for os in occurrences_of(demos)]
     if not (0.0 <= min_node_support <= 1.0):
         raise ValueError(f"min_node_support must be in [0, 1], got {min_node_support}")
-    steps, _ = sequences(demos, facts, statistics)
+    if facts is None and statistics is None:  # a full learn: plain demonstrations' steps straight from arrays
+        steps, pairs, _ = sequences_and_pairs(demos)
+    else:
+        if facts is None:
+            facts = [(os, find_pairs(os)) for os in occurrences_of(demos)]
+        steps, _ = sequences(demos, facts, statistics)
+        pairs = [prs for _, prs in facts]
     harmonised = _harmonise(steps, statistics)
     steps, rare = _drop_rare(harmonised, min_node_support)
     # the first step of each node (no dict made for the others): the last of the steps reversed
@@ -490,7 +494,7 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
     times = [list(map(_START, seq)) for seq in steps]
     model = learn_sequences(seqs, info, min_support, method, times=times, task=tasks[0], statistics=statistics,
                             demo_ids=[d.demo_id for d in demos])
-    _add_temporal(model, steps, facts, times, statistics, harmonised)
+    _add_temporal(model, steps, pairs, times, statistics, harmonised)
     model.rare_nodes, model.min_node_support = rare, min_node_support
     if statistics is not None:
         statistics.finish()
@@ -511,7 +515,7 @@ def _temporal_share(seq: list[Step], ids: list[str], prs: list[Pair]) -> tuple[t
     return tuple(ids), intervals, demo_votes(node_pairs)
 
 
-def _add_temporal(model: TaskModel, steps: list[list[Step]], facts: list[tuple[list[Occurrence], list[Pair]]],
+def _add_temporal(model: TaskModel, steps: list[list[Step]], pairs: list[list[Pair]],
                   times: list[list[float]], statistics: TaskStatistics | None = None,
                   harmonised: list[list[Step]] | None = None) -> None:
     """Give a model learned from demonstrations its temporal model (intervals, pair kinds) and, for
@@ -521,7 +525,7 @@ def _add_temporal(model: TaskModel, steps: list[list[Step]], facts: list[tuple[l
     steps, so equal ids mean the same steps were dropped."""
     keys = harmonised if harmonised is not None else steps
     shares = []
-    for seq, ids, (_, prs), key in zip(steps, model.sequences, facts, keys, strict=True):
+    for seq, ids, prs, key in zip(steps, model.sequences, pairs, keys, strict=True):
         if statistics is None:
             shares.append(_temporal_share(seq, ids, prs))
         else:

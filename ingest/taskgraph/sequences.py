@@ -8,21 +8,23 @@ occurrence order (``hold_table_top#2``).
 
 from __future__ import annotations
 
+import itertools
 from collections import Counter
 from operator import attrgetter
 from typing import TYPE_CHECKING
 
 import msgspec
+import numpy as np
 
 from ingest.formats import Segments
 from ingest.semantic.names import Key, primitive_names
-from ingest.semantic.occurrences import Occurrence, occurrences_of
+from ingest.semantic.occurrences import ROLES, Occurrence, occurrence_columns, occurrences_of
 from ingest.semantic.pairs import Pair, find_pairs
 
 if TYPE_CHECKING:
     from ingest.taskgraph.statistics import TaskStatistics
 
-__all__ = ["Step", "demo_steps", "sequences"]
+__all__ = ["Step", "demo_steps", "sequences", "sequences_and_pairs"]
 
 
 # One per occurrence, made and read 100k times for 1000 demonstrations: a compiled struct, made in
@@ -215,6 +217,9 @@ def sequences(
      ('handover_table_leg1', 'move_table_leg1'), ('move_table_leg1', 'grasp_table_leg1'),
      ('hold_table_top', 'screw_table_leg1'), ('screw_table_leg1', 'hold_table_top')]
     """
+    if facts is None and statistics is None:
+        steps, _, names = sequences_and_pairs(demos)
+        return steps, names
     if facts is None:
         facts = [(os, find_pairs(os)) for os in occurrences_of(demos)]
     if statistics is None:
@@ -225,3 +230,82 @@ def sequences(
     names = statistics.shared("names", primitive_names(frozenset().union(*keys)))
     return [statistics.piece("steps", (os, prs, names), lambda os=os, prs=prs: demo_steps(os, prs, names))
             for os, prs in facts], names
+
+
+def sequences_and_pairs(demos: list[Segments]) -> tuple[list[list[Step]], list[list[Pair]], dict[Key, str]]:
+    """:func:`sequences` of demonstrations and each one's cooperative pairs, from their occurrences
+    as arrays (:func:`~ingest.semantic.occurrences.occurrence_columns`).
+
+    A demonstration whose occurrences are all the main role's (nobody to pair with: no pairs) and
+    whose primitives each occur once has its steps made straight from the arrays: each its own
+    node, sorted by (start, end, node), without an ``Occurrence`` object. The others are made as
+    :func:`sequences` makes them (their occurrences, :func:`~ingest.semantic.pairs.find_pairs`,
+    :func:`demo_steps`).
+
+    Parameters
+    ----------
+    demos : list of Segments
+        ``segments/1`` demonstrations of one task.
+
+    Returns
+    -------
+    steps : list of list of Step
+        Per demonstration, as :func:`sequences` gives.
+    pairs : list of list of Pair
+        Per demonstration, :func:`~ingest.semantic.pairs.find_pairs` of its occurrences.
+    names : dict
+        The primitive name of every (role, motion, object) key of the task.
+
+    Notes
+    -----
+    O(S log S) for S segments: a constant number of numpy calls and one C-level pass making the
+    steps of the plain demonstrations; the others cost what :func:`sequences` costs.
+
+    Examples
+    --------
+    >>> from ingest.formats import parse_document
+    >>> demo = parse_document({"format": "segments/1", "demo_id": "d", "task": "t", "agents": {"m": {"role": "main"}},
+    ...     "segments": [{"agent": "m", "hand": "m_r", "motion": "move", "object": "x", "start": 1, "end": 2},
+    ...                  {"agent": "m", "hand": "m_r", "motion": "move", "object": "y", "start": 0, "end": 1}]})
+    >>> steps, pairs, names = sequences_and_pairs([demo])
+    >>> [(s.node, s.occurrence) for s in steps[0]], pairs
+    ([('move_y', 'o0'), ('move_x', 'o1')], [[]])
+    """
+    cols = occurrence_columns(demos)
+    strings, n_demos, n = cols.strings, len(demos), len(cols.strings)
+    key = (cols.role * n + cols.motion) * n + cols.object
+    unique, inverse = np.unique(key, return_inverse=True)
+    keys = [(ROLES[k // (n * n)], strings[k // n % n], strings[k % n]) for k in unique.tolist()]
+    names = primitive_names(keys)
+    key_name = list(map(names.__getitem__, keys))
+    distinct = sorted(set(key_name))
+    name_rank = np.array(list(map(dict(zip(distinct, itertools.count())).__getitem__, key_name)),
+                         dtype=np.int64).reshape(-1)[inverse]  # per occurrence, its name's place in sorted order
+    # plain: only the main role (find_pairs has nobody to pair with) and no name twice in the demonstration
+    by_name = np.lexsort((name_rank, cols.demo))
+    d, r = cols.demo[by_name], name_rank[by_name]
+    plain = np.ones(n_demos, dtype=bool)
+    plain[d[1:][(d[1:] == d[:-1]) & (r[1:] == r[:-1])]] = False
+    plain[cols.demo[cols.role != 0]] = False
+    steps: list[list[Step]] = [[] for _ in demos]
+    pairs: list[list[Pair]] = [[] for _ in demos]
+    for k, os in enumerate(cols.objects(~plain)):
+        if not plain[k]:
+            pairs[k] = find_pairs(os)
+            steps[k] = demo_steps(os, pairs[k], names)
+    runs = np.flatnonzero(plain[cols.demo])
+    if runs.size:
+        runs = runs[np.lexsort((name_rank[runs], cols.end[runs], cols.start[runs], cols.demo[runs]))]
+        prims = list(map(key_name.__getitem__, inverse.reshape(-1)[runs].tolist()))
+        ids = [f"o{i}" for i in range(int(cols.number[runs].max()) + 1)]
+        made = list(map(Step, prims, prims, map(ROLES.__getitem__, cols.role[runs].tolist()),
+                        map(strings.__getitem__, cols.motion[runs].tolist()),
+                        map(strings.__getitem__, cols.object[runs].tolist()), itertools.repeat(None),
+                        cols.start[runs].tolist(), cols.end[runs].tolist(),
+                        map(ids.__getitem__, cols.number[runs].tolist())))
+        counts = np.bincount(cols.demo[runs], minlength=n_demos).tolist()
+        at = 0
+        for k in np.flatnonzero(plain).tolist():
+            steps[k] = made[at:at + counts[k]]
+            at += counts[k]
+    return steps, pairs, names

@@ -60,9 +60,7 @@ def test_disagreements_are_the_reversed_pairs(seqs: list[list[str]], min_support
     seqs = [s[:data.draw(st.integers(max(1, len(s) - 2), len(s)))] for s in seqs]
     model = learn_sequences(seqs, min_support=min_support)
     got = model.to_json()["disagreements"]
-    assert got == _reversed_pairs(model)
-    if min_support == 1.0:
-        assert got == []
+    assert got == _reversed_pairs(model)  # (at min_support 1 too: the closure can imply a pair a shorter demonstration reverses)
 
 
 def test_disagreements_name_the_demonstration_and_pairs() -> None:
@@ -108,3 +106,69 @@ def test_temporal_sums_count_what_holds(rows: list[list[tuple[float, float]]]) -
         durations = [sh[0][v][1] - sh[0][v][0] for sh in shares]
         count, _, low, high = sums.duration(v)  # type: ignore[misc]
         assert (count, low, high) == (len(shares), min(durations), max(durations))
+
+
+# --- steps straight from the occurrence arrays (sequences_and_pairs) against the object path ---
+
+_HANDS = {"m.l": "m", "m.r": "m", "a.l": "a", "a.r": "a"}
+_ACTS = [("grasp", "table_leg1"), ("move", "table_leg1"), ("screw", "table_leg1"), ("hold", "table_top"),
+         ("handover", "table_leg2"), ("move", "table_leg2"), ("idle", None), ("move", "x_y"), ("move_x", "y"),
+         ("move", "z")]  # move_z after move_x_y by name, before it by (motion, object)
+_SEGS = st.lists(st.tuples(st.sampled_from(sorted(_HANDS)), st.sampled_from(_ACTS), st.integers(0, 10), st.integers(1, 3),
+                           st.booleans()), min_size=0, max_size=12)
+
+
+def _doc(k: int, rows: list, main_only: bool) -> Segments:
+    segs = [{"agent": _HANDS[h], "hand": h, "motion": m, "object": o, "start": s / 2, "end": (s + d) / 2,
+             **({"touching": ["table_top"]} if touch and m != "idle" else {})}
+            for h, (m, o), s, d, touch in rows if not (main_only and (_HANDS[h] != "m" or m == "handover"))]
+    segs = segs or [{"agent": "m", "hand": "m.r", "motion": "idle", "start": 0, "end": 1}]
+    return Segments.model_validate({"format": "segments/1", "demo_id": f"d{k}", "task": "t",
+                                    "agents": {"m": {"role": "main"}, "a": {"role": "assistant"}}, "segments": segs},
+                                   context={"motions": ["idle", "grasp", "move", "screw", "hold", "handover", "move_x"]})
+
+
+def _object_path(demos: list[Segments]):  # type: ignore[no-untyped-def]
+    from ingest.semantic.names import primitive_names
+    from ingest.semantic.occurrences import extract_occurrences
+    from ingest.semantic.pairs import find_pairs
+    from ingest.taskgraph.sequences import demo_steps
+
+    facts = [(os, find_pairs(os)) for os in map(extract_occurrences, demos)]
+    names = primitive_names({o.key for os, _ in facts for o in os})
+    return [demo_steps(os, prs, names) for os, prs in facts], [prs for _, prs in facts], names
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(_SEGS, st.booleans()), min_size=1, max_size=6))
+def test_steps_from_arrays_equal_the_object_path(demos: list) -> None:
+    from ingest.semantic.occurrences import occurrence_columns, occurrences_of
+    from ingest.taskgraph.sequences import sequences, sequences_and_pairs
+
+    docs = [_doc(k, rows, main_only) for k, (rows, main_only) in enumerate(demos)]
+    want = _object_path(docs)
+    assert sequences_and_pairs(docs) == want
+    assert sequences(docs) == (want[0], want[2])
+    select = np.array([main_only for _, main_only in demos])
+    every = occurrences_of(docs)
+    assert occurrence_columns(docs).objects(select) == [os if keep else [] for os, keep in zip(every, select, strict=True)]
+
+
+def test_steps_from_arrays_on_the_examples_and_plain_demonstrations() -> None:
+    from ingest.taskgraph.model import learn
+    from ingest.taskgraph.sequences import sequences_and_pairs
+
+    lack = [d for d in (parse_file(str(p)) for p in sorted(EXAMPLES.glob("*.truth.json"))) if isinstance(d, Segments)]
+    plain = [_doc(k, [("m.r", a, 2 * i, 1, False) for i, a in enumerate(order)], True)
+             for k, order in enumerate([_ACTS[:3], [_ACTS[2], _ACTS[0], _ACTS[1]], [_ACTS[1], _ACTS[0]]])]
+    tie = [_doc(9, [("m.r", ("move", "z"), 0, 1, False), ("m.l", ("move_x", "y"), 0, 1, False)], True)]
+    assert [s.node for s in sequences_and_pairs(tie)[0][0]] == ["move_x_y", "move_z"]  # equal times: by node
+    for docs in (lack, plain, lack[:1] + plain, tie + plain):
+        assert sequences_and_pairs(docs) == _object_path(docs)
+    # the full learn (steps from arrays) equals the learn from facts (the writer's path: objects)
+    from ingest.semantic.occurrences import occurrences_of
+    from ingest.semantic.pairs import find_pairs
+
+    for docs in (plain, plain + plain[:1]):
+        facts = [(os, find_pairs(os)) for os in occurrences_of(docs)]
+        assert learn(docs, min_node_support=0).to_json() == learn(docs, facts=facts, min_node_support=0).to_json()
