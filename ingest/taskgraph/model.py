@@ -55,7 +55,7 @@ from ingest.taskgraph.precedence import (
 )
 from ingest.taskgraph.sequences import Step, sequences, sequences_and_pairs
 from ingest.taskgraph.suggestion import grounded_relation, suggest_demonstration
-from ingest.taskgraph.temporal import compound_tree, demo_votes, sum_votes, temporal_model
+from ingest.taskgraph.temporal import TemporalSums, compound_tree, demo_votes, sum_votes, temporal_model
 
 if TYPE_CHECKING:
     from ingest.taskgraph.statistics import TaskStatistics
@@ -501,18 +501,40 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
     return model
 
 
-_NODE, _START, _OCCURRENCE, _INTERVAL = attrgetter("node"), attrgetter("start"), attrgetter("occurrence"), attrgetter("start", "end")
+_NODE, _START, _END, _OCCURRENCE = attrgetter("node"), attrgetter("start"), attrgetter("end"), attrgetter("occurrence")
+_INTERVAL = attrgetter("start", "end")
 
 
 def _temporal_share(seq: list[Step], ids: list[str], prs: list[Pair]) -> tuple[tuple[str, ...], dict[str, tuple[float, float]],
                                                                               dict[tuple[str, str], str | None]]:
     """One demonstration's share of the temporal model: its node ids, node -> (start, end) and its
-    pair votes (:func:`~ingest.taskgraph.temporal.demo_votes`)."""
+    pair votes (:func:`_share_votes`)."""
+    return tuple(ids), dict(zip(ids, map(_INTERVAL, seq), strict=True)), _share_votes(seq, ids, prs)
+
+
+def _share_votes(seq: list[Step], ids: list[str], prs: list[Pair]) -> dict[tuple[str, str], str | None]:
+    """One demonstration's pair votes by node id (:func:`~ingest.taskgraph.temporal.demo_votes`)."""
+    if not prs:
+        return {}
     node_of = dict(zip(map(_OCCURRENCE, seq), ids, strict=True))
-    intervals = dict(zip(ids, map(_INTERVAL, seq), strict=True))
     node_pairs = [(node_of[p.main.id], [node_of[a.id] for a in p.assistive if a.id in node_of], p.constraint)
                   for p in prs if p.main.id in node_of]
-    return tuple(ids), intervals, demo_votes(node_pairs)
+    return demo_votes(node_pairs)
+
+
+def _intervals(steps: list[list[Step]], seqs: list[list[str]], nodes: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Start and end (m, n) of each node in each demonstration, NaN where it has none: the shares'
+    intervals as arrays (``seqs`` names each demonstration's steps, no id twice). O(total steps)."""
+    col = dict(zip(nodes, itertools.count()))
+    lengths = list(map(len, seqs))
+    total = sum(lengths)
+    idx = np.fromiter(map(col.__getitem__, itertools.chain.from_iterable(seqs)), dtype=np.int64, count=total)
+    rows = np.repeat(np.arange(len(seqs)), lengths)
+    every = list(itertools.chain.from_iterable(steps))
+    start, end = np.full((len(seqs), len(nodes)), np.nan), np.full((len(seqs), len(nodes)), np.nan)
+    start[rows, idx] = np.fromiter(map(_START, every), dtype=float, count=total)
+    end[rows, idx] = np.fromiter(map(_END, every), dtype=float, count=total)
+    return start, end
 
 
 def _add_temporal(model: TaskModel, steps: list[list[Step]], pairs: list[list[Pair]],
@@ -522,23 +544,22 @@ def _add_temporal(model: TaskModel, steps: list[list[Step]], pairs: list[list[Pa
     the Hasse construction, the hierarchical model with meantime pairs as compound nodes. With
     ``statistics``, each demonstration's share is kept while its harmonised steps (``harmonised``,
     before rare nodes were dropped), its pairs and its node ids are the same: the ids name the kept
-    steps, so equal ids mean the same steps were dropped."""
-    keys = harmonised if harmonised is not None else steps
-    shares = []
-    for seq, ids, prs, key in zip(steps, model.sequences, pairs, keys, strict=True):
-        if statistics is None:
-            shares.append(_temporal_share(seq, ids, prs))
-        else:
-            shares.append(statistics.piece("temporal", (key, prs), lambda seq=seq, ids=ids, prs=prs: _temporal_share(seq, ids, prs),
-                                           valid=lambda share, ids=ids: share[0] == tuple(ids)))
+    steps, so equal ids mean the same steps were dropped. Without, the intervals are counted as
+    arrays (:meth:`~ingest.taskgraph.temporal.TemporalSums.add_intervals`): the same counts."""
     roles = {v: model.info.get(v, {}).get("role") for v in model.nodes}
     if statistics is None:
-        model.temporal = temporal_model(model.nodes, model.order, roles, [s[1] for s in shares],
-                                        votes=sum_votes([s[2] for s in shares]))
+        sums = TemporalSums()
+        sums.add_intervals(model.nodes, *_intervals(steps, model.sequences, model.nodes))
+        sums.votes = sum_votes([_share_votes(seq, ids, prs) for seq, ids, prs in zip(steps, model.sequences, pairs, strict=True)
+                                if prs])
     else:  # the kept shares' running sums: only the demonstrations that changed are counted
+        keys = harmonised if harmonised is not None else steps
+        shares = [statistics.piece("temporal", (key, prs), lambda seq=seq, ids=ids, prs=prs: _temporal_share(seq, ids, prs),
+                                   valid=lambda share, ids=ids: share[0] == tuple(ids))
+                  for seq, ids, prs, key in zip(steps, model.sequences, pairs, keys, strict=True)]
         sums = statistics.temporal()
         sums.update(shares)  # (ids, intervals, votes): the last two are what it counts
-        model.temporal = temporal_model(model.nodes, model.order, roles, sums=sums)
+    model.temporal = temporal_model(model.nodes, model.order, roles, sums=sums)
     if model.temporal["meantime"] and model.method == "hasse":
         model.htn = compound_tree(model.order, model.nodes, model.temporal["meantime"])
         htn.mark_interleaving(model.htn, positions(model.sequences, model.nodes, times), model.nodes)

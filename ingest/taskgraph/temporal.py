@@ -405,6 +405,33 @@ class TemporalSums:
             raise
         self._counted, self._kept = want, kept
 
+    def add_intervals(self, nodes: list[str], start: np.ndarray, end: np.ndarray) -> None:
+        """Count in demonstrations given as arrays: what :meth:`update` counts of their shares
+        (without votes; set :attr:`votes`), for sums made from nothing (a full learn). They are not
+        kept: a later :meth:`update` does not know them.
+
+        Parameters
+        ----------
+        nodes : list of str
+            The n node ids.
+        start, end : numpy.ndarray
+            float (m, n): per demonstration each node's start and end (s), NaN where it has none.
+
+        Notes
+        -----
+        O(m n^2) in numpy passes, one per set of nodes that demonstrations share (rows grouped by
+        which nodes they have).
+        """
+        present = ~np.isnan(start)
+        if not present.size:
+            return
+        patterns, group = np.unique(present, axis=0, return_inverse=True)
+        group = group.reshape(-1)
+        for g, pattern in enumerate(patterns):
+            rows, cols = np.flatnonzero(group == g), np.flatnonzero(pattern)
+            sub = np.ix_(rows, cols)
+            self._add_intervals([nodes[j] for j in cols.tolist()], start[sub], end[sub], 1)
+
     def _add(self, ids: list[str], shares: list[tuple[Any, ...]], times: int) -> None:
         """Count ``times`` each of ``shares``, which all have the nodes ``ids``."""
         for share in shares:
@@ -417,6 +444,16 @@ class TemporalSums:
                         del self.votes[key]
         if not ids:
             return
+        k = len(ids)
+        # the g shares' (start, end) of the k nodes as one (g, k, 2) array, in C-level passes
+        pairs = chain.from_iterable(map(s[-2].__getitem__, ids) for s in shares)
+        se = np.fromiter(chain.from_iterable(pairs), dtype=float, count=2 * k * len(shares)).reshape(len(shares), k, 2)
+        self._add_intervals(ids, se[..., 0], se[..., 1], times)
+
+    def _add_intervals(self, ids: list[str], start: np.ndarray, end: np.ndarray, times: int) -> None:
+        """Count ``times`` each row of ``start`` / ``end`` (g, k): g demonstrations with the nodes ``ids``."""
+        if not ids:
+            return
         for v in ids:
             if v not in self._col:
                 self._col[v] = len(self._col)
@@ -427,23 +464,19 @@ class TemporalSums:
                 old = getattr(self, name)
                 grown[:old.shape[0], :old.shape[1]] = old
                 setattr(self, name, grown)
-        k = len(ids)
-        # the g shares' (start, end) of the k nodes as one (g, k, 2) array, in C-level passes
-        pairs = chain.from_iterable(map(s[-2].__getitem__, ids) for s in shares)
-        se = np.fromiter(chain.from_iterable(pairs), dtype=float, count=2 * k * len(shares)).reshape(len(shares), k, 2)
-        start, end = se[..., 0], se[..., 1]  # (g, k)
+        k, g = len(ids), start.shape[0]
         before = np.zeros((k, k), dtype=np.int64)
         contains = np.zeros((k, k), dtype=np.int64)
         step = max(1, 2**22 // (k * k))  # bounded temporaries: (step, k, k) booleans
-        for a in range(0, len(shares), step):
+        for a in range(0, g, step):
             s, e = start[a:a + step], end[a:a + step]
             # bools summed as uint8 into int32: ~3x faster than the default int64 reduction
             before += (e[:, :, None] <= s[:, None, :] + self.tol).view(np.uint8).sum(axis=0, dtype=np.int32)  # holds("prior")
             contains += ((s[:, :, None] <= s[:, None, :] + self.tol)
                          & (e[:, None, :] <= e[:, :, None] + self.tol)).view(np.uint8).sum(axis=0, dtype=np.int32)  # "meantime"
-        idx = np.fromiter((self._col[v] for v in ids), dtype=np.int64, count=k)
+        idx = np.fromiter(map(self._col.__getitem__, ids), dtype=np.int64, count=k)
         sub = np.ix_(idx, idx)
-        self._both[sub] += times * len(shares)
+        self._both[sub] += times * g
         self._before[sub] += times * before
         self._contains[sub] += times * contains
         durations = end - start

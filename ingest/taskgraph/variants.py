@@ -12,6 +12,7 @@ Within a variant, nodes seen in fewer than ``min_node_support`` of its demonstra
 
 from __future__ import annotations
 
+import functools
 from typing import TYPE_CHECKING, Any
 
 from ingest.formats import Segments, infer_object
@@ -56,8 +57,13 @@ def part_set(demo: Segments) -> tuple[str, ...]:
     used = c.values(c.object[c.motion != c.code("idle")])
     used.discard(None)
     if demo.objects is None:  # the inferred catalogue (Segments.object_catalogue) has every object, typed by its id
-        return tuple(sorted(o for o in used if infer_object(o).role == "part"))
+        return tuple(sorted(filter(_inferred_part, used)))
     return tuple(sorted(o for o in used if o in demo.objects and demo.objects[o].role == "part"))
+
+
+@functools.lru_cache(maxsize=1 << 14)  # the ids of a task repeat from one demonstration to the next
+def _inferred_part(object_id: str) -> bool:
+    return infer_object(object_id).role == "part"
 
 
 def variant_key(parts: tuple[str, ...]) -> str:

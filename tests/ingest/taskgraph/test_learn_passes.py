@@ -172,3 +172,22 @@ def test_steps_from_arrays_on_the_examples_and_plain_demonstrations() -> None:
     for docs in (plain, plain + plain[:1]):
         facts = [(os, find_pairs(os)) for os in occurrences_of(docs)]
         assert learn(docs, min_node_support=0).to_json() == learn(docs, facts=facts, min_node_support=0).to_json()
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.lists(st.none() | st.tuples(st.integers(0, 20), st.integers(1, 8)), min_size=4, max_size=4),
+                min_size=0, max_size=8))
+def test_temporal_sums_from_arrays_equal_the_shares(rows: list) -> None:
+    """add_intervals (a full learn) counts what update counts of the same demonstrations' shares."""
+    nodes = ["a", "b", "c", "d"]
+    start = np.array([[np.nan if x is None else x[0] / 4 for x in row] for row in rows]).reshape(len(rows), 4)
+    end = np.array([[np.nan if x is None else (x[0] + x[1]) / 4 for x in row] for row in rows]).reshape(len(rows), 4)
+    arrays, shares = TemporalSums(), TemporalSums()
+    arrays.add_intervals(nodes, start, end)
+    shares.update([({v: (s, e) for v, s, e in zip(nodes, srow, erow, strict=True) if not np.isnan(s)}, {})
+                   for srow, erow in zip(start.tolist(), end.tolist(), strict=True)])
+    for a in nodes:
+        assert arrays.duration(a) == shares.duration(a)
+        for b in nodes:
+            for kind in ("precedence", "meantime"):
+                assert arrays.observed(a, b, kind) == shares.observed(a, b, kind)
