@@ -23,7 +23,7 @@ from __future__ import annotations
 import errno
 import os
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Hashable, Iterable, Mapping
+from collections.abc import Callable, Collection, Hashable, Iterable, Mapping
 from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
 from types import TracebackType
@@ -396,7 +396,7 @@ def _insert_data(graph: str | None, nt: str) -> str:
 
 
 def replace_graphs_update(graphs: Mapping[str, Graph], delete: Iterable[str] = (),
-                          patches: Mapping[str, GraphPatch] | None = None) -> str:
+                          patches: Mapping[str, GraphPatch] | None = None, absent: Collection[str] = ()) -> str:
     """One SPARQL Update that drops ``delete``, replaces each graph of ``graphs`` and applies each
     patch of ``patches`` ("" if nothing to do).
 
@@ -404,11 +404,21 @@ def replace_graphs_update(graphs: Mapping[str, Graph], delete: Iterable[str] = (
     Graph IRIs are checked (they are pasted as ``<iri>``); the data goes in as N-Triples. A patch
     is ``DELETE DATA`` of its removed triples then ``INSERT DATA`` of its added ones (ValueError for
     a blank node, which ``DELETE DATA`` cannot name, or a graph both replaced and patched).
+    The graphs of ``absent`` are known to hold nothing (the caller checked, and no write can come
+    between): they are not dropped first (Oxigraph's embedded store takes an update with a ``DROP``
+    on a slower path than one made only of ``INSERT DATA`` / ``DELETE DATA``).
+
+    >>> from rdflib import URIRef
+    >>> g = Graph(); _ = g.add((URIRef("https://ex.org/s"), URIRef("https://ex.org/p"), URIRef("https://ex.org/o")))
+    >>> replace_graphs_update({"https://ex.org/g": g}).startswith("DROP SILENT GRAPH <https://ex.org/g>")
+    True
+    >>> replace_graphs_update({"https://ex.org/g": g}, absent={"https://ex.org/g"}).startswith("INSERT DATA")
+    True
     """
     patches = patches or {}
     if set(patches) & (set(graphs) | set(delete)):
         raise ValueError("a graph is either replaced, dropped or patched, not two of these")
-    parts = [f"DROP SILENT GRAPH {iri(g)}" for g in dict.fromkeys([*delete, *graphs])]
+    parts = [f"DROP SILENT GRAPH {iri(g)}" for g in dict.fromkeys([*delete, *graphs]) if iri(g) and g not in absent]
     for g, patch in patches.items():
         if any(isinstance(t, BNode) for triple in patch.removed for t in triple):
             raise ValueError(f"graph {g}: a patch cannot remove blank nodes")

@@ -7,6 +7,7 @@ store interface's (``QuerySyntaxError``, ``StoreError``).
 from __future__ import annotations
 
 import os
+import threading
 import time
 from collections.abc import Iterable, Iterator, Mapping
 from contextlib import contextmanager
@@ -89,6 +90,7 @@ class OxigraphStore(Store):
         self.exclusive = not read_only  # RocksDB: one writing process; in memory: this one
         self._reopening = False  # read-only only until a recovery reopens it for writing
         self.writes = 0
+        self._write_lock = threading.RLock()  # this handle's writes, one at a time (see put_graphs)
         #: table files found damaged before the store was opened (``check``; see :meth:`verify`)
         self._checked = bool(check and path and not read_only)  # a clean close is then recorded (mark_clean)
         self.damaged = check_and_record(path, check_sample_bytes) if self._checked else []  # type: ignore[arg-type]
@@ -128,7 +130,7 @@ class OxigraphStore(Store):
         """See :meth:`Store.update`: one transaction."""
         self._writable()
         try:
-            with translated():
+            with self._write_lock, translated():
                 self._s.update(sparql, base_iri=base_iri)
         finally:  # counted even when it failed: a failed update may still have been applied
             self.writes += 1
@@ -154,10 +156,26 @@ class OxigraphStore(Store):
 
     def put_graphs(self, graphs: Mapping[str, Graph], delete: Iterable[str] = (),
                    patches: Mapping[str, GraphPatch] | None = None) -> None:
-        """See :meth:`Store.put_graphs`: one SPARQL update, so all graphs change or none."""
-        text = replace_graphs_update(graphs, delete, patches)
-        if text:
-            self.update(text)
+        """See :meth:`Store.put_graphs`: one SPARQL update, so all graphs change or none. A graph the
+        store does not hold yet (a new demonstration's) is not dropped first: an update with no
+        ``DROP`` takes Oxigraph's faster path (see :func:`ontology.store.replace_graphs_update`);
+        the check and the update hold this handle's write lock, so no write of it comes between."""
+        delete = list(delete)
+        with self._write_lock:
+            absent = {g for g in [*graphs, *delete] if not self._holds(g)}
+            text = replace_graphs_update(graphs, delete, patches, absent=absent)
+            if text:
+                self.update(text)
+
+    def _holds(self, graph: str) -> bool:
+        """Whether the store has the named graph ``graph`` (True for an IRI pyoxigraph refuses: the
+        update then reports it)."""
+        try:
+            node = ox.NamedNode(graph)
+        except ValueError:
+            return True
+        with translated():
+            return self._s.contains_named_graph(node)
 
     def get_graph(self, graph: str | None) -> Graph:
         """See :meth:`Store.get_graph`."""
@@ -169,7 +187,7 @@ class OxigraphStore(Store):
         """See :meth:`Store.create_graph`: the empty graph is kept."""
         self._writable()
         try:
-            with translated():
+            with self._write_lock, translated():
                 self._s.add_graph(ox.NamedNode(graph))
         finally:
             self.writes += 1
