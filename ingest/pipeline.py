@@ -12,7 +12,7 @@ One batch of uploads goes through these steps, each a function of its own:
    from every demonstration of the task (:func:`rebuild_task`);
 5. write arrays: :func:`write_demo_arrays` (the raw paths) and :func:`write_primitive_arrays` (the
    representative trajectories), before the RDF that references them;
-6. write graphs: the batch's demonstration graphs (:func:`new_demo_graph`, stamped with the commit's
+6. write graphs: the batch's demonstration graphs (:func:`new_demo_ntriples`, stamped with the commit's
    time as ``prov:generatedAtTime``: when each was ingested) and task graphs
    (:func:`task_graph_writes`) in ONE ``store.put_graphs``, so the store holds the old state or the
    new one, never half; only once that has committed are the cache updated and the arrays no graph
@@ -52,7 +52,7 @@ from ingest.rdf import (
     TaskTriples,
     demo_array_key,
     demo_array_prefix,
-    demo_triples,
+    demo_ntriples,
     demo_version_array_prefix,
     graph_of_triples,
     primitive_array_key,
@@ -69,6 +69,7 @@ from ingest.taskgraph.model import DEFAULT_MIN_NODE_SUPPORT
 from ingest.taskgraph.statistics import TaskStatistics
 from ingest.taskgraph.variants import learn_variants
 from ontology.arrays import ArrayStore
+from ontology.ntriples import NTriples
 from ontology.store import GraphPatch, Store
 from ontology.vocab import demo_graph, task_graph
 from queries import loader
@@ -541,8 +542,9 @@ def drop_stale_primitive_arrays(arrays: ArrayStore, task: str, keep: Collection[
 
 # -- step 6: write graphs ----------------------------------------------------------------------
 
-def new_demo_graph(new: NewDemo, written_at: datetime | None = None) -> Graph:
-    """The named graph of a demonstration a batch writes (``ingest.rdf.demo_triples``).
+def new_demo_ntriples(new: NewDemo, written_at: datetime | None = None) -> NTriples:
+    """The named graph of a demonstration a batch writes, as the N-Triples text the store is sent
+    (``ingest.rdf.demo_ntriples``).
 
     Parameters
     ----------
@@ -553,12 +555,17 @@ def new_demo_graph(new: NewDemo, written_at: datetime | None = None) -> Graph:
 
     Returns
     -------
-    Graph
+    NTriples
         Its demonstration graph, referencing the array keys :func:`write_demo_arrays` writes.
     """
     p, facts = new.prepared, new.version.facts
-    return demo_triples(p.segments, p.source_format, p.content_hash, facts.occurrences, facts.pairs,
-                        p.trajectories, p.rate, written_at=written_at)
+    return demo_ntriples(p.segments, p.source_format, p.content_hash, facts.occurrences, facts.pairs,
+                         p.trajectories, p.rate, written_at=written_at)
+
+
+def new_demo_graph(new: NewDemo, written_at: datetime | None = None) -> Graph:
+    """:func:`new_demo_ntriples` as an rdflib ``Graph`` (to read it in Python); the same parameters."""
+    return new_demo_ntriples(new, written_at).graph()
 
 
 def task_graph_writes(updates: Iterable[TaskUpdate]) -> tuple[dict[str, Graph], list[str]]:
@@ -853,13 +860,14 @@ class Ingestor:
         staged are discarded; once the commit holds, they are promoted).
         """
         now = datetime.now(UTC)  # one time for the whole transaction: when these were ingested
-        graphs = {demo_graph(w.demo_id): new_demo_graph(w, now) for w in written}
-        patches = {task_graph(u.task): self._patch(u) for u in updates if self._patchable(u)}
-        task_graphs, empty_tasks = task_graph_writes(u for u in updates if task_graph(u.task) not in patches)
-        graphs.update(task_graphs)
         writes, known = self._start
-        wrote = bool(graphs or deleted or empty_tasks or any(len(p.removed) or len(p.added) for p in patches.values()))
         try:
+            graphs: dict[str, Graph | NTriples] = {demo_graph(w.demo_id): new_demo_ntriples(w, now) for w in written}
+            patches = {task_graph(u.task): self._patch(u) for u in updates if self._patchable(u)}
+            task_graphs, empty_tasks = task_graph_writes(u for u in updates if task_graph(u.task) not in patches)
+            graphs.update(task_graphs)
+            wrote = bool(graphs or deleted or empty_tasks
+                         or any(len(p.removed) or len(p.added) for p in patches.values()))
             self.store.put_graphs(graphs, delete=[*(demo_graph(did) for did in deleted), *empty_tasks],
                                   **({"patches": patches} if patches else {}))  # only patch_aware stores get them
         except BaseException:

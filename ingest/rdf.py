@@ -1,15 +1,18 @@
 """The RDF writer: a demonstration's named graph and a task's skill-library graph (``docs/vocabulary.md``).
 
-- :func:`demo_triples`: the demonstration, its agents, hands, occurrences (intervals), observed pairs
+- :func:`demo_ntriples`: the demonstration, its agents, hands, occurrences (intervals), observed pairs
   and per-occurrence trajectories by reference (``tkb:arrayId``), plus its segments as JSON
-  (``tkb:segmentsJson``) so the task can be recomputed from the store alone.
+  (``tkb:segmentsJson``) so the task can be recomputed from the store alone; written straight to
+  N-Triples text (:mod:`ontology.ntriples`), what the writer sends; :func:`demo_triples` is the
+  same as an rdflib ``Graph``.
 - :func:`task_triples`: the task, its objects, primitives (with ``tkb:instantiates`` links from the
   occurrences: primitive names depend on every demonstration of the task, so the links live in the
   task graph, which is recomputed, not in the demonstration graphs), cooperative pairs with
   constraint and support, the task graph (nodes, Hasse edges) and task model, and the whole task
   model JSON (``tkb:graphJson`` / ``tkb:modelJson``).
 
-Plain functions from plain data to an rdflib ``Graph``; O(size of the output).
+Plain functions from plain data to an rdflib ``Graph`` (the demonstration's: N-Triples text); O(size
+of the output).
 """
 
 from __future__ import annotations
@@ -31,7 +34,9 @@ from ingest.semantic.occurrences import Occurrence
 from ingest.semantic.pairs import Pair
 from ingest.semantic.skill_library import SkillLibrary
 from ingest.semantic.trajectories import N_SAMPLES, RawTrajectory
+from ontology import ntriples as nt
 from ontology import vocab
+from ontology.ntriples import NTriples, TripleLines
 from ontology.vocab import demo_graph, task_graph
 
 
@@ -199,13 +204,22 @@ def _when(v: datetime) -> Literal:  # an instant as xsd:dateTime in UTC
     return Literal(v.astimezone(UTC).isoformat(), datatype=XSD.dateTime)
 
 
+def _nwhen(v: datetime) -> nt.Lit:  # _when as N-Triples text
+    if v.tzinfo is None:
+        raise ValueError("a time written to the store must be timezone-aware")
+    return nt.typed(v.astimezone(UTC).isoformat(), nt.XSD_DATETIME)
+
+
+_ns, _nd, _ni = nt.string, nt.double, nt.integer  # _s, _d, _i as N-Triples text
+
+
 def _points(a: np.ndarray) -> Literal:  # an (n, 3) path as compact JSON, rounded to micrometres
     return _s(json.dumps(np.round(a, 6).tolist(), separators=(",", ":")))
 
 
 # The demonstration graph ------------------------------------------------------------------------
 
-def demo_triples(
+def demo_ntriples(
     demo: Segments,
     source_format: str,
     content_hash: str,
@@ -214,8 +228,9 @@ def demo_triples(
     trajectories: dict[str, RawTrajectory] | None = None,
     rate: float | None = None,
     written_at: datetime | None = None,
-) -> Graph:
-    """The named graph of one demonstration.
+) -> NTriples:
+    """The named graph of one demonstration, as N-Triples text (:mod:`ontology.ntriples`: no rdflib
+    term or ``Graph`` is made; the writer sends it to the store as it is).
 
     Parameters
     ----------
@@ -240,31 +255,29 @@ def demo_triples(
 
     Returns
     -------
-    Graph
-        The demonstration's triples, in rdflib's context-free store (``SimpleMemory``: a graph that
-        is only built, serialised and read back triple by triple needs no per-context indexes).
-        O(segments + occurrences + pairs).
+    NTriples
+        The demonstration's triples. O(segments + occurrences + pairs).
     """
-    g = Graph(store=SimpleMemory())
+    g = TripleLines()
     did, task = demo.demo_id, demo.task
     d = demo_iri(did)
     g.add((d, RDF.type, TKB.Demonstration))
-    g.add((d, TKB.name, _s(did)))
+    g.add((d, TKB.name, _ns(did)))
     g.add((d, TKB.task, task_iri(task)))
-    g.add((d, TKB.contentHash, _s(content_hash)))
-    g.add((d, TKB.sourceFormat, _s(source_format)))
-    g.add((d, TKB.duration, _d(max(s.end for s in demo.segments))))
-    g.add((d, TKB.segmentsJson, _s(demo.model_dump_json(exclude_none=True))))
+    g.add((d, TKB.contentHash, _ns(content_hash)))
+    g.add((d, TKB.sourceFormat, _ns(source_format)))
+    g.add((d, TKB.duration, _nd(max(s.end for s in demo.segments))))
+    g.add((d, TKB.segmentsJson, _ns(demo.model_dump_json(exclude_none=True))))
     if demo.parser:
         _provenance(g, d, did, demo.parser, source_format, content_hash)
     if written_at is not None:
-        g.add((d, PROV.generatedAtTime, _when(written_at)))
+        g.add((d, PROV.generatedAtTime, _nwhen(written_at)))
     hands = demo.hands or {}
     for aid, info in sorted(demo.agents.items()):
         a = demo_iri(did, f"agent-{aid}")
         g.add((d, TKB.hasAgent, a))
         g.add((a, RDF.type, TKB.Robot if info.kind == "robot" else TKB.Human))
-        g.add((a, TKB.name, _s(aid)))
+        g.add((a, TKB.name, _ns(aid)))
         g.add((a, TKB.collaborationRole, ROLE_INDIVIDUAL[info.role]))
     hand_ids = sorted({s.hand for s in demo.segments} | set(hands))
     for hid in hand_ids:
@@ -272,10 +285,10 @@ def demo_triples(
         agent = hands[hid].agent if hid in hands else next(s.agent for s in demo.segments if s.hand == hid)
         g.add((demo_iri(did, f"agent-{agent}"), TKB.hasHand, h))
         g.add((h, RDF.type, TKB.Hand))
-        g.add((h, TKB.name, _s(hid)))
+        g.add((h, TKB.name, _ns(hid)))
         side = hands[hid].side if hid in hands else ("left" if "left" in hid else "right" if "right" in hid else None)
         if side:
-            g.add((h, TKB.side, _s(side)))
+            g.add((h, TKB.side, _ns(side)))
     for oid in sorted(demo.object_catalogue()):
         g.add((d, TKB.hasObject, object_iri(task, oid)))
     trajectories = trajectories or {}
@@ -285,7 +298,7 @@ def demo_triples(
         g.add((x, RDF.type, TKB.ActionOccurrence))
         if o.motion in MOTION_CLASS:
             g.add((x, RDF.type, TKB[MOTION_CLASS[o.motion]]))
-        g.add((x, TKB.name, _s(o.id)))
+        g.add((x, TKB.name, _ns(o.id)))
         g.add((x, TKB.motion, TKB[o.motion]))
         g.add((x, TKB.actsOn, object_iri(task, o.object)))
         if o.target:
@@ -295,31 +308,47 @@ def demo_triples(
         for hid in o.hands:
             g.add((x, TKB.usesHand, demo_iri(did, f"hand-{hid}")))
         g.add((x, TKB.collaborationRole, ROLE_INDIVIDUAL[o.role]))
-        g.add((x, TKB.startTime, _d(o.start)))
-        g.add((x, TKB.endTime, _d(o.end)))
-        g.add((x, TKB.duration, _d(o.duration)))
+        g.add((x, TKB.startTime, _nd(o.start)))
+        g.add((x, TKB.endTime, _nd(o.end)))
+        g.add((x, TKB.duration, _nd(o.duration)))
         tr = trajectories.get(o.id)
         if tr is not None:
             t = demo_iri(did, f"traj-{o.id}")
             g.add((x, TKB.hasTrajectory, t))
             g.add((t, RDF.type, TKB.Trajectory))
-            g.add((t, TKB.arrayId, _s(demo_array_key(did, content_hash, o.id))))
-            g.add((t, TKB.frames, _i(len(tr.t))))
-            g.add((t, TKB.keypoint, _s("wrist")))
+            g.add((t, TKB.arrayId, _ns(demo_array_key(did, content_hash, o.id))))
+            g.add((t, TKB.frames, _ni(len(tr.t))))
+            g.add((t, TKB.keypoint, _ns("wrist")))
             g.add((t, TKB.referenceFrame, object_iri(task, tr.object)))
             if rate:
-                g.add((t, TKB.rate, _d(rate)))
+                g.add((t, TKB.rate, _nd(rate)))
     for k, p in enumerate(pairs):
         x = demo_iri(did, f"pair-{k}")
         g.add((x, RDF.type, TKB.ObservedPair))
         g.add((x, TKB.mainAction, demo_iri(did, p.main.id)))
         for a in p.assistive:
             g.add((x, TKB.assistiveAction, demo_iri(did, a.id)))
-        g.add((x, TKB.assistiveSequence, _s(",".join(f"{a.motion}_{a.object}" for a in p.assistive))))
-        g.add((x, TKB.allenRelation, _s(p.relation)))
+        g.add((x, TKB.assistiveSequence, _ns(",".join(f"{a.motion}_{a.object}" for a in p.assistive))))
+        g.add((x, TKB.allenRelation, _ns(p.relation)))
         if p.constraint:
             g.add((x, TKB.constraint, TKB[p.constraint]))
-    return g
+    return g.done()
+
+
+def demo_triples(
+    demo: Segments,
+    source_format: str,
+    content_hash: str,
+    occurrences: list[Occurrence],
+    pairs: list[Pair],
+    trajectories: dict[str, RawTrajectory] | None = None,
+    rate: float | None = None,
+    written_at: datetime | None = None,
+) -> Graph:
+    """:func:`demo_ntriples` as an rdflib ``Graph`` (context-free ``SimpleMemory``), for reading it
+    in Python; the same parameters. O(segments + occurrences + pairs)."""
+    return demo_ntriples(demo, source_format, content_hash, occurrences, pairs, trajectories, rate,
+                         written_at=written_at).graph()
 
 
 # The task graph ----------------------------------------------------------------------------------
@@ -413,7 +442,7 @@ class TaskTriples:
         return removed, added
 
 
-def _provenance(g: Graph, d: URIRef, did: str, record: dict[str, Any], source_format: str, content_hash: str) -> None:
+def _provenance(g: TripleLines, d: URIRef, did: str, record: dict[str, Any], source_format: str, content_hash: str) -> None:
     """PROV-O: the demonstration was generated by a parse of its recording, with these settings.
 
     ``d prov:wasGeneratedBy run``; the run (a ``prov:Activity``) ``prov:used`` the recording (its
@@ -427,7 +456,7 @@ def _provenance(g: Graph, d: URIRef, did: str, record: dict[str, Any], source_fo
     agent = demo_iri(did, "parser")
     g.add((run, PROV.wasAssociatedWith, agent))
     g.add((agent, RDF.type, PROV.SoftwareAgent))
-    g.add((agent, RDFS.label, _s(str(record.get("version", "taskkb-parser")))))
+    g.add((agent, RDFS.label, _ns(str(record.get("version", "taskkb-parser")))))
     rules = record.get("rules") or {}
     source = record.get("source") or {}
     used = [
@@ -444,8 +473,8 @@ def _provenance(g: Graph, d: URIRef, did: str, record: dict[str, Any], source_fo
         e = demo_iri(did, f"parse-{local}")
         g.add((run, PROV.used, e))
         g.add((e, RDF.type, PROV.Entity))
-        g.add((e, RDFS.label, _s(label)))
-        g.add((e, PROV.value, _s(value)))
+        g.add((e, RDFS.label, _ns(label)))
+        g.add((e, PROV.value, _ns(value)))
 
 
 def graph_of_triples(triples: Iterable[tuple]) -> Graph:

@@ -33,6 +33,7 @@ import pyoxigraph as ox
 from rdflib import BNode, Graph
 from rdflib.term import Identifier, Node
 
+from ontology.ntriples import NTriples
 from ontology.sparql_text import iri, projection_order
 from ontology.terms import OxTerm, from_ox, graph_of
 
@@ -306,10 +307,11 @@ class Store(ABC):
         """Apply a SPARQL Update (``base_iri`` resolves its relative IRIs); QuerySyntaxError or StoreError."""
 
     @abstractmethod
-    def put_graphs(self, graphs: Mapping[str, Graph], delete: Iterable[str] = (),
+    def put_graphs(self, graphs: Mapping[str, Graph | NTriples], delete: Iterable[str] = (),
                    patches: Mapping[str, GraphPatch] | None = None) -> None:
         """Replace the named graphs in ``graphs``, drop those in ``delete`` and apply ``patches``
-        (graph IRI -> :class:`GraphPatch`; only on a ``patch_aware`` store), atomically."""
+        (graph IRI -> :class:`GraphPatch`; only on a ``patch_aware`` store), atomically. A graph
+        may come as N-Triples text (:class:`ontology.ntriples.NTriples`) instead of a ``Graph``."""
 
     @abstractmethod
     def get_graph(self, graph: str | None) -> Graph:
@@ -382,7 +384,19 @@ class Store(ABC):
         """Release the store (flush an on-disk one)."""
 
 
-def _ntriples(graph: str | None, data: Graph) -> str:
+def as_graph(data: Graph | NTriples) -> Graph:
+    """``data`` as an rdflib ``Graph`` (N-Triples text parsed; a ``Graph`` as it is), for a backend
+    that needs the triples themselves.
+
+    >>> len(as_graph(NTriples("<https://ex.org/s> <https://ex.org/p> <https://ex.org/o> .", 1)))
+    1
+    """
+    return data.graph() if isinstance(data, NTriples) else data
+
+
+def _ntriples(graph: str | None, data: Graph | NTriples) -> str:
+    if isinstance(data, NTriples):  # written as N-Triples already (ontology.ntriples: IRIs checked there)
+        return data.text
     try:
         return data.serialize(format="nt", encoding="utf-8").decode("utf-8")
     except Exception as exc:  # noqa: BLE001 - rdflib raises a bare Exception for bad IRIs
@@ -395,7 +409,7 @@ def _insert_data(graph: str | None, nt: str) -> str:
     return f"INSERT DATA {{ GRAPH {iri(graph)} {{\n{nt}\n}} }}"
 
 
-def replace_graphs_update(graphs: Mapping[str, Graph], delete: Iterable[str] = (),
+def replace_graphs_update(graphs: Mapping[str, Graph | NTriples], delete: Iterable[str] = (),
                           patches: Mapping[str, GraphPatch] | None = None, absent: Collection[str] = ()) -> str:
     """One SPARQL Update that drops ``delete``, replaces each graph of ``graphs`` and applies each
     patch of ``patches`` ("" if nothing to do).

@@ -18,6 +18,7 @@ from rdflib import Graph
 from ontology.arrays import write_atomic
 from ontology.backends.table_sums import DEFAULT_SAMPLE_BYTES, check_and_record, mark_clean
 from ontology.bindings import bind_values
+from ontology.ntriples import NTriples
 from ontology.settings import DataDir
 from ontology.store import (
     REPAIR_HINT,
@@ -154,7 +155,7 @@ class OxigraphStore(Store):
         if self.read_only:
             raise StoreError(f"the store at {self.path} is open read-only")
 
-    def put_graphs(self, graphs: Mapping[str, Graph], delete: Iterable[str] = (),
+    def put_graphs(self, graphs: Mapping[str, Graph | NTriples], delete: Iterable[str] = (),
                    patches: Mapping[str, GraphPatch] | None = None) -> None:
         """See :meth:`Store.put_graphs`: one SPARQL update, so all graphs change or none. A graph the
         store does not hold yet (a new demonstration's) is not dropped first: an update with no

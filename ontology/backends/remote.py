@@ -47,6 +47,7 @@ import pyoxigraph as ox
 from rdflib import BNode, Dataset, Graph, URIRef
 
 from ontology.bindings import bind_values
+from ontology.ntriples import NTriples
 from ontology.settings import Settings
 from ontology.sparql_text import iri, top_level_words
 from ontology.store import (
@@ -55,6 +56,7 @@ from ontology.store import (
     ResultStream,
     Store,
     StoreError,
+    as_graph,
     graph_update,
     replace_graphs_update,
 )
@@ -368,13 +370,13 @@ class RemoteStore(Store):
         if status not in (200, 204):
             self._fail(status, body, "update")
 
-    def put_graphs(self, graphs: Mapping[str, Graph], delete: Iterable[str] = (),
+    def put_graphs(self, graphs: Mapping[str, Graph | NTriples], delete: Iterable[str] = (),
                    patches: Mapping[str, GraphPatch] | None = None) -> None:
         """See :meth:`Store.put_graphs`: one update request (several with ``max_update_triples``)."""
         if self.max_update_triples and sum(len(g) for g in graphs.values()) > self.max_update_triples:
             names = list(dict.fromkeys([*delete, *graphs]))
             # checked and serialised before anything is sent: bad data changes nothing
-            batches = [b for g, data in graphs.items() for b in self._insert_batches(g, data)]
+            batches = [b for g, data in graphs.items() for b in self._insert_batches(g, as_graph(data))]
             patch_text = replace_graphs_update({}, (), patches) if patches else ""
             self.update(" ;\n".join(f"DROP SILENT GRAPH {iri(g)}" for g in names))
             for text in batches:

@@ -44,8 +44,9 @@ from rdflib.namespace import XSD
 from rdflib.term import Identifier, Node
 
 from ontology.backends.remote import FORM, NO_GRAPH, RemoteStore
+from ontology.ntriples import NTriples
 from ontology.sparql_text import iri, tokens, top_level_words
-from ontology.store import GraphPatch, QuerySyntaxError, ResultStream, StoreError
+from ontology.store import GraphPatch, QuerySyntaxError, ResultStream, StoreError, as_graph
 
 __all__ = ["DEFAULT_GRAPH", "PAGE_ROWS", "SYSTEM_GRAPHS", "VirtuosoStore", "is_system_graph", "plain_strings"]
 
@@ -291,13 +292,13 @@ class VirtuosoStore(RemoteStore):
             if nt:
                 self.update(f"INSERT DATA {{ GRAPH {iri(graph)} {{\n{nt.decode()}\n}} }}")
 
-    def put_graphs(self, graphs: Mapping[str, Graph], delete: Iterable[str] = (),
+    def put_graphs(self, graphs: Mapping[str, Graph | NTriples], delete: Iterable[str] = (),
                    patches: Mapping[str, GraphPatch] | None = None) -> None:
         """See :meth:`Store.put_graphs`: checked, written graph by graph, repaired if a write fails
         (no ``patches``: this store is not ``patch_aware``)."""
         if patches:
             raise ValueError("this store takes whole graphs only (patch_aware is False)")
-        new = {g: (self._ntriples(g, data) if len(data) else None) for g, data in graphs.items()}
+        new = {g: (self._ntriples(g, as_graph(data)) if len(data) else None) for g, data in graphs.items()}
         for g in delete:
             iri(g)
             new.setdefault(g, None)

@@ -12,6 +12,7 @@ from rdflib import BNode, Dataset, Graph, Literal, URIRef
 from rdflib.compare import isomorphic
 from rdflib.namespace import RDF, XSD
 
+from ontology.ntriples import NTriples
 from ontology.store import QuerySyntaxError, Store
 from ontology.vocab import TKB, demo_graph
 
@@ -58,6 +59,21 @@ def test_delete_graph_and_delete_with_put(store: Store) -> None:
     store.delete_graph(G1)  # deleting a missing graph is not an error
     store.put_graphs({G1: occ("d1", 3, TKB.move, 1.0)}, delete=[G2])
     assert store.graphs() == [G1]
+
+
+def _text(g: Graph) -> NTriples:
+    return NTriples(g.serialize(format="nt", encoding="utf-8").decode(), len(g))
+
+
+def test_put_graphs_takes_ntriples_text_like_a_graph(store: Store) -> None:
+    data = two_demos()
+    store.put_graphs({G1: _text(data[G1]), G2: data[G2]})  # text and Graph in one write
+    assert isomorphic(store.get_graph(G1), data[G1]) and isomorphic(store.get_graph(G2), data[G2])
+    new, third = occ("d1", 7, TKB.grasp, 9.0), occ("d3", 1, TKB.hold, 4.0)
+    store.put_graphs({G1: _text(new), demo_graph("d3"): _text(third)})  # one held, one not: both whole
+    assert isomorphic(store.get_graph(G1), new)
+    assert isomorphic(store.get_graph(demo_graph("d3")), third)
+    assert len(store.get_graph(G2)) == 4  # untouched
 
 
 def test_persistence_after_reopen(backend) -> None:
