@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ingest.quantile import median, percentile
+
 __all__ = ["MAX_HAND_SPEED", "MAX_DISTANCE", "MAX_DURATION_RATIO", "check", "hand_speed"]
 
 #: m/s; a human hand is not faster than this for a tenth of a recording (peaks are ~2-5 m/s).
@@ -67,7 +69,7 @@ def hand_speed(t: np.ndarray, points: np.ndarray) -> float:
     if not pair.any():
         return 0.0
     v = np.linalg.norm(np.diff(w, axis=0)[pair], axis=1) / np.diff(t)[pair]
-    return float(np.percentile(v, 90))
+    return percentile(v, 90)
 
 
 def check(t: np.ndarray, fps: float, hands: dict[str, np.ndarray], objects: dict[str, np.ndarray],
@@ -137,9 +139,9 @@ def check(t: np.ndarray, fps: float, hands: dict[str, np.ndarray], objects: dict
     wrists = [p[:, 0, :] for p in hands.values()]
     tracked = np.concatenate(wrists)[np.isfinite(np.concatenate(wrists)).all(axis=1)] if wrists else np.zeros((0, 3))
     if tracked.size:
-        centre = np.median(tracked, axis=0)
+        centre = median(tracked, axis=0)
         for oid, g in objects.items():
-            d = float(np.linalg.norm(np.median(g.reshape(-1, 3), axis=0) - centre))
+            d = float(np.linalg.norm(median(g.reshape(-1, 3), axis=0) - centre))
             if d > MAX_DISTANCE:
                 out.append((f"objects.{oid}.positions", f"the object is {d:.3g} m from the hands: positions look like "
                             "millimetres or centimetres (set length_unit), or the object is in another frame"))

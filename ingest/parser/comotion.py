@@ -36,6 +36,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ingest.quantile import percentile
+
 __all__ = ["comotion", "calibrate_contact", "contact_rule"]
 
 
@@ -161,7 +163,7 @@ def calibrate_contact(hand_object: np.ndarray, comoving: np.ndarray, hand_ids: l
     pooled = np.concatenate(sel) if sel else np.zeros(0)
 
     def q90(d: np.ndarray) -> float | None:
-        return float(np.percentile(d, 90)) if d.size else None
+        return percentile(d, 90) if d.size else None
 
     return contact_rule([q90(d) for d in sel], [d.size for d in sel], q90(pooled), pooled.size, hand_ids,
                         inhand_distance, margin, contact_max, min_frames)

@@ -56,7 +56,6 @@ True
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -78,19 +77,9 @@ from ingest.parser.segmentation import (
     segment_scene,
 )
 from ingest.parser.state_variables import ParserConfig, Scene, noise_window, scene_from_tracks
+from ingest.quantile import percentile_sorted
 
 __all__ = ["OnlineParser", "OnlineReplay", "segment_online", "extrapolate_dropout"]
-
-
-def _percentile_sorted(x: np.ndarray, q: float) -> float:
-    """``np.percentile(x, q)`` (its linear method, the same bits) of an already sorted, non-empty ``x``,
-    without its per-call dispatch (the online parser asks at every push)."""
-    pos = q / 100 * (x.size - 1)
-    lo = int(math.floor(pos))
-    if lo + 1 >= x.size:
-        return float(x[-1])
-    a, b, g = float(x[lo]), float(x[lo + 1]), pos - lo
-    return b - (b - a) * (1 - g) if g >= 0.5 else a + (b - a) * g
 
 
 def extrapolate_dropout(t: np.ndarray, x: np.ndarray, last: int, fit: float) -> np.ndarray:
@@ -278,7 +267,7 @@ class OnlineParser:
             return self.config, 2 / 30
         m = dts.size  # median and 90th percentile as numpy computes them, without its per-call dispatch
         dt = float(dts[m // 2]) if m % 2 else float((dts[m // 2 - 1] + dts[m // 2]) / 2)
-        gap = 2 * _percentile_sorted(dts, 90.0)
+        gap = 2 * percentile_sorted(dts, 90.0)
         config = self.config
         if self.given.adapt_to_noise:
             h = noise_window(self.noise.sigma(), 1.0 / dt, self.given)

@@ -50,6 +50,7 @@ import numpy as np
 
 from ingest.parser import geometry
 from ingest.parser.comotion import calibrate_contact, comotion
+from ingest.quantile import median
 
 __all__ = [
     "ParserConfig",
@@ -647,7 +648,7 @@ def keypoint_noise(t: np.ndarray, points: list[np.ndarray]) -> float:
     allv = np.concatenate(vals) if vals else np.zeros(0)
     if allv.size < 10:
         return 0.0
-    return float(1.4826 * np.median(allv) / math.sqrt(6.0))
+    return float(1.4826 * median(allv) / math.sqrt(6.0))
 
 
 def noise_window(sigma: float, fps: float, config: ParserConfig) -> float:
@@ -727,7 +728,7 @@ def adapted(config: ParserConfig, scene: Scene) -> ParserConfig:
     if not config.adapt_to_noise:
         return config
     t = scene.time
-    fps = 1.0 / float(np.median(np.diff(t))) if t.size > 1 else 30.0
+    fps = 1.0 / median(np.diff(t)) if t.size > 1 else 30.0
     h = noise_window(keypoint_noise(t, scene.hand_points), fps, config)
     return replace(config, speed_half_window=h, adapt_to_noise=False)
 
