@@ -24,6 +24,8 @@ The distance of a hand's keypoints to a table leg, the paper's ``d_t = min(dis(l
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 __all__ = [
@@ -334,13 +336,27 @@ def points_shape(points: np.ndarray, shape: str, geom: np.ndarray) -> np.ndarray
     >>> print(points_shape(hand, "segment", leg))
     [0.5 nan]
     """
-    g = geom[:, None]
-    if shape == "segment":
-        d = point_segment(points, g[..., 0, :], g[..., 1, :])
-    elif shape == "rectangle":
-        d = point_rectangle(points, g)
-    else:
+    if shape not in ("segment", "rectangle"):
         raise ValueError(f"unknown shape {shape!r}")
+    return _blocked(_points_shape, points, shape, geom)
+
+
+#: Frames per block of :func:`points_shape` and :func:`shape_shape`.
+_BLOCK = 4096
+
+
+def _blocked(f: Any, a: np.ndarray, key: Any, b: np.ndarray) -> np.ndarray:
+    """``f(a, key, b)`` in blocks of :data:`_BLOCK` frames (the leading axis), concatenated: the
+    temporaries (a dozen or more arrays per call) stay small and their memory is reused block after
+    block instead of fresh pages for every operation; each frame's arithmetic is the same."""
+    if a.shape[0] <= _BLOCK or a.ndim != b.ndim or a.shape[0] != b.shape[0]:  # small, or broadcast: at once
+        return f(a, key, b)
+    return np.concatenate([f(a[i:i + _BLOCK], key, b[i:i + _BLOCK]) for i in range(0, a.shape[0], _BLOCK)])
+
+
+def _points_shape(points: np.ndarray, shape: str, geom: np.ndarray) -> np.ndarray:
+    g = geom[:, None]
+    d = point_segment(points, g[..., 0, :], g[..., 1, :]) if shape == "segment" else point_rectangle(points, g)
     d = np.where(np.isnan(d), np.inf, d)
     out = d.min(axis=-1)
     return np.where(np.isinf(out), np.nan, out)
@@ -381,15 +397,19 @@ def shape_shape(shape1: str, g1: np.ndarray, shape2: str, g2: np.ndarray) -> np.
     >>> print(shape_shape("segment", leg, "rectangle", top))
     [0.25]
     """
-    if shape1 == "segment" and shape2 == "segment":
+    if shape1 not in ("segment", "rectangle") or shape2 not in ("segment", "rectangle"):
+        raise ValueError(f"unknown shapes {shape1!r}, {shape2!r}")
+    return _blocked(_shape_shape, g1, (shape1, shape2), g2)
+
+
+def _shape_shape(g1: np.ndarray, shapes: tuple[str, str], g2: np.ndarray) -> np.ndarray:
+    if shapes == ("segment", "segment"):
         return segment_segment(g1[..., 0, :], g1[..., 1, :], g2[..., 0, :], g2[..., 1, :])
-    if shape1 == "segment" and shape2 == "rectangle":
+    if shapes == ("segment", "rectangle"):
         return segment_rectangle(g1[..., 0, :], g1[..., 1, :], g2)
-    if shape1 == "rectangle" and shape2 == "segment":
+    if shapes == ("rectangle", "segment"):
         return segment_rectangle(g2[..., 0, :], g2[..., 1, :], g1)
-    if shape1 == "rectangle" and shape2 == "rectangle":
-        return rectangle_rectangle(g1, g2)
-    raise ValueError(f"unknown shapes {shape1!r}, {shape2!r}")
+    return rectangle_rectangle(g1, g2)
 
 
 def points_points(p: np.ndarray, q: np.ndarray) -> np.ndarray:

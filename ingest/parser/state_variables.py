@@ -748,20 +748,26 @@ def _bounding_spheres(geoms: list[np.ndarray], n: int) -> tuple[np.ndarray, np.n
     centres, radii = np.empty((n, len(geoms), 3)), np.empty((n, len(geoms)))
     for size in sorted({g.shape[1] for g in geoms}):
         idx = [o for o, g in enumerate(geoms) if g.shape[1] == size]
-        g = np.stack([geoms[o] for o in idx], axis=1)  # (N, G, P, 3)
-        # sums over the small axes written out: numpy's reductions over them are slow (same result)
-        c = g[:, :, 0].copy()
-        for k in range(1, size):
-            c += g[:, :, k]
-        c /= size
-        d = g - c[:, :, None]
-        far = d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] + d[..., 2] * d[..., 2]  # (N, G, P)
-        r = far[:, :, 0].copy()
-        for k in range(1, size):
-            np.maximum(r, far[:, :, k], out=r)
-        centres[:, idx] = c
-        radii[:, idx] = np.sqrt(r)
+        for lo in range(0, n, _BLOCK):  # in blocks of frames: small temporaries, their memory reused
+            f = slice(lo, lo + _BLOCK)
+            g = np.stack([geoms[o][f] for o in idx], axis=1)  # (B, G, P, 3)
+            # sums over the small axes written out: numpy's reductions over them are slow (same result)
+            c = g[:, :, 0].copy()
+            for k in range(1, size):
+                c += g[:, :, k]
+            c /= size
+            d = g - c[:, :, None]
+            far = d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] + d[..., 2] * d[..., 2]  # (B, G, P)
+            r = far[:, :, 0].copy()
+            for k in range(1, size):
+                np.maximum(r, far[:, :, k], out=r)
+            centres[f, idx] = c
+            radii[f, idx] = np.sqrt(r)
     return centres, radii
+
+
+#: Frames per block where a step's temporaries are many per frame (the bounding spheres).
+_BLOCK = 4096
 
 
 class _Batches:
