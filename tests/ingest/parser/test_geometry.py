@@ -71,3 +71,24 @@ def test_known_cases_and_batching() -> None:
     assert np.allclose(d, loop)
     pts[2] = np.nan
     assert np.isnan(geometry.points_shape(pts, "rectangle", geoms)[2])
+
+
+def test_blocks_of_frames_give_the_same_bits() -> None:
+    """points_shape and shape_shape work in blocks of frames past geometry._BLOCK: the distances of
+    a long batch are those of its frames computed in short pieces (under one block), bit for bit."""
+    rng = np.random.default_rng(7)
+    n = 2 * geometry._BLOCK + 123
+    hand = rng.normal(size=(n, 5, 3))
+    hand[::97, 2] = np.nan
+    hand[::211] = np.nan
+    seg, rect = rng.normal(size=(n, 2, 3)), rng.normal(size=(n, 4, 3))
+    pieces = range(0, n, 1000)
+    for shape, g in (("segment", seg), ("rectangle", rect)):
+        whole = geometry.points_shape(hand, shape, g)
+        parts = np.concatenate([geometry.points_shape(hand[i:i + 1000], shape, g[i:i + 1000]) for i in pieces])
+        assert whole.tobytes() == parts.tobytes()
+    for (s1, g1), (s2, g2) in [(("segment", seg), ("rectangle", rect)), (("rectangle", rect), ("segment", seg[::-1])),
+                               (("segment", seg), ("segment", seg[::-1])), (("rectangle", rect), ("rectangle", rect[::-1]))]:
+        whole = geometry.shape_shape(s1, g1, s2, g2)
+        parts = np.concatenate([geometry.shape_shape(s1, g1[i:i + 1000], s2, g2[i:i + 1000]) for i in pieces])
+        assert whole.tobytes() == parts.tobytes()

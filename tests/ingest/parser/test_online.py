@@ -191,9 +191,9 @@ def test_latency_holds_in_stream_seconds_when_frames_are_dropped() -> None:
 
 def test_the_interval_percentile_is_numpys() -> None:
     """The per-push interval statistics skip numpy's dispatch but not its arithmetic: same bits."""
-    from ingest.parser.online import _percentile_sorted
+    from ingest.quantile import percentile_sorted
 
     rng = np.random.default_rng(2)
     for m in [*range(1, 66), *rng.integers(1, 65, 200)]:
         x = np.sort(rng.uniform(0.02, 0.1, int(m)))
-        assert _percentile_sorted(x, 90.0) == float(np.percentile(x, 90)), m
+        assert percentile_sorted(x, 90.0) == float(np.percentile(x, 90)), m
