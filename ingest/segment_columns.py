@@ -91,14 +91,15 @@ class SegmentColumns:
                     touching: dict[int, list[str]]) -> SegmentColumns:
         """Columns from one sequence per field (strings, ``None`` where absent; floats).
 
-        O(s) in C-level passes (one dict of the distinct strings, one map per column).
+        O(s): one dict of the distinct strings, filled in one pass that gives each value its code.
         """
-        values = list(itertools.chain(agent, hand, motion, obj, target))
-        table = dict.fromkeys(itertools.chain((None,), values))
-        index = dict(zip(table, itertools.count()))
+        index: dict[str | None, int] = {None: 0}
+        new = index.setdefault  # a value seen before keeps its code, a new one gets the next
         n = len(start)
-        codes = np.fromiter(map(index.__getitem__, values), dtype=np.int64, count=5 * n).reshape(5, n)
-        return cls(tuple(table), *codes, np.array(start, dtype=float), np.array(end, dtype=float), touching)
+        codes = np.fromiter([new(v, len(index)) for v in itertools.chain(agent, hand, motion, obj, target)],
+                            dtype=np.int64, count=5 * n).reshape(5, n)
+        return cls(tuple(index), *codes, np.fromiter(start, dtype=float, count=n), np.fromiter(end, dtype=float, count=n),
+                   touching)
 
     @classmethod
     def from_segments(cls, segments: Any) -> SegmentColumns:
@@ -161,11 +162,10 @@ def decode_rows(raw: bytes) -> SegmentColumns | None:
         return None
     if not rows:
         return None
-    agent, hand, motion, obj, target, start, end = zip(*map(_FIELDS, rows), strict=True)
-    given = list(map(_TOUCHING, rows))
+    agent, hand, motion, obj, target, start, end, given = zip(*map(_ROW_FIELDS, rows), strict=True)
     touching = {} if given.count(None) == len(given) else {i: t for i, t in enumerate(given) if t is not None}
     cols = SegmentColumns.from_fields(agent, hand, motion, obj, target, start, end, touching)
-    if not (np.isfinite(cols.start).all() and np.isfinite(cols.end).all() and (cols.start >= 0).all()):
+    if not (cols.start >= 0).all():  # all finite: msgspec refuses a number out of float range (1e400)
         return None
     ids = set(cols.strings[1:]).union(*touching.values())
     if not _VALID.issuperset(ids):  # a string not seen before: checked once, then remembered
@@ -176,6 +176,6 @@ def decode_rows(raw: bytes) -> SegmentColumns | None:
     return cols
 
 
-_TOUCHING = attrgetter("touching")
+_ROW_FIELDS = attrgetter("agent", "hand", "motion", "object", "target", "start", "end", "touching")
 #: Strings already found to be valid ids (the ids of a task repeat from one document to the next).
 _VALID: set[str] = set()

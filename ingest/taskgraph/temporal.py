@@ -425,10 +425,12 @@ class TemporalSums:
         present = ~np.isnan(start)
         if not present.size:
             return
-        patterns, group = np.unique(present, axis=0, return_inverse=True)
+        packed = np.ascontiguousarray(np.packbits(present, axis=1))  # a row's nodes as bytes: one key per row
+        keys = packed.view(np.dtype((np.void, packed.shape[1]))).reshape(-1)
+        _, first, group = np.unique(keys, return_index=True, return_inverse=True)
         group = group.reshape(-1)
-        for g, pattern in enumerate(patterns):
-            rows, cols = np.flatnonzero(group == g), np.flatnonzero(pattern)
+        for g, row in enumerate(first.tolist()):
+            rows, cols = np.flatnonzero(group == g), np.flatnonzero(present[row])
             sub = np.ix_(rows, cols)
             self._add_intervals([nodes[j] for j in cols.tolist()], start[sub], end[sub], 1)
 
