@@ -474,12 +474,14 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
     steps, rare = _drop_rare(harmonised, min_node_support)
     # the first step of each node (no dict made for the others): the last of the steps reversed
     every = list(itertools.chain.from_iterable(steps))
-    first = dict(zip(map(_NODE, reversed(every)), reversed(every), strict=True))
+    every_node = list(map(_NODE, every))
+    first = dict(zip(reversed(every_node), reversed(every), strict=True))
     info: dict[str, dict[str, Any]] = {
         v: {"primitive": s.primitive, "role": s.role, "motion": s.motion, "object": s.object, "paired_with": s.paired_with}
-        for v, s in ((v, first[v]) for v in dict.fromkeys(map(_NODE, every)))}
+        for v, s in ((v, first[v]) for v in dict.fromkeys(every_node))}
     # An id still repeated inside one demonstration gets ``#k`` from learn_sequences; carry its info over.
-    seqs = [list(map(_NODE, seq)) for seq in steps]
+    bounds = list(itertools.pairwise(itertools.accumulate(map(len, steps), initial=0)))
+    seqs = [every_node[a:b] for a, b in bounds]
     most: dict[str, int] = {}  # id -> the most times one demonstration repeats it (one count per sequence)
     for s in seqs:
         if len(set(s)) == len(s):
@@ -491,7 +493,8 @@ def learn(demos: list[Segments], min_support: float = 1.0, method: str = "hasse"
     for v, top in most.items():
         for k in range(1, top + 1):
             info[f"{v}#{k}"] = {**info[v], "paired_with": None}
-    times = [list(map(_START, seq)) for seq in steps]
+    every_start = list(map(_START, every))
+    times = [every_start[a:b] for a, b in bounds]
     model = learn_sequences(seqs, info, min_support, method, times=times, task=tasks[0], statistics=statistics,
                             demo_ids=[d.demo_id for d in demos])
     _add_temporal(model, steps, pairs, times, statistics, harmonised)

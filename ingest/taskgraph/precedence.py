@@ -61,10 +61,13 @@ def disambiguate(seqs: list[list[str]]) -> list[list[str]]:
     >>> disambiguate([["a", "b", "a"], ["b", "a"]])
     [['a#1', 'b', 'a#2'], ['b', 'a#1']]
     """
-    repeated = {v for s in seqs if len(set(s)) < len(s) for v, c in Counter(s).items() if c > 1}
+    twice = [s for s in seqs if len(set(s)) < len(s)]
+    if not twice:  # nothing to rename (the common case): copies
+        return list(map(list, seqs))
+    repeated = {v for s in twice for v, c in Counter(s).items() if c > 1}
     out: list[list[str]] = []
     for s in seqs:
-        if repeated.isdisjoint(s):  # nothing to rename here (the common case): a copy
+        if repeated.isdisjoint(s):  # nothing to rename here: a copy
             out.append(list(s))
             continue
         seen: Counter[str] = Counter()
@@ -107,7 +110,7 @@ def node_order(seqs: list[list[str]]) -> list[str]:
     >>> node_order([["c", "a"], ["c", "b"]])
     ['c', 'a', 'b']
     """
-    ids = sorted({v for s in seqs for v in s})
+    ids = sorted(set(chain.from_iterable(seqs)))
     pos = positions(seqs, ids)
     lengths = np.array([max(len(s) - 1, 1) for s in seqs], dtype=float)[:, None]
     mean = np.nanmean(pos / lengths, axis=0)
