@@ -21,6 +21,7 @@ __all__ = [
     "supported",
     "primitive_relationship_matrix",
     "immediate_successors",
+    "product_counts",
     "bool_product",
     "transitive_closure",
     "transitive_reduction",
@@ -196,7 +197,7 @@ def before_counts(pos: np.ndarray, chunk: int = 16) -> tuple[np.ndarray, np.ndar
     Notes
     -----
     O(m n^2) time and O(chunk n^2) memory: one broadcast comparison per chunk of sequences, and
-    ``both = P^T P`` for the 0/1 presence matrix P (integer ``einsum``, one thread). The paper (section III.B) goes through all
+    ``both = P^T P`` for the 0/1 presence matrix P (:func:`product_counts`). The paper (section III.B) goes through all
     sequences for every pair, O(m^2 n^2) by its own count.
 
     Examples
@@ -209,8 +210,8 @@ def before_counts(pos: np.ndarray, chunk: int = 16) -> tuple[np.ndarray, np.ndar
     [[2, 2, 2], [2, 2, 2], [2, 2, 2]]
     """
     m, n = pos.shape
-    present = (~np.isnan(pos)).astype(np.int32)
-    both = np.einsum("ki,kj->ij", present, present).astype(np.int64)  # P^T P, exact, no BLAS (see bool_product)
+    present = ~np.isnan(pos)
+    both = product_counts(present.T, present)  # P^T P
     before = np.zeros((n, n), dtype=np.int64)
     with np.errstate(invalid="ignore"):  # NaN (absent) compares False: no relation
         for a in range(0, m, chunk):
@@ -357,6 +358,45 @@ def immediate_successors(prm: np.ndarray) -> np.ndarray:
 # Orders
 # ---------------------------------------------------------------------------------------------
 
+#: Products of at least this many multiply-adds go to BLAS (its threads pay off); smaller ones are
+#: an ``einsum`` on the calling thread (see :func:`product_counts`).
+_BLAS_FROM = 1 << 26
+
+
+def product_counts(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` of 0/1 matrices as exact counts: ``out[i, j]`` = the number of k with ``a[i, k]``
+    and ``b[k, j]``.
+
+    Parameters
+    ----------
+    a, b : numpy.ndarray
+        (n, k) and (k, p), read as bool.
+
+    Returns
+    -------
+    numpy.ndarray
+        int64 (n, p).
+
+    Notes
+    -----
+    O(n k p). Below ``2**26`` multiply-adds (a 400-node square), one integer ``einsum``, which
+    runs in numpy's own loop on the calling thread; above, a float64 BLAS product (exact: counts
+    below 2**53). A BLAS ``@`` is faster on an idle core, but OpenBLAS runs a 100-node product on
+    every core and its threads then spin waiting for the next call: CPU time spent, no work done,
+    and on a loaded machine one such product took 100x its single-thread time.
+
+    Examples
+    --------
+    >>> a = np.array([[1, 1, 0], [0, 1, 1]], dtype=bool)
+    >>> product_counts(a, a.T).tolist()
+    [[2, 1], [1, 2]]
+    """
+    a, b = np.asarray(a, dtype=bool), np.asarray(b, dtype=bool)
+    if a.shape[0] * a.shape[1] * b.shape[1] >= _BLAS_FROM:
+        return np.rint(a.astype(np.float64) @ b.astype(np.float64)).astype(np.int64)
+    return np.einsum("ik,kj->ij", a.astype(np.int32), b.astype(np.int32)).astype(np.int64)
+
+
 def bool_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The Boolean matrix product: ``out[i, j]`` when ``a[i, k]`` and ``b[k, j]`` for some k.
 
@@ -372,11 +412,7 @@ def bool_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
     Notes
     -----
-    O(n k p) in one integer ``einsum`` (counts of the k's), which runs in numpy's own loop on
-    the calling thread. A BLAS ``@`` is faster on an idle core, but
-    OpenBLAS runs a 100-node product on every core and its threads then spin waiting for the
-    next call: in a learn of 1000 x 100 that spinning cost a fifth of the CPU time, and on a
-    loaded machine one such product took 100x its single-thread time.
+    O(n k p): :func:`product_counts` > 0.
 
     Examples
     --------
@@ -384,8 +420,7 @@ def bool_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     >>> bool_product(a, a).astype(int).tolist()
     [[0, 0, 1], [0, 0, 0], [0, 0, 0]]
     """
-    counts = np.einsum("ik,kj->ij", np.asarray(a, dtype=bool).astype(np.int32), np.asarray(b, dtype=bool).astype(np.int32))
-    return counts > 0
+    return product_counts(a, b) > 0
 
 
 def transitive_closure(rel: np.ndarray) -> np.ndarray:

@@ -10,8 +10,15 @@ from lackgen import lack_demo
 from testdata import BUNDLED, EXAMPLES
 
 from ingest.formats import Segments, parse_document, parse_file
+from ingest.taskgraph import precedence
 from ingest.taskgraph.model import learn_sequences
-from ingest.taskgraph.precedence import bool_product, positions, transitive_closure, transitive_reduction
+from ingest.taskgraph.precedence import (
+    bool_product,
+    positions,
+    product_counts,
+    transitive_closure,
+    transitive_reduction,
+)
 from ingest.taskgraph.temporal import TemporalSums, holds
 from ingest.taskgraph.variants import part_set
 
@@ -25,6 +32,13 @@ def test_bool_product_is_the_integer_product_thresholded(n: int, k: int, p: int,
     got = bool_product(a, b)
     assert got.dtype == bool and got.shape == (n, p)
     assert (got == expect).all()
+    counts = a.astype(np.int64) @ b.astype(np.int64)
+    assert (product_counts(a, b) == counts).all()
+    blas, precedence._BLAS_FROM = precedence._BLAS_FROM, 0  # the large-product branch (BLAS), on the same input
+    try:
+        assert (product_counts(a, b) == counts).all() and product_counts(a, b).dtype == np.int64
+    finally:
+        precedence._BLAS_FROM = blas
 
 
 @settings(max_examples=40, deadline=None)
