@@ -507,7 +507,11 @@ class WorkerPool:
             if f.exception() is None and (sec := f.result().seconds) > 0:
                 self._parse_seconds = sec if self._parse_seconds <= 0 else 0.7 * self._parse_seconds + 0.3 * sec
         if self._pool is not None:  # the parsers work on the next batch while this one is written
-            self._top_up(inflight)
+            try:
+                self._top_up(inflight)
+            except BaseException:  # a claim failed (a full disk): the batch is in flight again, in order
+                inflight.extendleft(reversed(batch))
+                raise
         t0 = time.monotonic()
         try:
             if not self._write_batch(batch):

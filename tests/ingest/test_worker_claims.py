@@ -83,3 +83,32 @@ def test_the_parsers_work_on_the_next_jobs_while_a_batch_is_written(tmp_path: Pa
         written += size
         if written < n:  # jobs were left: at least one was parsing while this batch was written
             assert ahead >= 1, seen
+
+
+def test_a_claim_refused_by_the_disk_before_a_write_leaves_no_job_behind(tmp_path: Path, monkeypatch) -> None:
+    # the claims made right before a batch is written fail on a full disk: the batch (taken out of
+    # the in-flight jobs already) goes back to the queue with the rest, and every job is written later
+    import errno
+
+    from ingest import worker
+
+    monkeypatch.setattr(worker, "FAULT_BACKOFF", (0.01, 0.05))  # retry at once, not after seconds
+    queue = JobQueue(str(tmp_path / "jobs.sqlite"))
+    pool = WorkerPool(queue, Ingestor(open_store("memory"), ArrayStore(tmp_path / "arrays")), processes=1, batch=2)
+    real, calls = queue.claim_many, [0]
+
+    def full_once(*a, **k):  # the second claim (the first top-up before a write) finds the disk full
+        calls[0] += 1
+        if calls[0] == 2:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(*a, **k)
+
+    queue.claim_many = full_once  # type: ignore[method-assign]
+    jobs = [queue.submit(_tracks(seed, f"full-{seed}")) for seed in range(5)]
+    pool.start()
+    try:
+        done = [pool.wait(j.job, timeout=120) for j in jobs]
+    finally:
+        pool.stop()
+    assert calls[0] >= 3  # the refusal happened and claiming went on
+    assert [(j.state, j.completions) for j in done] == [("done", 1)] * 5, [(j.state, j.error) for j in done]
