@@ -155,6 +155,22 @@ def prepare_bytes(payload: bytes, filename: str = "", max_bytes: int = DEFAULT_M
     return p
 
 
+def prepare_in_parser(payload: bytes, filename: str = "", max_bytes: int = DEFAULT_MAX_BYTES,
+                      parser: dict | None = None, caps: InputLimits | None = None) -> Prepared:
+    """:func:`prepare_bytes` as a parser process runs it (``WorkerPool``): the memory a big upload's
+    parse freed goes back to the OS afterwards (:func:`ontology.processes.trim_freed_memory`; the
+    process keeps glibc's dynamic thresholds, :func:`ontology.processes.parser_process_start`).
+
+    Parameters and returns as :func:`prepare_bytes`.
+    """
+    from ontology.processes import trim_freed_memory
+
+    try:
+        return prepare_bytes(payload, filename, max_bytes, parser, caps)
+    finally:
+        trim_freed_memory()
+
+
 def warm() -> None:
     """Import what a parse needs: submitted once to a new parser process, so that it does so before
     the first upload arrives, not while that upload waits."""

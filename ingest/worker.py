@@ -36,9 +36,9 @@ from ingest.input_limits import InputLimits
 from ingest.job_repair import open_checked
 from ingest.jobs import Conflict, Job, JobProblem, JobQueue
 from ingest.pipeline import DemoRecord, Ingestor
-from ingest.prepare import Prepared, prepare_bytes, warm
+from ingest.prepare import Prepared, prepare_bytes, prepare_in_parser, warm
 from ingest.recordings import RecordingStore
-from ontology.processes import helper_process_start, return_freed_memory
+from ontology.processes import parser_process_start, return_freed_memory
 from ontology.settings import DataDir
 from ontology.store import REPAIR_HINT, StoreError, storage_fault
 
@@ -397,7 +397,7 @@ class WorkerPool:
         """``prepare_bytes`` in a parser process (or, without processes, here and now)."""
         parser = self.parser_for(task)
         if self._pool is not None:
-            return self._pool.submit(prepare_bytes, payload, filename, self.max_bytes, parser, self.caps)
+            return self._pool.submit(prepare_in_parser, payload, filename, self.max_bytes, parser, self.caps)
         fut: Future[Prepared] = Future()
         try:
             fut.set_result(prepare_bytes(payload, filename, self.max_bytes, parser, self.caps))
@@ -432,7 +432,7 @@ class WorkerPool:
         # end with this one (a SIGKILLed server cannot shut them down); no kernel signal, as any
         # thread that submits may start one and the kernel would signal when that thread exits.
         return ProcessPoolExecutor(self.processes, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=helper_process_start, initargs=(os.getpid(),))
+                                   initializer=parser_process_start, initargs=(os.getpid(),))
 
     def _recover(self, inflight: deque[tuple[Job, Future[Prepared]]]) -> None:
         """Put the in-flight jobs back in the queue (failing those tried MAX_ATTEMPTS times) and, when a

@@ -5,6 +5,10 @@ Memory: glibc's malloc raises its trim and mmap thresholds each time a large blo
 "dynamic threshold", up to 32 MiB), after which freed memory stays in the process. RocksDB frees its
 memtables in 1 MiB blocks after every flush, so a long-running writer's RSS grew by what it had ever
 flushed. Fixed thresholds (``mallopt``) keep RSS at what is in use. Elsewhere than glibc this is a no-op.
+Parser processes are the exception: a parse makes numpy temporaries of a few MiB by the hundred, and
+with fixed 128 KiB thresholds each is a fresh ``mmap`` whose pages fault in again (a 193 s recording
+parsed about 2x slower, `bench/bench_parser_memory.py`). They keep glibc's dynamic thresholds and give freed memory back after each job
+instead (:func:`trim_freed_memory`).
 
 Parents: a ``spawn``ed child outlives a parent killed by SIGKILL (its parent becomes init, ppid 1),
 holding its memory and the store's checkpoint files: its pipes to the parent never report EOF,
@@ -23,7 +27,8 @@ import sys
 import threading
 import time
 
-__all__ = ["die_with_parent", "helper_process_start", "limit_malloc_arenas", "return_freed_memory"]
+__all__ = ["die_with_parent", "helper_process_start", "limit_malloc_arenas", "parser_process_start",
+           "return_freed_memory", "trim_freed_memory"]
 
 _M_TRIM_THRESHOLD = -1  # glibc's mallopt parameters (malloc.h)
 _M_MMAP_THRESHOLD = -3
@@ -68,6 +73,45 @@ def return_freed_memory(threshold: int = 128 * 1024) -> bool:
     if libc is None or not hasattr(libc, "mallopt"):
         return False
     return bool(libc.mallopt(_M_TRIM_THRESHOLD, threshold)) and bool(libc.mallopt(_M_MMAP_THRESHOLD, threshold))
+
+
+class _MallInfo2(ctypes.Structure):
+    """glibc's ``struct mallinfo2`` (malloc.h, glibc >= 2.33)."""
+
+    _fields_ = [(name, ctypes.c_size_t) for name in ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks",
+                                                      "fsmblks", "uordblks", "fordblks", "keepcost")]
+
+
+def trim_freed_memory(min_free: int = 16 * 2**20) -> bool:
+    """Give the free memory of this process's malloc heaps back to the OS (``malloc_trim``) when
+    more than ``min_free`` bytes of them are free (``mallinfo2``), as after parsing a big upload.
+
+    Parameters
+    ----------
+    min_free : int, optional
+        Free heap bytes below which nothing is done (a trim walks the heaps: ~2 ms for nothing).
+
+    Returns
+    -------
+    bool
+        Whether memory was trimmed (False: too little free, or not glibc >= 2.33).
+
+    Notes
+    -----
+    O(heap size) when it trims, O(1) otherwise. For the parser processes (module docstring).
+
+    Examples
+    --------
+    >>> trim_freed_memory(min_free=2**62)  # never that much free
+    False
+    """
+    libc = _libc()
+    if libc is None or not hasattr(libc, "mallinfo2") or not hasattr(libc, "malloc_trim"):
+        return False
+    libc.mallinfo2.restype = _MallInfo2
+    if libc.mallinfo2().fordblks < min_free:
+        return False
+    return bool(libc.malloc_trim(0))
 
 
 def limit_malloc_arenas(arenas: int = 1) -> bool:
@@ -161,7 +205,8 @@ def die_with_parent(parent: int, *, kernel_signal: bool = False, watch: bool = T
     threading.Thread(target=check, name="taskkb-parent-watch", daemon=True).start()
 
 
-def helper_process_start(parent: int, kernel_signal: bool = False, watch: bool = True) -> None:
+def helper_process_start(parent: int, kernel_signal: bool = False, watch: bool = True,
+                         fixed_thresholds: bool = True) -> None:
     """What a helper process runs first: :func:`die_with_parent` and :func:`return_freed_memory`.
 
     A ``ProcessPoolExecutor`` ``initializer`` (with ``initargs=(os.getpid(),)``): it lives here, in a
@@ -173,6 +218,9 @@ def helper_process_start(parent: int, kernel_signal: bool = False, watch: bool =
         The parent's pid, as the parent saw it.
     kernel_signal, watch : bool, optional
         See :func:`die_with_parent`.
+    fixed_thresholds : bool, optional
+        Whether to fix malloc's thresholds (:func:`return_freed_memory`); False for the parser
+        processes (:func:`parser_process_start`).
 
     Examples
     --------
@@ -181,4 +229,17 @@ def helper_process_start(parent: int, kernel_signal: bool = False, watch: bool =
     <concurrent.futures.process.ProcessPoolExecutor object at ...>
     """
     die_with_parent(parent, kernel_signal=kernel_signal, watch=watch)
-    return_freed_memory()
+    if fixed_thresholds:
+        return_freed_memory()
+
+
+def parser_process_start(parent: int) -> None:
+    """What a parser process runs first: :func:`helper_process_start` with glibc's dynamic malloc
+    thresholds kept (the module docstring says why; the worker trims after each job).
+
+    Parameters
+    ----------
+    parent : int
+        The parent's pid, as the parent saw it.
+    """
+    helper_process_start(parent, fixed_thresholds=False)

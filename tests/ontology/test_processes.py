@@ -189,3 +189,65 @@ def test_api_processes_of_serve_workers_end_when_serve_is_sigkilled(tmp_path: Pa
             proc.kill()
             proc.wait()
         _kill_leftovers(below)
+
+
+def _mmapped_while_reusing_a_freed_mib() -> int:
+    """In a pool process: bytes malloc mmaps for a 1 MiB block held after an earlier 1 MiB block was
+    freed (glibc's dynamic threshold then serves it from the heap)."""
+    import ctypes
+
+    from ontology.processes import _libc, _MallInfo2
+
+    libc = _libc()
+    assert libc is not None
+    libc.mallinfo2.restype = _MallInfo2
+    libc.malloc.restype = ctypes.c_void_p
+    libc.free.argtypes = [ctypes.c_void_p]
+    libc.free(libc.malloc(2**20))
+    before = int(libc.mallinfo2().hblkhd)
+    held = libc.malloc(2**20)
+    mapped = int(libc.mallinfo2().hblkhd) - before
+    libc.free(held)
+    return mapped
+
+
+def _free_heap_after_trim() -> tuple[int, int, bool]:
+    """In a pool process: free heap bytes after freeing ~64 MiB of small blocks, and after a trim."""
+    import ctypes
+
+    from ontology.processes import _libc, _MallInfo2, trim_freed_memory
+
+    libc = _libc()
+    assert libc is not None
+    libc.mallinfo2.restype = _MallInfo2
+    libc.malloc.restype = ctypes.c_void_p
+    libc.free.argtypes = [ctypes.c_void_p]
+    blocks = [libc.malloc(4096) for _ in range(16384)]
+    keep = libc.malloc(64)  # above them: the heap's top cannot shrink by itself
+    for b in blocks:
+        libc.free(b)
+    before = int(libc.mallinfo2().fordblks)
+    trimmed = trim_freed_memory()
+    after = int(libc.mallinfo2().fordblks)
+    libc.free(keep)
+    return before, after, trimmed
+
+
+def test_parser_processes_keep_mallocs_dynamic_thresholds_and_trim_after_a_job() -> None:
+    """A parse makes numpy temporaries of a few MiB by the hundred: in a parser process a freed MiB
+    is reused from the heap (no fresh mmap per temporary), unlike the other helper processes, whose
+    thresholds are fixed at 128 KiB so every freed block goes back at once; a parser process gives
+    what its job freed back by ``trim_freed_memory`` instead."""
+    import multiprocessing
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    from ontology.processes import helper_process_start, parser_process_start
+
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(1, mp_context=ctx, initializer=parser_process_start, initargs=(os.getpid(),)) as pool:
+        assert pool.submit(_mmapped_while_reusing_a_freed_mib).result(60) == 0
+        before, after, trimmed = pool.submit(_free_heap_after_trim).result(60)
+        assert before > 32 * 2**20 and trimmed and after < before
+    with ProcessPoolExecutor(1, mp_context=ctx, initializer=helper_process_start, initargs=(os.getpid(),)) as pool:
+        assert pool.submit(_mmapped_while_reusing_a_freed_mib).result(60) >= 2**20
