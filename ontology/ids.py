@@ -25,10 +25,11 @@ RULE = (f"1-{MAX_LENGTH} characters of letters, digits, '_', ':', '-' and '.', s
 def is_id(value: str) -> bool:
     """Whether ``value`` follows the rule.
 
-    >>> [is_id(v) for v in ("lack-sim-01", "table_leg1", "kth:p1.take2", "..", ".", "-", "a..b", "x" * 81)]
-    [True, True, True, False, False, False, False, False]
+    >>> [is_id(v) for v in ("lack-sim-01", "table_leg1", "kth:p1.take2", "..", ".", "-", "a..b", "x" * 81, "abc\\n")]
+    [True, True, True, False, False, False, False, False, False]
     """
-    return 0 < len(value) <= MAX_LENGTH and _ID.match(value) is not None
+    # fullmatch: Python's ``$`` also matches before a final newline (pydantic's engine does not)
+    return 0 < len(value) <= MAX_LENGTH and _ID.fullmatch(value) is not None
 
 
 def check_id(value: str, what: str = "id") -> str:
