@@ -419,8 +419,8 @@ def replace_graphs_update(graphs: Mapping[str, Graph | NTriples], delete: Iterab
     is ``DELETE DATA`` of its removed triples then ``INSERT DATA`` of its added ones (ValueError for
     a blank node, which ``DELETE DATA`` cannot name, or a graph both replaced and patched).
     The graphs of ``absent`` are known to hold nothing (the caller checked, and no write can come
-    between): they are not dropped first (Oxigraph's embedded store takes an update with a ``DROP``
-    on a slower path than one made only of ``INSERT DATA`` / ``DELETE DATA``).
+    between): they are not dropped first (on Oxigraph's embedded store an update with a ``DROP``,
+    even of a missing graph, costs more CPU than the same ``INSERT DATA`` / ``DELETE DATA`` without it).
 
     >>> from rdflib import URIRef
     >>> g = Graph(); _ = g.add((URIRef("https://ex.org/s"), URIRef("https://ex.org/p"), URIRef("https://ex.org/o")))

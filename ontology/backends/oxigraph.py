@@ -159,7 +159,7 @@ class OxigraphStore(Store):
                    patches: Mapping[str, GraphPatch] | None = None) -> None:
         """See :meth:`Store.put_graphs`: one SPARQL update, so all graphs change or none. A graph the
         store does not hold yet (a new demonstration's) is not dropped first: an update with no
-        ``DROP`` takes Oxigraph's faster path (see :func:`ontology.store.replace_graphs_update`);
+        ``DROP`` costs Oxigraph less (see :func:`ontology.store.replace_graphs_update`);
         the check and the update hold this handle's write lock, so no write of it comes between."""
         delete = list(delete)
         with self._write_lock:
