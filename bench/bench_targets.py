@@ -9,9 +9,12 @@ word-for-word baseline alone takes 20 s of CPU):
    (all its processes, from ``/proc``; the mean, as a clock tick is 10 ms), which other load on a
    shared machine sways less than the wall time;
 2. ``taskkb segment`` on a 193 s, 20-leg, 4-hand recording (``bench_input.recording``): real-time
-   factor, JSON decoded, validated, segmented and encoded, in process (start-up not counted) and
-   end to end as a command (target >= 500x), by the wall clock and by the command's CPU time (what
-   the other processes of a shared machine do not change), its bytecode cached as when installed;
+   factor, JSON decoded, validated, segmented and encoded, in process (start-up not counted: the
+   issue's measure, target >= 500x; its 182x baseline was 1.06 s, of which 0.83 s JSON decoding,
+   which cannot have held the 0.71 s start-up its ``--help`` row measured) and end to end as a
+   command (start-up included, stricter than the target), by the wall clock and by the command's CPU
+   time (what the other processes of a shared machine do not change), its bytecode cached as when
+   installed;
 3. ``taskkb graph`` over ``--graph-m`` (1000) segments/1 files x 100 nodes (random series-parallel orders), start-up removed
    (the command's own work: read, validate, learn the whole model, encode JSON), against the
    paper's Algorithm 1 in plain Python on the same files: read with ``json``, generationPRM as the
@@ -90,10 +93,11 @@ def segment_rtf(tmp: str) -> list[str]:
     t_cmd, cpu_cmd = _command_run([*TASKKB, "segment", path], tmp)
     return [f"recording {duration:.0f} s, {os.path.getsize(path) / 1e6:.1f} MB JSON, {len(tracks.objects)} objects: "
             f"decode+validate {t_in:.3f} s, whole {t_all:.3f} s ({cpu_all:.3f} s of CPU)",
-            f"taskkb segment real-time factor, in process: {duration / t_all:.0f}x wall, {duration / cpu_all:.0f}x "
-            f"by its CPU time",
-            f"as a command (start-up, JSON in and out included; {t_cmd:.3f} s wall, {cpu_cmd:.3f} s CPU, medians of 3): "
-            f"{duration / t_cmd:.0f}x wall, {duration / cpu_cmd:.0f}x by its CPU time (target >= 500x)"]
+            f"taskkb segment real-time factor, JSON in and out, in process: {duration / t_all:.0f}x wall, "
+            f"{duration / cpu_all:.0f}x by its CPU time (target >= 500x)",
+            f"as a command (start-up included too; {t_cmd:.3f} s wall, {cpu_cmd:.3f} s CPU, medians of 3): "
+            f"{duration / t_cmd:.0f}x wall, {duration / cpu_cmd:.0f}x by its CPU time (no target: the issue's baseline "
+            "left start-up out)"]
 
 
 def _command_run(cmd: list[str], tmp: str, runs: int = 3) -> tuple[float, float]:
