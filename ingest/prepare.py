@@ -25,8 +25,9 @@ from ingest.formats import DEFAULT_MAX_BYTES, Segments, Tracks, content_hash, pa
 from ingest.input_limits import InputLimits
 from ingest.semantic.occurrences import extract_occurrences
 from ingest.semantic.trajectories import RawTrajectory, occurrence_trajectories
+from ontology.processes import trim_freed_memory
 
-__all__ = ["Prepared", "prepare", "prepare_bytes", "warm"]
+__all__ = ["Prepared", "prepare", "prepare_bytes", "prepare_in_parser", "warm"]
 
 
 @dataclass
@@ -163,8 +164,6 @@ def prepare_in_parser(payload: bytes, filename: str = "", max_bytes: int = DEFAU
 
     Parameters and returns as :func:`prepare_bytes`.
     """
-    from ontology.processes import trim_freed_memory
-
     try:
         return prepare_bytes(payload, filename, max_bytes, parser, caps)
     finally:

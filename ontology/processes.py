@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import functools
 import os
 import signal
 import sys
@@ -36,6 +37,7 @@ _M_ARENA_MAX = -8
 _PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h)
 
 
+@functools.cache  # once per process: find_library runs ldconfig, and the parser trim asks after every job
 def _libc() -> ctypes.CDLL | None:
     if not sys.platform.startswith("linux"):
         return None
