@@ -3,6 +3,10 @@ uploads are ingested, for one or more checkouts side by side in one run (CPU per
 swayed by other load on a shared machine than wall-clock percentiles).
 
     .venv/bin/python bench/bench_lookup_cpu.py [--requests 2000] [--readers 4] [--code DIR ...] [--client processes]
+        [--env K=V[,K=V...] ...]
+
+e.g. ``--env TASKKB_HTTP_PARSER=h11,TASKKB_EVENT_LOOP=asyncio``: the pure-Python HTTP parser and event
+loop beside the defaults (httptools, uvloop), in the same run.
 
 ``taskkb serve`` in a subprocess per checkout (``--code``, by PYTHONPATH; default this one) on a fresh
 data directory; readers ask ``GET /primitives?motion=hold&object=table_top`` on keep-alive

@@ -122,6 +122,11 @@ class Settings(VocabularySettings):
                                       "hold the interpreter while another waits for it (sys.setswitchinterval): "
                                       "a short one lets lookups through while the ingest writer thread computes "
                                       "(Python's default is 5)")
+    http_parser: Literal["httptools", "h11"] = Field("httptools", description="uvicorn's HTTP/1.1 parser: "
+                                                     "httptools (C) or h11 (pure Python, about twice the web "
+                                                     "process's CPU per cached lookup)")
+    event_loop: Literal["uvloop", "asyncio"] = Field("uvloop", description="the web process's event loop: uvloop "
+                                                     "(libuv) or Python's asyncio (uvloop is not on Windows)")
     cache_warm_answers: int = Field(8, ge=0, le=256, description="cached lookups the ingest writer recomputes "
                                     "before it marks an upload done (those asked again since computed, most "
                                     "asked first), so readers are not held up by a recomputation after each "

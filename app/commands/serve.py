@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from app.commands import DEFAULT_DATA, CliError, add_limit_arguments, limit_flags, settings
 
@@ -94,21 +94,23 @@ def run(args: argparse.Namespace) -> int:
     where = os.path.abspath(given.layout.root) if given.layout is not None else "memory only (gone when the server stops)"
     banner = (f"taskkb: data in {where}\n"
               f"taskkb: serving on http://{args.host}:{args.port}/ (the console; API docs at /docs)")
+    # uvicorn's C parser and libuv loop by default: half the web process's CPU per cached lookup
+    server: dict[str, Any] = dict(host=args.host, port=args.port, access_log=False, log_level="warning", http=given.http_parser,
+                                  loop=given.event_loop)
     if given.serve_workers > 1:
         from app.main import PARENT_ENV, SETTINGS_ENV
 
         os.environ[SETTINGS_ENV] = given.model_dump_json()  # each API process reads it (app_from_environment)
         os.environ[PARENT_ENV] = str(os.getpid())  # ... and ends with this process, even a kill -9-ed one
         print(f"{banner} with {given.serve_workers} API processes", file=sys.stderr, flush=True)
-        uvicorn.run("app.main:app_from_environment", factory=True, workers=given.serve_workers, host=args.host,
-                    port=args.port, access_log=False, log_level="warning")
+        uvicorn.run("app.main:app_from_environment", factory=True, workers=given.serve_workers, **server)
         return 0
     try:
         app = create_app(given)
     except Exception as exc:  # noqa: BLE001 - an unopenable store is a user error (path, lock, URL)
         raise CliError(f"cannot start: {exc}") from exc
     print(banner, file=sys.stderr, flush=True)
-    uvicorn.run(app, host=args.host, port=args.port, access_log=False, log_level="warning")
+    uvicorn.run(app, **server)
     return 0
 
 

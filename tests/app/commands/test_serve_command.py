@@ -216,3 +216,28 @@ def test_sigterm_of_a_worker_leaves_a_checkpointed_job_database(tmp_path: Path) 
             proc.kill()
             proc.wait()
         q.close()
+
+
+def _mapped(pid: int, package: str) -> bool:
+    """Whether the process has loaded a compiled module of ``package`` (its ``/proc/PID/maps``)."""
+    return f"/site-packages/{package}/" in Path(f"/proc/{pid}/maps").read_text()
+
+
+def test_serve_runs_the_http_parser_and_event_loop_it_is_given(tmp_path: Path, monkeypatch) -> None:
+    """By default uvicorn's C parser (httptools) and libuv loop (uvloop), half the web process's CPU
+    per cached lookup; ``TASKKB_HTTP_PARSER=h11`` / ``TASKKB_EVENT_LOOP=asyncio`` the pure-Python
+    ones; an unknown value stops the start with exit code 2, naming the setting."""
+    for env, compiled in (({}, True), ({"TASKKB_HTTP_PARSER": "h11", "TASKKB_EVENT_LOOP": "asyncio"}, False)):
+        for name, value in env.items():
+            monkeypatch.setenv(name, value)
+        port = free_port()
+        proc, _ = _serve(tmp_path / f"data-{compiled}", port)
+        try:
+            assert httpx.get(f"http://127.0.0.1:{port}/tasks").status_code == 200
+            assert _mapped(proc.pid, "httptools") is compiled and _mapped(proc.pid, "uvloop") is compiled, env
+        finally:
+            stop_process(proc, 60)
+    r = subprocess.run([sys.executable, "-m", "app.cli", "serve", "--port", str(free_port()), "--memory"],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=120,
+                       env={**os.environ, "TASKKB_HTTP_PARSER": "fast", "TASKKB_EVENT_LOOP": "asyncio"})
+    assert r.returncode == 2 and "http_parser" in r.stderr.lower(), r.stderr
