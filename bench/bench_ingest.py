@@ -6,7 +6,7 @@ so far), with the oxigraph store, the array store and the job table on disk; the
 segments/1 demonstrations of one task, reporting the overall rate and the rate over the last 10%
 (the throughput at that size). Prints the figures and the ratios.
 
-    .venv/bin/python bench/bench_ingest.py [--segments 30] [--tracks 12] [--many 1000] [--processes 1]
+    .venv/bin/python bench/bench_ingest.py [--segments 30] [--tracks 12] [--many 1000] [--processes 1] [--nice 0,10]
 
 All jobs are submitted before the pool starts, so the writer coalesces ready jobs into batches (up
 to ``ingest.worker.BATCH``); ``--batch 1`` gives the one-job-per-write figure for comparison.
@@ -33,6 +33,9 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from ingest.parser.simulate import simulate  # noqa: E402
 from ingest.worker import BATCH, open_pool  # noqa: E402
+from ontology.settings import Settings  # noqa: E402
+
+SERVED_NICE: int = Settings.model_fields["writer_nice"].default  # what taskkb serve's ingest runs at
 
 
 class IngestRun(NamedTuple):
@@ -67,7 +70,7 @@ class IngestRun(NamedTuple):
         return len(later), (later[-1] - first) if later else 0.0
 
 
-def run(payloads: list[bytes], processes: int, batch: int) -> IngestRun:
+def run(payloads: list[bytes], processes: int, batch: int, nice: int = SERVED_NICE) -> IngestRun:
     """Ingest ``payloads`` through a fresh pool on a fresh data directory.
 
     Every job is submitted first (timed: ``accept``), then the pool is started and each job waited
@@ -84,6 +87,8 @@ def run(payloads: list[bytes], processes: int, batch: int) -> IngestRun:
         Parser processes of the pool.
     batch : int
         Most jobs per write batch (and claimed ahead of the writer).
+    nice : int, optional
+        The writer thread's and parser processes' niceness (default: ``taskkb serve``'s).
 
     Returns
     -------
@@ -93,6 +98,7 @@ def run(payloads: list[bytes], processes: int, batch: int) -> IngestRun:
     with tempfile.TemporaryDirectory(prefix="taskkb-bench-") as data:
         pool = open_pool(data, processes=processes)
         pool.batch = pool.claim_ahead = batch
+        pool.nice = nice
         children0 = _children_cpu()
         try:
             wall0, t0 = time.time(), time.perf_counter()
@@ -161,7 +167,11 @@ def main() -> int:
     ap.add_argument("--many", type=int, default=1000, help="segments/1 demonstrations of one task (0: skip)")
     ap.add_argument("--processes", type=int, default=1, help="parser processes of the pool")
     ap.add_argument("--batch", type=int, default=BATCH, help="most jobs per write batch")
+    ap.add_argument("--nice", default=str(SERVED_NICE),
+                    help=f"niceness of the writer thread and parser processes, comma-separated to compare "
+                    f"(default {SERVED_NICE}, taskkb serve's; 0: the process's own)")
     args = ap.parse_args()
+    nices = [int(v) for v in args.nice.split(",")]
     seg, trk, truths = [], [], []
     n = max(args.segments, args.tracks, 30)
     for seed in range(n):
@@ -178,8 +188,10 @@ def main() -> int:
     runs = [("segments/1", seg), ("tracks/1", trk)]
     if args.many:
         runs.append((f"segments/1 x{args.many}", jittered(truths, args.many)))
-    for name, payloads in runs:
-        r = run(payloads, args.processes, args.batch)
+    for (name, payloads), nice in ((r, n) for r in runs for n in nices):
+        if len(nices) > 1:
+            name = f"{name} nice {nice}"
+        r = run(payloads, args.processes, args.batch, nice)
         accept, total, finished = r.accept, r.total, r.finished
         mb = sum(map(len, payloads)) / len(payloads) / 1e6
         rates[name] = len(payloads) / total
@@ -194,7 +206,9 @@ def main() -> int:
             tail = finished[-1] - finished[-k - 1]
             line += f"; last {k}: {k / tail:.2f} demos/s" if tail > 0 else f"; last {k}: in one batch"
         print(line)
-    print(f"  ratio segments/1 : tracks/1 = {rates['segments/1'] / rates['tracks/1']:.1f} : 1")
+    for nice in nices:
+        at = f" nice {nice}" if len(nices) > 1 else ""
+        print(f"  ratio segments/1 : tracks/1{at} = {rates['segments/1' + at] / rates['tracks/1' + at]:.1f} : 1")
     return 0
 
 

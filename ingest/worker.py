@@ -38,7 +38,7 @@ from ingest.jobs import Conflict, Job, JobProblem, JobQueue
 from ingest.pipeline import DemoRecord, Ingestor
 from ingest.prepare import Prepared, prepare_bytes, prepare_in_parser, warm
 from ingest.recordings import RecordingStore
-from ontology.processes import parser_process_start, return_freed_memory
+from ontology.processes import lower_thread_priority, name_thread, parser_process_start, return_freed_memory
 from ontology.settings import DataDir
 from ontology.store import REPAIR_HINT, StoreError, storage_fault
 
@@ -145,6 +145,10 @@ class WorkerPool:
         written once the demonstration is stored, removed with it. None keeps none.
     caps : InputLimits, optional
         What one upload may hold (the settings' ``max_frames`` ...), checked by the parser processes.
+    nice : int, optional
+        The scheduling niceness of the writer thread (named ``taskkb-writer`` in the OS) and of the
+        parser processes (:func:`ontology.processes.lower_thread_priority`; 0 leaves them as the
+        process's): the requests the same machine answers go first.
 
     Attributes
     ----------
@@ -157,8 +161,9 @@ class WorkerPool:
     def __init__(self, queue: JobQueue, ingestor: Ingestor, processes: int = 1,
                  max_bytes: int = DEFAULT_MAX_BYTES, poll: float = 0.05, batch: int = BATCH,
                  parser: dict | None = None, parser_dir: str | None = None, recordings_dir: str | None = None,
-                 caps: InputLimits | None = None):
+                 caps: InputLimits | None = None, nice: int = 0):
         self.queue = queue
+        self.nice = nice
         self.caps = caps or InputLimits()
         self.recordings = RecordingStore(recordings_dir) if recordings_dir else None
         self._payloads: dict[str, tuple[bytes, str]] = {}  # claimed job -> its upload, until written
@@ -408,6 +413,8 @@ class WorkerPool:
     def _run(self) -> None:
         """The writer thread: batch after batch until stopped, recovering from a dead parser process."""
         inflight: deque[tuple[Job, Future[Prepared]]] = deque()
+        name_thread("taskkb-writer")
+        lower_thread_priority(self.nice)
         while not self._stop.is_set():
             try:
                 if not self._claim_and_write(inflight):
@@ -432,7 +439,7 @@ class WorkerPool:
         # end with this one (a SIGKILLed server cannot shut them down); no kernel signal, as any
         # thread that submits may start one and the kernel would signal when that thread exits.
         return ProcessPoolExecutor(self.processes, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=parser_process_start, initargs=(os.getpid(),))
+                                   initializer=parser_process_start, initargs=(os.getpid(), self.nice))
 
     def _recover(self, inflight: deque[tuple[Job, Future[Prepared]]]) -> None:
         """Put the in-flight jobs back in the queue (failing those tried MAX_ATTEMPTS times) and, when a

@@ -1,5 +1,6 @@
-"""What every taskkb process asks of the operating system: freed memory goes back to it, and helper
-processes (SPARQL workers, parser processes) end with the process that started them.
+"""What every taskkb process asks of the operating system: freed memory goes back to it, helper
+processes (SPARQL workers, parser processes) end with the process that started them, and background
+threads yield the processor to the ones answering requests.
 
 Memory: glibc's malloc raises its trim and mmap thresholds each time a large block is freed (the
 "dynamic threshold", up to 32 MiB), after which freed memory stays in the process. RocksDB frees its
@@ -28,13 +29,14 @@ import sys
 import threading
 import time
 
-__all__ = ["die_with_parent", "helper_process_start", "limit_malloc_arenas", "parser_process_start",
-           "return_freed_memory", "trim_freed_memory"]
+__all__ = ["die_with_parent", "helper_process_start", "limit_malloc_arenas", "lower_thread_priority",
+           "name_thread", "parser_process_start", "return_freed_memory", "trim_freed_memory"]
 
 _M_TRIM_THRESHOLD = -1  # glibc's mallopt parameters (malloc.h)
 _M_MMAP_THRESHOLD = -3
 _M_ARENA_MAX = -8
-_PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h)
+_PR_SET_PDEATHSIG = 1  # prctl options (linux/prctl.h)
+_PR_SET_NAME = 15
 
 
 @functools.cache  # once per process: find_library runs ldconfig, and the parser trim asks after every job
@@ -147,6 +149,65 @@ def limit_malloc_arenas(arenas: int = 1) -> bool:
     return bool(libc.mallopt(_M_ARENA_MAX, arenas))
 
 
+def lower_thread_priority(nice: int) -> bool:
+    """Give the calling thread, and only it, the scheduling niceness ``nice`` (Linux: a thread is a
+    task of its own, ``setpriority(PRIO_PROCESS, tid)``).
+
+    Parameters
+    ----------
+    nice : int
+        0 (unchanged) to 19 (the lowest priority); raising it needs no privilege.
+
+    Returns
+    -------
+    bool
+        Whether it was set (False: 0 asked, not Linux, or refused). A thread already at a higher
+        niceness keeps it.
+
+    Notes
+    -----
+    O(1). The ingest writer thread of ``taskkb serve`` runs at niceness 10 by default: when it and
+    the event loop both want the two cores of a small machine, the kernel runs the event loop first,
+    so lookups under upload load wait less (``bench/bench_lookup_cpu.py --env TASKKB_WRITER_NICE=0``).
+    The writer still gets every cycle nothing else wants. The interpreter lock it may hold while
+    descheduled is handed over within the switch interval, as from any thread.
+
+    Examples
+    --------
+    >>> lower_thread_priority(0)
+    False
+    """
+    if nice <= 0 or not sys.platform.startswith("linux"):
+        return False
+    tid = threading.get_native_id()
+    try:
+        # never raised back (a thread started by one already lowered, a server run under `nice`)
+        os.setpriority(os.PRIO_PROCESS, tid, max(min(int(nice), 19), os.getpriority(os.PRIO_PROCESS, tid)))
+    except OSError:
+        return False
+    return True
+
+
+def name_thread(name: str) -> bool:
+    """Give the calling thread the name ``name`` in the operating system (``top -H``, ``ps -L``,
+    ``/proc/PID/task/TID/comm``; Linux keeps 15 bytes of it), as Python's thread names are its own.
+
+    Returns
+    -------
+    bool
+        Whether it was set (False: not Linux).
+
+    Examples
+    --------
+    >>> name_thread("taskkb-example") in (True, False)
+    True
+    """
+    libc = _libc()
+    if libc is None:
+        return False
+    return libc.prctl(_PR_SET_NAME, ctypes.c_char_p(name.encode()[:15]), 0, 0, 0) == 0
+
+
 def die_with_parent(parent: int, *, kernel_signal: bool = False, watch: bool = True, every: float = 0.25,
                     grace: float | None = None) -> None:
     """Make this (child) process exit when its parent ``parent`` dies; exit now if it already has.
@@ -235,13 +296,18 @@ def helper_process_start(parent: int, kernel_signal: bool = False, watch: bool =
         return_freed_memory()
 
 
-def parser_process_start(parent: int) -> None:
+def parser_process_start(parent: int, nice: int = 0) -> None:
     """What a parser process runs first: :func:`helper_process_start` with glibc's dynamic malloc
-    thresholds kept (the module docstring says why; the worker trims after each job).
+    thresholds kept (the module docstring says why; the worker trims after each job), at the
+    niceness of the writer that feeds it.
 
     Parameters
     ----------
     parent : int
         The parent's pid, as the parent saw it.
+    nice : int, optional
+        Its scheduling niceness (:func:`lower_thread_priority`), whichever thread started it: the
+        same as the writer thread's, so a parse, like a write, gives way to the requests.
     """
     helper_process_start(parent, fixed_thresholds=False)
+    lower_thread_priority(nice)

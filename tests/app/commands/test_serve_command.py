@@ -241,3 +241,44 @@ def test_serve_runs_the_http_parser_and_event_loop_it_is_given(tmp_path: Path, m
                        cwd=tmp_path, capture_output=True, text=True, timeout=120,
                        env={**os.environ, "TASKKB_HTTP_PARSER": "fast", "TASKKB_EVENT_LOOP": "asyncio"})
     assert r.returncode == 2 and "http_parser" in r.stderr.lower(), r.stderr
+
+
+def _nice(stat: Path) -> int:
+    return int(stat.read_text().rsplit(")", 1)[1].split()[16])  # field 19 of proc(5)'s stat
+
+
+def _niceness(pid: int) -> tuple[dict[str, set[int]], list[int]]:
+    """The server's threads' niceness by OS thread name, and its child processes' niceness."""
+    threads: dict[str, set[int]] = {}
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        name = "main" if task.name == str(pid) else (task / "comm").read_text().strip()
+        threads.setdefault(name, set()).add(_nice(task / "stat"))
+    children = []
+    for p in Path("/proc").iterdir():
+        try:
+            if p.name.isdigit() and int((p / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                children.append(_nice(p / "stat"))
+        except (FileNotFoundError, ProcessLookupError):
+            pass  # a process that ended while we looked
+    return threads, sorted(children)
+
+
+def test_ingest_gives_way_to_requests(tmp_path: Path, monkeypatch) -> None:
+    """The ingest writer thread (named ``taskkb-writer``) and the parser process run at niceness 10
+    by default, the event loop and the SPARQL workers at the server's own (0): when a small machine's
+    cores are contended the kernel runs the requests first. ``TASKKB_WRITER_NICE=0`` leaves them all."""
+    for nice in (None, "0"):
+        if nice is not None:
+            monkeypatch.setenv("TASKKB_WRITER_NICE", nice)
+        port = free_port()
+        proc, _ = _serve(tmp_path / f"data-{nice}", port)
+        try:
+            threads, children = _niceness(proc.pid)
+            assert threads["main"] == {0}
+            if nice is None:
+                assert threads["taskkb-writer"] == {10}, threads
+                assert children.count(10) == 1, children  # the one parser process
+            else:
+                assert threads["taskkb-writer"] == {0} and set(children) == {0}, (threads, children)
+        finally:
+            stop_process(proc, 60)
