@@ -91,7 +91,8 @@ def open_runtime(settings: Settings, store: Store) -> Runtime:
         pool = QueryPool(store, data.sparql_checkpoints, workers=settings.sparql_workers, queue=settings.sparql_queue,
                          per_client=settings.sparql_per_client, timeout=settings.sparql_timeout,
                          update_timeout=settings.sparql_update_timeout, max_rows=settings.sparql_max_rows,
-                         memory_mb=settings.sparql_memory_mb, lazy=scratch)  # a throwaway server: at its first query
+                         memory_mb=settings.sparql_memory_mb, lazy=scratch,  # a throwaway server: at its first query
+                         nice=settings.sparql_nice)  # planner lookups first
     return Runtime(settings=settings, data=data, store=store, arrays=arrays, jobs=jobs, ingestor=ingestor,
                    workers=workers, guard=guard, cache=cache, metrics=Metrics(), sparql_pool=pool,
                    scratch=scratch)

@@ -92,16 +92,7 @@ def main() -> None:
     for code, extra in ((c, e) for c in args.code or [ROOT] for e in variants):
         with tempfile.TemporaryDirectory(prefix="bench-lookup-") as tmp:
             port = _free_port()
-            saved = {k: os.environ.get(k) for k in extra}
-            os.environ.update(extra)
-            try:
-                proc = _start(os.path.join(tmp, "data"), port, code, 0)
-            finally:
-                for k, v in saved.items():
-                    if v is None:
-                        del os.environ[k]
-                    else:
-                        os.environ[k] = v
+            proc = _start(os.path.join(tmp, "data"), port, code, 0, settings=extra)
             name = f"{code}{' ' + ','.join(f'{k}={v}' for k, v in extra.items()) if extra else ''}"
             try:
                 _lookups(port, args.readers, 200)  # warm

@@ -1,7 +1,7 @@
 """Soak benchmark (not a test): the server's memory over a stream of uploads, and planner lookup
 latency idle vs while uploads are ingested, side by side in one run.
 
-    .venv/bin/python bench/bench_soak.py [--seconds 60] [--readers 4] [--uploaders 1] [--code DIR]
+    .venv/bin/python bench/bench_soak.py [--seconds 60] [--readers 4] [--uploaders 1] [--code DIR] [--client processes]
 
 ``taskkb serve`` in a subprocess on a fresh on-disk data directory (``--code``: another checkout,
 by PYTHONPATH). Uploads are segments/1 demonstrations (the example truth files under new ids,
@@ -18,6 +18,8 @@ from __future__ import annotations
 import argparse
 import http.client
 import json
+import multiprocessing
+import multiprocessing.pool
 import os
 import subprocess
 import sys
@@ -25,6 +27,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -66,7 +69,33 @@ def _reader(port: int, stop: threading.Event, out: list[float]) -> None:
     conn.close()
 
 
-def _read_for(port: int, readers: int, seconds: float) -> list[float]:
+def _reader_until(args: tuple[int, float]) -> list[float]:
+    """A reader in a client process of its own: lookups until ``time.monotonic()`` (one clock for all
+    processes) passes the deadline; their latencies in ms."""
+    port, until = args
+    out: list[float] = []
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=300)
+    while time.monotonic() < until:
+        t = time.perf_counter()
+        conn.request("GET", LOOKUP)
+        conn.getresponse().read()
+        out.append((time.perf_counter() - t) * 1000)
+    conn.close()
+    return out
+
+
+def _reader_processes(port: int, readers: int, until: float) -> tuple[multiprocessing.pool.Pool, Any]:
+    """``readers`` client processes reading until ``until`` (no GIL shared with this process's
+    uploaders); the pool and its pending result (a list of latency lists)."""
+    pool = multiprocessing.get_context("fork").Pool(readers)
+    return pool, pool.map_async(_reader_until, [(port, until)] * readers)
+
+
+def _read_for(port: int, readers: int, seconds: float, processes: bool = False) -> list[float]:
+    if processes:
+        pool, pending = _reader_processes(port, readers, time.monotonic() + seconds)
+        with pool:
+            return [x for xs in pending.get() for x in xs]
     stop, out = threading.Event(), []  # type: ignore[var-annotated]
     threads = [threading.Thread(target=_reader, args=(port, stop, out)) for _ in range(readers)]
     for t in threads:
@@ -85,7 +114,10 @@ def main() -> None:
     ap.add_argument("--uploaders", type=int, default=1)
     ap.add_argument("--code", type=Path, default=ROOT)
     ap.add_argument("--extra-env", action="append", default=[], help="K=V for the soak's server")
+    ap.add_argument("--client", choices=("threads", "processes"), default="threads",
+                    help="readers as threads of this process (default) or as client processes")
     args = ap.parse_args()
+    procs = args.client == "processes"
     extra = dict(kv.split("=", 1) for kv in args.extra_env)
     with tempfile.TemporaryDirectory(prefix="bench-soak-") as tmp:
         port = _free_port()
@@ -94,14 +126,16 @@ def main() -> None:
         for k in extra:
             del os.environ[k]
         try:
-            idle = _read_for(port, args.readers, 5)
+            idle = _read_for(port, args.readers, 5, procs)
             rss0 = _rss_mb(proc.pid)
             stop, statuses, lat = threading.Event(), [], []  # type: ignore[var-annotated]
+            t0, samples = time.monotonic(), []
+            readers = _reader_processes(port, args.readers, t0 + args.seconds) if procs else None  # forked first
             ups = [threading.Thread(target=_uploader, args=(port, k, stop, statuses)) for k in range(args.uploaders)]
-            reads = [threading.Thread(target=_reader, args=(port, stop, lat)) for _ in range(args.readers)]
+            reads = [] if procs else [threading.Thread(target=_reader, args=(port, stop, lat))
+                                      for _ in range(args.readers)]
             for t in ups + reads:
                 t.start()
-            t0, samples = time.monotonic(), []
             while time.monotonic() - t0 < args.seconds:
                 time.sleep(5)
                 web = _rss_mb(proc.pid)
@@ -109,11 +143,14 @@ def main() -> None:
             stop.set()
             for t in ups + reads:
                 t.join()
+            if readers is not None:
+                with readers[0]:
+                    lat = [x for xs in readers[1].get() for x in xs]
             web = _rss_mb(proc.pid)
             tree = web + sum(_rss_mb(c) for c in _children(proc.pid))
             n = len(statuses)
             print(f"code {args.code}: {n} uploads in {args.seconds:g} s ({dict((s, statuses.count(s)) for s in set(statuses))}), "
-                  f"{args.readers} readers")
+                  f"{args.readers} readers as {args.client}")
             print(f"web RSS {rss0:.0f} -> {web:.0f} MB ({(web - rss0) / max(n, 1):.2f} MB per upload); with children {tree:.0f} MB")
             print("samples (s, web MB, uploads):", samples)
             print(f"lookup p99 idle {np.percentile(idle, 99):.1f} ms, under uploads {np.percentile(lat, 99):.1f} ms "

@@ -3,7 +3,7 @@ server, planner lookup latency idle and while they run, and how many tiny querie
 from 8 and 16 clients.
 
     .venv/bin/python bench/bench_sparql_isolation.py [--store disk|memory|remote] [--triples 2000] [--seconds 4]
-                                                     [--code DIR] [--as-limit-gb 0]
+                                                     [--code DIR] [--as-limit-gb 0] [--env K=V[,K=V...] ...]
 
 The server is ``taskkb serve`` in a subprocess holding ``--triples`` triples: over the on-disk store in a
 temporary data directory (``disk``), in memory (``memory``: ``--memory``), or over an ``oxigraph serve``
@@ -112,9 +112,11 @@ def _await(proc: subprocess.Popen, port: int, path: str, timeout: float, within:
         time.sleep(0.2)
 
 
-def _start(data: str, port: int, code: Path, as_limit_gb: float, store: list[str] | None = None) -> subprocess.Popen:
+def _start(data: str, port: int, code: Path, as_limit_gb: float, store: list[str] | None = None,
+           settings: dict[str, str] | None = None) -> subprocess.Popen:
+    """``taskkb serve`` of the checkout ``code`` (``settings``: more environment, e.g. TASKKB_... = ...)."""
     store = store or []
-    env = {**os.environ, "PYTHONPATH": str(code), "TASKKB_LOG_REQUESTS": "false"}
+    env = {**os.environ, "PYTHONPATH": str(code), "TASKKB_LOG_REQUESTS": "false", **(settings or {})}
     where = store if store == ["--memory"] else ["--data", data, *store]
     cmd = [sys.executable, "-m", "app.cli", "serve", "--port", str(port), *where, "--token", TOKEN]
     if as_limit_gb:
@@ -202,14 +204,10 @@ def _busy_rate(port: int, clients: int, seconds: float) -> tuple[Counter, float]
     return counts, counts[503] / total if total else float("nan")
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--triples", type=int, default=2000)
-    ap.add_argument("--seconds", type=float, default=4.0)
-    ap.add_argument("--code", type=Path, default=ROOT, help="the checkout whose server runs")
-    ap.add_argument("--as-limit-gb", type=float, default=0.0)
-    ap.add_argument("--store", choices=["disk", "memory", "remote"], default="disk")
-    args = ap.parse_args()
+def _measure(args: argparse.Namespace, extra: dict[str, str]) -> None:
+    """One server (with the settings ``extra`` in its environment) through the whole sequence."""
+    name = f"code {args.code}  store {args.store}  triples {args.triples}" + \
+        (f"  {','.join(f'{k}={v}' for k, v in extra.items())}" if extra else "")
     with tempfile.TemporaryDirectory(prefix="bench-sparql-") as tmp:
         port = _free_port()
         remote = None
@@ -217,7 +215,7 @@ def main() -> None:
         if args.store == "remote":
             remote, url = _oxigraph(os.path.join(tmp, "oxigraph"))
             store = ["--store", f"oxigraph+{url}"]
-        proc = _start(os.path.join(tmp, "data"), port, args.code, args.as_limit_gb, store)
+        proc = _start(os.path.join(tmp, "data"), port, args.code, args.as_limit_gb, store, extra)
         try:
             _load(port, args.triples)
             assert _get(port, _sparql(TINY)) == 200  # the SPARQL side is up (worker processes started)
@@ -225,7 +223,7 @@ def main() -> None:
             timer = threading.Timer(args.seconds, stop.set)
             timer.start()
             idle = _lookups_until(port, stop)
-            print(f"code {args.code}  store {args.store}  triples {args.triples}")
+            print(name)
             print(f"lookup p99 idle: {_p99(idle):.1f} ms")
             for clients in (8, 16):
                 counts, rate = _busy_rate(port, clients, args.seconds)
@@ -246,6 +244,21 @@ def main() -> None:
                     p.wait(30)
                 except subprocess.TimeoutExpired:
                     p.kill()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--triples", type=int, default=2000)
+    ap.add_argument("--seconds", type=float, default=4.0)
+    ap.add_argument("--code", type=Path, default=ROOT, help="the checkout whose server runs")
+    ap.add_argument("--as-limit-gb", type=float, default=0.0)
+    ap.add_argument("--store", choices=["disk", "memory", "remote"], default="disk")
+    ap.add_argument("--env", action="append", default=[],
+                    help="K=V[,K=V...]: one more server per value, with these settings (e.g. "
+                    "TASKKB_SPARQL_NICE=0), after the one without")
+    args = ap.parse_args()
+    for extra in [{}] + [dict(kv.split("=", 1) for kv in v.split(",")) for v in args.env]:
+        _measure(args, extra)
 
 
 if __name__ == "__main__":

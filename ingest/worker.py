@@ -38,7 +38,13 @@ from ingest.jobs import Conflict, Job, JobProblem, JobQueue
 from ingest.pipeline import DemoRecord, Ingestor
 from ingest.prepare import Prepared, prepare_bytes, prepare_in_parser, warm
 from ingest.recordings import RecordingStore
-from ontology.processes import lower_thread_priority, name_thread, parser_process_start, return_freed_memory
+from ontology.processes import (
+    lower_thread_priority,
+    lower_threads_named,
+    name_thread,
+    parser_process_start,
+    return_freed_memory,
+)
 from ontology.settings import DataDir
 from ontology.store import REPAIR_HINT, StoreError, storage_fault
 
@@ -415,6 +421,7 @@ class WorkerPool:
         inflight: deque[tuple[Job, Future[Prepared]]] = deque()
         name_thread("taskkb-writer")
         lower_thread_priority(self.nice)
+        lower_threads_named("rocksdb:", self.nice)  # the embedded store's flushes and compactions: writes too
         while not self._stop.is_set():
             try:
                 if not self._claim_and_write(inflight):

@@ -30,7 +30,7 @@ import threading
 import time
 
 __all__ = ["die_with_parent", "helper_process_start", "limit_malloc_arenas", "lower_thread_priority",
-           "name_thread", "parser_process_start", "return_freed_memory", "trim_freed_memory"]
+           "lower_threads_named", "name_thread", "parser_process_start", "return_freed_memory", "trim_freed_memory"]
 
 _M_TRIM_THRESHOLD = -1  # glibc's mallopt parameters (malloc.h)
 _M_MMAP_THRESHOLD = -3
@@ -188,6 +188,40 @@ def lower_thread_priority(nice: int) -> bool:
     return True
 
 
+def lower_threads_named(prefix: str, nice: int) -> int:
+    """Give every thread of this process whose OS name starts with ``prefix`` the niceness ``nice``
+    (as :func:`lower_thread_priority`, never raised back): for threads a library starts, such as
+    RocksDB's flush and compaction threads (``rocksdb:high``, ``rocksdb:low``).
+
+    Returns
+    -------
+    int
+        How many threads were set (0: none of that name, 0 asked, or not Linux).
+
+    Notes
+    -----
+    O(threads of the process); threads the library starts later keep their own niceness.
+
+    Examples
+    --------
+    >>> lower_threads_named("no-such-thread", 10)
+    0
+    """
+    if nice <= 0 or not sys.platform.startswith("linux"):
+        return 0
+    done = 0
+    for tid in os.listdir("/proc/self/task"):
+        try:
+            with open(f"/proc/self/task/{tid}/comm") as f:
+                if not f.read().startswith(prefix):
+                    continue
+            os.setpriority(os.PRIO_PROCESS, int(tid), max(min(int(nice), 19), os.getpriority(os.PRIO_PROCESS, int(tid))))
+            done += 1
+        except OSError:  # a thread that ended meanwhile
+            continue
+    return done
+
+
 def name_thread(name: str) -> bool:
     """Give the calling thread the name ``name`` in the operating system (``top -H``, ``ps -L``,
     ``/proc/PID/task/TID/comm``; Linux keeps 15 bytes of it), as Python's thread names are its own.
@@ -310,4 +344,5 @@ def parser_process_start(parent: int, nice: int = 0) -> None:
         same as the writer thread's, so a parse, like a write, gives way to the requests.
     """
     helper_process_start(parent, fixed_thresholds=False)
+    name_thread("taskkb-parser")  # its name in ps and top
     lower_thread_priority(nice)

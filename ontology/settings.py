@@ -122,6 +122,9 @@ class Settings(VocabularySettings):
                                       "hold the interpreter while another waits for it (sys.setswitchinterval): "
                                       "a short one lets lookups through while the ingest writer thread computes "
                                       "(Python's default is 5)")
+    sparql_nice: int = Field(10, ge=0, le=19, description="scheduling niceness of the /sparql worker processes "
+                             "(Linux): planner lookups go first when a researcher query and they compete for "
+                             "the processor; 0 = the server's own")
     writer_nice: int = Field(10, ge=0, le=19, description="scheduling niceness of the ingest writer thread (Linux): "
                              "when it and the requests compete for the processor, the requests go first; "
                              "0 = the process's own")

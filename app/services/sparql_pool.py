@@ -53,7 +53,7 @@ from multiprocessing.connection import Connection
 
 from app.protocol.guards import Busy, Deadline, QueryTimeout, QueryTooLarge
 from app.protocol.request import Operation, ProtocolError
-from ontology.processes import helper_process_start, limit_malloc_arenas
+from ontology.processes import helper_process_start, limit_malloc_arenas, lower_thread_priority, name_thread
 from ontology.store import Store, open_store
 
 __all__ = ["NotReady", "QueryPool", "WorkerDied", "WorkerLost"]
@@ -101,9 +101,10 @@ def _limit_memory(limit: int) -> None:
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
 
 
-def _serve(conn: Connection, memory_bytes: int, parent: int) -> None:
+def _serve(conn: Connection, memory_bytes: int, parent: int, nice: int = 0) -> None:
     """A worker process: answer jobs from ``conn`` until it closes (one ``(status, body, mime)`` each),
-    or until the server process ``parent`` dies (SIGKILLed, it cannot stop its workers itself)."""
+    or until the server process ``parent`` dies (SIGKILLed, it cannot stop its workers itself); at
+    niceness ``nice``, so that planner lookups go first when a query and they want the same cores."""
     from app.services import sparql as service
 
     # started by the pool's start() and its own restart threads, which live as long as the pool: the
@@ -111,6 +112,8 @@ def _serve(conn: Connection, memory_bytes: int, parent: int) -> None:
     helper_process_start(parent, kernel_signal=True, watch=False)  # and a big query's memory goes back to the OS
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the server stops its workers; Ctrl-C is for the server
     limit_malloc_arenas(1)  # the address space under the limit is then what the store and the query use
+    name_thread("taskkb-sparql")  # its name in ps and top
+    lower_thread_priority(nice)  # before any other thread starts: they inherit it
     _limit_memory(memory_bytes)
     conn.send("ready")
     store: Store | None = None
@@ -151,15 +154,17 @@ def _serve(conn: Connection, memory_bytes: int, parent: int) -> None:
 class _Worker:
     """One worker process and the parent's end of its pipe."""
 
-    def __init__(self, ctx: multiprocessing.context.SpawnContext, memory_bytes: int):
+    def __init__(self, ctx: multiprocessing.context.SpawnContext, memory_bytes: int, nice: int = 0):
         self._ctx = ctx
         self._memory = memory_bytes
+        self._nice = nice
         self.path: str | None = None  # the checkpoint the process has open
         self._start()
 
     def _start(self) -> None:
         mine, theirs = self._ctx.Pipe()
-        self.proc = self._ctx.Process(target=_serve, args=(theirs, self._memory, os.getpid()), daemon=True, name="taskkb-sparql")
+        self.proc = self._ctx.Process(target=_serve, args=(theirs, self._memory, os.getpid(), self._nice), daemon=True,
+                                      name="taskkb-sparql")
         self.proc.start()
         theirs.close()
         self.conn = mine
@@ -334,6 +339,9 @@ class QueryPool:
     lazy : bool
         Start the processes at the first query instead of at :meth:`start` (a throwaway server that
         may never be asked one).
+    nice : int
+        Scheduling niceness of the processes (:func:`ontology.processes.lower_thread_priority`; 0:
+        the server's): planner lookups, answered by the server process, go first.
 
     Attributes
     ----------
@@ -343,8 +351,9 @@ class QueryPool:
     """
 
     def __init__(self, store: Store, root: str, *, workers: int, queue: int, per_client: int, timeout: float,
-                 update_timeout: float, max_rows: int, memory_mb: int, lazy: bool = False):
+                 update_timeout: float, max_rows: int, memory_mb: int, lazy: bool = False, nice: int = 0):
         self.store = store
+        self.nice = nice
         self.workers = workers
         self.capacity = workers + queue
         self.per_client = per_client or workers + queue // 2
@@ -377,7 +386,7 @@ class QueryPool:
 
     def _spawn(self) -> None:
         self._deferred = False
-        self._procs = [_Worker(self._ctx, self.memory_bytes) for _ in range(self.workers)]
+        self._procs = [_Worker(self._ctx, self.memory_bytes, self.nice) for _ in range(self.workers)]
         self._idle = list(self._procs)
 
     def stop(self) -> None:

@@ -247,38 +247,42 @@ def _nice(stat: Path) -> int:
     return int(stat.read_text().rsplit(")", 1)[1].split()[16])  # field 19 of proc(5)'s stat
 
 
-def _niceness(pid: int) -> tuple[dict[str, set[int]], list[int]]:
-    """The server's threads' niceness by OS thread name, and its child processes' niceness."""
-    threads: dict[str, set[int]] = {}
+def _niceness(pid: int) -> dict[str, set[int]]:
+    """The niceness of the server's threads and of its child processes, by their names in the OS
+    (``main`` for the server's main thread)."""
+    found: dict[str, set[int]] = {}
+
+    def note(name: str, stat: Path) -> None:
+        found.setdefault(name, set()).add(_nice(stat))
+
     for task in Path(f"/proc/{pid}/task").iterdir():
-        name = "main" if task.name == str(pid) else (task / "comm").read_text().strip()
-        threads.setdefault(name, set()).add(_nice(task / "stat"))
-    children = []
+        note("main" if task.name == str(pid) else (task / "comm").read_text().strip(), task / "stat")
     for p in Path("/proc").iterdir():
         try:
             if p.name.isdigit() and int((p / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
-                children.append(_nice(p / "stat"))
+                note((p / "comm").read_text().strip(), p / "stat")
         except (FileNotFoundError, ProcessLookupError):
             pass  # a process that ended while we looked
-    return threads, sorted(children)
+    return found
 
 
-def test_ingest_gives_way_to_requests(tmp_path: Path, monkeypatch) -> None:
-    """The ingest writer thread (named ``taskkb-writer``) and the parser process run at niceness 10
-    by default, the event loop and the SPARQL workers at the server's own (0): when a small machine's
-    cores are contended the kernel runs the requests first. ``TASKKB_WRITER_NICE=0`` leaves them all."""
-    for nice in (None, "0"):
-        if nice is not None:
-            monkeypatch.setenv("TASKKB_WRITER_NICE", nice)
+def test_ingest_and_researcher_queries_give_way_to_requests(tmp_path: Path, monkeypatch) -> None:
+    """The ingest writer thread (named ``taskkb-writer``), the parser process (``taskkb-parser``),
+    the embedded store's flush and compaction threads (``rocksdb:high``, ``rocksdb:low``) and the
+    SPARQL worker processes (``taskkb-sparql``) run at niceness 10 by default, the event loop at the
+    server's own (0): when a small machine's cores are contended the kernel runs the requests first.
+    ``TASKKB_WRITER_NICE=0`` / ``TASKKB_SPARQL_NICE=0`` leave them at 0."""
+    roles = ("taskkb-writer", "taskkb-parser", "taskkb-sparql", "rocksdb:low", "rocksdb:high")
+    for env, nice in (({}, 10), ({"TASKKB_WRITER_NICE": "0", "TASKKB_SPARQL_NICE": "0"}, 0)):
+        for name, value in env.items():
+            monkeypatch.setenv(name, value)
         port = free_port()
         proc, _ = _serve(tmp_path / f"data-{nice}", port)
         try:
-            threads, children = _niceness(proc.pid)
-            assert threads["main"] == {0}
-            if nice is None:
-                assert threads["taskkb-writer"] == {10}, threads
-                assert children.count(10) == 1, children  # the one parser process
-            else:
-                assert threads["taskkb-writer"] == {0} and set(children) == {0}, (threads, children)
+            deadline = time.monotonic() + 60  # the child processes name and lower themselves once imported
+            while not all(r in (found := _niceness(proc.pid)) for r in roles) and time.monotonic() < deadline:
+                time.sleep(0.2)
+            assert found["main"] == {0}, "run the tests at niceness 0"
+            assert {r: found.get(r) for r in roles} == dict.fromkeys(roles, {nice}), found
         finally:
             stop_process(proc, 60)
