@@ -125,9 +125,9 @@ class Settings(VocabularySettings):
     sparql_nice: int = Field(10, ge=0, le=19, description="scheduling niceness of the /sparql worker processes "
                              "(Linux): planner lookups go first when a researcher query and they compete for "
                              "the processor; 0 = the server's own")
-    writer_nice: int = Field(10, ge=0, le=19, description="scheduling niceness of the ingest writer thread (Linux): "
-                             "when it and the requests compete for the processor, the requests go first; "
-                             "0 = the process's own")
+    writer_nice: int = Field(10, ge=0, le=19, description="scheduling niceness of the ingest writer thread, the parser "
+                             "processes and the embedded store's flush and compaction threads (Linux): when they "
+                             "and the requests compete for the processor, the requests go first; 0 = the process's own")
     http_parser: Literal["httptools", "h11"] = Field("httptools", description="uvicorn's HTTP/1.1 parser: "
                                                      "httptools (C) or h11 (pure Python, about twice the web "
                                                      "process's CPU per cached lookup)")
