@@ -18,7 +18,6 @@ parser processes not counted; under upload load it includes the writer thread's 
 from __future__ import annotations
 
 import argparse
-import http.client
 import os
 import tempfile
 import threading
@@ -26,8 +25,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-from bench_soak import _uploader
-from bench_sparql_isolation import LOOKUP, ROOT, _free_port, _start
+from bench_soak import _uploader, timed_lookups
+from bench_sparql_isolation import ROOT, _free_port, _start
 
 _TICK = os.sysconf("SC_CLK_TCK")
 
@@ -40,15 +39,7 @@ def _cpu(pid: int) -> float:
 
 def _reader(port: int, count: int) -> list[float]:
     """``count`` lookups on one keep-alive connection: their latencies in ms."""
-    out = []
-    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=120)
-    for _ in range(count):
-        t = time.perf_counter()
-        conn.request("GET", LOOKUP)
-        conn.getresponse().read()
-        out.append((time.perf_counter() - t) * 1000)
-    conn.close()
-    return out
+    return timed_lookups(port, lambda done: done < count, timeout=120)
 
 
 def _reader_args(args: tuple[int, int]) -> list[float]:

@@ -26,6 +26,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -59,29 +60,32 @@ def _uploader(port: int, k: int, stop: threading.Event, done: list[int], limit: 
     conn.close()
 
 
-def _reader(port: int, stop: threading.Event, out: list[float]) -> None:
-    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=300)
-    while not stop.is_set():
+def timed_lookups(port: int, more: Callable[[int], bool], out: list[float] | None = None,
+                  timeout: float = 300) -> list[float]:
+    """Lookups on one keep-alive connection while ``more(lookups so far)``: their latencies in ms,
+    appended to ``out`` as they come (a new list if None), which is returned."""
+    out = [] if out is None else out
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=timeout)
+    done = 0
+    while more(done):
         t = time.perf_counter()
         conn.request("GET", LOOKUP)
         conn.getresponse().read()
         out.append((time.perf_counter() - t) * 1000)
+        done += 1
     conn.close()
+    return out
+
+
+def _reader(port: int, stop: threading.Event, out: list[float]) -> None:
+    timed_lookups(port, lambda _: not stop.is_set(), out)
 
 
 def _reader_until(args: tuple[int, float]) -> list[float]:
     """A reader in a client process of its own: lookups until ``time.monotonic()`` (one clock for all
     processes) passes the deadline; their latencies in ms."""
     port, until = args
-    out: list[float] = []
-    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=300)
-    while time.monotonic() < until:
-        t = time.perf_counter()
-        conn.request("GET", LOOKUP)
-        conn.getresponse().read()
-        out.append((time.perf_counter() - t) * 1000)
-    conn.close()
-    return out
+    return timed_lookups(port, lambda _: time.monotonic() < until)
 
 
 def _reader_processes(port: int, readers: int, until: float) -> tuple[multiprocessing.pool.Pool, Any]:
