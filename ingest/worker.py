@@ -152,9 +152,10 @@ class WorkerPool:
     caps : InputLimits, optional
         What one upload may hold (the settings' ``max_frames`` ...), checked by the parser processes.
     nice : int, optional
-        The scheduling niceness of the writer thread (named ``taskkb-writer`` in the OS) and of the
-        parser processes (:func:`ontology.processes.lower_thread_priority`; 0 leaves them as the
-        process's): the requests the same machine answers go first.
+        The scheduling niceness of the writer thread (named ``taskkb-writer`` in the OS), of the
+        parser processes and of the embedded store's flush and compaction threads
+        (:func:`ontology.processes.lower_thread_priority`; 0 leaves them as the process's): the
+        requests the same machine answers go first.
 
     Attributes
     ----------

@@ -179,9 +179,14 @@ def lower_thread_priority(nice: int) -> bool:
     """
     if nice <= 0 or not sys.platform.startswith("linux"):
         return False
-    tid = threading.get_native_id()
+    return _lower(threading.get_native_id(), nice)
+
+
+def _lower(tid: int, nice: int) -> bool:
+    """Thread ``tid`` at niceness ``nice`` (at most 19) or the one it has, whichever is higher: never
+    raised back (a thread started by one already lowered, a server run under `nice`). False if the
+    kernel refused or the thread is gone."""
     try:
-        # never raised back (a thread started by one already lowered, a server run under `nice`)
         os.setpriority(os.PRIO_PROCESS, tid, max(min(int(nice), 19), os.getpriority(os.PRIO_PROCESS, tid)))
     except OSError:
         return False
@@ -213,12 +218,11 @@ def lower_threads_named(prefix: str, nice: int) -> int:
     for tid in os.listdir("/proc/self/task"):
         try:
             with open(f"/proc/self/task/{tid}/comm") as f:
-                if not f.read().startswith(prefix):
-                    continue
-            os.setpriority(os.PRIO_PROCESS, int(tid), max(min(int(nice), 19), os.getpriority(os.PRIO_PROCESS, int(tid))))
-            done += 1
+                named = f.read().startswith(prefix)
         except OSError:  # a thread that ended meanwhile
             continue
+        if named and _lower(int(tid), nice):
+            done += 1
     return done
 
 
