@@ -21,6 +21,23 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def children(pid: int) -> dict[int, str]:
+    """pid -> command line of every process whose parent is ``pid`` (from ``/proc``)."""
+    out = {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as f:
+                ppid = int(f.read().rsplit(")", 1)[1].split()[1])
+            if ppid == pid:
+                with open(f"/proc/{entry}/cmdline", "rb") as f:
+                    out[int(entry)] = f.read().replace(b"\0", b" ").decode(errors="replace")
+        except (OSError, ValueError, IndexError):
+            continue  # gone meanwhile
+    return out
+
+
 def stop_process(proc: subprocess.Popen, timeout: float = 10.0) -> None:
     """Stop a child process politely: SIGTERM, then SIGKILL after ``timeout`` seconds; reaped either way."""
     if proc.poll() is not None:

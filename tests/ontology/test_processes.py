@@ -13,34 +13,10 @@ from pathlib import Path
 
 import httpx
 import pytest
+from oxiserver import children, free_port
 from testdata import EXAMPLES, ROOT
 
 TOKEN = "test-token-processes"
-
-
-def free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _children(pid: int) -> dict[int, str]:
-    """pid -> command line of every process whose parent is ``pid``."""
-    out = {}
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            with open(f"/proc/{entry}/stat") as f:
-                ppid = int(f.read().rsplit(")", 1)[1].split()[1])
-            if ppid == pid:
-                with open(f"/proc/{entry}/cmdline", "rb") as f:
-                    out[int(entry)] = f.read().replace(b"\0", b" ").decode(errors="replace")
-        except (OSError, ValueError, IndexError):
-            continue  # gone meanwhile
-    return out
 
 
 def _alive(pid: int) -> bool:
@@ -74,20 +50,20 @@ def test_children_end_when_the_server_is_sigkilled(tmp_path: Path) -> None:
         assert r.status_code == 201, r.text  # parsed in a parser process
         r = httpx.get(f"{url}/sparql", params={"query": "ASK { ?s ?p ?o }"}, timeout=120)
         assert r.status_code == 200, r.text  # answered by a SPARQL worker process
-        children = _children(proc.pid)
-        assert sum("spawn_main" in c for c in children.values()) >= 3, children  # 2 SPARQL workers + 1 parser
+        spawned = children(proc.pid)
+        assert sum("spawn_main" in c for c in spawned.values()) >= 3, spawned  # 2 SPARQL workers + 1 parser
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(30)
         deadline = time.monotonic() + 5
-        while any(_alive(c) for c in children) and time.monotonic() < deadline:
+        while any(_alive(c) for c in spawned) and time.monotonic() < deadline:
             time.sleep(0.1)
-        assert {c: children[c] for c in children if _alive(c)} == {}
+        assert {c: spawned[c] for c in spawned if _alive(c)} == {}
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-        for c in _children(1):  # never leave an orphan of this test behind, even when it failed
-            if c in locals().get("children", {}):
+        for c in children(1):  # never leave an orphan of this test behind, even when it failed
+            if c in locals().get("spawned", {}):
                 os.kill(c, signal.SIGKILL)
 
 
@@ -96,7 +72,7 @@ def _descendants(pid: int) -> dict[int, str]:
     out: dict[int, str] = {}
     todo = [pid]
     while todo:
-        found = _children(todo.pop())
+        found = children(todo.pop())
         out.update(found)
         todo.extend(found)
     return out

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import httpx
 from live_server import free_port
-from oxiserver import stop_process
+from oxiserver import children, stop_process
 from testdata import ROOT
 
 
@@ -257,11 +257,10 @@ def _niceness(pid: int) -> dict[str, set[int]]:
 
     for task in Path(f"/proc/{pid}/task").iterdir():
         note("main" if task.name == str(pid) else (task / "comm").read_text().strip(), task / "stat")
-    for p in Path("/proc").iterdir():
+    for child in children(pid):
         try:
-            if p.name.isdigit() and int((p / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
-                note((p / "comm").read_text().strip(), p / "stat")
-        except (FileNotFoundError, ProcessLookupError):
+            note(Path(f"/proc/{child}/comm").read_text().strip(), Path(f"/proc/{child}/stat"))
+        except OSError:
             pass  # a process that ended while we looked
     return found
 
