@@ -129,7 +129,7 @@ class Settings(VocabularySettings):
                              "processes and the embedded store's flush and compaction threads (Linux): when they "
                              "and the requests compete for the processor, the requests go first; 0 = the process's own")
     http_parser: Literal["httptools", "h11"] = Field("httptools", description="uvicorn's HTTP/1.1 parser: "
-                                                     "httptools (C) or h11 (pure Python, about twice the web "
+                                                     "httptools (C) or h11 (pure Python, more of the web "
                                                      "process's CPU per cached lookup)")
     event_loop: Literal["uvloop", "asyncio"] = Field("uvloop", description="the web process's event loop: uvloop "
                                                      "(libuv) or Python's asyncio (uvloop is not on Windows)")

@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
     where = os.path.abspath(given.layout.root) if given.layout is not None else "memory only (gone when the server stops)"
     banner = (f"taskkb: data in {where}\n"
               f"taskkb: serving on http://{args.host}:{args.port}/ (the console; API docs at /docs)")
-    # uvicorn's C parser and libuv loop by default: half the web process's CPU per cached lookup
+    # uvicorn's C parser and libuv loop by default: less of the web process's CPU per cached lookup
     server: dict[str, Any] = dict(host=args.host, port=args.port, access_log=False, log_level="warning", http=given.http_parser,
                                   loop=given.event_loop)
     if given.serve_workers > 1:

@@ -224,7 +224,7 @@ def _mapped(pid: int, package: str) -> bool:
 
 
 def test_serve_runs_the_http_parser_and_event_loop_it_is_given(tmp_path: Path, monkeypatch) -> None:
-    """By default uvicorn's C parser (httptools) and libuv loop (uvloop), half the web process's CPU
+    """By default uvicorn's C parser (httptools) and libuv loop (uvloop), less of the web process's CPU
     per cached lookup; ``TASKKB_HTTP_PARSER=h11`` / ``TASKKB_EVENT_LOOP=asyncio`` the pure-Python
     ones; an unknown value stops the start with exit code 2, naming the setting."""
     for env, compiled in (({}, True), ({"TASKKB_HTTP_PARSER": "h11", "TASKKB_EVENT_LOOP": "asyncio"}, False)):
