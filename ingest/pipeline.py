@@ -35,9 +35,12 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+import logging
 import threading
 from collections import OrderedDict
 from collections.abc import Collection, Iterable, Mapping
+from concurrent.futures import Future, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import Any, TypedDict
@@ -47,6 +50,7 @@ from rdflib import Graph, URIRef
 
 from ingest.formats import Segments, Tracks
 from ingest.jobs import Conflict
+from ingest.learner import Learned, LearnerProcess, LearnRequest, Missing, TaskLearner
 from ingest.prepare import Prepared, prepare
 from ingest.rdf import (
     TaskTriples,
@@ -73,6 +77,8 @@ from ontology.ntriples import NTriples
 from ontology.store import GraphPatch, Store
 from ontology.vocab import demo_graph, task_graph
 from queries import loader
+
+log = logging.getLogger("taskkb.ingest")
 
 #: An occurrence's raw wrist path: (t (n,) seconds, xyz (n, 3) metres, NaN where lost).
 RawPath = tuple[np.ndarray, np.ndarray]
@@ -179,6 +185,8 @@ class TaskUpdate:
         Demo id -> content hash of every demonstration the task has once the write commits.
     excluded : list of str
         The demo ids the new task model lists as set aside (its ``excluded``).
+    token : str
+        The learner's name for these triples (:class:`ingest.learner.Learned`): the next learn's base.
     """
 
     task: str
@@ -186,6 +194,7 @@ class TaskUpdate:
     array_keys: set[str]
     demos: dict[str, str] = dataclasses.field(default_factory=dict, compare=False)
     excluded: list[str] = dataclasses.field(default_factory=list, compare=False)
+    token: str = dataclasses.field(default="", compare=False)
 
     @functools.cached_property
     def graph(self) -> Graph | None:
@@ -635,6 +644,15 @@ class _Lru(OrderedDict):  # type: ignore[type-arg]
         return default
 
 
+@dataclass
+class _Asked:
+    """A learn started (:meth:`Ingestor._ask`): the request, its answer to come, the triples it is based on."""
+
+    request: LearnRequest
+    answer: Future[Missing | Learned]
+    held: tuple[str, TaskTriples] | None
+
+
 def _record(row: Mapping[str, Any]) -> DemoRecord:
     return {"hash": str(row["hash"]), "task": task_name(str(row["t"])), "format": str(row["format"])}
 
@@ -675,11 +693,12 @@ class Ingestor:
         self.min_support = min_support
         self.min_node_support = min_node_support
         self._cache: dict[str, DemoVersion] = _Lru(cache_demos)  # demo id -> the version last read or written
-        # task -> the triples of its graph as this writer last committed them: the next write of
-        # the task sends only what changed (a patch) instead of the whole graph
-        self._written: dict[str, TaskTriples] = _Lru(cache_tasks)
-        # task -> what its learns keep between writes (incremental learning, same result)
-        self._statistics: dict[str, TaskStatistics] = _Lru(cache_tasks)
+        # task -> the triples of its graph as this writer last committed them, and the learner's token
+        # for them: the next write of the task sends only what changed (a patch) instead of the whole graph
+        self._written: dict[str, tuple[str, TaskTriples]] = _Lru(cache_tasks)
+        # step 4, with what the task's learns keep between writes (incremental learning, same result)
+        self.learner: TaskLearner | LearnerProcess = TaskLearner(rebuild_task, arrays, cache_tasks)
+        self.cache_tasks = cache_tasks
         # What this writer knows the store holds without asking it, valid while the store's handle
         # counts no write since this writer's last commit (an exclusive store: every write of the
         # store goes through that handle): task -> {demo id: hash}, task -> its model's excluded.
@@ -751,19 +770,24 @@ class Ingestor:
                 out[did] = _record(r)
         return out
 
-    def _stored_versions(self, task: str, exclude: Collection[str] = ()) -> list[DemoVersion]:
-        """The :class:`DemoVersion` of every stored demonstration of ``task`` but ``exclude``, in id order.
+    def _stored_index(self, task: str, exclude: Collection[str] = ()) -> list[tuple[str, str]]:
+        """(demo id, content hash) of every stored demonstration of ``task`` but ``exclude``, in id order.
 
-        One cheap query for (demo id, hash), as one row; segments JSON and arrays are read only for demonstrations
-        missing from the in-process cache (or cached under another hash). O(n) rows plus O(m) reads
-        for m misses: one per-demo query each for a few, one task query for many (a new process)."""
+        Known here while no other writer wrote the store; else one cheap query (one row). O(n log n)."""
         if self._own_state() and task in self._index:
             rows = sorted(self._index[task].items())
         else:
             index = loader.run(self.store, "task_demo_index", t=task_iri(task)).rows
             lines = str(index[0]["index"]).split("\n") if index and "index" in index[0] else []
             rows = sorted(tuple(line.split(" ", 1)) for line in lines if line)  # (demo id, hash)
-        rows = [(did, digest) for did, digest in rows if did not in exclude]
+        return [(did, digest) for did, digest in rows if did not in exclude]
+
+    def _stored_versions(self, task: str, rows: list[tuple[str, str]]) -> dict[str, DemoVersion]:
+        """The :class:`DemoVersion` of the stored demonstrations ``rows`` ((demo id, hash)) of ``task``.
+
+        Segments JSON and arrays are read only for demonstrations missing from the in-process cache
+        (or cached under another hash). O(m) reads for m misses: one per-demo query each for a few,
+        one task query for many (a new process)."""
         # what this call returns is collected here: the bounded cache may drop an entry it just took
         found = {did: c for did, digest in rows if (c := self._cache.get(did)) is not None and c.hash == digest}
         missing = [did for did, _ in rows if did not in found]
@@ -781,7 +805,7 @@ class Ingestor:
                     continue  # deleted between the two reads (only the writer deletes: not in practice)
                 digest, text = segments[did]
                 found[did] = self._cache[did] = stored_demo_version(self.arrays, did, digest, text, self.tol)
-        return [c for did, digest in rows if (c := found.get(did)) is not None and c.hash == digest]
+        return {did: c for did, digest in rows if (c := found.get(did)) is not None and c.hash == digest}
 
     # -- the steps that need the store -------------------------------------------------------
 
@@ -803,15 +827,57 @@ class Ingestor:
         rows = loader.run(self.store, "task_model", task=task).rows
         return set(json.loads(str(rows[0]["model"])).get("excluded", [])) if rows else set()
 
-    def _rebuild_task(self, task: str, exclude: Collection[str] = (),
-                      added: Collection[DemoVersion] = (), excluded: Collection[str] | None = None) -> TaskUpdate:
-        """Steps 4 and 5 for one task: its stored demonstrations but ``exclude``, plus ``added``; those
-        set aside (``excluded``, by default as stored) stay out of the model."""
-        demos = self._stored_versions(task, exclude=exclude) + list(added)
-        aside = self.excluded(task) if excluded is None else set(excluded)
-        return rebuild_task(self.arrays, task, demos, tol=self.tol, min_support=self.min_support,
-                            min_node_support=self.min_node_support, excluded=aside,
-                            statistics=self._statistics.setdefault(task, TaskStatistics()), staged=True)
+    def use_learner_process(self, nice: int = 0) -> None:
+        """Learn in a child process from now on (:class:`ingest.learner.LearnerProcess`), at niceness
+        ``nice``: the learn does not hold this process's interpreter lock. The results are the same."""
+        self.close_learner()
+        with self._lock:
+            self.learner = LearnerProcess(rebuild_task, self.arrays, self.cache_tasks, nice)
+
+    def close_learner(self) -> None:
+        """End a learner process, if one runs (this process learns again)."""
+        with self._lock:
+            if isinstance(self.learner, LearnerProcess):
+                self.learner.close()
+                self.learner = TaskLearner(rebuild_task, self.arrays, self.cache_tasks)
+
+    def _rebuild_task(self, task: str, exclude: Collection[str] = (), added: Collection[DemoVersion] = (),
+                      excluded: Collection[str] | None = None, fresh: bool = False) -> TaskUpdate:
+        """Steps 4 and 5 for one task, by the learner: its stored demonstrations but ``exclude``, plus
+        ``added``; those set aside (``excluded``, by default as stored) stay out of the model."""
+        return self._learned(self._ask(task, exclude, added, excluded, fresh))
+
+    def _ask(self, task: str, exclude: Collection[str] = (), added: Collection[DemoVersion] = (),
+             excluded: Collection[str] | None = None, fresh: bool = False) -> _Asked:
+        """Start :meth:`_rebuild_task` in the learner; :meth:`_learned` takes its answer."""
+        new = {v.segments.demo_id: v for v in added}
+        index = sorted([*self._stored_index(task, exclude=exclude), *((did, v.hash) for did, v in new.items())])
+        held = self._written.get(task)
+        req = LearnRequest(task, index, new, frozenset(self.excluded(task) if excluded is None else excluded),
+                           {"tol": self.tol, "min_support": self.min_support,
+                            "min_node_support": self.min_node_support},
+                           base=None if held is None else held[0], fresh=fresh)
+        return _Asked(req, self.learner.submit(req), held)
+
+    def _learned(self, asked: _Asked) -> TaskUpdate:
+        """The update :meth:`_ask` started, once the learner answers; the versions it lacks are sent."""
+        req = asked.request
+        try:
+            reply = asked.answer.result()
+        except BrokenProcessPool:  # the learner process died: a new one, which holds nothing
+            log.warning("the learner process died; learning %r in a new one", req.task)
+            reply = Missing([did for did, _ in req.index])
+        if isinstance(reply, Missing):  # a learner that does not hold them (new, restarted, forgot)
+            new = req.versions
+            stored = self._stored_versions(req.task, [r for r in req.index if r[0] not in new])
+            req = dataclasses.replace(req, versions={**stored, **new}, fresh=False)
+            reply = self.learner.submit(req).result()
+            if isinstance(reply, Missing):
+                raise RuntimeError(f"the learner lacks {reply.ids[:3]} of task {req.task!r} though they were sent")
+        held = asked.held
+        update = reply.resolve(None if held is None else held[1], req.index)
+        update.token = reply.token
+        return update
 
     def set_excluded(self, demo_id: str, excluded: bool) -> DemoRecord | None:
         """Set a demonstration aside (or restore it) and recompute its task.
@@ -879,7 +945,7 @@ class Ingestor:
             if u.triples is None:
                 self._written.pop(u.task, None)
             else:
-                self._written[u.task] = u.triples
+                self._written[u.task] = (u.token, u.triples)
         if self.store.exclusive and self.store.writes == writes + wrote:
             # no other write since this operation read the store: what it wrote is what the store
             # holds for these tasks (and for the others, if they were known when it began)
@@ -910,11 +976,11 @@ class Ingestor:
         if self._own_state():
             return True  # nothing but this writer's commits since it wrote ``old``
         rows = loader.run(self.store, "graph_size", g=URIRef(task_graph(u.task))).rows
-        return bool(rows) and int(rows[0]["n"]) == len(old)
+        return bool(rows) and int(rows[0]["n"]) == len(old[1])
 
     def _patch(self, u: TaskUpdate) -> GraphPatch:
         """The triples of the task graph that go and those that come, against the last write."""
-        old, new = self._written[u.task], u.triples
+        old, new = self._written[u.task][1], u.triples
         assert new is not None
         removed, added = new.diff(old)  # only the link families that changed are expanded
         return GraphPatch(graph_of_triples(removed), graph_of_triples(added))
@@ -1003,10 +1069,16 @@ class Ingestor:
             self._begin()
             plan = plan_batch(items, self.records({p.demo_id for p, _ in items}), self.tol)
             if plan.written:
-                # arrays before the RDF that references them
-                write_demo_arrays(self.arrays, *(w.prepared for w in plan.written.values()))
-                updates = [self._rebuild_task(task, exclude=plan.written.keys(), added=plan.versions_of(task))
-                           for task in sorted(plan.tasks)]
+                asked = [self._ask(task, exclude=plan.written.keys(), added=plan.versions_of(task))
+                         for task in sorted(plan.tasks)]
+                try:  # while a learner process learns: the arrays, before the RDF that references them
+                    write_demo_arrays(self.arrays, *(w.prepared for w in plan.written.values()))
+                    updates = [self._learned(a) for a in asked]
+                except BaseException:
+                    for a in asked:  # what the learns staged goes with them
+                        wait([a.answer])
+                        self.arrays.discard_group(task_array_prefix(a.request.task))
+                    raise
                 self._commit(updates, written=plan.written.values())
             return plan.outcomes
 
@@ -1052,5 +1124,4 @@ class Ingestor:
         with self._lock:
             self._begin()
             self._written.pop(task, None)  # a recompute learns from scratch and rewrites the whole graph
-            self._statistics.pop(task, None)
-            self._commit([self._rebuild_task(task)])
+            self._commit([self._rebuild_task(task, fresh=True)])

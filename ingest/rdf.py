@@ -20,6 +20,7 @@ from __future__ import annotations
 import functools
 import json
 from collections.abc import Iterable
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Any
 from urllib.parse import quote, unquote
@@ -366,11 +367,34 @@ class _Triples(set):
         super().add(triple)
 
 
+def _nonempty(links: dict[Any, frozenset[Any]]) -> dict[Any, frozenset[Any]]:
+    return {fam: keys for fam, keys in links.items() if keys}
+
+
 def _link_triples(node: URIRef, predicate: URIRef, keys: Iterable[Any]) -> Iterable[tuple]:
     """The triples of one link family of :class:`TaskTriples` (see there)."""
     if predicate == _INSTANTIATES:
         return ((demo_iri(demo_id, occ_id), predicate, node) for demo_id, occ_id in keys)
     return ((node, predicate, demo_iri(demo_id)) for demo_id in keys)
+
+
+@dataclass(frozen=True)
+class TriplesDelta:
+    """What changed between two :class:`TaskTriples` (see :meth:`TaskTriples.delta`), small enough to
+    send between processes: the core triples gone and come, and each changed link family's keys
+    gone and come.
+
+    Attributes
+    ----------
+    core_removed, core_added : frozenset of tuple
+        rdflib triples.
+    links : dict
+        ``(node, predicate)`` -> (frozenset of keys gone, frozenset of keys come).
+    """
+
+    core_removed: frozenset[tuple]
+    core_added: frozenset[tuple]
+    links: dict[tuple[URIRef, URIRef], tuple[frozenset[Any], frozenset[Any]]]
 
 
 class TaskTriples:
@@ -401,6 +425,8 @@ class TaskTriples:
     >>> removed, added = b.diff(a)
     >>> removed, [str(t[0]).rsplit("/", 1)[-1] for t in added]
     ([], ['d2#o1'])
+    >>> a.apply(b.delta(a)) == b
+    True
     """
 
     __slots__ = ("core", "links")
@@ -411,6 +437,51 @@ class TaskTriples:
 
     def __len__(self) -> int:
         return len(self.core) + sum(len(keys) for keys in self.links.values())
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, TaskTriples):
+            return NotImplemented
+        return self.core == other.core and _nonempty(self.links) == _nonempty(other.links)
+
+    __hash__ = None  # type: ignore[assignment]  # mutable parts
+
+    def delta(self, old: TaskTriples) -> TriplesDelta:
+        """What turns ``old`` into ``self`` (:meth:`apply`), without expanding any link family.
+
+        Returns
+        -------
+        TriplesDelta
+            The core triples and link keys gone and come.
+
+        Notes
+        -----
+        O(core + link families), plus the keys of the families whose key set changed.
+        """
+        empty: frozenset[Any] = frozenset()
+        links = {}
+        for fam in dict.fromkeys([*old.links, *self.links]):
+            was, now = old.links.get(fam, empty), self.links.get(fam, empty)
+            if was is not now and was != now:
+                links[fam] = (was - now, now - was)
+        return TriplesDelta(frozenset(old.core - self.core), frozenset(self.core - old.core), links)
+
+    def apply(self, delta: TriplesDelta) -> TaskTriples:
+        """These triples with ``delta`` applied: equal to the ``self`` that :meth:`delta` was called on
+        when these are its ``old``.
+
+        Notes
+        -----
+        O(core + the keys of the families the delta changes): set operations in C.
+        """
+        links = dict(self.links)
+        empty: frozenset[Any] = frozenset()
+        for fam, (gone, came) in delta.links.items():
+            keys = (links.get(fam, empty) - gone) | came
+            if keys:
+                links[fam] = keys
+            else:
+                links.pop(fam, None)
+        return TaskTriples((self.core - delta.core_removed) | delta.core_added, links)
 
     def all(self) -> set[tuple]:
         """Every triple, as one set. O(size)."""

@@ -133,7 +133,9 @@ class WorkerPool:
     ingestor : Ingestor
         The single writer into the store.
     processes : int, optional
-        Parser processes (``spawn``ed); 0 parses in the writer thread.
+        Parser processes (``spawn``ed); 0 parses in the writer thread. With any, the tasks are also
+        learned in a process of their own (:meth:`Ingestor.use_learner_process`), started and ended
+        with the pool.
     max_bytes : int, optional
         Largest upload a parser accepts.
     poll : float, optional
@@ -223,6 +225,7 @@ class WorkerPool:
         if self.processes:
             self._pool = self._new_pool()
             self._pool.submit(warm)  # the process starts and imports now, not at the first upload
+            self.ingestor.use_learner_process(self.nice)  # the learns off this process's interpreter lock
         self._stop.clear()
         self._thread = threading.Thread(target=self._run, name="taskkb-ingest-writer", daemon=True)
         self._thread.start()
@@ -289,6 +292,7 @@ class WorkerPool:
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+        self.ingestor.close_learner()
 
     def notify(self) -> None:
         """A job was submitted: look at the queue now rather than at the next poll."""

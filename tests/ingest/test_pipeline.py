@@ -222,7 +222,7 @@ def test_tiny_cache_bounds_evict_and_give_the_same_store(tmp_path, truth_files):
         ing.set_excluded(docs[0].demo_id, True)
         assert ing.delete(docs[3].demo_id)
         if cache is not None:
-            assert len(ing._cache) <= 1 and len(ing._written) <= 1 and len(ing._statistics) <= 1
+            assert len(ing._cache) <= 1 and len(ing._written) <= 1 and ing.learner.tasks <= 1
             assert len(ing._index) <= 1 and len(ing._aside) <= 1
         graphs = {g: store.get_graph(g) for g in store.graphs()}
         outcomes.append((graphs, [t.model_dump() if hasattr(t, "model_dump") else t for t in list_tasks(store)],

@@ -267,11 +267,11 @@ def _niceness(pid: int) -> dict[str, set[int]]:
 
 def test_ingest_and_researcher_queries_give_way_to_requests(tmp_path: Path, monkeypatch) -> None:
     """The ingest writer thread (named ``taskkb-writer``), the parser process (``taskkb-parser``),
-    the embedded store's flush and compaction threads (``rocksdb:high``, ``rocksdb:low``) and the
+    the learner process (``taskkb-learner``), the embedded store's flush and compaction threads (``rocksdb:high``, ``rocksdb:low``) and the
     SPARQL worker processes (``taskkb-sparql``) run at niceness 10 by default, the event loop at the
     server's own (0): when a small machine's cores are contended the kernel runs the requests first.
     ``TASKKB_WRITER_NICE=0`` / ``TASKKB_SPARQL_NICE=0`` leave them at 0."""
-    roles = ("taskkb-writer", "taskkb-parser", "taskkb-sparql", "rocksdb:low", "rocksdb:high")
+    roles = ("taskkb-writer", "taskkb-parser", "taskkb-learner", "taskkb-sparql", "rocksdb:low", "rocksdb:high")
     for env, nice in (({}, 10), ({"TASKKB_WRITER_NICE": "0", "TASKKB_SPARQL_NICE": "0"}, 0)):
         for name, value in env.items():
             monkeypatch.setenv(name, value)

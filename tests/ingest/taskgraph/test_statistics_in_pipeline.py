@@ -83,3 +83,10 @@ def test_task_triple_parts_diff_is_the_set_difference(demos, data) -> None:
     assert len(removed) == len(set(removed)) and len(added) == len(set(added))
     assert set(removed) == old.all() - new.all() and set(added) == new.all() - old.all()
     assert len(old) == len(old.all()) and len(new) == len(new.all())
+    # what a learner process sends instead of the whole triples (ingest.learner): the delta, applied
+    # to the old triples, gives the new ones, and it holds only what changed
+    delta = new.delta(old)
+    assert old.apply(delta) == new and old.apply(delta).all() == new.all()
+    assert delta.core_removed == old.core - new.core and delta.core_added == new.core - old.core
+    assert sum(len(g) + len(c) for g, c in delta.links.values()) + len(delta.core_removed) + len(delta.core_added) \
+        == len(removed) + len(added)
