@@ -82,7 +82,8 @@ def open_runtime(settings: Settings, store: Store) -> Runtime:
                          parser_dir=settings_dir(data.root),  # PUT /tasks/{task}/parser
                          recordings_dir=settings.recordings_dir(data),  # POST /tasks/{task}/reparse
                          caps=input_caps(settings),  # checked in the parser processes
-                         nice=settings.writer_nice)  # lookups first
+                         nice=settings.writer_nice,  # lookups first
+                         learner_process=settings.learner_process)
     guard = QueryGuard(settings.sparql_workers, settings.sparql_timeout, settings.sparql_max_rows)
     cache = ResponseCache(jobs.version, on_invalidate=jobs.bump_version)
     workers.publish = warm_around(cache, settings.cache_warm_answers)  # answers current with each upload

@@ -2,6 +2,7 @@
 latency idle vs while uploads are ingested, side by side in one run.
 
     .venv/bin/python bench/bench_soak.py [--seconds 60] [--readers 4] [--uploaders 1] [--code DIR] [--client processes]
+        [--env K=V[,K=V...] ...]
 
 ``taskkb serve`` in a subprocess on a fresh on-disk data directory (``--code``: another checkout,
 by PYTHONPATH). Uploads are segments/1 demonstrations (the example truth files under new ids,
@@ -10,7 +11,9 @@ durations jittered), ``?wait=true`` one after another per uploader; readers ask
 read from /proc at the start, every 5 s and at the end. Then the server is restarted on the same data,
 takes one more upload and 5 s of lookups (its caches filled as after any first write): the restart's
 level, what the soak's end is compared with (``--extra-env K=V`` runs the soak's server with a setting,
-e.g. ``TASKKB_STORE_FLUSH_MB=0`` for RocksDB's own unbounded memtables).
+e.g. ``TASKKB_STORE_FLUSH_MB=0`` for RocksDB's own unbounded memtables). Each ``--env`` is one more soak
+after the one with the defaults, in the same run: e.g. ``--env TASKKB_LEARNER_PROCESS=false`` learns in the
+writer thread.
 """
 
 from __future__ import annotations
@@ -118,11 +121,21 @@ def main() -> None:
     ap.add_argument("--uploaders", type=int, default=1)
     ap.add_argument("--code", type=Path, default=ROOT)
     ap.add_argument("--extra-env", action="append", default=[], help="K=V for the soak's server")
+    ap.add_argument("--env", action="append", default=[],
+                    help="K=V[,K=V...]: one more soak with these settings, after the one with the defaults")
     ap.add_argument("--client", choices=("threads", "processes"), default="threads",
                     help="readers as threads of this process (default) or as client processes")
     args = ap.parse_args()
+    base = dict(kv.split("=", 1) for kv in args.extra_env)
+    for variant in ["", *args.env]:
+        extra = {**base, **dict(kv.split("=", 1) for kv in variant.split(",") if kv)}
+        print(f"== settings: {variant or 'defaults'}", flush=True)
+        _soak(args, extra)
+
+
+def _soak(args: argparse.Namespace, extra: dict[str, str]) -> None:
+    """One soak and restart (the module docstring), its server with the settings ``extra``."""
     procs = args.client == "processes"
-    extra = dict(kv.split("=", 1) for kv in args.extra_env)
     with tempfile.TemporaryDirectory(prefix="bench-soak-") as tmp:
         port = _free_port()
         os.environ.update(extra)  # the soak's server inherits them; the restart below does not

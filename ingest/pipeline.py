@@ -677,6 +677,8 @@ class Ingestor:
         demonstration versions kept, and the tasks whose last-written graph, learning statistics,
         demo index and set-aside list are kept. The least recently used go first and are read from
         the store again when needed: the results do not depend on the bounds, only the reads do.
+        With a learner process (:meth:`use_learner_process`) the versions are kept there, for the
+        ``cache_tasks`` tasks it learned last, and not here.
 
     Notes
     -----
@@ -804,7 +806,9 @@ class Ingestor:
                 if did not in segments:
                     continue  # deleted between the two reads (only the writer deletes: not in practice)
                 digest, text = segments[did]
-                found[did] = self._cache[did] = stored_demo_version(self.arrays, did, digest, text, self.tol)
+                found[did] = stored_demo_version(self.arrays, did, digest, text, self.tol)
+                if not isinstance(self.learner, LearnerProcess):
+                    self._cache[did] = found[did]
         return {did: c for did, digest in rows if (c := found.get(did)) is not None and c.hash == digest}
 
     # -- the steps that need the store -------------------------------------------------------
@@ -833,6 +837,7 @@ class Ingestor:
         self.close_learner()
         with self._lock:
             self.learner = LearnerProcess(rebuild_task, self.arrays, self.cache_tasks, nice)
+            self._cache.clear()  # the learner process keeps the versions it is sent
 
     def close_learner(self) -> None:
         """End a learner process, if one runs (this process learns again)."""
@@ -957,7 +962,8 @@ class Ingestor:
                 self._index[u.task] = dict(u.demos)
                 self._aside[u.task] = set(u.excluded)
         for w in written:
-            self._cache[w.demo_id] = w.version
+            if not isinstance(self.learner, LearnerProcess):  # which holds them itself: not twice in memory
+                self._cache[w.demo_id] = w.version
             drop_replaced_demo_arrays(self.arrays, w.demo_id, w.version.hash)
         for did in deleted:
             self._cache.pop(did, None)

@@ -133,9 +133,7 @@ class WorkerPool:
     ingestor : Ingestor
         The single writer into the store.
     processes : int, optional
-        Parser processes (``spawn``ed); 0 parses in the writer thread. With any, the tasks are also
-        learned in a process of their own (:meth:`Ingestor.use_learner_process`), started and ended
-        with the pool.
+        Parser processes (``spawn``ed); 0 parses in the writer thread.
     max_bytes : int, optional
         Largest upload a parser accepts.
     poll : float, optional
@@ -158,6 +156,9 @@ class WorkerPool:
         parser processes and of the embedded store's flush and compaction threads
         (:func:`ontology.processes.lower_thread_priority`; 0 leaves them as the process's): the
         requests the same machine answers go first.
+    learner_process : bool, optional
+        With parser processes, learn the tasks in a process of their own too
+        (:meth:`Ingestor.use_learner_process`, at ``nice``), started and ended with the pool.
 
     Attributes
     ----------
@@ -170,9 +171,10 @@ class WorkerPool:
     def __init__(self, queue: JobQueue, ingestor: Ingestor, processes: int = 1,
                  max_bytes: int = DEFAULT_MAX_BYTES, poll: float = 0.05, batch: int = BATCH,
                  parser: dict | None = None, parser_dir: str | None = None, recordings_dir: str | None = None,
-                 caps: InputLimits | None = None, nice: int = 0):
+                 caps: InputLimits | None = None, nice: int = 0, learner_process: bool = True):
         self.queue = queue
         self.nice = nice
+        self.learner_process = learner_process
         self.caps = caps or InputLimits()
         self.recordings = RecordingStore(recordings_dir) if recordings_dir else None
         self._payloads: dict[str, tuple[bytes, str]] = {}  # claimed job -> its upload, until written
@@ -225,6 +227,7 @@ class WorkerPool:
         if self.processes:
             self._pool = self._new_pool()
             self._pool.submit(warm)  # the process starts and imports now, not at the first upload
+        if self.processes and self.learner_process:
             self.ingestor.use_learner_process(self.nice)  # the learns off this process's interpreter lock
         self._stop.clear()
         self._thread = threading.Thread(target=self._run, name="taskkb-ingest-writer", daemon=True)

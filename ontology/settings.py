@@ -75,7 +75,8 @@ class Settings(VocabularySettings):
                                "without its heartbeat (how soon a killed worker's jobs are retried)")
     writer_cache_demos: int = Field(2000, ge=1, description="demonstrations whose parsed version the ingest writer "
                                     "keeps in memory (segments, occurrences, resampled paths; the least recently used are read from the "
-                                    "store again when their task is recomputed)")
+                                    "store again when their task is recomputed; with a learner process, learner_process, it keeps "
+                                    "them instead, for the writer_cache_tasks tasks it learned last)")
     writer_cache_tasks: int = Field(64, ge=1, description="tasks whose last-written graph, learning statistics and demo "
                                     "index the ingest writer keeps in memory (the others are read again or rewritten "
                                     "whole: same results)")
@@ -128,6 +129,9 @@ class Settings(VocabularySettings):
     writer_nice: int = Field(10, ge=0, le=19, description="scheduling niceness of the ingest writer thread, the parser "
                              "processes and the embedded store's flush and compaction threads (Linux): when they "
                              "and the requests compete for the processor, the requests go first; 0 = the process's own")
+    learner_process: bool = Field(True, description="learn each task in a process of its own (taskkb-learner) "
+                                  "when there are parser processes, so the learn does not hold the web process's "
+                                  "interpreter against the requests; false = in the ingest writer thread")
     http_parser: Literal["httptools", "h11"] = Field("httptools", description="uvicorn's HTTP/1.1 parser: "
                                                      "httptools (C) or h11 (pure Python, more of the web "
                                                      "process's CPU per cached lookup)")

@@ -66,7 +66,8 @@ def run(args: argparse.Namespace) -> int:
     pool = WorkerPool(queue, ingestor, processes=given.worker_processes, max_bytes=given.max_body_bytes,
                       parser_dir=os.path.join(given.layout.root, "parser"),  # settings files from before
                       recordings_dir=given.recordings_dir(given.layout),  # shared with the API processes
-                      caps=InputLimits.from_settings(given), nice=given.writer_nice)
+                      caps=InputLimits.from_settings(given), nice=given.writer_nice,
+                      learner_process=given.learner_process)
     done = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: done.set())
