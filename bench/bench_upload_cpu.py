@@ -6,7 +6,11 @@ wall time) and as wall time.
 The per-write work that grows with the task is the difference of the two; the HTTP ratio of
 ``bench_targets.py`` adds the server's constant on both sides.
 
-    .venv/bin/python bench/bench_upload_cpu.py [--demos 300] [--runs 15]
+    .venv/bin/python bench/bench_upload_cpu.py [--demos 300] [--runs 15] [--learner here,process]
+
+``--learner process`` learns in a learner process (``Ingestor.use_learner_process``, what ``taskkb serve``
+does): the CPU time is then this process's only, what a write costs the web process's interpreter, and
+the wall time includes the wait for the learner. Several values run one after another in the same run.
 """
 
 from __future__ import annotations
@@ -34,10 +38,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--demos", type=int, default=300)
     ap.add_argument("--runs", type=int, default=15)
+    ap.add_argument("--learner", default="here", help="here, process, or both comma-separated")
     args = ap.parse_args()
     bodies = _demos(args.demos + 2 * args.runs)
+    for learner in args.learner.split(","):
+        _measure(args, bodies, learner)
+
+
+def _measure(args: argparse.Namespace, bodies: list[bytes], learner: str) -> None:
     with tempfile.TemporaryDirectory(prefix="taskkb-bench-") as tmp:
         ing = Ingestor(open_store(str(Path(tmp) / "store")), ArrayStore(str(Path(tmp) / "arrays")))
+        if learner == "process":
+            ing.use_learner_process()
         wall: dict[str, list[float]] = {"empty": [], "full": []}
         cpu: dict[str, list[float]] = {"empty": [], "full": []}
 
@@ -56,9 +68,10 @@ def main() -> None:
             ing.ingest_batch([(p, False) for p in prepared[k:k + 50]])
         for body in bodies[args.demos:args.demos + args.runs]:
             timed("full", body)
+        ing.close_learner()
     for name, got in (("CPU time", cpu), ("wall time", wall)):
         e, f = statistics.median(got["empty"]), statistics.median(got["full"])
-        print(f"upload in process, {name}, median of {args.runs}: {e * 1000:.1f} ms into an empty task, "
+        print(f"upload, learner {learner}, {name}, median of {args.runs}: {e * 1000:.1f} ms into an empty task, "
               f"{f * 1000:.1f} ms at {args.demos}: {f / e:.2f}x (+{(f - e) * 1000:.1f} ms)")
 
 

@@ -13,9 +13,10 @@ The learner keeps what a task's learns share: each demonstration's version (as t
 it), the task's statistics and the triples it last returned. So a write sends only the new versions
 and the task's index ((demo id, content hash) of each demonstration); the learner answers
 :class:`Missing` for a version it does not hold (a new or restarted learner, a task it forgot), and
-the writer sends those. The triples come back as a delta against the ones the writer holds, when the
-writer holds the learner's last answer (``base``), else whole. Every path gives the result of a learn
-from scratch (``tests/ingest/test_learner.py``).
+the writer sends those (the stored ones as their segments JSON: the learner rebuilds them, reading
+their paths from the array store itself). The triples come back as a delta against the ones the
+writer holds, when the writer holds the learner's last answer (``base``), else whole. Every path gives
+the result of a learn from scratch (``tests/ingest/test_learner.py``).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from collections import OrderedDict
 from collections.abc import Callable, Mapping
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field
+from dataclasses import KW_ONLY, dataclass, field
 from typing import Any
 
 from ingest.rdf import TaskTriples, TriplesDelta
@@ -43,6 +44,8 @@ __all__ = ["LearnRequest", "Learned", "LearnerProcess", "Missing", "TaskLearner"
 #: ``rebuild(arrays, task, demos, *, tol, min_support, min_node_support, excluded, statistics, staged)``
 #: -> a ``TaskUpdate`` (:func:`ingest.pipeline.rebuild_task`; given, not imported: the pipeline uses this module).
 Rebuild = Callable[..., Any]
+#: ``load(arrays, demo_id, digest, segments_json, tol)`` -> a ``DemoVersion`` (:func:`ingest.pipeline.stored_demo_version`).
+Load = Callable[..., Any]
 
 
 @dataclass
@@ -57,6 +60,9 @@ class LearnRequest:
         (demo id, content hash) of every demonstration the task has once the write commits, in id order.
     versions : dict of str to DemoVersion
         The versions the learner may not hold (the batch's new ones; those it answered missing).
+    stored : dict of str to (str, str)
+        Demo id -> (content hash, segments JSON) as stored, of those it answered missing and the
+        writer does not hold: the learner rebuilds their versions (``load``).
     excluded : frozenset of str
         The demo ids set aside (see :func:`ingest.pipeline.learn_task`).
     settings : dict
@@ -70,7 +76,9 @@ class LearnRequest:
 
     task: str
     index: list[tuple[str, str]]
+    _: KW_ONLY
     versions: dict[str, Any] = field(default_factory=dict)
+    stored: dict[str, tuple[str, str]] = field(default_factory=dict)
     excluded: frozenset[str] = frozenset()
     settings: dict[str, float] = field(default_factory=dict)
     base: str | None = None
@@ -141,8 +149,11 @@ class TaskLearner:
     ----------
     rebuild : callable
         :func:`ingest.pipeline.rebuild_task`.
+    load : callable
+        :func:`ingest.pipeline.stored_demo_version`.
     arrays : ArrayStore
-        Where the primitive arrays are staged (the writer promotes them after its commit).
+        Where the primitive arrays are staged (the writer promotes them after its commit), and the
+        stored demonstrations' paths are read.
     cache_tasks : int, optional
         Tasks kept; the least recently learned is forgotten first (its next learn answers
         :class:`Missing` and starts its statistics over: the same result, more work).
@@ -154,15 +165,20 @@ class TaskLearner:
     --------
     >>> import tempfile
     >>> def rebuild(arrays, task, demos, **kw): return f"{task}: {len(demos)}"
-    >>> learner = TaskLearner(rebuild, ArrayStore(tempfile.mkdtemp()))
+    >>> def load(arrays, demo_id, digest, text, **kw): return _Version(digest)
+    >>> learner = TaskLearner(rebuild, load, ArrayStore(tempfile.mkdtemp()))
     >>> learner.learn(LearnRequest("t", [("d1", "h1")]))
     Missing(ids=['d1'])
-    >>> learner.learn(LearnRequest("t", [("d1", "h1")], {"d1": _Version("h1")})).update
+    >>> learner.learn(LearnRequest("t", [("d1", "h1")], versions={"d1": _Version("h1")})).update
     't: 1'
+    >>> learner.learn(LearnRequest("t", [("d1", "h1"), ("d2", "h2")], stored={"d2": ("h2", "{...}")})).update
+    't: 2'
     """
 
-    def __init__(self, rebuild: Rebuild, arrays: ArrayStore, cache_tasks: int = 64, deltas: bool = False):
+    def __init__(self, rebuild: Rebuild, load: Load, arrays: ArrayStore, cache_tasks: int = 64,
+                 deltas: bool = False):
         self.rebuild = rebuild
+        self.load = load
         self.deltas = deltas
         self.arrays = arrays
         self.cache_tasks = max(1, cache_tasks)
@@ -217,6 +233,9 @@ class TaskLearner:
         missing = []
         for did, digest in req.index:
             v = req.versions.get(did) or state.versions.get(did)
+            if (v is None or v.hash != digest) and req.stored.get(did, ("",))[0] == digest:
+                v = self.load(self.arrays, did, digest, req.stored[did][1],
+                              **{k: x for k, x in req.settings.items() if k == "tol"})
             if v is None or v.hash != digest:
                 missing.append(did)
             else:
@@ -252,13 +271,13 @@ class _Version:
 _CHILD: TaskLearner | None = None
 
 
-def _start_child(parent: int, nice: int, rebuild: Rebuild, arrays_root: str, cache_tasks: int) -> None:
+def _start_child(parent: int, nice: int, rebuild: Rebuild, load: Load, arrays_root: str, cache_tasks: int) -> None:
     """What the learner process runs first: the helper set-up, its name, the writer's niceness."""
     global _CHILD
     helper_process_start(parent, fixed_thresholds=False)  # glibc's own thresholds: half the CPU per learn
     name_thread("taskkb-learner")  # its name in ps and top
     lower_thread_priority(nice)
-    _CHILD = TaskLearner(rebuild, ArrayStore(arrays_root), cache_tasks, deltas=True)
+    _CHILD = TaskLearner(rebuild, load, ArrayStore(arrays_root), cache_tasks, deltas=True)
 
 
 def _learn_in_child(req: LearnRequest) -> Missing | Learned:
@@ -276,8 +295,9 @@ class LearnerProcess:
 
     Parameters
     ----------
-    rebuild : callable
-        :func:`ingest.pipeline.rebuild_task` (a module-level function: it is sent by name).
+    rebuild, load : callable
+        :func:`ingest.pipeline.rebuild_task`, :func:`ingest.pipeline.stored_demo_version` (module-level
+        functions: they are sent by name).
     arrays : ArrayStore
         The writer's array store; the child opens its own on the same directory.
     cache_tasks : int, optional
@@ -292,8 +312,8 @@ class LearnerProcess:
     ingestor calls it under its write lock anyway).
     """
 
-    def __init__(self, rebuild: Rebuild, arrays: ArrayStore, cache_tasks: int = 64, nice: int = 0):
-        self._args = (os.getpid(), nice, rebuild, str(arrays.root), cache_tasks)
+    def __init__(self, rebuild: Rebuild, load: Load, arrays: ArrayStore, cache_tasks: int = 64, nice: int = 0):
+        self._args = (os.getpid(), nice, rebuild, load, str(arrays.root), cache_tasks)
         self._lock = threading.Lock()
         self._pool: ProcessPoolExecutor | None = None
         self.restarts = 0  #: children replaced after they died

@@ -699,7 +699,7 @@ class Ingestor:
         # for them: the next write of the task sends only what changed (a patch) instead of the whole graph
         self._written: dict[str, tuple[str, TaskTriples]] = _Lru(cache_tasks)
         # step 4, with what the task's learns keep between writes (incremental learning, same result)
-        self.learner: TaskLearner | LearnerProcess = TaskLearner(rebuild_task, arrays, cache_tasks)
+        self.learner: TaskLearner | LearnerProcess = TaskLearner(rebuild_task, stored_demo_version, arrays, cache_tasks)
         self.cache_tasks = cache_tasks
         # What this writer knows the store holds without asking it, valid while the store's handle
         # counts no write since this writer's last commit (an exclusive store: every write of the
@@ -784,32 +784,20 @@ class Ingestor:
             rows = sorted(tuple(line.split(" ", 1)) for line in lines if line)  # (demo id, hash)
         return [(did, digest) for did, digest in rows if did not in exclude]
 
-    def _stored_versions(self, task: str, rows: list[tuple[str, str]]) -> dict[str, DemoVersion]:
-        """The :class:`DemoVersion` of the stored demonstrations ``rows`` ((demo id, hash)) of ``task``.
-
-        Segments JSON and arrays are read only for demonstrations missing from the in-process cache
-        (or cached under another hash). O(m) reads for m misses: one per-demo query each for a few,
-        one task query for many (a new process)."""
-        # what this call returns is collected here: the bounded cache may drop an entry it just took
-        found = {did: c for did, digest in rows if (c := self._cache.get(did)) is not None and c.hash == digest}
-        missing = [did for did, _ in rows if did not in found]
-        if missing:
-            segments: dict[str, tuple[str, str]] = {}  # demo id -> (hash, segments JSON)
-            if len(missing) > _ONE_BY_ONE_UP_TO:
-                for r in loader.run(self.store, "task_segments", t=task_iri(task)).rows:
-                    segments[str(r["demo_id"])] = (str(r["hash"]), str(r["segments"]))
-            else:
-                for did in missing:
-                    for r in loader.run(self.store, "demo_segments", demo_id=did).rows:
-                        segments[did] = (str(r["hash"]), str(r["segments"]))
-            for did in missing:
-                if did not in segments:
-                    continue  # deleted between the two reads (only the writer deletes: not in practice)
-                digest, text = segments[did]
-                found[did] = stored_demo_version(self.arrays, did, digest, text, self.tol)
-                if not isinstance(self.learner, LearnerProcess):
-                    self._cache[did] = found[did]
-        return {did: c for did, digest in rows if (c := found.get(did)) is not None and c.hash == digest}
+    def _stored_segments(self, task: str, ids: Collection[str]) -> dict[str, tuple[str, str]]:
+        """The stored (content hash, segments JSON) of the demonstrations ``ids`` of ``task``: what a
+        learner rebuilds their versions from (:func:`stored_demo_version`). O(m) rows: one per-demo
+        query each for a few, one task query for many (a new learner)."""
+        segments: dict[str, tuple[str, str]] = {}
+        if len(ids) > _ONE_BY_ONE_UP_TO:
+            for r in loader.run(self.store, "task_segments", t=task_iri(task)).rows:
+                if (did := str(r["demo_id"])) in ids:
+                    segments[did] = (str(r["hash"]), str(r["segments"]))
+        else:
+            for did in ids:
+                for r in loader.run(self.store, "demo_segments", demo_id=did).rows:
+                    segments[did] = (str(r["hash"]), str(r["segments"]))
+        return segments
 
     # -- the steps that need the store -------------------------------------------------------
 
@@ -836,7 +824,7 @@ class Ingestor:
         ``nice``: the learn does not hold this process's interpreter lock. The results are the same."""
         self.close_learner()
         with self._lock:
-            self.learner = LearnerProcess(rebuild_task, self.arrays, self.cache_tasks, nice)
+            self.learner = LearnerProcess(rebuild_task, stored_demo_version, self.arrays, self.cache_tasks, nice)
             self._cache.clear()  # the learner process keeps the versions it is sent
 
     def close_learner(self) -> None:
@@ -844,7 +832,7 @@ class Ingestor:
         with self._lock:
             if isinstance(self.learner, LearnerProcess):
                 self.learner.close()
-                self.learner = TaskLearner(rebuild_task, self.arrays, self.cache_tasks)
+                self.learner = TaskLearner(rebuild_task, stored_demo_version, self.arrays, self.cache_tasks)
 
     def _rebuild_task(self, task: str, exclude: Collection[str] = (), added: Collection[DemoVersion] = (),
                       excluded: Collection[str] | None = None, fresh: bool = False) -> TaskUpdate:
@@ -858,9 +846,10 @@ class Ingestor:
         new = {v.segments.demo_id: v for v in added}
         index = sorted([*self._stored_index(task, exclude=exclude), *((did, v.hash) for did, v in new.items())])
         held = self._written.get(task)
-        req = LearnRequest(task, index, new, frozenset(self.excluded(task) if excluded is None else excluded),
-                           {"tol": self.tol, "min_support": self.min_support,
-                            "min_node_support": self.min_node_support},
+        req = LearnRequest(task, index, versions=new,
+                           excluded=frozenset(self.excluded(task) if excluded is None else excluded),
+                           settings={"tol": self.tol, "min_support": self.min_support,
+                                     "min_node_support": self.min_node_support},
                            base=None if held is None else held[0], fresh=fresh)
         return _Asked(req, self.learner.submit(req), held)
 
@@ -873,9 +862,13 @@ class Ingestor:
             log.warning("the learner process died; learning %r in a new one", req.task)
             reply = Missing([did for did, _ in req.index])
         if isinstance(reply, Missing):  # a learner that does not hold them (new, restarted, forgot)
-            new = req.versions
-            stored = self._stored_versions(req.task, [r for r in req.index if r[0] not in new])
-            req = dataclasses.replace(req, versions={**stored, **new}, fresh=False)
+            lacks = set(reply.ids)
+            want = {did: digest for did, digest in req.index if did in lacks}
+            cached = {did: c for did, digest in want.items() if (c := self._cache.get(did)) is not None
+                      and c.hash == digest}
+            # the others as stored: the learner rebuilds them (in its process, when it has one)
+            stored = self._stored_segments(req.task, want.keys() - cached.keys())
+            req = dataclasses.replace(req, versions={**req.versions, **cached}, stored=stored, fresh=False)
             reply = self.learner.submit(req).result()
             if isinstance(reply, Missing):
                 raise RuntimeError(f"the learner lacks {reply.ids[:3]} of task {req.task!r} though they were sent")

@@ -70,11 +70,18 @@ def test_a_learner_process_writes_what_a_learn_in_process_writes(tmp_path: Path,
         lambda ing: ing.ingest(docs[2].model_copy(update={"task": b})),
         lambda ing: ing.set_excluded(docs[0].demo_id, False),
         lambda ing: ing.delete(docs[3].demo_id),  # task b is left with one demonstration
+        "restart",  # a new writer and learner on the same store: the stored versions go as segments JSON
+        lambda ing: ing.ingest(docs[3].model_copy(update={"task": a})),
     ]
     try:
         for k, step in enumerate(steps):
             if step == "kill":
                 _kill(learner.pid)
+                continue
+            if step == "restart":
+                there.close_learner()
+                there = Ingestor(there.store, there.arrays)
+                there.use_learner_process()
                 continue
             assert step(here) == step(there), k
             _same_graphs(here.store, there.store)
@@ -121,20 +128,20 @@ class _V:
 
 
 def test_the_learner_asks_for_what_it_lacks_and_changes_nothing_then(tmp_path: Path) -> None:
-    learner = TaskLearner(_rebuild, ArrayStore(tmp_path), cache_tasks=2)
+    learner = TaskLearner(_rebuild, lambda arrays, did, digest, text, **kw: _V(digest), ArrayStore(tmp_path), cache_tasks=2)
     one = {"d1": _V("h1")}
-    assert isinstance(learner.learn(LearnRequest("t", [("d1", "h1")], one)), Learned)
+    assert isinstance(learner.learn(LearnRequest("t", [("d1", "h1")], versions=one)), Learned)
     # held now: only the new one is sent; another hash of a held id is missing, not taken
-    two = learner.learn(LearnRequest("t", [("d1", "h1"), ("d2", "h2")], {"d2": _V("h2")}))
+    two = learner.learn(LearnRequest("t", [("d1", "h1"), ("d2", "h2")], versions={"d2": _V("h2")}))
     assert isinstance(two, Learned) and two.update == ["h1", "h2"]
     assert learner.learn(LearnRequest("t", [("d1", "h9"), ("d2", "h2")])) == Missing(["d1"])
     # a learn that fails keeps the versions it had
     with pytest.raises(ValueError):
-        learner.learn(LearnRequest("t", [("d1", "h1"), ("d3", "bad")], {"d3": _V("bad")}))
+        learner.learn(LearnRequest("t", [("d1", "h1"), ("d3", "bad")], versions={"d3": _V("bad")}))
     assert learner.learn(LearnRequest("t", [("d1", "h1"), ("d2", "h2")])).update == ["h1", "h2"]
     # a third task pushes out the least recently learned: it asks again
     for task in ("u", "v"):
-        learner.learn(LearnRequest(task, [("x", "hx")], {"x": _V("hx")}))
+        learner.learn(LearnRequest(task, [("x", "hx")], versions={"x": _V("hx")}))
     assert learner.tasks == 2
     assert learner.learn(LearnRequest("t", [("d1", "h1")])) == Missing(["d1"])
 
