@@ -22,6 +22,7 @@ the result of a learn from scratch (``tests/ingest/test_learner.py``).
 from __future__ import annotations
 
 import dataclasses
+import gc
 import itertools
 import multiprocessing
 import os
@@ -183,6 +184,7 @@ class TaskLearner:
         self.arrays = arrays
         self.cache_tasks = max(1, cache_tasks)
         self._tasks: OrderedDict[str, _TaskState] = OrderedDict()
+        self.learns = 0  #: learns answered in the learner process (``_learn_in_child``)
         self._tokens = (f"{uuid.uuid4().hex}-{n}" for n in itertools.count())  # never another learner's
 
     @property
@@ -280,9 +282,24 @@ def _start_child(parent: int, nice: int, rebuild: Rebuild, load: Load, arrays_ro
     _CHILD = TaskLearner(rebuild, load, ArrayStore(arrays_root), cache_tasks, deltas=True)
 
 
+#: Every this many learns the learner process collects its garbage cycles in full (between them the
+#: collector does not walk what it holds: ``gc.freeze``).
+FULL_COLLECTION_EVERY = 64
+
+
 def _learn_in_child(req: LearnRequest) -> Missing | Learned:
     assert _CHILD is not None, "the learner process was not started by _start_child"
-    return _CHILD.learn(req)
+    reply = _CHILD.learn(req)
+    # What the learner holds is long-lived and, unpickled, many young containers: left to the cyclic
+    # collector, its passes over them made a learn about 40% slower at 800 demonstrations. Frozen,
+    # the collector walks only what each learn allocates; the periodic full pass bounds what a
+    # frozen garbage cycle can keep.
+    _CHILD.learns += 1
+    if _CHILD.learns % FULL_COLLECTION_EVERY == 0:
+        gc.unfreeze()
+        gc.collect()
+    gc.freeze()
+    return reply
 
 
 def _ready() -> bool:

@@ -165,3 +165,33 @@ def test_the_worker_pool_starts_and_ends_its_learner_process(tmp_path: Path) -> 
             os.kill(pid, 0)
             time.sleep(0.05)
     assert WorkerPool(JobQueue(str(tmp_path / "jobs2.sqlite")), ing, processes=0).start().ingestor.learner is not learner
+
+
+def _no_load(*args, **kwargs):
+    return None
+
+
+def _slow_rebuild(arrays, task, demos, **kwargs):
+    if task == "slow":
+        time.sleep(60)
+    return len(demos)
+
+
+def test_a_learner_process_that_dies_during_a_learn_is_replaced(tmp_path: Path) -> None:
+    """The learn in hand fails with BrokenProcessPool (the writer then sends everything to a new
+    learner, ``Ingestor._learned``); the next learn starts the new child, which holds nothing."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    learner = LearnerProcess(_slow_rebuild, _no_load, ArrayStore(tmp_path))
+    try:
+        fast = LearnRequest("fast", [("d1", "h1")], versions={"d1": _V("h1")})
+        assert learner.submit(fast).result(60).update == 1
+        pending = learner.submit(LearnRequest("slow", [("d1", "h1")], versions={"d1": _V("h1")}))
+        time.sleep(0.5)
+        _kill(learner.pid)
+        with pytest.raises(BrokenProcessPool):
+            pending.result(60)
+        assert learner.submit(LearnRequest("fast", [("d1", "h1")])).result(60) == Missing(["d1"])
+        assert learner.restarts == 1
+    finally:
+        learner.close()
