@@ -3,11 +3,10 @@
 Learning a task (:func:`ingest.pipeline.rebuild_task`: the skill library, the task model, the staged
 primitive arrays and the task graph's triples) is Python work that grows with the task's
 demonstrations, even with the running sums of :class:`~ingest.taskgraph.statistics.TaskStatistics`.
-In the web process it holds the interpreter lock against the requests: at 750 demonstrations the
-ingest writer held it in half of the samples that had a holder, three quarters of them in the learn
-(issue 14, ``py-spy --gil`` during ``bench/bench_soak.py``). :class:`LearnerProcess` runs the same
-:class:`TaskLearner` in a child process instead, so the writer thread waits for it on a pipe with the
-lock released.
+In the web process it holds the interpreter lock against the requests (issue 14: ``py-spy --gil``
+during ``bench/bench_soak.py`` found the writer thread in the learn for most of its share of the lock).
+:class:`LearnerProcess` runs the same :class:`TaskLearner` in a child process instead, so the writer
+thread waits for it on a pipe with the lock released.
 
 The learner keeps what a task's learns share: each demonstration's version (as the writer last sent
 it), the task's statistics and the triples it last returned. So a write sends only the new versions
@@ -276,7 +275,7 @@ _CHILD: TaskLearner | None = None
 def _start_child(parent: int, nice: int, rebuild: Rebuild, load: Load, arrays_root: str, cache_tasks: int) -> None:
     """What the learner process runs first: the helper set-up, its name, the writer's niceness."""
     global _CHILD
-    helper_process_start(parent, fixed_thresholds=False)  # glibc's own thresholds: half the CPU per learn
+    helper_process_start(parent, fixed_thresholds=False)  # glibc's own thresholds, as a parser process
     name_thread("taskkb-learner")  # its name in ps and top
     lower_thread_priority(nice)
     _CHILD = TaskLearner(rebuild, load, ArrayStore(arrays_root), cache_tasks, deltas=True)
@@ -291,7 +290,7 @@ def _learn_in_child(req: LearnRequest) -> Missing | Learned:
     assert _CHILD is not None, "the learner process was not started by _start_child"
     reply = _CHILD.learn(req)
     # What the learner holds is long-lived and, unpickled, many young containers: left to the cyclic
-    # collector, its passes over them made a learn about 40% slower at 800 demonstrations. Frozen,
+    # collector, its passes over them made each learn slower as the task grew. Frozen,
     # the collector walks only what each learn allocates; the periodic full pass bounds what a
     # frozen garbage cycle can keep.
     _CHILD.learns += 1
