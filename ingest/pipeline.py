@@ -870,6 +870,10 @@ class Ingestor:
             stored = self._stored_segments(req.task, want.keys() - cached.keys())
             req = dataclasses.replace(req, versions={**req.versions, **cached}, stored=stored, fresh=False)
             reply = self.learner.submit(req).result()
+            if isinstance(reply, Missing):  # gone or replaced between the two reads (another writer of a shared store)
+                gone = set(reply.ids)
+                req = dataclasses.replace(req, index=[r for r in req.index if r[0] not in gone])
+                reply = self.learner.submit(req).result()
             if isinstance(reply, Missing):
                 raise RuntimeError(f"the learner lacks {reply.ids[:3]} of task {req.task!r} though they were sent")
         held = asked.held
