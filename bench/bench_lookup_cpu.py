@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 from bench_soak import _uploader, timed_lookups
-from bench_sparql_isolation import ROOT, _free_port, _start
+from bench_sparql_isolation import ROOT, _free_port, _start, env_variants
 
 _TICK = os.sysconf("SC_CLK_TCK")
 
@@ -79,7 +79,7 @@ def main() -> None:
                     "TASKKB_SWITCH_INTERVAL_MS=5), beside the one without")
     args = ap.parse_args()
     procs = args.client == "processes"
-    variants = [{}] + [dict(kv.split("=", 1) for kv in v.split(",")) for v in args.env]
+    variants = env_variants(args.env)
     for code, extra in ((c, e) for c in args.code or [ROOT] for e in variants):
         with tempfile.TemporaryDirectory(prefix="bench-lookup-") as tmp:
             port = _free_port()

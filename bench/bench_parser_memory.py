@@ -1,6 +1,6 @@
 """A parser process's malloc settings: the parse of a big tracks/1 upload in a parser process started
 as the ingest worker starts it (glibc's dynamic thresholds, a trim after each job:
-``ontology.processes.parser_process_start`` + ``ingest.prepare.prepare_in_parser``) against one with
+``ontology.processes.writer_helper_start`` + ``ingest.prepare.prepare_in_parser``) against one with
 the thresholds fixed at 128 KiB as every other taskkb process has them (``helper_process_start``),
 side by side in one run.
 
@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_input import recording  # noqa: E402
 
 from ingest.prepare import prepare_bytes, prepare_in_parser  # noqa: E402
-from ontology.processes import helper_process_start, parser_process_start  # noqa: E402
+from ontology.processes import helper_process_start, writer_helper_start  # noqa: E402
 
 
 def _timed(trim: bool, payload: bytes) -> tuple[float, int]:
@@ -49,7 +49,7 @@ def main() -> None:
     payload = json.dumps(recording(args.seconds)).encode()
     print(f"upload: {args.seconds:.0f} s recording, {len(payload) / 2**20:.1f} MiB JSON")
     ctx = multiprocessing.get_context("spawn")
-    variants = (("parser process (dynamic thresholds, trim after each job)", parser_process_start, True),
+    variants = (("parser process (dynamic thresholds, trim after each job)", writer_helper_start, True),
                 ("fixed 128 KiB thresholds (before)", helper_process_start, False))
     medians = {}
     for name, start, trim in variants:

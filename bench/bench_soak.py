@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_sparql_isolation import LOOKUP, ROOT, TOKEN, _children, _free_port, _rss_mb, _start  # noqa: E402
+from bench_sparql_isolation import LOOKUP, ROOT, TOKEN, _children, _free_port, _rss_mb, _start, env_variants  # noqa: E402
 
 
 def _docs() -> list[dict]:
@@ -126,11 +126,10 @@ def main() -> None:
     ap.add_argument("--client", choices=("threads", "processes"), default="threads",
                     help="readers as threads of this process (default) or as client processes")
     args = ap.parse_args()
-    base = dict(kv.split("=", 1) for kv in args.extra_env)
-    for variant in ["", *args.env]:
-        extra = {**base, **dict(kv.split("=", 1) for kv in variant.split(",") if kv)}
-        print(f"== settings: {variant or 'defaults'}", flush=True)
-        _soak(args, extra)
+    base = env_variants([",".join(args.extra_env)])[1]
+    for label, variant in zip(["defaults", *args.env], env_variants(args.env), strict=True):
+        print(f"== settings: {label}", flush=True)
+        _soak(args, {**base, **variant})
 
 
 def _soak(args: argparse.Namespace, extra: dict[str, str]) -> None:

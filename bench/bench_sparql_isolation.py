@@ -112,6 +112,15 @@ def _await(proc: subprocess.Popen, port: int, path: str, timeout: float, within:
         time.sleep(0.2)
 
 
+def env_variants(values: list[str]) -> list[dict[str, str]]:
+    """The settings of each ``--env K=V[,K=V...]`` value, after the defaults (``{}``) first.
+
+    >>> env_variants(["A=1,B=2", "C=3"])
+    [{}, {'A': '1', 'B': '2'}, {'C': '3'}]
+    """
+    return [{}] + [dict(kv.split("=", 1) for kv in v.split(",") if kv) for v in values]
+
+
 def _start(data: str, port: int, code: Path, as_limit_gb: float, store: list[str] | None = None,
            settings: dict[str, str] | None = None) -> subprocess.Popen:
     """``taskkb serve`` of the checkout ``code`` (``settings``: more environment, e.g. TASKKB_... = ...)."""
@@ -257,7 +266,7 @@ def main() -> None:
                     help="K=V[,K=V...]: one more server per value, with these settings (e.g. "
                     "TASKKB_SPARQL_NICE=0), after the one without")
     args = ap.parse_args()
-    for extra in [{}] + [dict(kv.split("=", 1) for kv in v.split(",")) for v in args.env]:
+    for extra in env_variants(args.env):
         _measure(args, extra)
 
 

@@ -27,17 +27,17 @@ import multiprocessing
 import os
 import threading
 import uuid
-from collections import OrderedDict
 from collections.abc import Callable, Mapping
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import KW_ONLY, dataclass, field
 from typing import Any
 
+from ingest.lru import Lru
 from ingest.rdf import TaskTriples, TriplesDelta
 from ingest.taskgraph.statistics import TaskStatistics
 from ontology.arrays import ArrayStore
-from ontology.processes import helper_process_start, lower_thread_priority, name_thread
+from ontology.processes import called_now, writer_helper_start
 
 __all__ = ["LearnRequest", "Learned", "LearnerProcess", "Missing", "TaskLearner"]
 
@@ -182,7 +182,7 @@ class TaskLearner:
         self.deltas = deltas
         self.arrays = arrays
         self.cache_tasks = max(1, cache_tasks)
-        self._tasks: OrderedDict[str, _TaskState] = OrderedDict()
+        self._tasks: Lru = Lru(self.cache_tasks)  # task -> _TaskState
         self.learns = 0  #: learns answered in the learner process (``_learn_in_child``)
         self._tokens = (f"{uuid.uuid4().hex}-{n}" for n in itertools.count())  # never another learner's
 
@@ -199,12 +199,7 @@ class TaskLearner:
         Future
             Done: the answer, or what the learn raised.
         """
-        fut: Future[Missing | Learned] = Future()
-        try:
-            fut.set_result(self.learn(req))
-        except Exception as exc:  # noqa: BLE001 - delivered like a learner process's failure
-            fut.set_exception(exc)
-        return fut
+        return called_now(self.learn, req)
 
     def learn(self, req: LearnRequest) -> Missing | Learned:
         """Learn ``req.task`` from the versions of ``req.index``.
@@ -224,10 +219,8 @@ class TaskLearner:
         -----
         O(m) dictionary look-ups for m demonstrations, plus the learn (:func:`ingest.pipeline.learn_task`).
         """
-        state = self._tasks.pop(req.task, None) or _TaskState()
-        self._tasks[req.task] = state  # most recently used last
-        while len(self._tasks) > self.cache_tasks:
-            self._tasks.popitem(last=False)
+        state = self._tasks.get(req.task) or _TaskState()
+        self._tasks[req.task] = state  # the least recently learned task goes past the bound
         if req.fresh:
             state.statistics = TaskStatistics()
         demos: dict[str, Any] = {}
@@ -275,9 +268,7 @@ _CHILD: TaskLearner | None = None
 def _start_child(parent: int, nice: int, rebuild: Rebuild, load: Load, arrays_root: str, cache_tasks: int) -> None:
     """What the learner process runs first: the helper set-up, its name, the writer's niceness."""
     global _CHILD
-    helper_process_start(parent, fixed_thresholds=False)  # glibc's own thresholds, as a parser process
-    name_thread("taskkb-learner")  # its name in ps and top
-    lower_thread_priority(nice)
+    writer_helper_start(parent, nice, "taskkb-learner")
     _CHILD = TaskLearner(rebuild, load, ArrayStore(arrays_root), cache_tasks, deltas=True)
 
 

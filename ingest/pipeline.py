@@ -37,7 +37,6 @@ import functools
 import json
 import logging
 import threading
-from collections import OrderedDict
 from collections.abc import Collection, Iterable, Mapping
 from concurrent.futures import Future, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -51,6 +50,7 @@ from rdflib import Graph, URIRef
 from ingest.formats import Segments, Tracks
 from ingest.jobs import Conflict
 from ingest.learner import Learned, LearnerProcess, LearnRequest, Missing, TaskLearner
+from ingest.lru import Lru
 from ingest.prepare import Prepared, prepare
 from ingest.rdf import (
     TaskTriples,
@@ -609,41 +609,6 @@ DEFAULT_CACHE_DEMOS = 2000
 DEFAULT_CACHE_TASKS = 64
 
 
-class _Lru(OrderedDict):  # type: ignore[type-arg]
-    """A dict of at most ``limit`` entries: setting one past it drops the least recently used (read
-    with ``[]`` / ``get`` or set). What it forgets its owner reads again, so eviction changes no answer.
-
-    >>> c = _Lru(2); c["a"] = 1; c["b"] = 2; c.get("a"); c["c"] = 3
-    1
-    >>> list(c)
-    ['a', 'c']
-    """
-
-    def __init__(self, limit: int):
-        super().__init__()
-        self.limit = max(1, limit)
-
-    def __getitem__(self, key: Any) -> Any:
-        value = super().__getitem__(key)
-        self.move_to_end(key)
-        return value
-
-    def get(self, key: Any, default: Any = None) -> Any:
-        return self[key] if key in self else default
-
-    def __setitem__(self, key: Any, value: Any) -> None:
-        super().__setitem__(key, value)
-        self.move_to_end(key)
-        while len(self) > self.limit:
-            self.popitem(last=False)
-
-    def setdefault(self, key: Any, default: Any = None) -> Any:
-        if key in self:
-            return self[key]
-        self[key] = default
-        return default
-
-
 @dataclass
 class _Asked:
     """A learn started (:meth:`Ingestor._ask`): the request, its answer to come, the triples it is based on."""
@@ -694,19 +659,19 @@ class Ingestor:
         self.tol = tol
         self.min_support = min_support
         self.min_node_support = min_node_support
-        self._cache: dict[str, DemoVersion] = _Lru(cache_demos)  # demo id -> the version last read or written
+        self._cache: dict[str, DemoVersion] = Lru(cache_demos)  # demo id -> the version last read or written
         # task -> the triples of its graph as this writer last committed them, and the learner's token
         # for them: the next write of the task sends only what changed (a patch) instead of the whole graph
-        self._written: dict[str, tuple[str, TaskTriples]] = _Lru(cache_tasks)
+        self._written: dict[str, tuple[str, TaskTriples]] = Lru(cache_tasks)
         # step 4, with what the task's learns keep between writes (incremental learning, same result)
-        self.learner: TaskLearner | LearnerProcess = TaskLearner(rebuild_task, stored_demo_version, arrays, cache_tasks)
         self.cache_tasks = cache_tasks
+        self.learner: TaskLearner | LearnerProcess = self._learner_here()
         # What this writer knows the store holds without asking it, valid while the store's handle
         # counts no write since this writer's last commit (an exclusive store: every write of the
         # store goes through that handle): task -> {demo id: hash}, task -> its model's excluded.
         self._known_at: int | None = None
-        self._index: dict[str, dict[str, str]] = _Lru(cache_tasks)
-        self._aside: dict[str, set[str]] = _Lru(cache_tasks)
+        self._index: dict[str, dict[str, str]] = Lru(cache_tasks)
+        self._aside: dict[str, set[str]] = Lru(cache_tasks)
         self._start: tuple[int, bool] = (0, False)
         self._lock = threading.RLock()
 
@@ -832,7 +797,10 @@ class Ingestor:
         with self._lock:
             if isinstance(self.learner, LearnerProcess):
                 self.learner.close()
-                self.learner = TaskLearner(rebuild_task, stored_demo_version, self.arrays, self.cache_tasks)
+                self.learner = self._learner_here()
+
+    def _learner_here(self) -> TaskLearner:
+        return TaskLearner(rebuild_task, stored_demo_version, self.arrays, self.cache_tasks)
 
     def _rebuild_task(self, task: str, exclude: Collection[str] = (), added: Collection[DemoVersion] = (),
                       excluded: Collection[str] | None = None, fresh: bool = False) -> TaskUpdate:

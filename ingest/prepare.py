@@ -160,7 +160,7 @@ def prepare_in_parser(payload: bytes, filename: str = "", max_bytes: int = DEFAU
                       parser: dict | None = None, caps: InputLimits | None = None) -> Prepared:
     """:func:`prepare_bytes` as a parser process runs it (``WorkerPool``): the memory a big upload's
     parse freed goes back to the OS afterwards (:func:`ontology.processes.trim_freed_memory`; the
-    process keeps glibc's dynamic thresholds, :func:`ontology.processes.parser_process_start`).
+    process keeps glibc's dynamic thresholds, :func:`ontology.processes.writer_helper_start`).
 
     Parameters and returns as :func:`prepare_bytes`.
     """

@@ -39,11 +39,12 @@ from ingest.pipeline import DemoRecord, Ingestor
 from ingest.prepare import Prepared, prepare_bytes, prepare_in_parser, warm
 from ingest.recordings import RecordingStore
 from ontology.processes import (
+    called_now,
     lower_thread_priority,
     lower_threads_named,
     name_thread,
-    parser_process_start,
     return_freed_memory,
+    writer_helper_start,
 )
 from ontology.settings import DataDir
 from ontology.store import REPAIR_HINT, StoreError, storage_fault
@@ -417,12 +418,7 @@ class WorkerPool:
         parser = self.parser_for(task)
         if self._pool is not None:
             return self._pool.submit(prepare_in_parser, payload, filename, self.max_bytes, parser, self.caps)
-        fut: Future[Prepared] = Future()
-        try:
-            fut.set_result(prepare_bytes(payload, filename, self.max_bytes, parser, self.caps))
-        except Exception as exc:  # noqa: BLE001 - delivered to the writer like a process failure
-            fut.set_exception(exc)
-        return fut
+        return called_now(prepare_bytes, payload, filename, self.max_bytes, parser, self.caps)
 
     def _run(self) -> None:
         """The writer thread: batch after batch until stopped, recovering from a dead parser process."""
@@ -454,7 +450,7 @@ class WorkerPool:
         # end with this one (a SIGKILLed server cannot shut them down); no kernel signal, as any
         # thread that submits may start one and the kernel would signal when that thread exits.
         return ProcessPoolExecutor(self.processes, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=parser_process_start, initargs=(os.getpid(), self.nice))
+                                   initializer=writer_helper_start, initargs=(os.getpid(), self.nice))
 
     def _recover(self, inflight: deque[tuple[Job, Future[Prepared]]]) -> None:
         """Put the in-flight jobs back in the queue (failing those tried MAX_ATTEMPTS times) and, when a

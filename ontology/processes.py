@@ -28,9 +28,14 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable
+from concurrent.futures import Future
+from typing import Any, TypeVar
 
-__all__ = ["die_with_parent", "helper_process_start", "limit_malloc_arenas", "lower_thread_priority",
-           "lower_threads_named", "name_thread", "parser_process_start", "return_freed_memory", "trim_freed_memory"]
+__all__ = ["called_now", "die_with_parent", "helper_process_start", "limit_malloc_arenas", "lower_thread_priority",
+           "lower_threads_named", "name_thread", "return_freed_memory", "trim_freed_memory", "writer_helper_start"]
+
+T = TypeVar("T")
 
 _M_TRIM_THRESHOLD = -1  # glibc's mallopt parameters (malloc.h)
 _M_MMAP_THRESHOLD = -3
@@ -321,7 +326,7 @@ def helper_process_start(parent: int, kernel_signal: bool = False, watch: bool =
         See :func:`die_with_parent`.
     fixed_thresholds : bool, optional
         Whether to fix malloc's thresholds (:func:`return_freed_memory`); False for the parser
-        processes (:func:`parser_process_start`).
+        processes (:func:`writer_helper_start`).
 
     Examples
     --------
@@ -334,10 +339,11 @@ def helper_process_start(parent: int, kernel_signal: bool = False, watch: bool =
         return_freed_memory()
 
 
-def parser_process_start(parent: int, nice: int = 0) -> None:
-    """What a parser process runs first: :func:`helper_process_start` with glibc's dynamic malloc
-    thresholds kept (the module docstring says why; the worker trims after each job), at the
-    niceness of the writer that feeds it.
+def writer_helper_start(parent: int, nice: int = 0, name: str = "taskkb-parser") -> None:
+    """What a process working for the ingest writer runs first (a parser process; the learner process,
+    ``ingest.learner``): :func:`helper_process_start` with glibc's dynamic malloc thresholds kept (the
+    module docstring says why; the worker trims after each job), under its own name, at the niceness
+    of the writer it works for.
 
     Parameters
     ----------
@@ -345,8 +351,25 @@ def parser_process_start(parent: int, nice: int = 0) -> None:
         The parent's pid, as the parent saw it.
     nice : int, optional
         Its scheduling niceness (:func:`lower_thread_priority`), whichever thread started it: the
-        same as the writer thread's, so a parse, like a write, gives way to the requests.
+        same as the writer thread's, so a parse or a learn, like a write, gives way to the requests.
+    name : str, optional
+        Its name in ps and top (:func:`name_thread`).
     """
     helper_process_start(parent, fixed_thresholds=False)
-    name_thread("taskkb-parser")  # its name in ps and top
+    name_thread(name)
     lower_thread_priority(nice)
+
+
+def called_now(fn: Callable[..., T], *args: Any) -> Future[T]:
+    """``fn(*args)`` run here and now, as the done Future a process pool's ``submit`` would give:
+    its result, or the exception it raised (so a caller treats both the same way).
+
+    >>> called_now(int, "7").result(), type(called_now(int, "x").exception()).__name__
+    (7, 'ValueError')
+    """
+    fut: Future[T] = Future()
+    try:
+        fut.set_result(fn(*args))
+    except Exception as exc:  # noqa: BLE001 - delivered like a process's failure
+        fut.set_exception(exc)
+    return fut

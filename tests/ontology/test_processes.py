@@ -218,10 +218,10 @@ def test_parser_processes_keep_mallocs_dynamic_thresholds_and_trim_after_a_job()
     import os
     from concurrent.futures import ProcessPoolExecutor
 
-    from ontology.processes import helper_process_start, parser_process_start
+    from ontology.processes import helper_process_start, writer_helper_start
 
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(1, mp_context=ctx, initializer=parser_process_start, initargs=(os.getpid(),)) as pool:
+    with ProcessPoolExecutor(1, mp_context=ctx, initializer=writer_helper_start, initargs=(os.getpid(),)) as pool:
         assert pool.submit(_mmapped_while_reusing_a_freed_mib).result(60) == 0
         before, after, trimmed = pool.submit(_free_heap_after_trim).result(60)
         assert before > 32 * 2**20 and trimmed and after < before
